@@ -1,0 +1,407 @@
+//! The robot description and gait parameters, loaded from TOML and validated.
+//!
+//! A built-in default robot (`config/robot.toml`, embedded at compile time) means nothing
+//! needs a file. Validation here covers every value on its own (ranges, signs, leg ids);
+//! whether the stride rectangle fits the leg's workspace needs kinematics and is checked by
+//! `leg_agent::workspace::check_stride_fits`.
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::fmt::Display;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::legs::{LegId, Side};
+
+/// The default robot, as shipped in `config/robot.toml`.
+pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../config/robot.toml");
+
+/// A robot description that could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read robot description {path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot parse robot description {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("invalid robot description: {field} = {value}: {allowed}")]
+    Invalid {
+        /// Dotted path of the offending field, e.g. `leg.femur.length`.
+        field: String,
+        value: String,
+        /// What is allowed instead.
+        allowed: String,
+    },
+}
+
+impl ConfigError {
+    pub fn invalid(field: impl Into<String>, value: impl Display, allowed: impl Into<String>) -> Self {
+        ConfigError::Invalid {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+}
+
+/// The whole robot: body, the (identical) leg module, where each leg is mounted, and the gait.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotDescription {
+    pub body: BodySpec,
+    pub leg: LegSpec,
+    /// Mount pose of each leg's shoulder, keyed by leg id (`L1` ... `R3`).
+    pub legs: BTreeMap<String, LegMount>,
+    pub gait: GaitSpec,
+}
+
+/// The body: a box with its mass and principal inertia about its centre of mass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Extent along body x (m).
+    pub length: f64,
+    /// Extent along body y (m).
+    pub width: f64,
+    /// Extent along body z (m).
+    pub height: f64,
+    /// kg.
+    pub mass: f64,
+    /// Principal moments about x, y, z through the centre of mass (kg m^2).
+    pub inertia: [f64; 3],
+}
+
+/// One leg module: three links, each driven by the revolute joint at its proximal end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegSpec {
+    /// Link 1 (l1), driven by the body-coxa (yaw) joint.
+    pub coxa: LinkSpec,
+    /// Link 2 (l2), driven by the coxa-femur (pitch) joint.
+    pub femur: LinkSpec,
+    /// Link 3 (l3), driven by the femur-tibia (pitch) joint; its end is the foot.
+    pub tibia: LinkSpec,
+    /// Radius of the spherical foot (m).
+    pub foot_radius: f64,
+}
+
+/// A link and the joint that drives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// D-H link length a_i (m).
+    pub length: f64,
+    /// kg.
+    pub mass: f64,
+    /// Principal moments about the link's centre of mass, link frame (x along the link), kg m^2.
+    pub inertia: [f64; 3],
+    /// Joint lower limit (rad, D-H angle theta_i).
+    pub angle_min: f64,
+    /// Joint upper limit (rad).
+    pub angle_max: f64,
+    /// Motor torque limit (N m).
+    pub max_torque: f64,
+}
+
+/// Pose of a leg's shoulder (body-coxa joint) in the body frame:
+/// `Trans(x0, y0, z0) Rot(Z, beta1) Rot(Y, beta2)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegMount {
+    pub x0: f64,
+    pub y0: f64,
+    pub z0: f64,
+    /// Yaw of the leg frame about body z (rad); +pi/2 points a left leg straight out.
+    pub beta1: f64,
+    /// Pitch of the leg frame about its y axis (rad).
+    pub beta2: f64,
+}
+
+/// The nominal walking geometry and timing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitSpec {
+    /// Nominal stride S: distance from PEP to AEP along body x (m).
+    pub stride: f64,
+    /// Apex height H of the swing above the stance plane (m).
+    pub lift: f64,
+    /// Swing duration t_swing, lift-off at PEP to touch-down at AEP (s).
+    pub t_swing: f64,
+    /// Nominal height of the body origin above flat ground (m).
+    pub standing_height: f64,
+    /// Lateral distance of the nominal foot line from the shoulder (m).
+    pub foot_reach: f64,
+}
+
+impl RobotDescription {
+    /// The built-in robot.
+    pub fn default_robot() -> RobotDescription {
+        RobotDescription::from_toml_str(DEFAULT_ROBOT_TOML, "built-in config/robot.toml")
+            .expect("the built-in robot description is valid")
+    }
+
+    /// Parse and validate a description; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<RobotDescription, ConfigError> {
+        let robot: RobotDescription = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        robot.validate()?;
+        Ok(robot)
+    }
+
+    /// Read, parse and validate a description file.
+    pub fn load(path: &Path) -> Result<RobotDescription, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        RobotDescription::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The built-in robot, or the file at `path` when given.
+    pub fn load_or_default(path: Option<&Path>) -> Result<RobotDescription, ConfigError> {
+        match path {
+            Some(path) => RobotDescription::load(path),
+            None => Ok(RobotDescription::default_robot()),
+        }
+    }
+
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).expect("a robot description always serialises")
+    }
+
+    /// The mount of `leg`. Only valid descriptions exist, so every leg has one.
+    pub fn mount(&self, leg: LegId) -> &LegMount {
+        &self.legs[leg.as_str()]
+    }
+
+    /// The link specs in joint order (coxa, femur, tibia).
+    pub fn links(&self) -> [&LinkSpec; 3] {
+        [&self.leg.coxa, &self.leg.femur, &self.leg.tibia]
+    }
+
+    /// The nominal (unshifted) foot position of `leg` in the body frame: on the nominal foot
+    /// line beside the shoulder, on the ground at the standing height. The stride is centred
+    /// on it.
+    pub fn nominal_foot(&self, leg: LegId) -> [f64; 3] {
+        let mount = self.mount(leg);
+        [
+            mount.x0,
+            mount.y0 + leg.side().sign() * self.gait.foot_reach,
+            -self.gait.standing_height,
+        ]
+    }
+
+    /// Total mass of body and legs (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.body.mass + 6.0 * self.links().iter().map(|l| l.mass).sum::<f64>()
+    }
+
+    /// Check every value; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let body = &self.body;
+        positive("body.length", body.length, 10.0)?;
+        positive("body.width", body.width, 10.0)?;
+        positive("body.height", body.height, 10.0)?;
+        positive("body.mass", body.mass, 1.0e4)?;
+        inertia("body.inertia", body.inertia)?;
+
+        for (name, link) in [
+            ("coxa", &self.leg.coxa),
+            ("femur", &self.leg.femur),
+            ("tibia", &self.leg.tibia),
+        ] {
+            let field = |f: &str| format!("leg.{name}.{f}");
+            positive(&field("length"), link.length, 10.0)?;
+            positive(&field("mass"), link.mass, 1.0e3)?;
+            inertia(&field("inertia"), link.inertia)?;
+            angle(&field("angle_min"), link.angle_min)?;
+            angle(&field("angle_max"), link.angle_max)?;
+            if link.angle_max <= link.angle_min {
+                return Err(ConfigError::invalid(
+                    field("angle_max"),
+                    link.angle_max,
+                    format!("must be greater than angle_min ({})", link.angle_min),
+                ));
+            }
+            positive(&field("max_torque"), link.max_torque, 1.0e4)?;
+        }
+        positive("leg.foot_radius", self.leg.foot_radius, 1.0)?;
+
+        for key in self.legs.keys() {
+            if LegId::ALL.iter().all(|leg| leg.as_str() != key) {
+                return Err(ConfigError::invalid(
+                    format!("legs.{key}"),
+                    "(a mount)",
+                    "unknown leg id: allowed are L1, L2, L3, R1, R2, R3",
+                ));
+            }
+        }
+        for leg in LegId::ALL {
+            let Some(mount) = self.legs.get(leg.as_str()) else {
+                return Err(ConfigError::invalid(
+                    format!("legs.{leg}"),
+                    "(missing)",
+                    "every leg L1, L2, L3, R1, R2, R3 needs a [legs.<id>] mount",
+                ));
+            };
+            let field = |f: &str| format!("legs.{leg}.{f}");
+            finite(&field("x0"), mount.x0, 10.0)?;
+            finite(&field("y0"), mount.y0, 10.0)?;
+            finite(&field("z0"), mount.z0, 10.0)?;
+            angle(&field("beta1"), mount.beta1)?;
+            angle(&field("beta2"), mount.beta2)?;
+            let on_its_side = match leg.side() {
+                Side::Left => mount.y0 > 0.0,
+                Side::Right => mount.y0 < 0.0,
+            };
+            if !on_its_side {
+                return Err(ConfigError::invalid(
+                    field("y0"),
+                    mount.y0,
+                    "left legs (L*) are mounted at y0 > 0, right legs (R*) at y0 < 0",
+                ));
+            }
+        }
+
+        let gait = &self.gait;
+        positive("gait.stride", gait.stride, 2.0)?;
+        positive("gait.lift", gait.lift, 1.0)?;
+        positive("gait.t_swing", gait.t_swing, 60.0)?;
+        positive("gait.standing_height", gait.standing_height, 10.0)?;
+        positive("gait.foot_reach", gait.foot_reach, 10.0)?;
+        Ok(())
+    }
+}
+
+fn finite(field: &str, value: f64, max_abs: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value.abs() <= max_abs {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            value,
+            format!("must be a finite number in [-{max_abs}, {max_abs}]"),
+        ))
+    }
+}
+
+fn positive(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            value,
+            format!("must be greater than 0 and at most {max} (SI units)"),
+        ))
+    }
+}
+
+fn angle(field: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && (-PI..=PI).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            value,
+            "must be an angle in radians within [-pi, pi]",
+        ))
+    }
+}
+
+fn inertia(field: &str, moments: [f64; 3]) -> Result<(), ConfigError> {
+    let shown = format!("{moments:?}");
+    if moments.iter().any(|m| !m.is_finite() || *m <= 0.0) {
+        return Err(ConfigError::invalid(
+            field,
+            shown,
+            "principal moments must all be greater than 0 (kg m^2)",
+        ));
+    }
+    let [a, b, c] = moments;
+    // A physical body's principal moments satisfy the triangle inequality.
+    if a + b < c || b + c < a || a + c < b {
+        return Err(ConfigError::invalid(
+            field,
+            shown,
+            "principal moments must satisfy the triangle inequality (each <= sum of the other two)",
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_robot_loads_and_round_trips() {
+        let robot = RobotDescription::default_robot();
+        let text = robot.to_toml_string();
+        let again = RobotDescription::from_toml_str(&text, "round trip").unwrap();
+        assert_eq!(robot, again);
+        assert_eq!(robot.legs.len(), 6);
+    }
+
+    fn with_edit(from: &str, to: &str) -> Result<RobotDescription, ConfigError> {
+        assert!(DEFAULT_ROBOT_TOML.contains(from), "default robot lacks {from:?}");
+        RobotDescription::from_toml_str(&DEFAULT_ROBOT_TOML.replacen(from, to, 1), "edited")
+    }
+
+    fn expect_invalid(from: &str, to: &str, field: &str, allowed_contains: &str) {
+        match with_edit(from, to) {
+            Err(ConfigError::Invalid {
+                field: f, allowed, ..
+            }) => {
+                assert_eq!(f, field);
+                assert!(allowed.contains(allowed_contains), "{allowed}");
+            }
+            other => panic!("expected an invalid {field}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        expect_invalid("length = 0.16", "length = -0.16", "leg.femur.length", "greater than 0");
+        expect_invalid("mass = 6.0", "mass = 0.0", "body.mass", "greater than 0");
+        expect_invalid("beta1 = 1.5707963267948966", "beta1 = 4.0", "legs.L1.beta1", "[-pi, pi]");
+        expect_invalid("t_swing = 1.0", "t_swing = nan", "gait.t_swing", "greater than 0");
+        expect_invalid("[legs.L1]", "[legs.L7]", "legs.L7", "unknown leg id");
+        expect_invalid(
+            "inertia = [0.0232, 0.1600, 0.1768]",
+            "inertia = [0.01, 0.01, 0.5]",
+            "body.inertia",
+            "triangle",
+        );
+    }
+
+    #[test]
+    fn missing_leg_is_named() {
+        let mut robot = RobotDescription::default_robot();
+        robot.legs.remove("R3");
+        let text = robot.to_toml_string();
+        let err = RobotDescription::from_toml_str(&text, "edited").unwrap_err();
+        assert!(err.to_string().contains("legs.R3"), "{err}");
+    }
+
+    #[test]
+    fn a_leg_on_the_wrong_side_is_rejected() {
+        let mut robot = RobotDescription::default_robot();
+        robot.legs.get_mut("R2").unwrap().y0 = 0.1;
+        let err = robot.validate().unwrap_err();
+        assert!(err.to_string().contains("legs.R2.y0"), "{err}");
+    }
+
+    #[test]
+    fn unknown_fields_and_syntax_errors_are_parse_errors() {
+        let err = with_edit("[gait]", "[gait]\nspeed = 3").unwrap_err();
+        assert!(matches!(err, ConfigError::Parse { .. }), "{err}");
+        assert!(err.to_string().contains("speed"), "{err}");
+    }
+}

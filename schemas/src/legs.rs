@@ -1,0 +1,276 @@
+//! Leg identities and the coordination topology of the paper, as data.
+//!
+//! Legs are numbered front to rear on each side: `L1 L2 L3` on the left (+y),
+//! `R1 R2 R3` on the right (-y). The body frame is x forward, y left, z up.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// Which side of the body a leg is mounted on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    /// +1 for the left side (+y), -1 for the right side.
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+
+    pub fn opposite(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+}
+
+/// Body segment of a leg: 1 front, 2 middle, 3 rear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Segment {
+    Front = 1,
+    Middle = 2,
+    Rear = 3,
+}
+
+/// One of the six legs. The discriminant is the leg's index in every per-leg array.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum LegId {
+    L1 = 0,
+    L2 = 1,
+    L3 = 2,
+    R1 = 3,
+    R2 = 4,
+    R3 = 5,
+}
+
+impl LegId {
+    pub const ALL: [LegId; 6] = [
+        LegId::L1,
+        LegId::L2,
+        LegId::L3,
+        LegId::R1,
+        LegId::R2,
+        LegId::R3,
+    ];
+
+    pub const COUNT: usize = 6;
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_index(index: usize) -> Option<LegId> {
+        LegId::ALL.get(index).copied()
+    }
+
+    pub fn side(self) -> Side {
+        match self {
+            LegId::L1 | LegId::L2 | LegId::L3 => Side::Left,
+            LegId::R1 | LegId::R2 | LegId::R3 => Side::Right,
+        }
+    }
+
+    pub fn segment(self) -> Segment {
+        match self {
+            LegId::L1 | LegId::R1 => Segment::Front,
+            LegId::L2 | LegId::R2 => Segment::Middle,
+            LegId::L3 | LegId::R3 => Segment::Rear,
+        }
+    }
+
+    /// The leg on `side` in `segment`.
+    pub fn at(side: Side, segment: Segment) -> LegId {
+        match (side, segment) {
+            (Side::Left, Segment::Front) => LegId::L1,
+            (Side::Left, Segment::Middle) => LegId::L2,
+            (Side::Left, Segment::Rear) => LegId::L3,
+            (Side::Right, Segment::Front) => LegId::R1,
+            (Side::Right, Segment::Middle) => LegId::R2,
+            (Side::Right, Segment::Rear) => LegId::R3,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LegId::L1 => "L1",
+            LegId::L2 => "L2",
+            LegId::L3 => "L3",
+            LegId::R1 => "R1",
+            LegId::R2 => "R2",
+            LegId::R3 => "R3",
+        }
+    }
+
+    /// The ipsilateral leg in front of this one, if any.
+    pub fn ipsilateral_front(self) -> Option<LegId> {
+        match self.segment() {
+            Segment::Front => None,
+            Segment::Middle => Some(LegId::at(self.side(), Segment::Front)),
+            Segment::Rear => Some(LegId::at(self.side(), Segment::Middle)),
+        }
+    }
+
+    /// The ipsilateral leg behind this one, if any.
+    pub fn ipsilateral_rear(self) -> Option<LegId> {
+        match self.segment() {
+            Segment::Front => Some(LegId::at(self.side(), Segment::Middle)),
+            Segment::Middle => Some(LegId::at(self.side(), Segment::Rear)),
+            Segment::Rear => None,
+        }
+    }
+
+    /// The leg of the same segment on the other side.
+    pub fn contralateral(self) -> LegId {
+        LegId::at(self.side().opposite(), self.segment())
+    }
+
+    /// Adjacent legs in the paper's sense (rule 1): the ipsilateral front and rear legs and
+    /// the contralateral leg of the same segment. A middle leg has three, the others two.
+    pub fn neighbours(self) -> Vec<LegId> {
+        [
+            self.ipsilateral_front(),
+            self.ipsilateral_rear(),
+            Some(self.contralateral()),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
+
+    /// The legs this leg promotes (rules 2 and 3), in priority order.
+    ///
+    /// The paper's hierarchy: rear legs promote middle legs, middle legs promote front legs,
+    /// and the ipsilateral leg has priority over the contralateral one ("L3 promotes L2
+    /// before promoting R2"). Front legs promote nobody: the wave of coordination runs from
+    /// rear to front. The contralateral target is the leg *diagonally ahead*, which is not an
+    /// adjacent leg in the rule-1 sense; the promoted leg therefore also listens to its
+    /// promoters (see [`LegId::promoters`]).
+    pub fn promotion_targets(self) -> Vec<LegId> {
+        match self.ipsilateral_front() {
+            None => Vec::new(),
+            Some(ahead) => vec![ahead, ahead.contralateral()],
+        }
+    }
+
+    /// The legs whose swing onset or touch-down may promote this leg, each with the priority
+    /// this leg has among that promoter's targets (0 = first choice).
+    pub fn promoters(self) -> Vec<(LegId, usize)> {
+        LegId::ALL
+            .into_iter()
+            .filter_map(|source| {
+                source
+                    .promotion_targets()
+                    .iter()
+                    .position(|&target| target == self)
+                    .map(|priority| (source, priority))
+            })
+            .collect()
+    }
+
+    /// Every leg whose state this leg's controller needs: its neighbours and its promoters,
+    /// and the higher-priority targets of those promoters (to know whether a promotion was
+    /// meant for this leg). Sorted, without duplicates, never containing the leg itself.
+    pub fn observed_legs(self) -> Vec<LegId> {
+        let mut legs = self.neighbours();
+        for (promoter, priority) in self.promoters() {
+            legs.push(promoter);
+            legs.extend(promoter.promotion_targets().into_iter().take(priority));
+        }
+        legs.retain(|&leg| leg != self);
+        legs.sort();
+        legs.dedup();
+        legs
+    }
+}
+
+impl fmt::Display for LegId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Error for a string that is not one of the six leg ids.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown leg id {0:?}: allowed are L1, L2, L3, R1, R2, R3")]
+pub struct UnknownLegId(pub String);
+
+impl FromStr for LegId {
+    type Err = UnknownLegId;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        LegId::ALL
+            .into_iter()
+            .find(|leg| leg.as_str().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| UnknownLegId(s.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use LegId::*;
+
+    #[test]
+    fn indices_round_trip() {
+        for (i, leg) in LegId::ALL.into_iter().enumerate() {
+            assert_eq!(leg.index(), i);
+            assert_eq!(LegId::from_index(i), Some(leg));
+            assert_eq!(leg.as_str().parse::<LegId>(), Ok(leg));
+        }
+        assert!("L4".parse::<LegId>().is_err());
+        assert_eq!(LegId::from_index(6), None);
+    }
+
+    #[test]
+    fn neighbours_follow_the_paper() {
+        assert_eq!(L1.neighbours(), vec![L2, R1]);
+        assert_eq!(L2.neighbours(), vec![L1, L3, R2]);
+        assert_eq!(L3.neighbours(), vec![L2, R3]);
+        assert_eq!(R1.neighbours(), vec![R2, L1]);
+        assert_eq!(R2.neighbours(), vec![R1, R3, L2]);
+        assert_eq!(R3.neighbours(), vec![R2, L3]);
+    }
+
+    #[test]
+    fn adjacency_is_symmetric() {
+        for a in LegId::ALL {
+            for b in a.neighbours() {
+                assert!(b.neighbours().contains(&a), "{a} -> {b} not symmetric");
+            }
+        }
+    }
+
+    #[test]
+    fn promotion_runs_rear_to_front_ipsilateral_first() {
+        assert_eq!(L3.promotion_targets(), vec![L2, R2]);
+        assert_eq!(R3.promotion_targets(), vec![R2, L2]);
+        assert_eq!(L2.promotion_targets(), vec![L1, R1]);
+        assert_eq!(R2.promotion_targets(), vec![R1, L1]);
+        assert!(L1.promotion_targets().is_empty());
+        assert!(R1.promotion_targets().is_empty());
+        for leg in LegId::ALL {
+            for target in leg.promotion_targets() {
+                assert!(target.segment() < leg.segment(), "{leg} promotes {target}");
+            }
+        }
+    }
+
+    #[test]
+    fn promoters_invert_the_targets() {
+        assert_eq!(L2.promoters(), vec![(L3, 0), (R3, 1)]);
+        assert_eq!(R1.promoters(), vec![(L2, 1), (R2, 0)]);
+        assert!(L3.promoters().is_empty());
+        // R2, promoted second by L3, must see L3 and L3's first choice L2.
+        assert_eq!(R2.observed_legs(), vec![L2, L3, R1, R3]);
+        assert_eq!(L3.observed_legs(), vec![L2, R3]);
+    }
+}

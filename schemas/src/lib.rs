@@ -1,0 +1,16 @@
+//! The contract between Hexapod processes.
+//!
+//! - [`legs`]: leg ids, the neighbour topology and the promotion hierarchy of the paper;
+//! - [`messages`]: the fixed-size shared-memory payloads;
+//! - [`services`]: service names within a run namespace;
+//! - [`config`]: the robot description and gait parameters, with validation.
+
+pub mod config;
+pub mod legs;
+pub mod messages;
+pub mod services;
+
+pub use config::{ConfigError, RobotDescription};
+pub use legs::{LegId, Segment, Side};
+pub use messages::{BodyCommand, BodyState, Health, LegCommand, LegPhase, LegSensors, LegState, Stamp};
+pub use services::Namespace;

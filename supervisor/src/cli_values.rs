@@ -1,0 +1,54 @@
+//! Parsers for command-line values.
+
+/// Three comma-separated finite numbers, e.g. `0.1,0.4,-1.2`.
+pub fn triple(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let numbers: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    match numbers {
+        Ok(values) if values.len() == 3 && values.iter().all(|v| v.is_finite()) => {
+            Ok([values[0], values[1], values[2]])
+        }
+        _ => Err(format!(
+            "{text:?} is not three comma-separated finite numbers (for example 0.1,0.4,-1.2)"
+        )),
+    }
+}
+
+/// A finite number.
+pub fn finite(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(value) if value.is_finite() => Ok(value),
+        _ => Err(format!("{text:?} is not a finite number")),
+    }
+}
+
+/// A number greater than zero.
+pub fn positive(text: &str) -> Result<f64, String> {
+    match finite(text)? {
+        value if value > 0.0 => Ok(value),
+        value => Err(format!("{value} must be greater than 0")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triples() {
+        assert_eq!(triple("0.1,0.4,-1.2"), Ok([0.1, 0.4, -1.2]));
+        assert_eq!(triple(" 1 , 2 ,3"), Ok([1.0, 2.0, 3.0]));
+        assert!(triple("1,2").is_err());
+        assert!(triple("1,2,x").is_err());
+        assert!(triple("1,2,nan").is_err());
+        assert!(triple("1,2,3,4").is_err());
+    }
+
+    #[test]
+    fn numbers() {
+        assert_eq!(finite("-0.10"), Ok(-0.1));
+        assert!(finite("inf").is_err());
+        assert!(positive("0").is_err());
+        assert_eq!(positive("0.5"), Ok(0.5));
+    }
+}

@@ -1,0 +1,4 @@
+//! One module per `hexapod` subcommand.
+
+pub mod config;
+pub mod kinematics;

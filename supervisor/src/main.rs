@@ -1,0 +1,64 @@
+//! `hexapod`: run, inspect and measure the decentralised hexapod.
+
+mod cli_values;
+mod commands;
+mod failure;
+mod plot;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// A six-legged robot whose legs are independent processes coordinating by local rules.
+///
+/// Units are SI everywhere (m, rad, s). Every command uses the built-in robot unless
+/// `--config FILE` names another description (see `hexapod config show`).
+/// Exit codes: 0 success, 1 runtime failure, 2 bad input.
+#[derive(Debug, Parser)]
+#[command(name = "hexapod", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    /// Robot description (TOML) replacing the built-in robot.
+    #[arg(long, global = true, value_name = "FILE")]
+    config: Option<PathBuf>,
+
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Leg kinematics: forward, inverse, workspace.
+    #[command(subcommand)]
+    Kinematics(commands::kinematics::KinematicsCommand),
+    /// Show or check a robot description.
+    #[command(subcommand)]
+    Config(commands::config::ConfigCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let config = cli.config.as_deref();
+    let result = match cli.command {
+        Command::Kinematics(command) => commands::kinematics::run(command, config),
+        Command::Config(command) => commands::config::run(command, config),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            eprintln!("error: {failure}");
+            ExitCode::from(failure.exit_code() as u8)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,118 @@
+//! The `hexapod` command as a user runs it: outputs, exit codes and error messages.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn hexapod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(args)
+        .output()
+        .expect("hexapod runs")
+}
+
+fn stdout_json(output: &Output) -> serde_json::Value {
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).expect("one JSON object on stdout")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hexapod-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn fk_then_ik_round_trips_through_the_cli() {
+    let fk = stdout_json(&hexapod(&["kinematics", "fk", "--leg", "L1", "--angles", "0.1,-0.3,1.9", "--json"]));
+    assert_eq!(fk["leg"], "L1");
+    for key in ["x0", "y0", "z0", "beta1", "beta2", "l1", "l2", "l3"] {
+        assert!(fk["geometry"][key].is_f64(), "geometry.{key} missing: {fk}");
+    }
+    let foot: Vec<f64> = serde_json::from_value(fk["foot"].clone()).unwrap();
+    let foot_arg = format!("{},{},{}", foot[0], foot[1], foot[2]);
+    let ik = stdout_json(&hexapod(&["kinematics", "ik", "--leg", "L1", "--foot", &foot_arg, "--json"]));
+    let solutions: Vec<[f64; 3]> = serde_json::from_value(ik["solutions"].clone()).unwrap();
+    assert!(
+        solutions.iter().any(|q| (q[0] - 0.1).abs() < 1e-9 && (q[1] + 0.3).abs() < 1e-9 && (q[2] - 1.9).abs() < 1e-9),
+        "{solutions:?}"
+    );
+}
+
+#[test]
+fn unreachable_foot_exits_2_with_a_reason() {
+    let output = hexapod(&["kinematics", "ik", "--leg", "R2", "--foot", "1.0,-1.0,-1.0"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("unreachable"), "{}", stderr(&output));
+}
+
+#[test]
+fn unknown_leg_and_malformed_values_exit_2() {
+    let output = hexapod(&["kinematics", "fk", "--leg", "L4", "--angles", "0,0,0"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("L4"), "{}", stderr(&output));
+    let output = hexapod(&["kinematics", "fk", "--leg", "L1", "--angles", "0,0"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("three comma-separated"), "{}", stderr(&output));
+}
+
+#[test]
+fn workspace_reports_the_rectangle_and_draws_it() {
+    let png = scratch("workspace.png");
+    let output = hexapod(&[
+        "kinematics", "workspace", "--leg", "L2", "--height", "-0.14", "--png", png.to_str().unwrap(), "--json",
+    ]);
+    let value = stdout_json(&output);
+    assert!(value["largest"]["stride"].as_f64().unwrap() >= 0.2);
+    assert_eq!(value["planned"]["fits"], true);
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"), "not a PNG");
+}
+
+#[test]
+fn workspace_png_into_a_missing_directory_is_refused() {
+    let output = hexapod(&["kinematics", "workspace", "--leg", "L2", "--height", "-0.14", "--png", "/nonexistent/dir/w.png"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("does not exist"), "{}", stderr(&output));
+}
+
+#[test]
+fn config_show_output_is_a_valid_config() {
+    let output = hexapod(&["config", "show"]);
+    assert!(output.status.success());
+    let file = scratch("shown.toml");
+    std::fs::write(&file, &output.stdout).unwrap();
+    let check = hexapod(&["config", "check", file.to_str().unwrap()]);
+    assert!(check.status.success(), "{}", stderr(&check));
+    // And --config makes every command use it.
+    let fk = hexapod(&["--config", file.to_str().unwrap(), "kinematics", "fk", "--leg", "R3", "--angles", "0,0,1"]);
+    assert!(fk.status.success(), "{}", stderr(&fk));
+}
+
+/// Each broken description fails with exit code 2 and names the field.
+#[test]
+fn bad_descriptions_name_field_value_and_rule() {
+    let shown = String::from_utf8(hexapod(&["config", "show"]).stdout).unwrap();
+    let cases: &[(&str, &str, &str)] = &[
+        ("length = 0.2\n", "length = -0.2\n", "leg.tibia.length = -0.2"),
+        ("mass = 0.3\n", "mass = 0.0\n", "leg.femur.mass = 0"),
+        ("stride = 0.2\n", "stride = 0.95\n", "gait.stride = 0.95"),
+        ("[legs.L2]", "[legs.X9]", "legs.X9"),
+        ("beta2 = 0.0\n", "beta2 = -3.5\n", "legs.L1.beta2 = -3.5"),
+        ("angle_max = 1.6\n", "angle_max = -1.7\n", "leg.femur.angle_max"),
+    ];
+    for (i, (from, to, expected)) in cases.iter().enumerate() {
+        assert!(shown.contains(from), "shown config lacks {from:?}");
+        let file = scratch(&format!("bad-{i}.toml"));
+        std::fs::write(&file, shown.replacen(from, to, 1)).unwrap();
+        let output = hexapod(&["config", "check", file.to_str().unwrap()]);
+        assert_eq!(output.status.code(), Some(2), "{to:?} accepted");
+        assert!(stderr(&output).contains(expected), "{to:?}: {}", stderr(&output));
+    }
+    let missing = hexapod(&["config", "check", "/nonexistent/robot.toml"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(stderr(&missing).contains("cannot read"), "{}", stderr(&missing));
+}
