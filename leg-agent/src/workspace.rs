@@ -85,17 +85,6 @@ impl StrideRectangle {
         (self.x_min + self.x_max) / 2.0
     }
 
-    /// Centred on `centre_x`, bottom edge at `height`.
-    pub fn centred(plane_y: f64, centre_x: f64, height: f64, stride: f64, lift: f64) -> Self {
-        StrideRectangle {
-            plane_y,
-            x_min: centre_x - stride / 2.0,
-            x_max: centre_x + stride / 2.0,
-            z_min: height,
-            z_max: height + lift,
-        }
-    }
-
     /// The first sample point (boundary and interior, at `resolution`) outside the workspace.
     pub fn first_unreachable(&self, kinematics: &LegKinematics, resolution: f64) -> Option<[f64; 3]> {
         grid(self.z_min, self.z_max, resolution).into_iter().find_map(|z| {
@@ -156,11 +145,19 @@ fn longer(best: Option<(usize, usize)>, run: (usize, usize)) -> Option<(usize, u
     }
 }
 
-/// The planned stride rectangle of `leg`: centred on its nominal foot position, bottom edge
-/// on the ground at the standing height.
+/// The planned stride rectangle of `leg`: the stride centred on its nominal foot position,
+/// extended rearwards by the rule-1 inhibition shift (how far behind its nominal PEP a leg
+/// may be held), bottom edge on the ground at the standing height.
 pub fn planned_rectangle(robot: &RobotDescription, leg: LegId) -> StrideRectangle {
     let [x, y, z] = robot.nominal_foot(leg);
-    StrideRectangle::centred(y, x, z, robot.gait.stride, robot.gait.lift)
+    let half = robot.gait.stride / 2.0;
+    StrideRectangle {
+        plane_y: y,
+        x_min: x - half - robot.rules.inhibition_shift,
+        x_max: x + half,
+        z_min: z,
+        z_max: z + robot.gait.lift,
+    }
 }
 
 /// Check that every leg's planned stride rectangle lies inside its workspace.
@@ -180,15 +177,16 @@ pub fn check_stride_fits(robot: &RobotDescription) -> Result<(), ConfigError> {
                 "gait.stride",
                 robot.gait.stride,
                 format!(
-                    "the {:.3} m x {:.3} m stride x lift rectangle of leg {} (centred at x = {:.3} m, \
-                     y = {:.3} m, from z = {:.3} m) must lie in its workspace, but ({:.3}, {:.3}, {:.3}) \
-                     is unreachable; the largest stride with this lift at this height is {largest} \
-                     (change gait.stride, gait.lift, gait.standing_height, gait.foot_reach or the leg)",
-                    rectangle.stride(),
-                    rectangle.lift(),
+                    "leg {}'s planned rectangle (stride plus rules.inhibition_shift = {:.3} m along x, \
+                     from x = {:.3} m, at y = {:.3} m; lift {:.3} m from z = {:.3} m) must lie in its workspace, \
+                     but ({:.3}, {:.3}, {:.3}) is unreachable; the largest stride with this lift at this \
+                     height is {largest} (change gait.stride, gait.lift, gait.standing_height, \
+                     gait.foot_reach, rules.inhibition_shift or the leg)",
                     kinematics.leg,
-                    rectangle.centre_x(),
+                    rectangle.stride(),
+                    rectangle.x_min,
                     rectangle.plane_y,
+                    rectangle.lift(),
                     rectangle.z_min,
                     point[0],
                     point[1],
@@ -235,7 +233,8 @@ mod tests {
                 DEFAULT_RESOLUTION,
             )
             .unwrap();
-            assert!(largest.stride() >= 0.2, "{largest:?}");
+            assert!(largest.stride() >= planned.stride(), "{largest:?}");
+            assert!(planned.stride() >= 0.2 && planned.lift() >= 0.05);
             assert!(largest.x_min <= planned.x_min && largest.x_max >= planned.x_max);
         }
     }

@@ -57,6 +57,9 @@ pub struct RobotDescription {
     /// Mount pose of each leg's shoulder, keyed by leg id (`L1` ... `R3`).
     pub legs: BTreeMap<String, LegMount>,
     pub gait: GaitSpec,
+    /// Gains and limits of the local coordination rules.
+    #[serde(default)]
+    pub rules: RuleSpec,
 }
 
 /// The body: a box with its mass and principal inertia about its centre of mass.
@@ -135,6 +138,48 @@ pub struct GaitSpec {
     pub standing_height: f64,
     /// Lateral distance of the nominal foot line from the shoulder (m).
     pub foot_reach: f64,
+    /// Buffer B1 after lift-off: time over which the foot velocity ramps from the stance
+    /// velocity into the swing (s, part of t_swing).
+    pub buffer_lift_off: f64,
+    /// Buffer B2 before touch-down: time over which it ramps back to the stance velocity
+    /// (s, part of t_swing).
+    pub buffer_touch_down: f64,
+}
+
+/// The local rules' shifts of a leg's PEP along the stride axis (m), and the bounded search
+/// for ground after a swing that found none.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RuleSpec {
+    /// Rule 1: while an adjacent leg swings, the PEP moves rearwards by up to this much; the
+    /// leg lifts off only when it reaches that rear limit (where it must step anyway).
+    pub inhibition_shift: f64,
+    /// Rule 2: a promoter lifting off moves the promoted leg's PEP forwards by this much.
+    pub lift_off_promotion: f64,
+    /// Rule 3: a promoter touching down moves the promoted leg's PEP forwards by this much.
+    pub touch_down_promotion: f64,
+    /// Bound on the summed forward shift of rules 2 and 3.
+    pub max_forward_shift: f64,
+    /// A leg never lifts off before it has moved this far in stance (m).
+    pub min_stance_stroke: f64,
+    /// How far below the expected ground a swinging foot searches for contact (m).
+    pub search_depth: f64,
+    /// Downward foot speed while searching (m/s).
+    pub search_speed: f64,
+}
+
+impl Default for RuleSpec {
+    fn default() -> Self {
+        RuleSpec {
+            inhibition_shift: 0.10,
+            lift_off_promotion: 0.03,
+            touch_down_promotion: 0.03,
+            max_forward_shift: 0.06,
+            min_stance_stroke: 0.05,
+            search_depth: 0.04,
+            search_speed: 0.05,
+        }
+    }
 }
 
 impl RobotDescription {
@@ -275,6 +320,17 @@ impl RobotDescription {
         positive("gait.t_swing", gait.t_swing, 60.0)?;
         positive("gait.standing_height", gait.standing_height, 10.0)?;
         positive("gait.foot_reach", gait.foot_reach, 10.0)?;
+        non_negative("gait.buffer_lift_off", gait.buffer_lift_off, gait.t_swing / 2.0)?;
+        non_negative("gait.buffer_touch_down", gait.buffer_touch_down, gait.t_swing / 2.0)?;
+
+        let rules = &self.rules;
+        non_negative("rules.inhibition_shift", rules.inhibition_shift, 1.0)?;
+        non_negative("rules.lift_off_promotion", rules.lift_off_promotion, 1.0)?;
+        non_negative("rules.touch_down_promotion", rules.touch_down_promotion, 1.0)?;
+        non_negative("rules.max_forward_shift", rules.max_forward_shift, gait.stride)?;
+        non_negative("rules.min_stance_stroke", rules.min_stance_stroke, gait.stride)?;
+        positive("rules.search_depth", rules.search_depth, 1.0)?;
+        positive("rules.search_speed", rules.search_speed, 10.0)?;
         Ok(())
     }
 }
@@ -299,6 +355,18 @@ fn positive(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
             field,
             value,
             format!("must be greater than 0 and at most {max} (SI units)"),
+        ))
+    }
+}
+
+fn non_negative(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && (0.0..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            value,
+            format!("must be within [0, {max}] (SI units)"),
         ))
     }
 }

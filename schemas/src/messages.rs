@@ -133,6 +133,10 @@ pub struct LegState {
     /// [`LegPhase`] as `u8`.
     pub phase: u8,
     pub contact: bool,
+    /// In stance and past its (shifted) PEP: the leg wants to lift off. Part of the
+    /// lift-off handshake that keeps adjacent legs from starting to swing on the same tick
+    /// (see `leg_agent::rules`).
+    pub swing_request: bool,
     pub leg: u8,
 }
 

@@ -128,8 +128,12 @@ pub fn run(command: KinematicsCommand, config: Option<&Path>) -> Result<(), Fail
             let lift = lift.unwrap_or(robot.gait.lift);
             let plane_y = plane_y.unwrap_or(robot.nominal_foot(leg.leg)[1]);
             let largest = largest_stride_rectangle(&kinematics, plane_y, height, lift, DEFAULT_RESOLUTION);
-            let planned = planned_rectangle(&robot, leg.leg);
-            let planned = StrideRectangle::centred(plane_y, planned.centre_x(), height, robot.gait.stride, lift);
+            let planned = StrideRectangle {
+                plane_y,
+                z_min: height,
+                z_max: height + lift,
+                ..planned_rectangle(&robot, leg.leg)
+            };
             let planned_fits = planned.first_unreachable(&kinematics, DEFAULT_RESOLUTION).is_none();
             if let Some(path) = &png {
                 check_output_path(path)?;
@@ -166,7 +170,7 @@ pub fn run(command: KinematicsCommand, config: Option<&Path>) -> Result<(), Fail
                     None => println!("largest rectangle  none: no column of this lift is reachable at this height"),
                 }
                 println!(
-                    "planned rectangle  x {:.3} .. {:.3} m (stride {:.3} m): {}",
+                    "planned rectangle  x {:.3} .. {:.3} m ({:.3} m: stride plus rule-1 rear shift): {}",
                     planned.x_min,
                     planned.x_max,
                     planned.stride(),
