@@ -4,7 +4,17 @@
 //! controller to the bus; the in-process harness runs six of them together.
 //!
 //! - [`kinematics`]: forward (D-H chain and closed form), inverse, Jacobian;
-//! - [`workspace`]: the reachable set and the stride x lift rectangle.
+//! - [`workspace`]: the reachable set and the stride x lift rectangle;
+//! - [`gaits`]: the periodic gaits and the paper's speed relations;
+//! - [`trajectory`]: the buffered foot trajectory;
+//! - [`rules`]: the local coordination rules 1-3;
+//! - [`controller`]: the leg's state machine.
 
+pub mod controller;
+pub mod gaits;
 pub mod kinematics;
+pub mod rules;
+pub mod trajectory;
 pub mod workspace;
+
+pub use controller::{ControllerConfig, GaitMode, LegController, LegInputs, LegOutputs};

@@ -1,0 +1,427 @@
+//! One leg's local controller: a state machine stepped once per control tick.
+//!
+//! Inputs: the leg's own sensors, the states its observed legs published on the previous
+//! tick, and the body command. Outputs: joint targets (through inverse kinematics) and the
+//! leg's own state. No IO and no clock: time is `tick * dt`.
+//!
+//! Phases: `Stance` -> (lift-off at PEP) `LiftOff` (buffer B1) -> `Swing` -> `TouchDown`
+//! (buffer B2) -> `Stance` at AEP. Touch-down is sensed: contact during the descending half
+//! of the swing ends it early; no contact at AEP continues as `Search`, lowering the foot at
+//! `search_speed` by at most `search_depth` below the expected ground.
+//!
+//! In free mode the lift-off decision follows the local rules (see [`crate::rules`]); in
+//! periodic mode it follows a fixed gait's phase table. Both share the trajectory and the
+//! IK path. A controller can start from nothing but what it senses (joint angles, contact),
+//! which is how a restarted incarnation rejoins a walk.
+
+use nalgebra::Vector3;
+use schemas::config::{GaitSpec, RuleSpec};
+use schemas::{BodyCommand, LegCommand, LegId, LegPhase, LegSensors, LegState, Stamp};
+
+use crate::gaits::PeriodicGait;
+use crate::kinematics::{JointAngles, LegKinematics};
+use crate::rules::{self, Observations, RuleSwitches};
+use crate::trajectory::{SwingTrajectory, stance_step, stance_velocity};
+
+/// How lift-off is decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GaitMode {
+    /// Free gait: the local rules decide.
+    Free,
+    /// A fixed periodic gait's phase table decides.
+    Periodic(PeriodicGait),
+}
+
+/// Everything a controller is configured with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Control period (s).
+    pub dt: f64,
+    pub mode: GaitMode,
+    pub switches: RuleSwitches,
+    pub gait: GaitSpec,
+    pub rules: RuleSpec,
+}
+
+impl ControllerConfig {
+    pub fn new(robot: &schemas::RobotDescription, dt: f64, mode: GaitMode) -> ControllerConfig {
+        ControllerConfig {
+            dt,
+            mode,
+            switches: RuleSwitches::ALL_ON,
+            gait: robot.gait.clone(),
+            rules: robot.rules.clone(),
+        }
+    }
+}
+
+/// One control tick's inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct LegInputs<'a> {
+    pub tick: u64,
+    pub sensors: &'a LegSensors,
+    pub body: &'a BodyCommand,
+    /// The previous tick's state of each leg, by index; `None` where missing. Only the legs
+    /// this leg observes ([`LegId::observed_legs`]) are read.
+    pub observed: &'a [Option<LegState>; 6],
+}
+
+/// One control tick's outputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegOutputs {
+    pub command: LegCommand,
+    pub state: LegState,
+}
+
+/// Below this stance speed (m/s) a leg has no stride direction and does not step.
+const STANDING_SPEED: f64 = 1e-6;
+
+/// The controller of one leg.
+#[derive(Debug, Clone)]
+pub struct LegController {
+    leg: LegId,
+    kinematics: LegKinematics,
+    config: ControllerConfig,
+    incarnation: u32,
+    /// Foot the nominal stride is centred on (body frame).
+    nominal_foot: Vector3<f64>,
+    phase: LegPhase,
+    /// Commanded foot position and velocity (body frame).
+    foot: Vector3<f64>,
+    foot_velocity: Vector3<f64>,
+    swing: Option<SwingTrajectory>,
+    swing_time: f64,
+    /// Where the current stance began.
+    touch_down_foot: Vector3<f64>,
+    /// Sum of rule 2 and 3 promotions in this stance (m).
+    forward_shift: f64,
+    /// Periodic mode: the cycle in which this leg last lifted off.
+    last_lift_off_cycle: Option<i64>,
+    joint_reference: JointAngles,
+    observed_before: [LegPhase; 6],
+    last_state: LegState,
+    ik_failures: u64,
+    forced_lift_offs: u64,
+}
+
+impl LegController {
+    /// A controller that starts from what it senses: the foot where the joint angles put it,
+    /// in stance if the foot feels the ground, searching for it otherwise.
+    pub fn new(
+        leg: LegId,
+        robot: &schemas::RobotDescription,
+        config: ControllerConfig,
+        incarnation: u32,
+        sensors: &LegSensors,
+    ) -> LegController {
+        let kinematics = LegKinematics::new(robot, leg);
+        let foot = kinematics.forward(&sensors.joint_angle);
+        LegController {
+            leg,
+            kinematics,
+            config,
+            incarnation,
+            nominal_foot: Vector3::from(robot.nominal_foot(leg)),
+            phase: if sensors.contact { LegPhase::Stance } else { LegPhase::Search },
+            foot,
+            foot_velocity: Vector3::zeros(),
+            swing: None,
+            swing_time: 0.0,
+            touch_down_foot: foot,
+            forward_shift: 0.0,
+            last_lift_off_cycle: None,
+            joint_reference: sensors.joint_angle,
+            observed_before: [LegPhase::Unknown; 6],
+            last_state: LegState::default(),
+            ik_failures: 0,
+            forced_lift_offs: 0,
+        }
+    }
+
+    pub fn leg(&self) -> LegId {
+        self.leg
+    }
+
+    pub fn phase(&self) -> LegPhase {
+        self.phase
+    }
+
+    /// Ticks on which the commanded foot had no IK solution (the previous target was held).
+    pub fn ik_failures(&self) -> u64 {
+        self.ik_failures
+    }
+
+    /// Lift-offs forced by the rear limit while an adjacent leg was swinging.
+    pub fn forced_lift_offs(&self) -> u64 {
+        self.forced_lift_offs
+    }
+
+    pub fn step(&mut self, input: &LegInputs<'_>) -> LegOutputs {
+        let seen = self.observe(input.observed);
+        let body = input.body;
+        let dt = self.config.dt;
+        let axis = self.stride_axis(body);
+        let ground_z = self.expected_ground_z(body);
+        let mut swing_request = false;
+
+        if self.phase == LegPhase::Stance {
+            let promotion = rules::promotion(
+                self.leg,
+                &seen,
+                self.config.switches,
+                self.config.rules.lift_off_promotion,
+                self.config.rules.touch_down_promotion,
+            );
+            self.forward_shift = (self.forward_shift + promotion).min(self.config.rules.max_forward_shift);
+        }
+
+        match self.phase {
+            LegPhase::Stance | LegPhase::Unknown => {
+                self.phase = LegPhase::Stance;
+                self.foot_velocity = stance_velocity(body, &self.foot);
+                self.foot = stance_step(body, &self.foot, dt);
+                let decision = match (self.config.mode, axis) {
+                    (_, None) => LiftOff::Stay,
+                    (GaitMode::Free, Some(axis)) => self.free_lift_off(&seen, axis),
+                    (GaitMode::Periodic(gait), Some(_)) => self.periodic_lift_off(gait, input.tick),
+                };
+                match decision {
+                    LiftOff::Stay => {}
+                    LiftOff::Request => swing_request = true,
+                    LiftOff::Now { duration } => self.start_swing(body, axis.unwrap_or(Vector3::x()), duration, ground_z),
+                }
+            }
+            LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors.contact, body, dt),
+            LegPhase::Search => self.continue_search(input.sensors.contact, body, dt, ground_z),
+        }
+
+        let command = self.joint_command(input.tick);
+        let state = self.publish_state(input, &seen, axis, swing_request);
+        self.observed_before = seen.latest.map(|s| s.map_or(LegPhase::Unknown, |s| s.phase()));
+        self.last_state = state;
+        LegOutputs { command, state }
+    }
+
+    /// Keep only what this leg may see: its observed legs' states.
+    fn observe(&self, all: &[Option<LegState>; 6]) -> Observations {
+        let mut latest = [None; 6];
+        for leg in self.leg.observed_legs() {
+            latest[leg.index()] = all[leg.index()];
+        }
+        let mut before = [LegPhase::Unknown; 6];
+        for leg in self.leg.observed_legs() {
+            before[leg.index()] = self.observed_before[leg.index()];
+        }
+        Observations { latest, before }
+    }
+
+    /// Unit horizontal direction of the foot's swing (opposite to its stance motion) at the
+    /// nominal foot position; `None` when the body stands still.
+    fn stride_axis(&self, body: &BodyCommand) -> Option<Vector3<f64>> {
+        let stance = stance_velocity(body, &self.nominal_foot);
+        let speed = stance.norm();
+        (speed > STANDING_SPEED).then(|| -stance / speed)
+    }
+
+    /// The ground's z in the body frame if it is flat and the body at its commanded height.
+    /// A command without a height (none received yet) means the nominal standing height.
+    fn expected_ground_z(&self, body: &BodyCommand) -> f64 {
+        if body.height > 0.0 { -body.height } else { self.nominal_foot.z }
+    }
+
+    /// Position along the stride axis relative to the nominal foot (m; AEP is +stride/2).
+    fn along(&self, point: &Vector3<f64>, axis: &Vector3<f64>) -> f64 {
+        (point - self.nominal_foot).dot(axis)
+    }
+
+    /// Where this stance should end, along the stride axis, and the rear limit.
+    fn pep_threshold(&self, seen: &Observations, axis: &Vector3<f64>) -> (f64, bool) {
+        let gait = &self.config.gait;
+        let rules = &self.config.rules;
+        let nominal_pep = -gait.stride / 2.0;
+        let rear_limit = nominal_pep - rules.inhibition_shift;
+        let inhibited = self.config.switches.inhibition && rules::neighbour_swinging(self.leg, seen);
+        if inhibited {
+            return (rear_limit, true);
+        }
+        let earliest = self.along(&self.touch_down_foot, axis) - rules.min_stance_stroke;
+        ((nominal_pep + self.forward_shift).min(earliest).max(rear_limit), false)
+    }
+
+    fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>) -> LiftOff {
+        let (threshold, inhibited) = self.pep_threshold(seen, &axis);
+        if self.along(&self.foot, &axis) > threshold {
+            return LiftOff::Stay;
+        }
+        if !self.config.switches.inhibition {
+            return LiftOff::Now { duration: self.config.gait.t_swing };
+        }
+        let requested_before = self.last_state.swing_request && self.last_state.phase() == LegPhase::Stance;
+        if requested_before && !rules::must_yield(self.leg, &self.last_state, seen) {
+            if inhibited {
+                self.forced_lift_offs += 1;
+            }
+            LiftOff::Now { duration: self.config.gait.t_swing }
+        } else {
+            LiftOff::Request
+        }
+    }
+
+    fn periodic_lift_off(&mut self, gait: PeriodicGait, tick: u64) -> LiftOff {
+        let t_swing = self.config.gait.t_swing;
+        let cycle_time = gait.cycle_time(t_swing);
+        let cycles = tick as f64 * self.config.dt / cycle_time + gait.phase_offset(self.leg);
+        let cycle = cycles.floor() as i64;
+        let phase = cycles - cycles.floor();
+        let swing_fraction = 1.0 - gait.duty_factor();
+        if phase < swing_fraction && self.last_lift_off_cycle != Some(cycle) {
+            self.last_lift_off_cycle = Some(cycle);
+            // Joining mid-window (at start-up or after a restart): swing for what is left.
+            let remaining = (swing_fraction - phase) * cycle_time;
+            LiftOff::Now { duration: remaining.max(self.config.dt) }
+        } else {
+            LiftOff::Stay
+        }
+    }
+
+    /// The AEP this leg swings to: the stride centred on the nominal foot (free mode), or
+    /// the stroke the periodic gait needs at the commanded speed.
+    fn aep(&self, body: &BodyCommand, axis: &Vector3<f64>, ground_z: f64) -> Vector3<f64> {
+        let half_stroke = match self.config.mode {
+            GaitMode::Free => self.config.gait.stride / 2.0,
+            GaitMode::Periodic(gait) => {
+                stance_velocity(body, &self.nominal_foot).norm() * gait.stance_time(self.config.gait.t_swing) / 2.0
+            }
+        };
+        let mut aep = self.nominal_foot + axis * half_stroke;
+        aep.z = ground_z;
+        aep
+    }
+
+    fn start_swing(&mut self, body: &BodyCommand, axis: Vector3<f64>, duration: f64, ground_z: f64) {
+        let target = self.aep(body, &axis, ground_z);
+        let buffers = if self.config.switches.velocity_matching {
+            (self.config.gait.buffer_lift_off, self.config.gait.buffer_touch_down)
+        } else {
+            (0.0, 0.0)
+        };
+        let swing = SwingTrajectory::new(
+            self.foot,
+            target,
+            stance_velocity(body, &self.foot),
+            stance_velocity(body, &target),
+            duration,
+            buffers,
+            self.config.gait.lift,
+        );
+        self.swing = Some(swing);
+        self.swing_time = 0.0;
+        self.forward_shift = 0.0;
+        self.phase = swing.phase_at(0.0);
+    }
+
+    fn continue_swing(&mut self, contact: bool, body: &BodyCommand, dt: f64) {
+        let Some(swing) = self.swing else {
+            self.phase = LegPhase::Search;
+            return;
+        };
+        self.swing_time += dt;
+        let descending = self.swing_time >= swing.duration / 2.0;
+        if contact && descending {
+            // Touch-down, at AEP or early: the foot stays where it met the ground.
+            self.touch_down(body);
+        } else if self.swing_time >= swing.duration {
+            self.foot = swing.target;
+            self.foot_velocity = swing.target_velocity;
+            self.phase = LegPhase::Search;
+        } else {
+            self.foot = swing.position(self.swing_time);
+            self.foot_velocity = swing.velocity(self.swing_time);
+            self.phase = swing.phase_at(self.swing_time);
+        }
+    }
+
+    fn continue_search(&mut self, contact: bool, body: &BodyCommand, dt: f64, ground_z: f64) {
+        let deepest = ground_z - self.config.rules.search_depth;
+        if contact || self.foot.z <= deepest {
+            // No ground within reach: stand on what the search found rather than fall through.
+            self.touch_down(body);
+            return;
+        }
+        let speed = self.config.rules.search_speed;
+        self.foot = stance_step(body, &self.foot, dt);
+        self.foot.z = (self.foot.z - speed * dt).max(deepest);
+        self.foot_velocity = stance_velocity(body, &self.foot) - Vector3::z() * speed;
+    }
+
+    fn touch_down(&mut self, body: &BodyCommand) {
+        self.phase = LegPhase::Stance;
+        self.swing = None;
+        self.touch_down_foot = self.foot;
+        self.foot_velocity = stance_velocity(body, &self.foot);
+    }
+
+    fn joint_command(&mut self, tick: u64) -> LegCommand {
+        match self.kinematics.inverse_nearest(&self.foot, &self.joint_reference) {
+            Ok(q) => self.joint_reference = q,
+            // Out of reach: hold the last target rather than command nonsense.
+            Err(_) => self.ik_failures += 1,
+        }
+        let joint_velocity = self
+            .kinematics
+            .joint_velocities(&self.joint_reference, &self.foot_velocity)
+            .map_or([0.0; 3], |v| [v.x, v.y, v.z]);
+        LegCommand {
+            stamp: Stamp { tick, publish_ns: 0 },
+            joint_target: self.joint_reference,
+            joint_velocity,
+            incarnation: self.incarnation,
+            leg: self.leg as u8,
+        }
+    }
+
+    fn publish_state(
+        &self,
+        input: &LegInputs<'_>,
+        seen: &Observations,
+        axis: Option<Vector3<f64>>,
+        swing_request: bool,
+    ) -> LegState {
+        let axis_or_x = axis.unwrap_or(Vector3::x());
+        let (threshold, _) = self.pep_threshold(seen, &axis_or_x);
+        let ground_z = self.expected_ground_z(input.body);
+        let mut pep = self.nominal_foot + axis_or_x * threshold;
+        pep.z = ground_z;
+        let aep = self.aep(input.body, &axis_or_x, ground_z);
+        let progress = match (self.phase, self.swing) {
+            (LegPhase::Stance, _) => {
+                let start = self.along(&self.touch_down_foot, &axis_or_x);
+                let span = start - threshold;
+                if span > 1e-9 { (start - self.along(&self.foot, &axis_or_x)) / span } else { 1.0 }
+            }
+            (LegPhase::Search, _) => 0.0,
+            (_, Some(swing)) => swing.phase_progress(self.swing_time),
+            (_, None) => 0.0,
+        };
+        LegState {
+            stamp: Stamp { tick: input.tick, publish_ns: 0 },
+            progress,
+            pep: [pep.x, pep.y, pep.z],
+            aep: [aep.x, aep.y, aep.z],
+            foot: [self.foot.x, self.foot.y, self.foot.z],
+            incarnation: self.incarnation,
+            phase: self.phase as u8,
+            contact: input.sensors.contact,
+            swing_request,
+            leg: self.leg as u8,
+        }
+    }
+}
+
+/// The outcome of a stance tick's lift-off decision.
+enum LiftOff {
+    Stay,
+    /// Past the PEP: ask the neighbours (rule 1's handshake), lift off next tick.
+    Request,
+    Now { duration: f64 },
+}

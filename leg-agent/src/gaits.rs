@@ -1,0 +1,145 @@
+//! Periodic gaits as per-leg phase offsets and a duty factor, and the paper's relations
+//!
+//! beta = t_stance / T, delta = n beta (mean number of legs in support, n = 6),
+//! v = S / t_stance = (S / t_swing)(n / delta - 1).
+//!
+//! A leg's cycle phase runs 0..1; it swings for phase in [0, 1 - beta) and stands for the
+//! rest, so the offset is the phase at which the leg lifts off.
+
+use std::fmt;
+use std::str::FromStr;
+
+use schemas::LegId;
+
+/// A fixed periodic gait.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PeriodicGait {
+    /// beta = 1/2: two alternating tripods (L1, R2, L3) and (R1, L2, R3).
+    Tripod,
+    /// beta = 2/3: three pairs of non-adjacent legs, (L3, R2), (L2, R1), (L1, R3), swinging
+    /// in a rear-to-front wave on each side.
+    Tetrapod,
+    /// beta = 5/6: one leg at a time, rear to front on the left, then on the right
+    /// (the wave gait).
+    Pentapod,
+}
+
+impl PeriodicGait {
+    pub const ALL: [PeriodicGait; 3] = [PeriodicGait::Tripod, PeriodicGait::Tetrapod, PeriodicGait::Pentapod];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            PeriodicGait::Tripod => "tripod",
+            PeriodicGait::Tetrapod => "tetrapod",
+            PeriodicGait::Pentapod => "pentapod",
+        }
+    }
+
+    /// Duty factor beta = t_stance / T.
+    pub fn duty_factor(self) -> f64 {
+        match self {
+            PeriodicGait::Tripod => 1.0 / 2.0,
+            PeriodicGait::Tetrapod => 2.0 / 3.0,
+            PeriodicGait::Pentapod => 5.0 / 6.0,
+        }
+    }
+
+    /// delta = n beta: the mean number of legs in support.
+    pub fn support_legs(self) -> f64 {
+        LegId::COUNT as f64 * self.duty_factor()
+    }
+
+    /// Phase at which `leg` lifts off, in cycles.
+    pub fn phase_offset(self, leg: LegId) -> f64 {
+        use LegId::*;
+        match self {
+            PeriodicGait::Tripod => match leg {
+                L1 | R2 | L3 => 0.0,
+                R1 | L2 | R3 => 0.5,
+            },
+            PeriodicGait::Tetrapod => match leg {
+                L3 | R2 => 0.0,
+                L2 | R1 => 1.0 / 3.0,
+                L1 | R3 => 2.0 / 3.0,
+            },
+            PeriodicGait::Pentapod => match leg {
+                L3 => 0.0,
+                L2 => 1.0 / 6.0,
+                L1 => 2.0 / 6.0,
+                R3 => 3.0 / 6.0,
+                R2 => 4.0 / 6.0,
+                R1 => 5.0 / 6.0,
+            },
+        }
+    }
+
+    /// Cycle time T = t_swing / (1 - beta).
+    pub fn cycle_time(self, t_swing: f64) -> f64 {
+        t_swing / (1.0 - self.duty_factor())
+    }
+
+    /// Stance time t_stance = beta T.
+    pub fn stance_time(self, t_swing: f64) -> f64 {
+        self.duty_factor() * self.cycle_time(t_swing)
+    }
+
+    /// Average body velocity v = (S / t_swing)(n / delta - 1) for stride S.
+    pub fn velocity(self, stride: f64, t_swing: f64) -> f64 {
+        stride / t_swing * (LegId::COUNT as f64 / self.support_legs() - 1.0)
+    }
+}
+
+impl fmt::Display for PeriodicGait {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for PeriodicGait {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        PeriodicGait::ALL
+            .into_iter()
+            .find(|g| g.name() == s)
+            .ok_or_else(|| format!("unknown periodic gait {s:?}: allowed are tripod, tetrapod, pentapod"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_2_of_the_paper() {
+        let expected = [(PeriodicGait::Tripod, 0.5, 3.0, 0.100), (PeriodicGait::Tetrapod, 2.0 / 3.0, 4.0, 0.050), (PeriodicGait::Pentapod, 5.0 / 6.0, 5.0, 0.020)];
+        for (gait, beta, delta, velocity) in expected {
+            assert!((gait.duty_factor() - beta).abs() < 1e-12);
+            assert!((gait.support_legs() - delta).abs() < 1e-12);
+            assert!((gait.velocity(0.1, 1.0) - velocity).abs() < 1e-12, "{gait}");
+            // v = S / t_stance, the other form of the same relation.
+            assert!((gait.velocity(0.1, 1.0) - 0.1 / gait.stance_time(1.0)).abs() < 1e-12);
+        }
+    }
+
+    /// Adjacent legs never swing together, and exactly n(1 - beta) legs swing at any phase.
+    #[test]
+    fn phase_tables_keep_adjacent_legs_apart() {
+        for gait in PeriodicGait::ALL {
+            let swing_fraction = 1.0 - gait.duty_factor();
+            for step in 0..600 {
+                let phase = (step as f64 + 0.5) / 600.0;
+                let swinging: Vec<LegId> = LegId::ALL
+                    .into_iter()
+                    .filter(|&leg| (phase - gait.phase_offset(leg)).rem_euclid(1.0) < swing_fraction)
+                    .collect();
+                assert!((swinging.len() as f64 - 6.0 * swing_fraction).abs() < 1e-9, "{gait} at {phase}: {swinging:?}");
+                for &a in &swinging {
+                    for b in a.neighbours() {
+                        assert!(!swinging.contains(&b), "{gait}: {a} and {b} swing together at {phase}");
+                    }
+                }
+            }
+        }
+    }
+}

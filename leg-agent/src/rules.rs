@@ -1,0 +1,202 @@
+//! The local coordination rules, as pure functions of what one leg observes: the states its
+//! observed legs published on the previous tick, and the phases they had the tick before.
+//!
+//! Our readings of the paper (it is loose in places):
+//!
+//! - **Rule 1, swing inhibition.** While an adjacent leg swings, my PEP moves rearwards to
+//!   my rear limit (nominal PEP minus `inhibition_shift`): I lift off only if I get that far,
+//!   where the workspace forces a step anyway. Because a leg sees its neighbours one tick
+//!   late, two adjacent legs could otherwise decide to lift off on the same tick; a
+//!   *handshake* prevents that: a leg past its PEP first publishes `swing_request`, and lifts
+//!   off on the next tick only if no adjacent leg with priority also requested. Priority: the
+//!   leg further through its stance (`progress`), then rear before front, then left before
+//!   right. Both legs decide from the same two published states, so they always agree.
+//! - **Rule 2, promotion at lift-off.** When a promoter starts to swing (its phase turns from
+//!   stance to a swing phase), it promotes the first of its targets (rear -> middle -> front,
+//!   ipsilateral before contralateral, see `LegId::promotion_targets`) that is in stance: that
+//!   leg's PEP moves forwards by `lift_off_promotion`.
+//! - **Rule 3, promotion at touch-down.** The paper says a leg touching down at its AEP
+//!   promotes a neighbour "by shifting that neighbour's AEP forward, encouraging it to lift
+//!   off sooner". Moving the AEP of a leg in stance does not change when it lifts off, so we
+//!   read "AEP" as the extreme position that ends the neighbour's stance: its PEP moves
+//!   forwards by `touch_down_promotion`. This is Cruse's rule 2 ("start of stance excites
+//!   start of swing of the anterior leg"), with the paper's hierarchy for which leg is promoted.
+//! - Forward shifts add up to at most `max_forward_shift` and are cleared when the leg lifts
+//!   off: each stance starts from the nominal PEP.
+//! - A leg whose state is missing (never started, dead) is neither swinging, nor requesting,
+//!   nor in stance: it inhibits nobody and is skipped as a promotion target.
+
+use schemas::{LegId, LegPhase, LegState};
+
+/// Which rules are on. Rule 4 (velocity matching) lives in the trajectory's buffers; turning
+/// it off means swings without buffers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RuleSwitches {
+    pub inhibition: bool,
+    pub lift_off_promotion: bool,
+    pub touch_down_promotion: bool,
+    pub velocity_matching: bool,
+}
+
+impl RuleSwitches {
+    pub const ALL_ON: RuleSwitches = RuleSwitches {
+        inhibition: true,
+        lift_off_promotion: true,
+        touch_down_promotion: true,
+        velocity_matching: true,
+    };
+}
+
+/// What one leg knows about the others on this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observations {
+    /// State of each leg (by index) of the previous tick; `None` when missing.
+    pub latest: [Option<LegState>; 6],
+    /// Phase of each leg one observation earlier (`Unknown` when missing).
+    pub before: [LegPhase; 6],
+}
+
+impl Observations {
+    pub fn none() -> Observations {
+        Observations {
+            latest: [None; 6],
+            before: [LegPhase::Unknown; 6],
+        }
+    }
+
+    pub fn phase(&self, leg: LegId) -> LegPhase {
+        self.latest[leg.index()].map_or(LegPhase::Unknown, |s| s.phase())
+    }
+
+    fn started_swing(&self, leg: LegId) -> bool {
+        self.phase(leg).is_swing() && !self.before[leg.index()].is_swing()
+    }
+
+    fn touched_down(&self, leg: LegId) -> bool {
+        self.phase(leg) == LegPhase::Stance && self.before[leg.index()].is_swing()
+    }
+}
+
+/// Rule 1: is an adjacent leg swinging?
+pub fn neighbour_swinging(me: LegId, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| seen.phase(n).is_swing())
+}
+
+/// Rule 1's handshake: does an adjacent leg that also requested to lift off have priority
+/// over me? `mine` is my own state of the previous tick.
+pub fn must_yield(me: LegId, mine: &LegState, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| match seen.latest[n.index()] {
+        Some(other) if other.swing_request && other.phase() == LegPhase::Stance => {
+            priority_key(n, &other) > priority_key(me, mine)
+        }
+        _ => false,
+    })
+}
+
+/// Ordering of lift-off requests: further through stance first, then rear legs, then left.
+fn priority_key(leg: LegId, state: &LegState) -> (f64, u8, u8) {
+    let rank_segment = leg.segment() as u8; // rear = 3 is highest
+    let rank_side = u8::from(leg.side() == schemas::Side::Left);
+    (state.progress, rank_segment, rank_side)
+}
+
+/// Rules 2 and 3: the forward PEP shift that promoters' events on this tick give me.
+pub fn promotion(me: LegId, seen: &Observations, switches: RuleSwitches, lift_off_shift: f64, touch_down_shift: f64) -> f64 {
+    let mut shift = 0.0;
+    for (promoter, my_priority) in me.promoters() {
+        let chosen = || chosen_target(promoter, seen, my_priority);
+        if switches.lift_off_promotion && seen.started_swing(promoter) && chosen() {
+            shift += lift_off_shift;
+        }
+        if switches.touch_down_promotion && seen.touched_down(promoter) && chosen() {
+            shift += touch_down_shift;
+        }
+    }
+    shift
+}
+
+/// Whether `promoter`'s promotion goes to me: every target ranked above me is not in stance
+/// (swinging, or missing). I count myself as in stance (only stance legs are promoted).
+fn chosen_target(promoter: LegId, seen: &Observations, my_priority: usize) -> bool {
+    promoter
+        .promotion_targets()
+        .into_iter()
+        .take(my_priority)
+        .all(|higher| seen.phase(higher) != LegPhase::Stance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use LegId::*;
+
+    fn state(leg: LegId, phase: LegPhase) -> LegState {
+        LegState {
+            leg: leg as u8,
+            phase: phase as u8,
+            ..LegState::default()
+        }
+    }
+
+    fn seen(latest: &[(LegId, LegPhase)], before: &[(LegId, LegPhase)]) -> Observations {
+        let mut o = Observations::none();
+        for &(leg, phase) in latest {
+            o.latest[leg.index()] = Some(state(leg, phase));
+        }
+        for &(leg, phase) in before {
+            o.before[leg.index()] = phase;
+        }
+        o
+    }
+
+    #[test]
+    fn rule_1_sees_only_adjacent_swings() {
+        let o = seen(&[(R2, LegPhase::Swing), (L1, LegPhase::Stance)], &[]);
+        assert!(neighbour_swinging(L2, &o));
+        assert!(neighbour_swinging(R1, &o));
+        assert!(!neighbour_swinging(L1, &o));
+        assert!(!neighbour_swinging(L3, &o));
+    }
+
+    #[test]
+    fn rule_2_promotes_the_first_target_in_stance() {
+        // L3 lifts off; L2 (first choice) is in stance: L2 is promoted, R2 is not.
+        let o = seen(&[(L3, LegPhase::LiftOff), (L2, LegPhase::Stance), (R2, LegPhase::Stance)], &[(L3, LegPhase::Stance)]);
+        assert_eq!(promotion(L2, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.03);
+        assert_eq!(promotion(R2, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.0);
+        // L2 swinging: the promotion passes to R2.
+        let o = seen(&[(L3, LegPhase::LiftOff), (L2, LegPhase::Swing), (R2, LegPhase::Stance)], &[(L3, LegPhase::Stance)]);
+        assert_eq!(promotion(R2, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.03);
+        // Only the transition counts, not the ongoing swing.
+        let o = seen(&[(L3, LegPhase::Swing), (L2, LegPhase::Stance)], &[(L3, LegPhase::Swing)]);
+        assert_eq!(promotion(L2, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.0);
+    }
+
+    #[test]
+    fn rule_3_fires_on_touch_down() {
+        let o = seen(&[(R2, LegPhase::Stance), (R1, LegPhase::Stance)], &[(R2, LegPhase::TouchDown)]);
+        assert_eq!(promotion(R1, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.02);
+        let off = RuleSwitches { touch_down_promotion: false, ..RuleSwitches::ALL_ON };
+        assert_eq!(promotion(R1, &o, off, 0.03, 0.02), 0.0);
+    }
+
+    #[test]
+    fn handshake_gives_way_to_the_more_urgent_neighbour() {
+        let mut mine = state(L2, LegPhase::Stance);
+        mine.swing_request = true;
+        mine.progress = 1.01;
+        let mut o = Observations::none();
+        let mut other = state(L3, LegPhase::Stance);
+        other.swing_request = true;
+        other.progress = 1.02;
+        o.latest[L3.index()] = Some(other);
+        assert!(must_yield(L2, &mine, &o));
+        // Equal progress: the rear leg goes first; the two always agree.
+        other.progress = 1.01;
+        o.latest[L3.index()] = Some(other);
+        assert!(must_yield(L2, &mine, &o));
+        let mut o3 = Observations::none();
+        o3.latest[L2.index()] = Some(mine);
+        assert!(!must_yield(L3, &other, &o3));
+    }
+}
