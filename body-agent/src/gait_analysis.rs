@@ -2,15 +2,16 @@
 //!
 //! Fed once per control tick with which legs swing. The **convergence metric**:
 //!
-//! - a *cycle* runs from one lift-off of L1 to the next;
-//! - in a cycle, every other leg lifts off exactly once; its *relative phase* is the time of
-//!   that lift-off after the cycle's start, as a fraction of the cycle;
-//! - a cycle is *steady* when, compared with the previous cycle, every leg's step period
-//!   (between its own consecutive lift-offs) changed by less than [`PERIOD_TOLERANCE`]
-//!   (5 %) and every leg's relative phase by less than [`PHASE_TOLERANCE`] (0.05 cycle);
-//! - the gait has *converged at t_c* when every complete cycle from the one starting at t_c
-//!   to the end of the record is steady, and there are at least [`MIN_STEADY_CYCLES`] of them.
-//!   `t_c` is the start of the first of those cycles (the earliest such time).
+//! - the *steady period* P* is the median step period (between a leg's consecutive
+//!   lift-offs) over the last third of the record; a leg's *relative phase* at a lift-off is
+//!   how far into L1's current cycle (from one L1 lift-off to the next) it falls, 0..1, and
+//!   its *steady phase* is the circular mean of its relative phases over the last third;
+//! - a leg has settled from its lift-off at t_i on if from there every one of its step
+//!   periods is within [`PERIOD_TOLERANCE`] (5 %) of P* and every relative phase within
+//!   [`PHASE_TOLERANCE`] (0.05 cycle) of its steady phase;
+//! - the gait has *converged at t_c* = the latest t_i over the six legs, provided at least
+//!   [`MIN_STEADY_CYCLES`] steady periods follow t_c in the record. Otherwise it has not
+//!   converged (too short a record, or still drifting).
 
 use schemas::LegId;
 
@@ -85,54 +86,57 @@ impl GaitRecorder {
         Some(stance as f64 / (6 * window.len()) as f64)
     }
 
-    /// Each L1 cycle's start, and per leg its lift-off phase in that cycle (None if the leg
-    /// did not lift off exactly once in it).
-    fn cycles(&self) -> Vec<(f64, f64, [Option<f64>; 6])> {
+    /// Relative phase of a lift-off at `t` in L1's cycle; `None` outside a complete cycle.
+    fn relative_phase(&self, t: f64) -> Option<f64> {
         let l1 = &self.lift_offs[LegId::L1.index()];
         l1.windows(2)
-            .map(|w| {
-                let (start, end) = (w[0], w[1]);
-                let phases = std::array::from_fn(|leg| {
-                    let inside: Vec<f64> =
-                        self.lift_offs[leg].iter().copied().filter(|&t| t >= start && t < end).collect();
-                    (inside.len() == 1).then(|| (inside[0] - start) / (end - start))
-                });
-                (start, end, phases)
-            })
-            .collect()
-    }
-
-    /// Whether leg `leg`'s step periods ending in [start, end) changed by less than the
-    /// tolerance from the period before each.
-    fn periods_steady(&self, leg: usize, start: f64, end: f64) -> bool {
-        let lift_offs = &self.lift_offs[leg];
-        (2..lift_offs.len()).filter(|&i| lift_offs[i] >= start && lift_offs[i] < end).all(|i| {
-            let (previous, current) = (lift_offs[i - 1] - lift_offs[i - 2], lift_offs[i] - lift_offs[i - 1]);
-            previous > 0.0 && (current / previous - 1.0).abs() < PERIOD_TOLERANCE
-        })
+            .find(|w| w[0] <= t && t < w[1])
+            .map(|w| (t - w[0]) / (w[1] - w[0]))
     }
 
     /// When the gait converged (see the module docs); `None` if it did not.
     pub fn convergence_time(&self) -> Option<f64> {
-        let cycles = self.cycles();
-        let steady: Vec<bool> = (0..cycles.len())
-            .map(|n| {
-                if n == 0 {
-                    return false;
-                }
-                let (start, end, phases) = cycles[n];
-                let (_, _, previous) = cycles[n - 1];
-                (0..6).all(|leg| {
-                    let phase_steady = match (phases[leg], previous[leg]) {
-                        (Some(now), Some(before)) => circular_distance(now, before) < PHASE_TOLERANCE,
-                        _ => false,
-                    };
-                    phase_steady && self.periods_steady(leg, start, end)
-                })
-            })
+        let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);
+        let tail_start = last - (last - first) / 3.0;
+        let mut tail_periods: Vec<f64> = self
+            .lift_offs
+            .iter()
+            .flat_map(|t| t.windows(2).filter(|w| w[0] >= tail_start).map(|w| w[1] - w[0]))
             .collect();
-        let tail = steady.iter().rev().take_while(|&&s| s).count();
-        (tail >= MIN_STEADY_CYCLES).then(|| cycles[cycles.len() - tail].0)
+        if tail_periods.is_empty() {
+            return None;
+        }
+        tail_periods.sort_by(f64::total_cmp);
+        let steady_period = tail_periods[tail_periods.len() / 2];
+
+        let mut converged_at = first;
+        for lift_offs in &self.lift_offs {
+            let tail_phases: Vec<f64> = lift_offs
+                .iter()
+                .filter(|&&t| t >= tail_start)
+                .filter_map(|&t| self.relative_phase(t))
+                .collect();
+            let steady_phase = circular_mean(&tail_phases)?;
+            let phase_ok = |t: f64| {
+                self.relative_phase(t)
+                    .is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE)
+            };
+            // Walk back from the last lift-off while periods and phases stay steady.
+            let mut settled = lift_offs.len().checked_sub(1)?;
+            if !phase_ok(lift_offs[settled]) {
+                return None;
+            }
+            while settled > 0 {
+                let period = lift_offs[settled] - lift_offs[settled - 1];
+                let period_ok = (period / steady_period - 1.0).abs() < PERIOD_TOLERANCE;
+                if !(period_ok && phase_ok(lift_offs[settled - 1])) {
+                    break;
+                }
+                settled -= 1;
+            }
+            converged_at = converged_at.max(lift_offs[settled]);
+        }
+        (last - converged_at >= MIN_STEADY_CYCLES as f64 * steady_period).then_some(converged_at)
     }
 
     /// Mean step period (s) of all legs from `since` on.
@@ -184,6 +188,15 @@ impl GaitPattern {
             GaitPattern::Irregular => "irregular",
         }
     }
+}
+
+/// Mean of phases on the unit circle; `None` for no phases or no mean direction.
+fn circular_mean(phases: &[f64]) -> Option<f64> {
+    let (sin, cos) = phases.iter().fold((0.0, 0.0), |(s, c), p| {
+        let angle = 2.0 * std::f64::consts::PI * p;
+        (s + angle.sin(), c + angle.cos())
+    });
+    (sin.hypot(cos) > 1e-9).then(|| (sin.atan2(cos) / (2.0 * std::f64::consts::PI)).rem_euclid(1.0))
 }
 
 /// Distance between two phases on the unit circle.
@@ -239,8 +252,31 @@ mod tests {
     }
 
     #[test]
+    fn convergence_is_dated_at_the_start_of_the_regular_stepping() {
+        // Irregular steps until 7 s, then a periodic tetrapod.
+        let mut recorder = GaitRecorder::new();
+        let offsets = [2.0 / 3.0, 1.0 / 3.0, 0.0, 1.0 / 3.0, 0.0, 2.0 / 3.0];
+        for k in 0..4000 {
+            let t = k as f64 * 0.01;
+            let swinging = std::array::from_fn(|leg| {
+                if t < 7.0 {
+                    (t * (1.0 + 0.13 * leg as f64)).rem_euclid(2.5) < 0.5
+                } else {
+                    ((t - 7.0) / 3.0 - offsets[leg] + 1.0).rem_euclid(1.0) < 0.32
+                }
+            });
+            recorder.record(t, swinging);
+        }
+        // Phases are measured in L1's cycles; its first regular cycle starts at 9 s, so the
+        // legs that stepped at 7 and 8 s are dated from their next step.
+        let t_c = recorder.convergence_time().unwrap();
+        assert!((7.0..=11.0).contains(&t_c), "{t_c}");
+    }
+
+    #[test]
     fn circular_phase_distance_wraps() {
         assert!((circular_distance(0.98, 0.02) - 0.04).abs() < 1e-12);
         assert!((circular_distance(0.2, 0.5) - 0.3).abs() < 1e-12);
+        assert!(circular_distance(circular_mean(&[0.98, 0.04]).unwrap(), 0.01) < 1e-9);
     }
 }

@@ -1,7 +1,9 @@
 //! The body's view of the walk: pure library code, no IO.
 //!
+//! - [`command`]: the body command from a speed profile, with the stability governor;
 //! - [`stability`]: the static stability margin of the support polygon;
 //! - [`gait_analysis`]: step events, duty factor, convergence and the emerging pattern.
 
+pub mod command;
 pub mod gait_analysis;
 pub mod stability;

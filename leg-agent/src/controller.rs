@@ -73,6 +73,10 @@ pub struct LegOutputs {
     pub state: LegState,
 }
 
+/// An inhibited leg becomes urgent when its room to the rear limit is less than this many
+/// neighbour swings' worth of stance travel (a little more than one, for the handshake ticks).
+const URGENCY_MARGIN: f64 = 1.2;
+
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
 const STANDING_SPEED: f64 = 1e-6;
 
@@ -91,8 +95,9 @@ pub struct LegController {
     foot_velocity: Vector3<f64>,
     swing: Option<SwingTrajectory>,
     swing_time: f64,
-    /// Where the current stance began.
-    touch_down_foot: Vector3<f64>,
+    /// Where the current stance began; `None` if this incarnation has not touched down
+    /// yet (it started standing): then there is no minimum stroke to complete.
+    touch_down_foot: Option<Vector3<f64>>,
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
     /// Periodic mode: the cycle in which this leg last lifted off.
@@ -127,7 +132,7 @@ impl LegController {
             foot_velocity: Vector3::zeros(),
             swing: None,
             swing_time: 0.0,
-            touch_down_foot: foot,
+            touch_down_foot: None,
             forward_shift: 0.0,
             last_lift_off_cycle: None,
             joint_reference: sensors.joint_angle,
@@ -182,7 +187,7 @@ impl LegController {
                 self.foot = stance_step(body, &self.foot, dt);
                 let decision = match (self.config.mode, axis) {
                     (_, None) => LiftOff::Stay,
-                    (GaitMode::Free, Some(axis)) => self.free_lift_off(&seen, axis),
+                    (GaitMode::Free, Some(axis)) => self.free_lift_off(&seen, axis, body),
                     (GaitMode::Periodic(gait), Some(_)) => self.periodic_lift_off(gait, input.tick),
                 };
                 match decision {
@@ -234,31 +239,66 @@ impl LegController {
         (point - self.nominal_foot).dot(axis)
     }
 
-    /// Where this stance should end, along the stride axis, and the rear limit.
-    fn pep_threshold(&self, seen: &Observations, axis: &Vector3<f64>) -> (f64, bool) {
-        let gait = &self.config.gait;
-        let rules = &self.config.rules;
-        let nominal_pep = -gait.stride / 2.0;
-        let rear_limit = nominal_pep - rules.inhibition_shift;
-        let inhibited = self.config.switches.inhibition && rules::neighbour_swinging(self.leg, seen);
-        if inhibited {
-            return (rear_limit, true);
-        }
-        let earliest = self.along(&self.touch_down_foot, axis) - rules.min_stance_stroke;
-        ((nominal_pep + self.forward_shift).min(earliest).max(rear_limit), false)
+    /// Where this stance should end along the stride axis without inhibition: the nominal
+    /// PEP moved forwards by the promotions, never before the minimum stance stroke, never
+    /// behind the rear limit.
+    fn pep_threshold(&self, axis: &Vector3<f64>) -> f64 {
+        let promoted = self.nominal_pep() + self.forward_shift;
+        let threshold = match &self.touch_down_foot {
+            Some(start) => promoted.min(self.along(start, axis) - self.config.rules.min_stance_stroke),
+            None => promoted,
+        };
+        threshold.max(self.rear_limit())
     }
 
-    fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>) -> LiftOff {
-        let (threshold, inhibited) = self.pep_threshold(seen, &axis);
-        if self.along(&self.foot, &axis) > threshold {
+    fn nominal_pep(&self) -> f64 {
+        -self.config.gait.stride / 2.0
+    }
+
+    /// Rule 1 can hold a leg back at most this far (along the stride axis).
+    fn rear_limit(&self) -> f64 {
+        self.nominal_pep() - self.config.rules.inhibition_shift
+    }
+
+    fn neighbour_swinging(&self, seen: &Observations) -> bool {
+        self.config.switches.inhibition && rules::neighbour_swinging(self.leg, seen)
+    }
+
+    /// Rule 1's stability guard: lifting off now would leave the centre of mass too close
+    /// to the edge of the support.
+    fn would_destabilise(&self, seen: &Observations) -> bool {
+        self.config.switches.inhibition
+            && rules::support_margin_without(self.leg, self.foot.into(), seen)
+                .is_some_and(|margin| margin < self.config.rules.min_stability_margin)
+    }
+
+    /// Free gait. Past its PEP a leg requests to lift off (the handshake of
+    /// [`rules::must_yield`]) and lifts off on the next tick unless an adjacent leg swings or
+    /// an adjacent leg with priority requests too. An inhibited leg requests only when it is
+    /// *urgent*: so close to its rear limit that one more neighbour's swing would carry it
+    /// past. Its request then makes the other neighbours wait for it, so a leg is never held
+    /// back by a chain of swings. At the rear limit it lifts off even if an adjacent leg
+    /// swings: the workspace ends there (counted in [`Self::forced_lift_offs`]).
+    fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
+        let along = self.along(&self.foot, &axis);
+        if along > self.pep_threshold(&axis) {
             return LiftOff::Stay;
         }
         if !self.config.switches.inhibition {
             return LiftOff::Now { duration: self.config.gait.t_swing };
         }
+        let room = along - self.rear_limit();
+        let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
+        let urgent = room <= one_swing;
+        let neighbour_swinging = self.neighbour_swinging(seen);
+        if !urgent && (neighbour_swinging || self.would_destabilise(seen)) {
+            // Wait without requesting: a neighbour will step first.
+            return LiftOff::Stay;
+        }
         let requested_before = self.last_state.swing_request && self.last_state.phase() == LegPhase::Stance;
-        if requested_before && !rules::must_yield(self.leg, &self.last_state, seen) {
-            if inhibited {
+        let clear = !neighbour_swinging || room <= 0.0;
+        if requested_before && clear && !rules::must_yield(self.leg, &self.last_state, seen) {
+            if neighbour_swinging {
                 self.forced_lift_offs += 1;
             }
             LiftOff::Now { duration: self.config.gait.t_swing }
@@ -357,7 +397,7 @@ impl LegController {
     fn touch_down(&mut self, body: &BodyCommand) {
         self.phase = LegPhase::Stance;
         self.swing = None;
-        self.touch_down_foot = self.foot;
+        self.touch_down_foot = Some(self.foot);
         self.foot_velocity = stance_velocity(body, &self.foot);
     }
 
@@ -388,14 +428,19 @@ impl LegController {
         swing_request: bool,
     ) -> LegState {
         let axis_or_x = axis.unwrap_or(Vector3::x());
-        let (threshold, _) = self.pep_threshold(seen, &axis_or_x);
+        let threshold = self.pep_threshold(&axis_or_x);
+        // The effective PEP: rule 1 holds it at the rear limit while a neighbour swings.
+        let effective = if self.neighbour_swinging(seen) { self.rear_limit() } else { threshold };
         let ground_z = self.expected_ground_z(input.body);
-        let mut pep = self.nominal_foot + axis_or_x * threshold;
+        let mut pep = self.nominal_foot + axis_or_x * effective;
         pep.z = ground_z;
         let aep = self.aep(input.body, &axis_or_x, ground_z);
         let progress = match (self.phase, self.swing) {
             (LegPhase::Stance, _) => {
-                let start = self.along(&self.touch_down_foot, &axis_or_x);
+                let start = match &self.touch_down_foot {
+                    Some(foot) => self.along(foot, &axis_or_x),
+                    None => self.config.gait.stride / 2.0,
+                };
                 let span = start - threshold;
                 if span > 1e-9 { (start - self.along(&self.foot, &axis_or_x)) / span } else { 1.0 }
             }

@@ -21,6 +21,14 @@
 //!   read "AEP" as the extreme position that ends the neighbour's stance: its PEP moves
 //!   forwards by `touch_down_promotion`. This is Cruse's rule 2 ("start of stance excites
 //!   start of swing of the anterior leg"), with the paper's hierarchy for which leg is promoted.
+//! - **Rule 1 also guards static stability** ("this rule prioritizes static stability"):
+//!   when a leg lifts off, the support polygon loses the triangle between the leg's foot and
+//!   the feet of its two hull neighbours, which are its adjacent legs (a front leg's are the
+//!   contralateral front leg and the ipsilateral middle leg, a middle leg's the ipsilateral
+//!   front and rear legs). From its neighbours' published foot positions a leg can therefore
+//!   tell, locally, how far the centre of mass (the body origin) would be from the new
+//!   support edge; below `min_stability_margin` it does not lift off yet (it waits for a
+//!   neighbour to step), like an inhibited leg.
 //! - Forward shifts add up to at most `max_forward_shift` and are cleared when the leg lifts
 //!   off: each stance starts from the nominal PEP.
 //! - A leg whose state is missing (never started, dead) is neither swinging, nor requesting,
@@ -80,6 +88,50 @@ impl Observations {
 /// Rule 1: is an adjacent leg swinging?
 pub fn neighbour_swinging(me: LegId, seen: &Observations) -> bool {
     me.neighbours().into_iter().any(|n| seen.phase(n).is_swing())
+}
+
+/// Rule 1's stability guard: the signed distance (m) from the centre of mass (body origin)
+/// to the support edge left when `me` (foot at `my_foot`, body frame) lifts off: the line
+/// through my two hull neighbours' feet, negative if the centre of mass would be outside.
+/// `None` if a neighbour's state is missing or it is not in stance: then the rest of the
+/// polygon is unknown and the guard does not apply.
+///
+/// The guard looks at the moment of lift-off only. Predicting the end of the swing (the
+/// neighbours' feet drift back meanwhile) was tried and made legs wait until their rear
+/// limit, which is worse; the body agent's speed governor covers the drift instead.
+pub fn support_margin_without(me: LegId, my_foot: [f64; 3], seen: &Observations) -> Option<f64> {
+    let [a, b] = hull_neighbours(me);
+    let foot_of = |leg: LegId| {
+        seen.latest[leg.index()]
+            .filter(|s| s.phase() == LegPhase::Stance)
+            .map(|s| [s.foot[0], s.foot[1]])
+    };
+    let (a, b) = (foot_of(a)?, foot_of(b)?);
+    let me = [my_foot[0], my_foot[1]];
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let length = dx.hypot(dy);
+    if length < 1e-9 {
+        return None;
+    }
+    // Signed distance of a point from line a-b (positive to its left).
+    let side = |p: [f64; 2]| (dx * (p[1] - a[1]) - dy * (p[0] - a[0])) / length;
+    let (origin, mine) = (side([0.0, 0.0]), side(me));
+    // The lost triangle (a, me, b) lies on my side of the line: the centre of mass is safe
+    // when it is on the other side, or my foot is (nearly) on the line itself.
+    if origin * mine < 0.0 || mine.abs() < 1e-3 {
+        Some(origin.abs())
+    } else {
+        Some(-origin.abs())
+    }
+}
+
+/// The two legs whose feet border mine on the support polygon of a standing hexapod.
+fn hull_neighbours(me: LegId) -> [LegId; 2] {
+    match (me.ipsilateral_front(), me.ipsilateral_rear()) {
+        (Some(front), Some(rear)) => [front, rear],
+        (None, Some(rear)) | (Some(rear), None) => [me.contralateral(), rear],
+        (None, None) => unreachable!("every leg has an ipsilateral neighbour"),
+    }
 }
 
 /// Rule 1's handshake: does an adjacent leg that also requested to lift off have priority
@@ -178,6 +230,35 @@ mod tests {
         assert_eq!(promotion(R1, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.02);
         let off = RuleSwitches { touch_down_promotion: false, ..RuleSwitches::ALL_ON };
         assert_eq!(promotion(R1, &o, off, 0.03, 0.02), 0.0);
+    }
+
+    fn standing(leg: LegId, x: f64, y: f64) -> LegState {
+        LegState {
+            foot: [x, y, -0.14],
+            ..state(leg, LegPhase::Stance)
+        }
+    }
+
+    #[test]
+    fn stability_guard_measures_the_edge_left_behind() {
+        let mut o = Observations::none();
+        // R1 lifting: the front edge becomes L1-R2.
+        o.latest[L1.index()] = Some(standing(L1, 0.14, 0.32));
+        o.latest[R2.index()] = Some(standing(R2, -0.1, -0.32));
+        let margin = support_margin_without(R1, [0.3, -0.32, -0.14], &o).unwrap();
+        // The line through (0.14, 0.32) and (-0.1, -0.32) crosses y = 0 at x = 0.02.
+        assert!(margin > 0.0 && margin < 0.02, "{margin}");
+        // Both far back: the centre of mass would be in front of the edge.
+        o.latest[L1.index()] = Some(standing(L1, 0.0, 0.32));
+        assert!(support_margin_without(R1, [0.3, -0.32, -0.14], &o).unwrap() < 0.0);
+        // A middle leg's edge is the ipsilateral line, far from the centre.
+        o.latest[R1.index()] = Some(standing(R1, 0.2, -0.32));
+        o.latest[R3.index()] = Some(standing(R3, -0.2, -0.32));
+        let middle = support_margin_without(R2, [0.0, -0.3205, -0.14], &o).unwrap();
+        assert!((middle - 0.32).abs() < 1e-9, "{middle}");
+        // A swinging neighbour: unknown.
+        o.latest[R3.index()] = Some(state(R3, LegPhase::Swing));
+        assert_eq!(support_margin_without(R2, [0.0, -0.32, -0.14], &o), None);
     }
 
     #[test]

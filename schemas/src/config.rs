@@ -60,6 +60,35 @@ pub struct RobotDescription {
     /// Gains and limits of the local coordination rules.
     #[serde(default)]
     pub rules: RuleSpec,
+    /// How the body agent turns the walking command into the body command.
+    #[serde(default)]
+    pub body_control: BodyControlSpec,
+}
+
+/// The body agent's governor: it slows the body when the legs cannot keep up, giving them
+/// time to step. Two limits, the stricter wins: the static stability margin (full speed at
+/// `full_speed_margin`, standstill at `stop_margin`), and the room left to a leg that is held
+/// back by a swinging neighbour while asking to lift off (full speed at `full_speed_room`
+/// from its rear limit, standstill at the limit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BodyControlSpec {
+    /// Whether the governor acts at all.
+    pub governor: bool,
+    pub full_speed_margin: f64,
+    pub stop_margin: f64,
+    pub full_speed_room: f64,
+}
+
+impl Default for BodyControlSpec {
+    fn default() -> Self {
+        BodyControlSpec {
+            governor: true,
+            full_speed_margin: 0.05,
+            stop_margin: 0.01,
+            full_speed_room: 0.05,
+        }
+    }
 }
 
 /// The body: a box with its mass and principal inertia about its centre of mass.
@@ -160,6 +189,9 @@ pub struct RuleSpec {
     pub touch_down_promotion: f64,
     /// Bound on the summed forward shift of rules 2 and 3.
     pub max_forward_shift: f64,
+    /// Rule 1's stability guard: a leg does not lift off while that would leave the centre of
+    /// mass closer than this to the edge of the support polygon (m).
+    pub min_stability_margin: f64,
     /// A leg never lifts off before it has moved this far in stance (m).
     pub min_stance_stroke: f64,
     /// How far below the expected ground a swinging foot searches for contact (m).
@@ -171,10 +203,11 @@ pub struct RuleSpec {
 impl Default for RuleSpec {
     fn default() -> Self {
         RuleSpec {
-            inhibition_shift: 0.10,
-            lift_off_promotion: 0.03,
-            touch_down_promotion: 0.03,
-            max_forward_shift: 0.06,
+            inhibition_shift: 0.20,
+            lift_off_promotion: 0.02,
+            touch_down_promotion: 0.08,
+            max_forward_shift: 0.10,
+            min_stability_margin: 0.02,
             min_stance_stroke: 0.05,
             search_depth: 0.04,
             search_speed: 0.05,
@@ -328,9 +361,22 @@ impl RobotDescription {
         non_negative("rules.lift_off_promotion", rules.lift_off_promotion, 1.0)?;
         non_negative("rules.touch_down_promotion", rules.touch_down_promotion, 1.0)?;
         non_negative("rules.max_forward_shift", rules.max_forward_shift, gait.stride)?;
+        non_negative("rules.min_stability_margin", rules.min_stability_margin, 1.0)?;
         non_negative("rules.min_stance_stroke", rules.min_stance_stroke, gait.stride)?;
         positive("rules.search_depth", rules.search_depth, 1.0)?;
         positive("rules.search_speed", rules.search_speed, 10.0)?;
+
+        let control = &self.body_control;
+        positive("body_control.full_speed_room", control.full_speed_room, 1.0)?;
+        finite("body_control.stop_margin", control.stop_margin, 1.0)?;
+        finite("body_control.full_speed_margin", control.full_speed_margin, 1.0)?;
+        if control.full_speed_margin <= control.stop_margin {
+            return Err(ConfigError::invalid(
+                "body_control.full_speed_margin",
+                control.full_speed_margin,
+                format!("must be greater than body_control.stop_margin ({})", control.stop_margin),
+            ));
+        }
         Ok(())
     }
 }

@@ -1,0 +1,208 @@
+//! The body command: the walking speed from a profile, slowed by the stability governor.
+//!
+//! The body agent sees every leg's published state (feet in the body frame, contact) and
+//! computes the static stability margin from it; when the margin gets thin it slows the
+//! body so that the legs' stepping catches up, instead of letting the centre of mass leave
+//! the support polygon. This matters in transients only: from random leg phases, with the
+//! feet clustered at the rear, no order of 1 s swings keeps the support at full speed.
+
+use std::fmt;
+use std::str::FromStr;
+
+use schemas::{BodyCommand, BodyControlSpec, LegPhase, LegState, Stamp};
+
+use crate::stability::stability_margin;
+
+/// The commanded forward speed over time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SpeedProfile {
+    Constant(f64),
+    /// Piecewise constant: `(from time s, speed m/s)`, times ascending, the first at 0.
+    Schedule(Vec<(f64, f64)>),
+}
+
+impl SpeedProfile {
+    /// Forward speed at `time` (s).
+    pub fn speed_at(&self, time: f64) -> f64 {
+        match self {
+            SpeedProfile::Constant(speed) => *speed,
+            SpeedProfile::Schedule(steps) => steps
+                .iter()
+                .take_while(|(from, _)| *from <= time)
+                .last()
+                .map_or(0.0, |(_, speed)| *speed),
+        }
+    }
+}
+
+impl FromStr for SpeedProfile {
+    type Err = String;
+
+    /// `0:0.05,10:0.1,20:0.15` (seconds:m/s); times must start at 0 and increase.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let mut steps = Vec::new();
+        for part in text.split(',') {
+            let (time, speed) = part
+                .split_once(':')
+                .ok_or_else(|| format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)"))?;
+            let number = |s: &str, what: &str| {
+                s.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| format!("{what} {s:?} in {part:?} is not a finite number"))
+            };
+            let (time, speed) = (number(time, "time")?, number(speed, "speed")?);
+            if let Some(&(previous, _)) = steps.last() {
+                if time <= previous {
+                    return Err(format!("times must increase: {time} s follows {previous} s"));
+                }
+            } else if time != 0.0 {
+                return Err(format!("the schedule must start at time 0, not {time} s"));
+            }
+            steps.push((time, speed));
+        }
+        Ok(SpeedProfile::Schedule(steps))
+    }
+}
+
+impl fmt::Display for SpeedProfile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SpeedProfile::Constant(speed) => write!(f, "{speed} m/s"),
+            SpeedProfile::Schedule(steps) => {
+                let parts: Vec<String> = steps.iter().map(|(t, v)| format!("{t}:{v}")).collect();
+                f.write_str(&parts.join(","))
+            }
+        }
+    }
+}
+
+/// The static stability margin the legs' published states imply: the body origin (centre of
+/// mass) against the feet of the legs in stance with contact, in the body frame. Legs without
+/// a state are not standing.
+pub fn support_margin(states: &[Option<LegState>; 6]) -> f64 {
+    let feet: Vec<[f64; 2]> = states
+        .iter()
+        .flatten()
+        .filter(|s| s.phase() == LegPhase::Stance && s.contact)
+        .map(|s| [s.foot[0], s.foot[1]])
+        .collect();
+    stability_margin([0.0, 0.0], &feet)
+}
+
+/// The least room (m) any leg has left to its published PEP while it asks to lift off but
+/// an adjacent leg swings: such a leg's PEP is its rear limit (rule 1), where it would have to
+/// step into its swinging neighbour. `None` if no leg is held back.
+pub fn held_back_room(states: &[Option<LegState>; 6]) -> Option<f64> {
+    let swinging = |leg: schemas::LegId| states[leg.index()].is_some_and(|s| s.phase().is_swing());
+    states
+        .iter()
+        .flatten()
+        .filter(|s| s.phase() == LegPhase::Stance && s.swing_request)
+        .filter(|s| s.leg_id().is_some_and(|leg| leg.neighbours().into_iter().any(swinging)))
+        .map(|s| (s.foot[0] - s.pep[0]).hypot(s.foot[1] - s.pep[1]))
+        .min_by(f64::total_cmp)
+}
+
+/// Speed factor 0..1 for the support's stability margin and the least held-back room (m).
+pub fn governor_scale(margin: f64, room: Option<f64>, spec: &BodyControlSpec) -> f64 {
+    let for_margin = (margin - spec.stop_margin) / (spec.full_speed_margin - spec.stop_margin);
+    let for_room = room.map_or(1.0, |room| room / spec.full_speed_room);
+    for_margin.min(for_room).clamp(0.0, 1.0)
+}
+
+/// The body agent's core: the command of each tick from the profile and the legs' states.
+#[derive(Debug, Clone)]
+pub struct BodyController {
+    pub profile: SpeedProfile,
+    pub spec: BodyControlSpec,
+    /// Commanded body height (m).
+    pub height: f64,
+    /// Control period (s).
+    pub dt: f64,
+}
+
+impl BodyController {
+    /// The command for `tick`, from the legs' states of the previous tick.
+    pub fn command(&self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
+        // Before every leg has reported there is no polygon to judge: walk as profiled.
+        let all_reported = states.iter().all(Option::is_some);
+        let scale = if all_reported && self.spec.governor {
+            governor_scale(support_margin(states), held_back_room(states), &self.spec)
+        } else {
+            1.0
+        };
+        BodyCommand {
+            stamp: Stamp { tick, publish_ns: 0 },
+            forward_velocity: self.profile.speed_at(tick as f64 * self.dt) * scale,
+            lateral_velocity: 0.0,
+            yaw_rate: 0.0,
+            height: self.height,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedules_parse_and_step() {
+        let profile: SpeedProfile = "0:0.05,10:0.1,20:0.15".parse().unwrap();
+        assert_eq!(profile.speed_at(0.0), 0.05);
+        assert_eq!(profile.speed_at(9.99), 0.05);
+        assert_eq!(profile.speed_at(10.0), 0.1);
+        assert_eq!(profile.speed_at(100.0), 0.15);
+        assert_eq!(profile.to_string(), "0:0.05,10:0.1,20:0.15");
+        for bad in ["1:0.1", "0:0.1,0:0.2", "0:x", "0-0.1", "0:0.1,5:nan"] {
+            assert!(bad.parse::<SpeedProfile>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn governor_slows_linearly_between_the_margins() {
+        let spec = BodyControlSpec::default();
+        assert_eq!(governor_scale(0.2, None, &spec), 1.0);
+        assert!((governor_scale(0.03, None, &spec) - 0.5).abs() < 1e-12);
+        assert_eq!(governor_scale(0.0, None, &spec), 0.0);
+        assert_eq!(governor_scale(f64::NEG_INFINITY, None, &spec), 0.0);
+        assert!((governor_scale(0.2, Some(0.01), &spec) - 0.2).abs() < 1e-12);
+        assert_eq!(governor_scale(0.2, Some(0.0), &spec), 0.0);
+    }
+
+    #[test]
+    fn held_back_legs_are_those_asking_next_to_a_swing() {
+        let mut states = [None; 6];
+        let waiting = LegState {
+            leg: schemas::LegId::L2 as u8,
+            phase: LegPhase::Stance as u8,
+            swing_request: true,
+            foot: [-0.27, 0.32, -0.14],
+            pep: [-0.30, 0.32, -0.14],
+            ..LegState::default()
+        };
+        states[schemas::LegId::L2.index()] = Some(waiting);
+        assert_eq!(held_back_room(&states), None, "nobody swings next to it");
+        states[schemas::LegId::R2.index()] =
+            Some(LegState { leg: schemas::LegId::R2 as u8, phase: LegPhase::Swing as u8, ..LegState::default() });
+        assert!((held_back_room(&states).unwrap() - 0.03).abs() < 1e-12);
+    }
+
+    #[test]
+    fn margin_counts_only_standing_feet() {
+        let foot = |x: f64, y: f64, phase: LegPhase| {
+            Some(LegState { foot: [x, y, -0.14], phase: phase as u8, contact: true, ..LegState::default() })
+        };
+        let states = [
+            foot(0.24, 0.32, LegPhase::Stance),
+            foot(0.0, 0.32, LegPhase::Swing),
+            foot(-0.24, 0.32, LegPhase::Stance),
+            foot(0.24, -0.32, LegPhase::Swing),
+            foot(0.0, -0.32, LegPhase::Stance),
+            foot(-0.24, -0.32, LegPhase::Swing),
+        ];
+        let margin = support_margin(&states);
+        assert!(margin > 0.0 && margin < 0.16, "{margin}");
+    }
+}

@@ -1,0 +1,180 @@
+//! The free gait on ideal ground: the paper's experiment (t_swing = 1 s, 0.1 m/s, legs
+//! starting at random positions between AEP and PEP) without physics, and what each rule
+//! contributes. Seeds are fixed (0..N), so every run is reproducible.
+
+mod support;
+
+use body_agent::gait_analysis::GaitPattern;
+use leg_agent::rules::RuleSwitches;
+use leg_agent::{ControllerConfig, GaitMode};
+use schemas::{LegId, RobotDescription};
+use support::{IdealGround, distribution, walking};
+
+const DT: f64 = 0.01;
+const SPEED: f64 = 0.1;
+
+fn run(seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
+    let mut robot = RobotDescription::default_robot();
+    robot.body_control.governor = governor;
+    let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
+    config.switches = switches;
+    let body = walking(SPEED, &robot, DT);
+    let mut harness = IdealGround::random(robot, config, body, seed);
+    harness.run(seconds);
+    harness
+}
+
+/// Mean delay from `from`'s touch-downs to `to`'s next lift-off, after `since` seconds.
+fn wave_lag(harness: &IdealGround, from: LegId, to: LegId, since: f64) -> f64 {
+    let lift_offs = harness.recorder.lift_offs(to);
+    let lags: Vec<f64> = harness
+        .recorder
+        .touch_downs(from)
+        .iter()
+        .filter(|&&t| t > since)
+        .filter_map(|&t| lift_offs.iter().find(|&&l| l >= t).map(|l| l - t))
+        .collect();
+    lags.iter().sum::<f64>() / lags.len() as f64
+}
+
+#[test]
+fn from_200_random_starts_the_free_gait_settles_safely() {
+    let mut convergence = Vec::new();
+    let mut margins = Vec::new();
+    for seed in 0..200 {
+        let h = run(seed, RuleSwitches::ALL_ON, true, 40.0);
+        let r = &h.recorder;
+        assert_eq!(r.adjacent_overlap_ticks(), 0, "seed {seed}: adjacent legs swung together");
+        assert!(h.min_margin > 0.0, "seed {seed}: centre of mass left the support ({} m)", h.min_margin);
+        assert_eq!(h.forced_lift_offs(), 0, "seed {seed}: a leg reached its rear limit");
+        assert_eq!(h.ik_failures(), 0, "seed {seed}: a foot left the workspace");
+        assert!(h.max_stance_slip < 1e-9, "seed {seed}: stance foot slid {} m", h.max_stance_slip);
+        let t_c = r.convergence_time().unwrap_or_else(|| panic!("seed {seed}: did not converge"));
+        // 200 mm stride at 0.1 m/s and 1 s swing: 2 s stance, beta 2/3 (see DESIGN.md).
+        assert_eq!(r.pattern(), GaitPattern::TetrapodLike, "seed {seed}");
+        let period = r.mean_period(t_c).unwrap();
+        assert!((period - 3.0).abs() < 0.1, "seed {seed}: period {period}");
+        convergence.push(t_c);
+        margins.push(h.min_margin);
+    }
+    let (median, p95, max) = distribution(convergence);
+    let (margin_median, _, _) = distribution(margins.clone());
+    let margin_min = margins.iter().copied().fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "free gait, 200 seeds: convergence time median {median:.2} s, p95 {p95:.2} s, max {max:.2} s; \
+         min stability margin {margin_min:.3} m (median over seeds {margin_median:.3} m)"
+    );
+    assert!(max < 20.0);
+}
+
+#[test]
+fn without_rule_1_adjacent_legs_swing_together_and_the_body_tips() {
+    let off = RuleSwitches { inhibition: false, ..RuleSwitches::ALL_ON };
+    let mut overlapping = 0;
+    let mut tipping = 0;
+    for seed in 0..50 {
+        let h = run(seed, off, true, 40.0);
+        overlapping += usize::from(h.recorder.adjacent_overlap_ticks() > 0);
+        tipping += usize::from(h.min_margin < 0.0);
+    }
+    eprintln!("rule 1 off, 50 seeds: {overlapping} with adjacent legs swinging together, {tipping} statically unstable");
+    assert!(overlapping >= 45 && tipping >= 45);
+}
+
+/// Rules 2 and 3 make the wave: with them a leg lifts off right after its posterior
+/// ipsilateral neighbour touches down (two ticks: the rule-1 handshake); without them it
+/// waits until it reaches its own PEP, and the gait settles more slowly or not into one
+/// period.
+#[test]
+fn rules_2_and_3_propagate_a_rear_to_front_wave() {
+    let off = RuleSwitches { lift_off_promotion: false, touch_down_promotion: false, ..RuleSwitches::ALL_ON };
+    let (mut lag_on, mut lag_off, mut irregular_off) = (0.0, 0.0, 0);
+    for seed in 0..30 {
+        let on = run(seed, RuleSwitches::ALL_ON, true, 60.0);
+        let without = run(seed, off, true, 60.0);
+        for (from, to) in [(LegId::L3, LegId::L2), (LegId::L2, LegId::L1), (LegId::R3, LegId::R2), (LegId::R2, LegId::R1)] {
+            lag_on += wave_lag(&on, from, to, 30.0) / 120.0;
+            lag_off += wave_lag(&without, from, to, 30.0) / 120.0;
+        }
+        let period = without.recorder.mean_period(30.0).unwrap();
+        irregular_off += usize::from((period - 3.0).abs() > 0.05);
+    }
+    eprintln!(
+        "posterior touch-down -> anterior lift-off: {lag_on:.3} s with rules 2+3, {lag_off:.3} s without; \
+         without them {irregular_off}/30 seeds settle off the 3 s period"
+    );
+    assert!(lag_on < 0.05 && lag_off > 0.2);
+    assert!(irregular_off >= 5);
+}
+
+/// Median and 95th percentile of the convergence time over `seeds`.
+fn convergence(switches: RuleSwitches, seeds: u64) -> (f64, f64) {
+    let times: Vec<f64> = (0..seeds)
+        .map(|seed| run(seed, switches, true, 60.0).recorder.convergence_time().unwrap_or(60.0))
+        .collect();
+    let (median, p95, _) = distribution(times);
+    (median, p95)
+}
+
+#[test]
+fn rule_3_speeds_up_convergence() {
+    let (on, on_p95) = convergence(RuleSwitches::ALL_ON, 50);
+    let (off, off_p95) = convergence(RuleSwitches { touch_down_promotion: false, ..RuleSwitches::ALL_ON }, 50);
+    eprintln!("convergence median/p95: {on:.1}/{on_p95:.1} s with rule 3, {off:.1}/{off_p95:.1} s without");
+    assert!(off > 1.5 * on && off_p95 > 1.5 * on_p95);
+}
+
+/// Rule 2's effect is small once rule 3 is on (both promote the same leg, rule 2 at the
+/// promoter's lift-off, when that leg is usually still inhibited by the promoter's swing);
+/// it still shortens convergence.
+#[test]
+fn rule_2_shortens_convergence_a_little() {
+    let (on, _) = convergence(RuleSwitches::ALL_ON, 50);
+    let (off, _) = convergence(RuleSwitches { lift_off_promotion: false, ..RuleSwitches::ALL_ON }, 50);
+    eprintln!("convergence median: {on:.2} s with rule 2, {off:.2} s without");
+    assert!(off > on);
+}
+
+/// Rule 4, velocity matching, is the trajectory's buffers: without them the foot hits the
+/// ground moving at the swing's cruise velocity.
+#[test]
+fn rule_4_lands_the_foot_at_ground_speed() {
+    let touch_down_speed = |velocity_matching: bool| {
+        let mut robot = RobotDescription::default_robot();
+        // Constant body speed: the buffers are planned for the speed at lift-off.
+        robot.body_control.governor = false;
+        let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
+        config.switches.velocity_matching = velocity_matching;
+        let body = walking(SPEED, &robot, DT);
+        let mut h = IdealGround::new(robot, config, body, [0.1, 0.0, -0.1, -0.1, 0.1, 0.0]);
+        h.keep_history = true;
+        h.run(20.0);
+        // Ground-relative horizontal foot speed over the last tick before each touch-down (a
+        // finite difference: the buffered foot is still decelerating, by under 3 mm/s).
+        let mut worst: f64 = 0.0;
+        for window in h.feet_history.windows(3) {
+            let (before, landing, after) = (&window[0], &window[1], &window[2]);
+            for leg in 0..6 {
+                if landing.2[leg].is_swing() && !after.2[leg].is_swing() {
+                    let v = (landing.1[leg] - before.1[leg]) / DT;
+                    worst = worst.max((v.x + h.command.forward_velocity).hypot(v.y));
+                }
+            }
+        }
+        worst
+    };
+    let (with, without) = (touch_down_speed(true), touch_down_speed(false));
+    eprintln!("touch-down foot speed over ground: {with:.4} m/s with buffers, {without:.3} m/s without");
+    assert!(with < 0.003, "{with}");
+    assert!(without > 0.2, "{without}");
+}
+
+#[test]
+fn the_governor_keeps_transients_statically_stable() {
+    let mut unstable_without = 0;
+    for seed in 0..50 {
+        unstable_without += usize::from(run(seed, RuleSwitches::ALL_ON, false, 20.0).min_margin < 0.0);
+    }
+    eprintln!("without the body's stability governor {unstable_without}/50 random starts tip in the transient");
+    assert!(unstable_without > 5);
+}
