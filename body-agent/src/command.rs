@@ -9,7 +9,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use schemas::{BodyCommand, BodyControlSpec, LegPhase, LegState, Stamp};
+use schemas::{BodyCommand, BodyControlSpec, LegPhase, LegState, RobotDescription, Stamp};
 
 use crate::stability::stability_margin;
 
@@ -124,6 +124,20 @@ pub struct BodyController {
 }
 
 impl BodyController {
+    /// The body agent of `robot` walking `profile`. The governor serves the free gait only:
+    /// a periodic gait is the paper's fixed-timing baseline, whose stroke follows from the
+    /// speed, so slowing its body would change the gait.
+    pub fn new(robot: &RobotDescription, profile: SpeedProfile, dt: f64, free_gait: bool) -> BodyController {
+        let mut spec = robot.body_control.clone();
+        spec.governor &= free_gait;
+        BodyController {
+            profile,
+            spec,
+            height: robot.gait.standing_height,
+            dt,
+        }
+    }
+
     /// The command for `tick`, from the legs' states of the previous tick.
     pub fn command(&self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
         // Before every leg has reported there is no polygon to judge: walk as profiled.

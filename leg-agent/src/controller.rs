@@ -285,7 +285,7 @@ impl LegController {
             return LiftOff::Stay;
         }
         if !self.config.switches.inhibition {
-            return LiftOff::Now { duration: self.config.gait.t_swing };
+            return LiftOff::Now { duration: self.planned_swing() };
         }
         let room = along - self.rear_limit();
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
@@ -301,10 +301,17 @@ impl LegController {
             if neighbour_swinging {
                 self.forced_lift_offs += 1;
             }
-            LiftOff::Now { duration: self.config.gait.t_swing }
+            LiftOff::Now { duration: self.planned_swing() }
         } else {
             LiftOff::Request
         }
+    }
+
+    /// A swing is planned one control period shorter than t_swing: contact is sensed one
+    /// tick after the foot reaches the ground (sensors report the previous tick), so the leg
+    /// is back in stance exactly t_swing after lift-off.
+    fn planned_swing(&self) -> f64 {
+        (self.config.gait.t_swing - self.config.dt).max(self.config.dt)
     }
 
     fn periodic_lift_off(&mut self, gait: PeriodicGait, tick: u64) -> LiftOff {
@@ -313,12 +320,12 @@ impl LegController {
         let cycles = tick as f64 * self.config.dt / cycle_time + gait.phase_offset(self.leg);
         let cycle = cycles.floor() as i64;
         let phase = cycles - cycles.floor();
-        let swing_fraction = 1.0 - gait.duty_factor();
-        if phase < swing_fraction && self.last_lift_off_cycle != Some(cycle) {
+        let swing_fraction = gait.swing_fraction();
+        if gait.swings_at(phase) && self.last_lift_off_cycle != Some(cycle) {
             self.last_lift_off_cycle = Some(cycle);
             // Joining mid-window (at start-up or after a restart): swing for what is left.
             let remaining = (swing_fraction - phase) * cycle_time;
-            LiftOff::Now { duration: remaining.max(self.config.dt) }
+            LiftOff::Now { duration: (remaining - self.config.dt).max(self.config.dt) }
         } else {
             LiftOff::Stay
         }

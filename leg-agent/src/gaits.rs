@@ -83,6 +83,31 @@ impl PeriodicGait {
         self.duty_factor() * self.cycle_time(t_swing)
     }
 
+    /// Fraction of the cycle spent swinging, 1 - beta.
+    pub fn swing_fraction(self) -> f64 {
+        1.0 - self.duty_factor()
+    }
+
+    /// Whether a cycle phase (0..1) lies in the swing part. Phases within 1e-9 of the end of
+    /// the swing count as stance, so that offsets of k/3 and k/6 do not fall on the wrong side
+    /// by rounding.
+    pub fn swings_at(self, phase: f64) -> bool {
+        phase < self.swing_fraction() - 1e-9
+    }
+
+    /// Where `leg`'s foot is along the stride (relative to the stride's centre) when the
+    /// gait's clock starts, walking with `stroke`: a leg in the stance part of its cycle is
+    /// spread from AEP (+stroke/2) to PEP (-stroke/2) by its phase; a leg whose swing starts
+    /// at once stands at PEP.
+    pub fn initial_position(self, leg: LegId, stroke: f64) -> f64 {
+        let phase = self.phase_offset(leg);
+        if self.swings_at(phase) {
+            return -stroke / 2.0;
+        }
+        let stance_progress = (phase - self.swing_fraction()) / self.duty_factor();
+        stroke / 2.0 - stance_progress * stroke
+    }
+
     /// Average body velocity v = (S / t_swing)(n / delta - 1) for stride S.
     pub fn velocity(self, stride: f64, t_swing: f64) -> f64 {
         stride / t_swing * (LegId::COUNT as f64 / self.support_legs() - 1.0)
@@ -122,16 +147,26 @@ mod tests {
         }
     }
 
+    #[test]
+    fn initial_positions_follow_the_phase_table() {
+        let g = PeriodicGait::Tripod;
+        assert_eq!(g.initial_position(LegId::L1, 0.1), -0.05);
+        assert_eq!(g.initial_position(LegId::R1, 0.1), 0.05);
+        let g = PeriodicGait::Tetrapod;
+        assert!((g.initial_position(LegId::L1, 0.1) - 0.0).abs() < 1e-12);
+        assert!((g.initial_position(LegId::L2, 0.1) - 0.05).abs() < 1e-9);
+    }
+
     /// Adjacent legs never swing together, and exactly n(1 - beta) legs swing at any phase.
     #[test]
     fn phase_tables_keep_adjacent_legs_apart() {
         for gait in PeriodicGait::ALL {
-            let swing_fraction = 1.0 - gait.duty_factor();
+            let swing_fraction = gait.swing_fraction();
             for step in 0..600 {
                 let phase = (step as f64 + 0.5) / 600.0;
                 let swinging: Vec<LegId> = LegId::ALL
                     .into_iter()
-                    .filter(|&leg| (phase - gait.phase_offset(leg)).rem_euclid(1.0) < swing_fraction)
+                    .filter(|&leg| gait.swings_at((phase - gait.phase_offset(leg)).rem_euclid(1.0)))
                     .collect();
                 assert!((swinging.len() as f64 - 6.0 * swing_fraction).abs() < 1e-9, "{gait} at {phase}: {swinging:?}");
                 for &a in &swinging {

@@ -18,7 +18,7 @@ fn run(seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> Ideal
     robot.body_control.governor = governor;
     let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
     config.switches = switches;
-    let body = walking(SPEED, &robot, DT);
+    let body = walking(SPEED, &robot, DT, true);
     let mut harness = IdealGround::random(robot, config, body, seed);
     harness.run(seconds);
     harness
@@ -145,7 +145,7 @@ fn rule_4_lands_the_foot_at_ground_speed() {
         robot.body_control.governor = false;
         let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
         config.switches.velocity_matching = velocity_matching;
-        let body = walking(SPEED, &robot, DT);
+        let body = walking(SPEED, &robot, DT, true);
         let mut h = IdealGround::new(robot, config, body, [0.1, 0.0, -0.1, -0.1, 0.1, 0.0]);
         h.keep_history = true;
         h.run(20.0);

@@ -48,13 +48,8 @@ pub struct IdealGround {
 }
 
 /// The body agent of the robot walking at a constant `speed`.
-pub fn walking(speed: f64, robot: &RobotDescription, dt: f64) -> BodyController {
-    BodyController {
-        profile: SpeedProfile::Constant(speed),
-        spec: robot.body_control.clone(),
-        height: robot.gait.standing_height,
-        dt,
-    }
+pub fn walking(speed: f64, robot: &RobotDescription, dt: f64, free_gait: bool) -> BodyController {
+    BodyController::new(robot, SpeedProfile::Constant(speed), dt, free_gait)
 }
 
 impl IdealGround {
