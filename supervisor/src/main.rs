@@ -31,6 +31,8 @@ enum Command {
     /// Leg kinematics: forward, inverse, workspace.
     #[command(subcommand)]
     Kinematics(commands::kinematics::KinematicsCommand),
+    /// The periodic gaits: duty factor, support legs and speed (the paper's Table 2).
+    Gaits(commands::gaits::GaitsArgs),
     /// Show or check a robot description.
     #[command(subcommand)]
     Config(commands::config::ConfigCommand),
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Kinematics(command) => commands::kinematics::run(command, config),
         Command::Config(command) => commands::config::run(command, config),
+        Command::Gaits(args) => commands::gaits::run(args, config),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

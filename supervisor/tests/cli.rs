@@ -116,3 +116,23 @@ fn bad_descriptions_name_field_value_and_rule() {
     assert_eq!(missing.status.code(), Some(2));
     assert!(stderr(&missing).contains("cannot read"), "{}", stderr(&missing));
 }
+
+#[test]
+fn gaits_reproduce_table_2() {
+    let value = stdout_json(&hexapod(&["gaits", "--stride", "0.1", "--t-swing", "1.0", "--json"]));
+    let velocities: Vec<(String, f64)> = value["gaits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| (g["gait"].as_str().unwrap().to_string(), g["velocity_mps"].as_f64().unwrap()))
+        .collect();
+    let expected = [("tripod", 0.100), ("tetrapod", 0.050), ("pentapod", 0.020)];
+    for ((name, v), (expected_name, expected_v)) in velocities.iter().zip(expected) {
+        assert_eq!(name, expected_name);
+        assert!((v - expected_v).abs() < 1e-9, "{name}: {v}");
+    }
+    let table = hexapod(&["gaits", "--stride", "0.1"]);
+    assert!(String::from_utf8_lossy(&table.stdout).contains("0.050"));
+    let bad = hexapod(&["gaits", "--stride", "-1"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

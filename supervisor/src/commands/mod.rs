@@ -1,4 +1,5 @@
 //! One module per `hexapod` subcommand.
 
 pub mod config;
+pub mod gaits;
 pub mod kinematics;
