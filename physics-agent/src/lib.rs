@@ -1,1 +1,13 @@
+//! The world: the robot in rapier3d, built from the robot description, and its sensors.
+//! Pure library code (no IO, no clock); the `physics-agent` binary wires it to the bus.
+//!
+//! - [`world`]: bodies, joints, motors, ground; limp and hold modes;
+//! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
+//! - [`core`]: one control tick (apply commands, step, report).
 
+pub mod core;
+pub mod sensors;
+pub mod world;
+
+pub use crate::core::{Applied, Observation, PhysicsCore};
+pub use world::{HexapodWorld, JointTarget, LegMode};

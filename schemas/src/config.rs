@@ -63,6 +63,69 @@ pub struct RobotDescription {
     /// How the body agent turns the walking command into the body command.
     #[serde(default)]
     pub body_control: BodyControlSpec,
+    /// The simulation: time steps, solver, motors, ground and sensors.
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+}
+
+/// What physics does for a leg whose controller is missing (dead, or not started yet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MissingLegMode {
+    /// Motors off: the leg hangs and folds under load.
+    Limp,
+    /// Motors keep the last target.
+    Hold,
+}
+
+/// The physics world and the control loop's timing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    /// Physics time step (s).
+    pub dt: f64,
+    /// Control period (s): a whole multiple of `dt`; every agent runs once per period.
+    pub control_period: f64,
+    /// Velocity solver iterations per step.
+    pub solver_iterations: usize,
+    /// Internal PGS iterations per solver iteration (contact and friction convergence).
+    pub pgs_iterations: usize,
+    /// Reflected rotor inertia added to every joint (kg m^2): steadies the stiff position
+    /// motors of light links.
+    pub joint_armature: f64,
+    /// Position-motor stiffness per joint, coxa/femur/tibia (N m/rad).
+    pub motor_stiffness: [f64; 3],
+    /// Position-motor damping per joint (N m s/rad).
+    pub motor_damping: [f64; 3],
+    /// Foot-ground friction coefficient.
+    pub friction: f64,
+    /// Foot force above which the contact flag is set (N).
+    pub contact_threshold: f64,
+    pub missing_leg: MissingLegMode,
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        PhysicsSpec {
+            dt: 0.001,
+            control_period: 0.005,
+            solver_iterations: 2,
+            pgs_iterations: 4,
+            joint_armature: 0.001,
+            motor_stiffness: [800.0, 800.0, 800.0],
+            motor_damping: [8.0, 8.0, 8.0],
+            friction: 1.0,
+            contact_threshold: 3.0,
+            missing_leg: MissingLegMode::Limp,
+        }
+    }
+}
+
+impl PhysicsSpec {
+    /// Physics steps per control period.
+    pub fn substeps(&self) -> u32 {
+        (self.control_period / self.dt).round() as u32
+    }
 }
 
 /// The body agent's governor: it slows the body when the legs cannot keep up, giving them
@@ -365,6 +428,31 @@ impl RobotDescription {
         non_negative("rules.min_stance_stroke", rules.min_stance_stroke, gait.stride)?;
         positive("rules.search_depth", rules.search_depth, 1.0)?;
         positive("rules.search_speed", rules.search_speed, 10.0)?;
+
+        let physics = &self.physics;
+        positive("physics.dt", physics.dt, 0.1)?;
+        positive("physics.control_period", physics.control_period, 1.0)?;
+        let ratio = physics.control_period / physics.dt;
+        if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
+            return Err(ConfigError::invalid(
+                "physics.control_period",
+                physics.control_period,
+                format!("must be a whole multiple of physics.dt ({} s)", physics.dt),
+            ));
+        }
+        if !(1..=100).contains(&physics.solver_iterations) {
+            return Err(ConfigError::invalid("physics.solver_iterations", physics.solver_iterations, "must be within [1, 100]"));
+        }
+        if !(1..=100).contains(&physics.pgs_iterations) {
+            return Err(ConfigError::invalid("physics.pgs_iterations", physics.pgs_iterations, "must be within [1, 100]"));
+        }
+        non_negative("physics.joint_armature", physics.joint_armature, 1.0)?;
+        for i in 0..3 {
+            positive(&format!("physics.motor_stiffness[{i}]"), physics.motor_stiffness[i], 1.0e6)?;
+            non_negative(&format!("physics.motor_damping[{i}]"), physics.motor_damping[i], 1.0e4)?;
+        }
+        non_negative("physics.friction", physics.friction, 10.0)?;
+        positive("physics.contact_threshold", physics.contact_threshold, 1.0e4)?;
 
         let control = &self.body_control;
         positive("body_control.full_speed_room", control.full_speed_room, 1.0)?;

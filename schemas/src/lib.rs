@@ -10,7 +10,7 @@ pub mod legs;
 pub mod messages;
 pub mod services;
 
-pub use config::{BodyControlSpec, ConfigError, GaitSpec, RobotDescription, RuleSpec};
+pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec};
 pub use legs::{LegId, Segment, Side};
 pub use messages::{BodyCommand, BodyState, Health, LegCommand, LegPhase, LegSensors, LegState, Stamp};
 pub use services::Namespace;

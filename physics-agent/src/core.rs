@@ -1,0 +1,92 @@
+//! The physics agent's core: one control tick = apply the legs' commands, run the physics
+//! steps of one control period, and report the sensors. No IO, no clock.
+
+use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription};
+
+use crate::sensors::ForceAccumulator;
+use crate::world::{HexapodWorld, JointTarget, LegMode};
+
+/// What the physics agent reports at the start of a control tick.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation {
+    pub tick: u64,
+    pub legs: [LegSensors; 6],
+    pub body: BodyState,
+}
+
+/// Outcome of applying one tick's commands.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Applied {
+    /// Legs whose command was missing: their motors went limp or held (by config).
+    pub missing: u8,
+    /// Commands refused because a value was not finite: treated as missing.
+    pub rejected: u8,
+}
+
+#[derive(Debug)]
+pub struct PhysicsCore {
+    pub world: HexapodWorld,
+    forces: ForceAccumulator,
+    previous_velocity: [f64; 3],
+    tick: u64,
+}
+
+impl PhysicsCore {
+    pub fn new(robot: &RobotDescription, joint_angles: [[f64; 3]; 6], body_height: f64) -> PhysicsCore {
+        PhysicsCore {
+            world: HexapodWorld::new(robot, joint_angles, body_height),
+            forces: ForceAccumulator::default(),
+            previous_velocity: [0.0; 3],
+            tick: 0,
+        }
+    }
+
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The sensors of the current tick (the state after the last control period).
+    pub fn observe(&self) -> Observation {
+        let forces = self.forces.mean_forces();
+        Observation {
+            tick: self.tick,
+            legs: LegId::ALL.map(|leg| self.world.leg_sensors(leg, self.tick, forces[leg.index()])),
+            body: self.world.body_state(self.tick, self.previous_velocity, self.world.spec().control_period),
+        }
+    }
+
+    /// Apply this tick's commands (`None` for a leg without a live controller) and advance
+    /// one control period.
+    pub fn apply_and_step(&mut self, commands: &[Option<LegCommand>; 6]) -> Applied {
+        let mut applied = Applied::default();
+        let missing_mode = LegMode::from(self.world.spec().missing_leg);
+        for leg in LegId::ALL {
+            let command = commands[leg.index()];
+            let valid = command.filter(|c| c.joint_target.iter().chain(&c.joint_velocity).all(|v| v.is_finite()));
+            if command.is_some() && valid.is_none() {
+                applied.rejected += 1;
+            }
+            match valid {
+                Some(command) => {
+                    self.world.set_mode(leg, LegMode::Active);
+                    self.world.set_targets(
+                        leg,
+                        std::array::from_fn(|j| JointTarget { angle: command.joint_target[j], velocity: command.joint_velocity[j] }),
+                    );
+                }
+                None => {
+                    applied.missing += 1;
+                    self.world.set_mode(leg, missing_mode);
+                }
+            }
+        }
+        self.previous_velocity = self.world.body_state(self.tick, [0.0; 3], 1.0).linear_velocity;
+        self.forces.reset();
+        for _ in 0..self.world.spec().substeps() {
+            self.world.step();
+            self.forces.add_step(&self.world);
+        }
+        self.tick += 1;
+        applied
+    }
+}

@@ -1,0 +1,280 @@
+//! The robot in rapier3d: a floating body with six three-joint legs as one reduced-coordinate
+//! multibody, position motors at every joint, flat ground with friction, gravity.
+//!
+//! Why a multibody: the joint angles are the multibody's own coordinates, so joints never
+//! drift apart, and with 2 velocity-solver iterations plus a small joint armature (reflected
+//! rotor inertia, 0.001 kg m^2) the robot stands without jitter at dt = 1 ms. Measured
+//! standing for 10 s (`tests/standing.rs`): with rapier's default single internal PGS
+//! iteration the friction cones never converge and the whole robot creeps (5 mm of foot
+//! slide); 4 internal PGS iterations stop that (0.03 mm) for about 10 % more time per step,
+//! where 8 solver iterations would cost 4x for a worse result (0.7 mm).
+//!
+//! Frames: world z up, ground surface at z = 0. Each link's rigid body frame is the D-H
+//! frame of the joint that drives it (x along the link, z the joint axis), so the multibody
+//! reproduces `leg_agent::kinematics` exactly: link i = link i-1 * M_i * RotZ(theta_i) with
+//! M_1 the shoulder mount, M_2 = TransX(l1) RotX(-90 deg), M_3 = TransX(l2). rapier's
+//! revolute joints turn about their frames' x axis; [`axis_to_z`] maps it onto the link's z.
+//!
+//! Only the body and the feet (spheres at the tibia tips, the D-H foot point at their
+//! centre) collide, and only with the ground: legs pass through each other, which the
+//! controllers avoid anyway except in rare transients.
+
+use rapier3d::prelude::*;
+use schemas::{LegId, MissingLegMode, PhysicsSpec, RobotDescription};
+
+/// What drives a leg's motors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LegMode {
+    /// Following its controller's commands.
+    Active,
+    /// Motors off (no controller).
+    Limp,
+    /// Holding the last target (no controller).
+    Hold,
+}
+
+impl From<MissingLegMode> for LegMode {
+    fn from(mode: MissingLegMode) -> Self {
+        match mode {
+            MissingLegMode::Limp => LegMode::Limp,
+            MissingLegMode::Hold => LegMode::Hold,
+        }
+    }
+}
+
+/// Passive damping of a limp joint (N m s/rad): gearbox friction, no stiffness.
+const LIMP_DAMPING: f64 = 0.05;
+
+/// A joint command: target angle and velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointTarget {
+    pub angle: f64,
+    pub velocity: f64,
+}
+
+/// The handles of one leg.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LegHandles {
+    pub(crate) links: [RigidBodyHandle; 3],
+    pub(crate) joints: [MultibodyJointHandle; 3],
+    pub(crate) foot: ColliderHandle,
+}
+
+/// The simulated robot and its ground.
+pub struct HexapodWorld {
+    pub(crate) world: PhysicsWorld,
+    pub(crate) body: RigidBodyHandle,
+    pub(crate) body_collider: ColliderHandle,
+    pub(crate) ground: ColliderHandle,
+    pub(crate) legs: [LegHandles; 6],
+    pub(crate) spec: PhysicsSpec,
+    pub(crate) max_torque: [f64; 3],
+    pub(crate) modes: [LegMode; 6],
+    pub(crate) targets: [[JointTarget; 3]; 6],
+}
+
+impl std::fmt::Debug for HexapodWorld {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HexapodWorld").field("modes", &self.modes).finish_non_exhaustive()
+    }
+}
+
+const GROUND: Group = Group::GROUP_1;
+const ROBOT: Group = Group::GROUP_2;
+
+/// Rotation taking a joint frame's x axis (rapier's revolute axis) onto the link's z axis.
+fn axis_to_z() -> Rotation {
+    Rotation::from_axis_angle(Vector::Y, -std::f32::consts::FRAC_PI_2)
+}
+
+fn vec3(v: [f64; 3]) -> Vector {
+    Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
+}
+
+impl HexapodWorld {
+    /// Build the robot with the given joint angles, body level at `body_height` (m, body
+    /// origin above the ground), all legs active and holding those angles.
+    pub fn new(robot: &RobotDescription, joint_angles: [[f64; 3]; 6], body_height: f64) -> HexapodWorld {
+        let spec = robot.physics.clone();
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = spec.dt as f32;
+        world.integration_parameters.num_solver_iterations = spec.solver_iterations;
+        world.integration_parameters.num_internal_pgs_iterations = spec.pgs_iterations;
+
+        let ground_groups = InteractionGroups::new(GROUND, ROBOT, InteractionTestMode::And);
+        let robot_groups = InteractionGroups::new(ROBOT, GROUND, InteractionTestMode::And);
+        let (_, ground) = world.insert(
+            RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
+            ColliderBuilder::cuboid(50.0, 50.0, 0.5)
+                .friction(spec.friction as f32)
+                .collision_groups(ground_groups),
+        );
+
+        let b = &robot.body;
+        let (body, body_collider) = world.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(0.0, 0.0, body_height as f32))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, b.mass as f32, vec3(b.inertia)))
+                .can_sleep(false),
+            ColliderBuilder::cuboid((b.length / 2.0) as f32, (b.width / 2.0) as f32, (b.height / 2.0) as f32)
+                .density(0.0)
+                .friction(spec.friction as f32)
+                .collision_groups(robot_groups),
+        );
+
+        let links_spec = robot.links();
+        let legs = LegId::ALL.map(|leg| {
+            let mount = robot.mount(leg);
+            let shoulder = Pose::from_parts(
+                vec3([mount.x0, mount.y0, mount.z0]),
+                Rotation::from_axis_angle(Vector::Z, mount.beta1 as f32)
+                    * Rotation::from_axis_angle(Vector::Y, mount.beta2 as f32),
+            );
+            let frames = [
+                shoulder,
+                Pose::from_parts(
+                    Vector::new(links_spec[0].length as f32, 0.0, 0.0),
+                    Rotation::from_axis_angle(Vector::X, -std::f32::consts::FRAC_PI_2),
+                ),
+                Pose::from_translation(Vector::new(links_spec[1].length as f32, 0.0, 0.0)),
+            ];
+            let mut parent = body;
+            let mut links = [body; 3];
+            let mut joints = Vec::with_capacity(3);
+            for (i, link) in links_spec.iter().enumerate() {
+                let handle = world.insert_body(
+                    RigidBodyBuilder::dynamic()
+                        .additional_mass_properties(MassProperties::new(
+                            Vector::new((link.length / 2.0) as f32, 0.0, 0.0),
+                            link.mass as f32,
+                            vec3(link.inertia),
+                        ))
+                        .can_sleep(false),
+                );
+                let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(frames[i] * Pose::from_rotation(axis_to_z()))
+                    .local_frame2(Pose::from_rotation(axis_to_z()))
+                    .contacts_enabled(false)
+                    .limits(JointAxis::AngX, [link.angle_min as f32, link.angle_max as f32])
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .motor_max_force(JointAxis::AngX, link.max_torque as f32)
+                    .build();
+                joints.push(world.insert_multibody_joint(parent, handle, joint).expect("a tree of joints"));
+                links[i] = handle;
+                parent = handle;
+            }
+            let foot = world.insert_collider(
+                ColliderBuilder::ball(robot.leg.foot_radius as f32)
+                    .translation(Vector::new(links_spec[2].length as f32, 0.0, 0.0))
+                    .density(0.0)
+                    .friction(spec.friction as f32)
+                    .collision_groups(robot_groups),
+                Some(links[2]),
+            );
+            LegHandles {
+                links,
+                joints: [joints[0], joints[1], joints[2]],
+                foot,
+            }
+        });
+
+        let targets = joint_angles.map(|leg| leg.map(|angle| JointTarget { angle, velocity: 0.0 }));
+        let mut hexapod = HexapodWorld {
+            world,
+            body,
+            body_collider,
+            ground,
+            legs,
+            max_torque: links_spec.map(|l| l.max_torque),
+            spec,
+            modes: [LegMode::Active; 6],
+            targets,
+        };
+        hexapod.place_joints(&joint_angles);
+        hexapod.apply_motors();
+        hexapod
+    }
+
+    /// Set the multibody's joint coordinates, add the armature, and move the links there.
+    fn place_joints(&mut self, joint_angles: &[[f64; 3]; 6]) {
+        let armature = self.spec.joint_armature as f32;
+        for (leg, handles) in self.legs.iter().enumerate() {
+            for (joint, handle) in handles.joints.iter().enumerate() {
+                let (multibody, link_id) = self.world.multibody_joints.get_mut(*handle).expect("joint exists");
+                let link = multibody.link_mut(link_id).expect("link exists");
+                link.joint.apply_displacement(&[joint_angles[leg][joint] as f32]);
+                let dof = link.assembly_id();
+                multibody.armature_mut()[dof] = armature;
+            }
+        }
+        let (multibody, _) = self.world.multibody_joints.get_mut(self.legs[0].joints[0]).expect("joint exists");
+        multibody.forward_kinematics(&self.world.bodies, true);
+        multibody.update_rigid_bodies(&mut self.world.bodies, true);
+    }
+
+    pub fn spec(&self) -> &PhysicsSpec {
+        &self.spec
+    }
+
+    pub fn mode(&self, leg: LegId) -> LegMode {
+        self.modes[leg.index()]
+    }
+
+    /// Switch what drives a leg's motors; takes effect at the next step.
+    pub fn set_mode(&mut self, leg: LegId, mode: LegMode) {
+        self.modes[leg.index()] = mode;
+    }
+
+    /// A leg controller's command; ignored unless the leg is active.
+    pub fn set_targets(&mut self, leg: LegId, targets: [JointTarget; 3]) {
+        if self.modes[leg.index()] == LegMode::Active {
+            self.targets[leg.index()] = targets;
+        }
+    }
+
+    /// Write targets and gains into the joint motors.
+    fn apply_motors(&mut self) {
+        for (leg, handles) in self.legs.iter().enumerate() {
+            for (joint, handle) in handles.joints.iter().enumerate() {
+                let (multibody, link_id) = self.world.multibody_joints.get_mut(*handle).expect("joint exists");
+                let data = &mut multibody.link_mut(link_id).expect("link exists").joint.data;
+                let target = self.targets[leg][joint];
+                match self.modes[leg] {
+                    LegMode::Active | LegMode::Hold => {
+                        data.set_motor(
+                            JointAxis::AngX,
+                            target.angle as f32,
+                            target.velocity as f32,
+                            self.spec.motor_stiffness[joint] as f32,
+                            self.spec.motor_damping[joint] as f32,
+                        );
+                    }
+                    LegMode::Limp => {
+                        data.set_motor(JointAxis::AngX, 0.0, 0.0, 0.0, LIMP_DAMPING as f32);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Advance one physics step (`spec.dt`).
+    pub fn step(&mut self) {
+        self.apply_motors();
+        self.world.step();
+    }
+
+    /// The motor torque the position motor applies for `state` (N m): the PD law of the
+    /// force-based motor, clamped to the torque limit; limp joints only have damping.
+    pub(crate) fn motor_torque(&self, leg: usize, joint: usize, angle: f64, velocity: f64) -> f64 {
+        match self.modes[leg] {
+            LegMode::Limp => -LIMP_DAMPING * velocity,
+            LegMode::Active | LegMode::Hold => {
+                let target = self.targets[leg][joint];
+                let torque = self.spec.motor_stiffness[joint] * (target.angle - angle)
+                    + self.spec.motor_damping[joint] * (target.velocity - velocity);
+                torque.clamp(-self.max_torque[joint], self.max_torque[joint])
+            }
+        }
+    }
+}

@@ -1,0 +1,92 @@
+//! The robot in physics, holding its nominal stance.
+
+use leg_agent::kinematics::LegKinematics;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use physics_agent::PhysicsCore;
+use schemas::{LegCommand, LegId, RobotDescription};
+
+fn nominal_angles(robot: &RobotDescription) -> [[f64; 3]; 6] {
+    LegId::ALL.map(|leg| {
+        let kinematics = LegKinematics::new(robot, leg);
+        kinematics.inverse(&Vector3::from(robot.nominal_foot(leg))).unwrap()[0]
+    })
+}
+
+fn hold(angles: &[[f64; 3]; 6]) -> [Option<LegCommand>; 6] {
+    std::array::from_fn(|i| Some(LegCommand { joint_target: angles[i], leg: i as u8, ..LegCommand::default() }))
+}
+
+/// World foot centres from the physics links, and the same from the kinematics (body pose
+/// composed with FK of the sensed angles): the two models of the leg must agree.
+#[test]
+fn physics_links_match_the_kinematics() {
+    let robot = RobotDescription::default_robot();
+    let angles = nominal_angles(&robot);
+    let core = PhysicsCore::new(&robot, angles, robot.gait.standing_height + robot.leg.foot_radius);
+    let observation = core.observe();
+    let (body_pose, links) = core.world.link_poses();
+    let body_rotation = UnitQuaternion::from_quaternion(Quaternion::new(body_pose[6], body_pose[3], body_pose[4], body_pose[5]));
+    for leg in LegId::ALL {
+        let tibia = links[leg.index()][2];
+        let tibia_rotation = UnitQuaternion::from_quaternion(Quaternion::new(tibia[6], tibia[3], tibia[4], tibia[5]));
+        let foot_physics = Vector3::new(tibia[0], tibia[1], tibia[2]) + tibia_rotation * Vector3::new(robot.leg.tibia.length, 0.0, 0.0);
+        let kinematics = LegKinematics::new(&robot, leg);
+        let sensed = observation.legs[leg.index()].joint_angle;
+        for (a, b) in sensed.iter().zip(&angles[leg.index()]) {
+            assert!((a - b).abs() < 1e-5, "{leg}: sensed {sensed:?} vs set {:?}", angles[leg.index()]);
+        }
+        let foot_kinematics = Vector3::new(body_pose[0], body_pose[1], body_pose[2]) + body_rotation * kinematics.forward(&sensed);
+        assert!((foot_physics - foot_kinematics).norm() < 1e-5, "{leg}: {foot_physics} vs {foot_kinematics}");
+        // Standing: every foot centre one foot radius above the ground.
+        assert!((foot_physics.z - robot.leg.foot_radius).abs() < 1e-5, "{leg}: {}", foot_physics.z);
+    }
+}
+
+#[test]
+fn standing_still_for_10_s_drifts_under_1_mm() {
+    let robot = RobotDescription::default_robot();
+    let angles = nominal_angles(&robot);
+    let mut core = PhysicsCore::new(&robot, angles, robot.gait.standing_height + robot.leg.foot_radius);
+    let commands = hold(&angles);
+    let foot_world = |core: &PhysicsCore| {
+        let (_, links) = core.world.link_poses();
+        links.map(|leg| {
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(leg[2][6], leg[2][3], leg[2][4], leg[2][5]));
+            Vector3::new(leg[2][0], leg[2][1], leg[2][2]) + q * Vector3::new(robot.leg.tibia.length, 0.0, 0.0)
+        })
+    };
+    // Let the motors take the load (the first few hundred milliseconds), then measure.
+    let period = robot.physics.control_period;
+    let settle = (0.5 / period) as usize;
+    for _ in 0..settle {
+        core.apply_and_step(&commands);
+    }
+    let height0 = core.observe().body.position[2];
+    let feet0 = foot_world(&core);
+    let (mut max_drift, mut max_slide) = (0.0f64, 0.0f64);
+    for _ in 0..(10.0 / period) as usize {
+        core.apply_and_step(&commands);
+
+        let observation = core.observe();
+        max_drift = max_drift.max((observation.body.position[2] - height0).abs());
+        for (now, start) in foot_world(&core).iter().zip(&feet0) {
+            max_slide = max_slide.max(((now - start).xy()).norm());
+        }
+        assert!(observation.legs.iter().all(|s| s.contact), "a foot lost contact");
+    }
+    let observation = core.observe();
+    let total_force: f64 = observation.legs.iter().map(|s| s.foot_force[2]).sum();
+    let weight = robot.total_mass() * 9.81;
+    eprintln!(
+        "standing 10 s: body at {:.4} m (sag {:.2} mm from spawn), drift {:.3} mm, foot slide {:.3} mm, feet carry {total_force:.1} N of {weight:.1} N",
+        height0,
+        (robot.gait.standing_height + robot.leg.foot_radius - height0) * 1000.0,
+        max_drift * 1000.0,
+        max_slide * 1000.0
+    );
+    assert!(max_drift < 1e-3 && max_slide < 2e-3);
+    assert!((total_force / weight - 1.0).abs() < 0.05, "feet carry {total_force} N of {weight} N");
+    assert!(!observation.body.body_ground_contact);
+    let imu = observation.body.imu_acceleration;
+    assert!((imu[2] - 9.81).abs() < 0.1 && imu[0].abs() < 0.1, "IMU at rest reads {imu:?}");
+}
