@@ -183,8 +183,7 @@ impl LegController {
         match self.phase {
             LegPhase::Stance | LegPhase::Unknown => {
                 self.phase = LegPhase::Stance;
-                self.foot_velocity = stance_velocity(body, &self.foot);
-                self.foot = stance_step(body, &self.foot, dt);
+                self.stance_tick(body, dt, ground_z);
                 let decision = match (self.config.mode, axis) {
                     (_, None) => LiftOff::Stay,
                     (GaitMode::Free, Some(axis)) => self.free_lift_off(&seen, axis, body),
@@ -226,6 +225,18 @@ impl LegController {
         let stance = stance_velocity(body, &self.nominal_foot);
         let speed = stance.norm();
         (speed > STANDING_SPEED).then(|| -stance / speed)
+    }
+
+    /// Stance: move with the ground, and towards the commanded body height. Without the
+    /// height term every early touch-down (the foot sagging a little below its swing target)
+    /// would lift that stance plane in the body frame and ratchet the body down step by step.
+    fn stance_tick(&mut self, body: &BodyCommand, dt: f64, ground_z: f64) {
+        let max_step = self.config.gait.stance_height_rate * dt;
+        let lift = (ground_z - self.foot.z).clamp(-max_step, max_step);
+        self.foot_velocity = stance_velocity(body, &self.foot);
+        self.foot_velocity.z = lift / dt;
+        self.foot = stance_step(body, &self.foot, dt);
+        self.foot.z += lift;
     }
 
     /// The ground's z in the body frame if it is flat and the body at its commanded height.

@@ -32,12 +32,26 @@ pub struct PhysicsCore {
 }
 
 impl PhysicsCore {
+    /// The robot placed with these joint angles, its feet on the ground. The motors hold that
+    /// pose for one control period before tick 0, so that the first sensors report the
+    /// contacts (and loads) the robot really has.
     pub fn new(robot: &RobotDescription, joint_angles: [[f64; 3]; 6], body_height: f64) -> PhysicsCore {
-        PhysicsCore {
+        let mut core = PhysicsCore {
             world: HexapodWorld::new(robot, joint_angles, body_height),
             forces: ForceAccumulator::default(),
             previous_velocity: [0.0; 3],
             tick: 0,
+        };
+        core.run_period();
+        core
+    }
+
+    fn run_period(&mut self) {
+        self.previous_velocity = self.world.body_state(self.tick, [0.0; 3], 1.0).linear_velocity;
+        self.forces.reset();
+        for _ in 0..self.world.spec().substeps() {
+            self.world.step();
+            self.forces.add_step(&self.world);
         }
     }
 
@@ -80,12 +94,7 @@ impl PhysicsCore {
                 }
             }
         }
-        self.previous_velocity = self.world.body_state(self.tick, [0.0; 3], 1.0).linear_velocity;
-        self.forces.reset();
-        for _ in 0..self.world.spec().substeps() {
-            self.world.step();
-            self.forces.add_step(&self.world);
-        }
+        self.run_period();
         self.tick += 1;
         applied
     }

@@ -230,6 +230,9 @@ pub struct GaitSpec {
     pub standing_height: f64,
     /// Lateral distance of the nominal foot line from the shoulder (m).
     pub foot_reach: f64,
+    /// Fastest rate (m/s) at which a stance foot moves vertically to bring the body back to
+    /// its commanded height (after early touch-downs, compliance or a height command).
+    pub stance_height_rate: f64,
     /// Buffer B1 after lift-off: time over which the foot velocity ramps from the stance
     /// velocity into the swing (s, part of t_swing).
     pub buffer_lift_off: f64,
@@ -416,6 +419,7 @@ impl RobotDescription {
         positive("gait.t_swing", gait.t_swing, 60.0)?;
         positive("gait.standing_height", gait.standing_height, 10.0)?;
         positive("gait.foot_reach", gait.foot_reach, 10.0)?;
+        non_negative("gait.stance_height_rate", gait.stance_height_rate, 10.0)?;
         non_negative("gait.buffer_lift_off", gait.buffer_lift_off, gait.t_swing / 2.0)?;
         non_negative("gait.buffer_touch_down", gait.buffer_touch_down, gait.t_swing / 2.0)?;
 

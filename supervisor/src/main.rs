@@ -28,6 +28,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Walk the robot in physics and print a summary.
+    Run(commands::run::RunArgs),
     /// Leg kinematics: forward, inverse, workspace.
     #[command(subcommand)]
     Kinematics(commands::kinematics::KinematicsCommand),
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let config = cli.config.as_deref();
     let result = match cli.command {
+        Command::Run(args) => commands::run::run(args, config),
         Command::Kinematics(command) => commands::kinematics::run(command, config),
         Command::Config(command) => commands::config::run(command, config),
         Command::Gaits(args) => commands::gaits::run(args, config),

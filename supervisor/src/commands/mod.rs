@@ -3,3 +3,4 @@
 pub mod config;
 pub mod gaits;
 pub mod kinematics;
+pub mod run;

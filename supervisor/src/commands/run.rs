@@ -1,0 +1,194 @@
+//! `hexapod run`: walk the robot in physics and summarise what happened.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use body_agent::command::SpeedProfile;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use leg_agent::GaitMode;
+use leg_agent::rules::RuleSwitches;
+use leg_agent::gaits::PeriodicGait;
+use leg_agent::workspace::{check_stride_fits, load_checked_robot};
+use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use supervisor::metrics::Metrics;
+use supervisor::summary::{RunFacts, Summary};
+
+use crate::cli_values;
+use crate::commands::kinematics::check_output_path;
+use crate::failure::Failure;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GaitChoice {
+    /// Free gait: the local rules coordinate the legs.
+    Free,
+    Tripod,
+    Tetrapod,
+    Pentapod,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InitChoice {
+    /// Periodic gaits: feet where the phase table puts them; free gait: mid-stride.
+    Nominal,
+    /// Feet at random positions between PEP and AEP (seeded).
+    Random,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Run all agents in this process (the reference the multi-process run must equal).
+    #[arg(long)]
+    in_process: bool,
+    #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
+    gait: GaitChoice,
+    /// Forward speed (m/s) [default: 0.1 for the free gait; a periodic gait's own speed
+    /// v = S / t_stance for the robot's stride].
+    #[arg(long, allow_negative_numbers = true, value_parser = cli_values::finite, conflicts_with = "speed_profile")]
+    speed: Option<f64>,
+    /// Piecewise-constant speed schedule, seconds:m/s, e.g. 0:0.05,10:0.1,20:0.15.
+    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true)]
+    speed_profile: Option<String>,
+    /// Simulated duration (s).
+    #[arg(long, default_value_t = 20.0, value_parser = cli_values::positive)]
+    duration: f64,
+    /// Seed for the random initial pose.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, value_enum, default_value_t = InitChoice::Nominal)]
+    init: InitChoice,
+    /// Stride S (m), replacing gait.stride of the robot.
+    #[arg(long, value_parser = cli_values::positive)]
+    stride: Option<f64>,
+    /// Write the summary as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    summary: Option<PathBuf>,
+    /// Record every message to this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+}
+
+pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
+    let mut robot = load_checked_robot(config)?;
+    if let Some(stride) = args.stride {
+        robot.gait.stride = stride;
+        robot.validate()?;
+        check_stride_fits(&robot)?;
+    }
+    let mode = match args.gait {
+        GaitChoice::Free => GaitMode::Free,
+        GaitChoice::Tripod => GaitMode::Periodic(PeriodicGait::Tripod),
+        GaitChoice::Tetrapod => GaitMode::Periodic(PeriodicGait::Tetrapod),
+        GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
+    };
+    let profile = match (&args.speed_profile, args.speed, mode) {
+        (Some(text), _, _) => text
+            .parse::<SpeedProfile>()
+            .map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?,
+        (None, Some(speed), _) => SpeedProfile::Constant(speed),
+        (None, None, GaitMode::Free) => SpeedProfile::Constant(0.1),
+        (None, None, GaitMode::Periodic(gait)) => {
+            SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing))
+        }
+    };
+    if let GaitMode::Periodic(gait) = mode {
+        check_periodic_speeds(gait, &profile, &robot)?;
+    }
+    for path in [&args.summary, &args.record].into_iter().flatten() {
+        check_output_path(path)?;
+    }
+    if !args.in_process {
+        return Err(Failure::BadInput(
+            "the multi-process runtime is not built yet: run with --in-process".to_string(),
+        ));
+    }
+    if args.record.is_some() {
+        return Err(Failure::BadInput("--record is not built yet: run without it".to_string()));
+    }
+
+    let setup = RunSetup {
+        robot,
+        mode,
+        profile: profile.clone(),
+        init: match args.init {
+            InitChoice::Nominal => InitialPose::Nominal,
+            InitChoice::Random => InitialPose::Random,
+        },
+        seed: args.seed,
+        switches: RuleSwitches::ALL_ON,
+    };
+    let control_period = setup.robot.physics.control_period;
+    let ticks = (args.duration / control_period).round() as u64;
+    let progress = progress_bar(ticks);
+    let started = Instant::now();
+    let mut harness = InProcess::new(&setup);
+    let mut metrics = Metrics::new(control_period);
+    for tick in 0..ticks {
+        let messages = harness.step();
+        metrics.record(&messages);
+        if tick % 100 == 0 {
+            progress.set_position(tick);
+        }
+    }
+    progress.finish_and_clear();
+    let summary = Summary::new(
+        RunFacts {
+            mode: "in-process",
+            clock: "lockstep",
+            gait: format!("{:?}", args.gait).to_lowercase(),
+            seed: args.seed,
+            init: match args.init {
+                InitChoice::Nominal => "nominal",
+                InitChoice::Random => "random",
+            },
+            commanded_speed: profile.speed_at(0.0),
+            physics_dt: setup.robot.physics.dt,
+            control_period,
+            wall_time: started.elapsed().as_secs_f64(),
+            dropped: 0,
+            deadline_misses: 0,
+            ik_failures: harness.ik_failures(),
+            record: None,
+        },
+        &metrics,
+    );
+    print!("{}", summary.table());
+    if let Some(path) = &args.summary {
+        std::fs::write(path, summary.to_json() + "\n")
+            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+/// A periodic gait walks with stroke = speed x t_stance; it must fit the robot's stride.
+fn check_periodic_speeds(gait: PeriodicGait, profile: &SpeedProfile, robot: &schemas::RobotDescription) -> Result<(), Failure> {
+    let speeds = match profile {
+        SpeedProfile::Constant(v) => vec![*v],
+        SpeedProfile::Schedule(steps) => steps.iter().map(|s| s.1).collect(),
+    };
+    let t_stance = gait.stance_time(robot.gait.t_swing);
+    let fastest = robot.gait.stride / t_stance;
+    match speeds.iter().find(|v| v.abs() > fastest + 1e-12) {
+        Some(v) => Err(Failure::BadInput(format!(
+            "speed {v} m/s: the {gait} gait's stroke would be {:.3} m, more than gait.stride = {} m; \
+             allowed speeds are within +-{fastest:.4} m/s (or raise --stride)",
+            v.abs() * t_stance,
+            robot.gait.stride
+        ))),
+        None => Ok(()),
+    }
+}
+
+fn progress_bar(ticks: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(ticks);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} simulating [{bar:40}] {percent}% ({eta} left)")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}

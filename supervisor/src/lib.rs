@@ -1,0 +1,6 @@
+//! The supervisor's library: how runs are set up, executed in one process, measured and
+//! summarised. The `hexapod` binary is its command-line front end.
+
+pub mod harness;
+pub mod metrics;
+pub mod summary;

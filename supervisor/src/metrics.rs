@@ -1,0 +1,179 @@
+//! What a run measured, from its messages: distance and speed, gait convergence and
+//! pattern, stability, body height, joint smoothness. The same for in-process and
+//! multi-process runs, since both produce the same messages.
+
+use body_agent::command::support_margin;
+use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
+use crate::harness::TickMessages;
+
+/// Speed statistics start after this warm-up (s): the robot starts from rest.
+pub const WARM_UP: f64 = 3.0;
+
+/// Accumulates per-tick measurements.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    period: f64,
+    gait: GaitRecorder,
+    start: Option<[f64; 3]>,
+    start_yaw: f64,
+    /// (time, forward position along the start heading, forward speed).
+    track: Vec<(f64, f64, f64)>,
+    last_state: Option<schemas::BodyState>,
+    min_margin: f64,
+    min_body_height: f64,
+    body_ground_contact: bool,
+    previous_joint_velocity: Option<[[f64; 3]; 6]>,
+    max_joint_acceleration: f64,
+    max_joint_speed: f64,
+    pub messages: u64,
+}
+
+impl Metrics {
+    pub fn new(control_period: f64) -> Metrics {
+        Metrics {
+            period: control_period,
+            gait: GaitRecorder::new(),
+            start: None,
+            start_yaw: 0.0,
+            track: Vec::new(),
+            last_state: None,
+            min_margin: f64::INFINITY,
+            min_body_height: f64::INFINITY,
+            body_ground_contact: false,
+            previous_joint_velocity: None,
+            max_joint_acceleration: 0.0,
+            max_joint_speed: 0.0,
+            messages: 0,
+        }
+    }
+
+    /// Messages of one tick: 6 sensors, 6 states, 6 commands, body command, body state.
+    pub const MESSAGES_PER_TICK: u64 = 20;
+
+    pub fn record(&mut self, tick: &TickMessages) {
+        let time = tick.tick as f64 * self.period;
+        let body = &tick.body_state;
+        let yaw = yaw_of(body.orientation);
+        let start = *self.start.get_or_insert(body.position);
+        if tick.tick == 0 {
+            self.start_yaw = yaw;
+        }
+        let heading = [self.start_yaw.cos(), self.start_yaw.sin()];
+        let forward = (body.position[0] - start[0]) * heading[0] + (body.position[1] - start[1]) * heading[1];
+        let speed = body.linear_velocity[0] * yaw.cos() + body.linear_velocity[1] * yaw.sin();
+        self.track.push((time, forward, speed));
+        self.min_body_height = self.min_body_height.min(body.position[2]);
+        self.body_ground_contact |= body.body_ground_contact;
+        self.min_margin = self.min_margin.min(support_margin(&tick.leg_states.map(Some)));
+        self.gait.record(time, tick.leg_states.map(|s| s.phase().is_swing()));
+        let velocities = tick.sensors.map(|s| s.joint_velocity);
+        if time >= WARM_UP {
+            if let Some(previous) = self.previous_joint_velocity {
+                for (now, before) in velocities.iter().flatten().zip(previous.iter().flatten()) {
+                    self.max_joint_acceleration = self.max_joint_acceleration.max((now - before).abs() / self.period);
+                    self.max_joint_speed = self.max_joint_speed.max(now.abs());
+                }
+            }
+        }
+        self.previous_joint_velocity = Some(velocities);
+        self.last_state = Some(*body);
+        self.messages += Self::MESSAGES_PER_TICK;
+    }
+
+    pub fn gait(&self) -> &GaitRecorder {
+        &self.gait
+    }
+
+    pub fn sim_time(&self) -> f64 {
+        self.track.len() as f64 * self.period
+    }
+
+    pub fn distance(&self) -> f64 {
+        self.track.last().map_or(0.0, |t| t.1)
+    }
+
+    /// Lateral displacement (m, across the start heading) and heading change (deg).
+    pub fn lateral_and_yaw(&self) -> (f64, f64) {
+        match (self.start, self.last_state) {
+            (Some(start), Some(last)) => {
+                let (s, c) = self.start_yaw.sin_cos();
+                let lateral = -(last.position[0] - start[0]) * s + (last.position[1] - start[1]) * c;
+                let mut yaw = (yaw_of(last.orientation) - self.start_yaw).to_degrees();
+                yaw = (yaw + 180.0).rem_euclid(360.0) - 180.0;
+                (lateral, yaw)
+            }
+            _ => (0.0, 0.0),
+        }
+    }
+
+    /// Mean forward speed after the warm-up: displacement over time.
+    pub fn mean_speed(&self) -> Option<f64> {
+        let after: Vec<_> = self.track.iter().filter(|t| t.0 >= WARM_UP).collect();
+        match (after.first(), after.last()) {
+            (Some(a), Some(b)) if b.0 > a.0 => Some((b.1 - a.1) / (b.0 - a.0)),
+            _ => None,
+        }
+    }
+
+    /// Coefficient of variation of the forward speed sampled each tick, from convergence on
+    /// (from the warm-up if the gait did not converge).
+    pub fn speed_cv(&self) -> Option<f64> {
+        let since = self.gait.convergence_time().unwrap_or(WARM_UP).max(WARM_UP);
+        let speeds: Vec<f64> = self.track.iter().filter(|t| t.0 >= since).map(|t| t.2).collect();
+        if speeds.len() < 2 {
+            return None;
+        }
+        let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
+        let variance = speeds.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (speeds.len() - 1) as f64;
+        (mean.abs() > 1e-9).then(|| variance.sqrt() / mean.abs())
+    }
+
+    pub fn convergence_time(&self) -> Option<f64> {
+        self.gait.convergence_time()
+    }
+
+    pub fn pattern(&self) -> GaitPattern {
+        self.gait.pattern()
+    }
+
+    pub fn duty_factor(&self) -> Option<f64> {
+        let since = self.convergence_time().unwrap_or(WARM_UP);
+        self.gait.duty_factor(since)
+    }
+
+    pub fn min_margin(&self) -> f64 {
+        self.min_margin
+    }
+
+    pub fn min_body_height(&self) -> f64 {
+        self.min_body_height
+    }
+
+    pub fn body_ground_contact(&self) -> bool {
+        self.body_ground_contact
+    }
+
+    pub fn final_pose(&self) -> [f64; 7] {
+        self.last_state.map_or([0.0; 7], |s| {
+            let [x, y, z] = s.position;
+            let [qx, qy, qz, qw] = s.orientation;
+            [x, y, z, qx, qy, qz, qw]
+        })
+    }
+
+    /// Largest joint angular acceleration after the warm-up (rad/s^2), from the sensed
+    /// velocities tick to tick: a spike here is a jerk at a phase change.
+    pub fn max_joint_acceleration(&self) -> f64 {
+        self.max_joint_acceleration
+    }
+
+    pub fn max_joint_speed(&self) -> f64 {
+        self.max_joint_speed
+    }
+}
+
+/// Yaw (rad) of a quaternion `[x, y, z, w]`.
+fn yaw_of(q: [f64; 4]) -> f64 {
+    let [x, y, z, w] = q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}

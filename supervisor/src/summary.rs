@@ -1,0 +1,130 @@
+//! The run summary: one JSON object (SI units) and a readable table.
+
+use serde::Serialize;
+
+use crate::metrics::Metrics;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct MessageCounts {
+    pub total: u64,
+    pub dropped: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub mode: &'static str,
+    pub clock: &'static str,
+    pub gait: String,
+    pub seed: u64,
+    pub init: &'static str,
+    pub commanded_speed_mps: f64,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    pub physics_dt_s: f64,
+    pub control_period_s: f64,
+    pub distance_m: f64,
+    pub lateral_drift_m: f64,
+    pub yaw_change_deg: f64,
+    pub mean_speed_mps: Option<f64>,
+    pub speed_cv: Option<f64>,
+    pub convergence_time_s: Option<f64>,
+    pub gait_pattern: &'static str,
+    pub duty_factor: Option<f64>,
+    pub min_stability_margin_m: f64,
+    pub min_body_height_m: f64,
+    pub body_ground_contact: bool,
+    pub max_joint_speed_radps: f64,
+    pub max_joint_acceleration_radps2: f64,
+    pub final_body_pose: [f64; 7],
+    pub restarts: Vec<serde_json::Value>,
+    pub messages: MessageCounts,
+    pub deadline_misses: u64,
+    pub ik_failures: u64,
+    pub record: Option<String>,
+}
+
+/// How the run was set up, for the summary.
+#[derive(Debug, Clone)]
+pub struct RunFacts {
+    pub mode: &'static str,
+    pub clock: &'static str,
+    pub gait: String,
+    pub seed: u64,
+    pub init: &'static str,
+    pub commanded_speed: f64,
+    pub physics_dt: f64,
+    pub control_period: f64,
+    pub wall_time: f64,
+    pub dropped: u64,
+    pub deadline_misses: u64,
+    pub ik_failures: u64,
+    pub record: Option<String>,
+}
+
+impl Summary {
+    pub fn new(facts: RunFacts, metrics: &Metrics) -> Summary {
+        let sim_time = metrics.sim_time();
+        let (lateral, yaw) = metrics.lateral_and_yaw();
+        Summary {
+            mode: facts.mode,
+            clock: facts.clock,
+            gait: facts.gait,
+            seed: facts.seed,
+            init: facts.init,
+            commanded_speed_mps: facts.commanded_speed,
+            sim_time_s: sim_time,
+            wall_time_s: facts.wall_time,
+            real_time_factor: if facts.wall_time > 0.0 { sim_time / facts.wall_time } else { 0.0 },
+            physics_dt_s: facts.physics_dt,
+            control_period_s: facts.control_period,
+            distance_m: metrics.distance(),
+            lateral_drift_m: lateral,
+            yaw_change_deg: yaw,
+            mean_speed_mps: metrics.mean_speed(),
+            speed_cv: metrics.speed_cv(),
+            convergence_time_s: metrics.convergence_time(),
+            gait_pattern: metrics.pattern().as_str(),
+            duty_factor: metrics.duty_factor(),
+            min_stability_margin_m: metrics.min_margin(),
+            min_body_height_m: metrics.min_body_height(),
+            body_ground_contact: metrics.body_ground_contact(),
+            max_joint_speed_radps: metrics.max_joint_speed(),
+            max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
+            final_body_pose: metrics.final_pose(),
+            restarts: Vec::new(),
+            messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
+            deadline_misses: facts.deadline_misses,
+            ik_failures: facts.ik_failures,
+            record: facts.record,
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a summary always serialises")
+    }
+
+    /// A readable table for the terminal.
+    pub fn table(&self) -> String {
+        let opt = |v: Option<f64>, unit: &str, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$} {unit}"));
+        let rows: Vec<(&str, String)> = vec![
+            ("mode", format!("{} ({} clock)", self.mode, self.clock)),
+            ("gait", format!("{} (seed {}, init {})", self.gait, self.seed, self.init)),
+            ("commanded speed", format!("{:.3} m/s", self.commanded_speed_mps)),
+            ("simulated", format!("{:.2} s in {:.2} s wall (x{:.2} real time)", self.sim_time_s, self.wall_time_s, self.real_time_factor)),
+            ("steps", format!("physics {} ms, control {} ms", self.physics_dt_s * 1e3, self.control_period_s * 1e3)),
+            ("distance", format!("{:.3} m forward, {:.3} m sideways, {:.2} deg yaw", self.distance_m, self.lateral_drift_m, self.yaw_change_deg)),
+            ("mean speed (after 3 s)", opt(self.mean_speed_mps, "m/s", 4)),
+            ("speed CV (after convergence)", opt(self.speed_cv, "", 3)),
+            ("convergence time", opt(self.convergence_time_s, "s", 2)),
+            ("gait pattern", format!("{} (duty factor {})", self.gait_pattern, opt(self.duty_factor, "", 3))),
+            ("min stability margin", format!("{:.3} m", self.min_stability_margin_m)),
+            ("min body height", format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" })),
+            ("joints", format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2)),
+            ("messages", format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses)),
+            ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
+        ];
+        let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+        rows.iter().map(|(k, v)| format!("{k:<width$}  {v}\n")).collect()
+    }
+}

@@ -1,0 +1,130 @@
+//! The robot in physics, all agents in one process (the in-process harness): standing,
+//! the periodic gaits of Table 2, the paper's free-gait experiment, determinism.
+
+use body_agent::command::SpeedProfile;
+use leg_agent::GaitMode;
+use leg_agent::gaits::PeriodicGait;
+use leg_agent::rules::RuleSwitches;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use schemas::RobotDescription;
+use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use supervisor::metrics::Metrics;
+
+fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
+    RunSetup {
+        robot: RobotDescription::default_robot(),
+        mode,
+        profile: SpeedProfile::Constant(speed),
+        init,
+        seed,
+        switches: RuleSwitches::ALL_ON,
+    }
+}
+
+fn run(setup: &RunSetup, seconds: f64) -> Metrics {
+    let mut harness = InProcess::new(setup);
+    let period = setup.robot.physics.control_period;
+    let mut metrics = Metrics::new(period);
+    for _ in 0..(seconds / period).round() as usize {
+        metrics.record(&harness.step());
+    }
+    metrics
+}
+
+fn feet_in_world(harness: &InProcess, tibia_length: f64) -> [Vector3<f64>; 6] {
+    let (_, links) = harness.physics.world.link_poses();
+    links.map(|leg| {
+        let t = leg[2];
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(t[6], t[3], t[4], t[5]));
+        Vector3::new(t[0], t[1], t[2]) + q * Vector3::new(tibia_length, 0.0, 0.0)
+    })
+}
+
+#[test]
+fn standing_with_controllers_for_10_s() {
+    let setup = setup(GaitMode::Free, 0.0, InitialPose::Nominal, 0);
+    let mut harness = InProcess::new(&setup);
+    let tibia = setup.robot.leg.tibia.length;
+    let ticks_per_second = (1.0 / setup.robot.physics.control_period) as usize;
+    for _ in 0..ticks_per_second / 2 {
+        harness.step();
+    }
+    let height0 = harness.step().body_state.position[2];
+    let feet0 = feet_in_world(&harness, tibia);
+    let (mut drift, mut slide) = (0.0f64, 0.0f64);
+    for _ in 0..10 * ticks_per_second {
+        let messages = harness.step();
+        drift = drift.max((messages.body_state.position[2] - height0).abs());
+        for (now, start) in feet_in_world(&harness, tibia).iter().zip(&feet0) {
+            slide = slide.max((now - start).xy().norm());
+        }
+        assert!(messages.leg_states.iter().all(|s| s.phase() == schemas::LegPhase::Stance));
+    }
+    eprintln!("standing 10 s with controllers: height drift {:.3} mm, foot slide {:.3} mm", drift * 1e3, slide * 1e3);
+    assert!(drift < 1e-3, "body height drifted {drift} m");
+    assert!(slide < 2e-3, "a foot slid {slide} m");
+}
+
+#[test]
+fn periodic_gaits_walk_at_table_2_speeds_in_physics() {
+    for (gait, table) in [(PeriodicGait::Tripod, 0.100), (PeriodicGait::Tetrapod, 0.050), (PeriodicGait::Pentapod, 0.020)] {
+        let mut setup = setup(GaitMode::Periodic(gait), table, InitialPose::Nominal, 0);
+        setup.robot.gait.stride = 0.1;
+        let metrics = run(&setup, 15.0);
+        let speed = metrics.mean_speed().unwrap();
+        let (lateral, yaw) = metrics.lateral_and_yaw();
+        eprintln!(
+            "{gait}: {speed:.4} m/s (Table 2 {table}), lateral {:.1} mm over {:.3} m, yaw {yaw:.2} deg, min body height {:.3} m",
+            lateral * 1e3,
+            metrics.distance(),
+            metrics.min_body_height()
+        );
+        assert!((speed / table - 1.0).abs() < 0.10, "{gait}: {speed} m/s");
+        assert!(lateral.abs() < 0.05 * metrics.distance(), "{gait}: drifted {lateral} m sideways");
+        assert!(yaw.abs() < 3.0, "{gait}: turned {yaw} deg");
+        assert!(!metrics.body_ground_contact(), "{gait}: body touched the ground");
+    }
+}
+
+#[test]
+fn the_free_gait_from_random_phases_converges_at_constant_speed() {
+    for seed in 0..3 {
+        let metrics = run(&setup(GaitMode::Free, 0.1, InitialPose::Random, seed), 30.0);
+        let t_c = metrics.convergence_time();
+        let (speed, cv) = (metrics.mean_speed().unwrap(), metrics.speed_cv().unwrap());
+        eprintln!(
+            "free gait seed {seed}: converged at {t_c:?} s, {} (duty factor {:.3}), {speed:.4} m/s, speed CV {cv:.3}, \
+             max joint accel {:.0} rad/s^2, min margin {:.3} m",
+            metrics.pattern().as_str(),
+            metrics.duty_factor().unwrap(),
+            metrics.max_joint_acceleration(),
+            metrics.min_margin()
+        );
+        assert!(t_c.is_some_and(|t| t < 20.0), "seed {seed}: no convergence");
+        assert!((speed / 0.1 - 1.0).abs() < 0.10, "seed {seed}: {speed} m/s");
+        assert!(cv < 0.1, "seed {seed}: speed CV {cv}");
+        assert!(!metrics.body_ground_contact());
+    }
+}
+
+/// Rule 4 in physics: the buffered trajectory keeps the joints from jerking at lift-off and
+/// touch-down; without the buffers the joint accelerations spike.
+#[test]
+fn buffers_keep_the_joints_smooth() {
+    let mut with = setup(GaitMode::Free, 0.1, InitialPose::Random, 1);
+    let mut without = with.clone();
+    without.switches.velocity_matching = false;
+    with.switches.velocity_matching = true;
+    let (smooth, jerky) = (run(&with, 20.0).max_joint_acceleration(), run(&without, 20.0).max_joint_acceleration());
+    eprintln!("max joint acceleration: {smooth:.0} rad/s^2 with buffers, {jerky:.0} rad/s^2 without");
+    assert!(jerky > 1.5 * smooth);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_walk_bit_for_bit() {
+    let setup = setup(GaitMode::Free, 0.1, InitialPose::Random, 7);
+    let (a, b) = (run(&setup, 5.0), run(&setup, 5.0));
+    assert_eq!(a.final_pose().map(f64::to_bits), b.final_pose().map(f64::to_bits));
+    let other = run(&RunSetup { seed: 8, ..setup }, 5.0);
+    assert_ne!(a.final_pose(), other.final_pose());
+}
