@@ -136,3 +136,47 @@ fn gaits_reproduce_table_2() {
     let bad = hexapod(&["gaits", "--stride", "-1"]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn run_in_process_writes_a_complete_summary() {
+    let summary = scratch("summary.json");
+    let output = hexapod(&[
+        "run", "--in-process", "--gait", "free", "--init", "random", "--duration", "2", "--seed", "3",
+        "--summary", summary.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(String::from_utf8_lossy(&output.stdout).contains("mean speed"));
+    let value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    for key in [
+        "mode", "clock", "gait", "seed", "commanded_speed_mps", "sim_time_s", "wall_time_s", "real_time_factor",
+        "physics_dt_s", "control_period_s", "distance_m", "mean_speed_mps", "speed_cv", "convergence_time_s",
+        "gait_pattern", "duty_factor", "min_stability_margin_m", "min_body_height_m", "body_ground_contact",
+        "final_body_pose", "restarts", "messages", "deadline_misses", "record",
+    ] {
+        assert!(value.get(key).is_some(), "summary lacks {key}: {value}");
+    }
+    assert_eq!(value["mode"], "in-process");
+    assert_eq!(value["final_body_pose"].as_array().unwrap().len(), 7);
+    assert!((value["sim_time_s"].as_f64().unwrap() - 2.0).abs() < 1e-9);
+    assert_eq!(value["messages"]["dropped"], 0);
+}
+
+#[test]
+fn run_refuses_bad_input_before_starting() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["run", "--in-process", "--gait", "crawl"], "crawl"),
+        (&["run", "--in-process", "--duration", "-3"], "-3"),
+        (&["run", "--in-process", "--duration", "0"], "greater than 0"),
+        (&["run", "--in-process", "--config", "/nonexistent/robot.toml"], "cannot read"),
+        (&["run", "--in-process", "--summary", "/nonexistent/dir/s.json"], "does not exist"),
+        (&["run", "--in-process", "--gait", "tripod", "--speed", "0.5"], "stroke"),
+        (&["run", "--in-process", "--speed-profile", "5:0.1"], "start at time 0"),
+        (&["run", "--in-process", "--speed", "nan"], "finite"),
+    ];
+    for (args, expected) in cases {
+        let output = hexapod(args);
+        assert_eq!(output.status.code(), Some(2), "{args:?} was accepted");
+        assert!(stderr(&output).contains(expected), "{args:?}: {}", stderr(&output));
+        assert!(output.stdout.is_empty(), "{args:?} started anyway");
+    }
+}
