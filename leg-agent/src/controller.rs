@@ -32,6 +32,30 @@ pub enum GaitMode {
     Periodic(PeriodicGait),
 }
 
+impl std::str::FromStr for GaitMode {
+    type Err = String;
+
+    /// `free`, `tripod`, `tetrapod` or `pentapod`.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "free" => Ok(GaitMode::Free),
+            other => other
+                .parse::<PeriodicGait>()
+                .map(GaitMode::Periodic)
+                .map_err(|_| format!("unknown gait {other:?}: allowed are free, tripod, tetrapod, pentapod")),
+        }
+    }
+}
+
+impl std::fmt::Display for GaitMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GaitMode::Free => f.write_str("free"),
+            GaitMode::Periodic(gait) => write!(f, "{gait}"),
+        }
+    }
+}
+
 /// Everything a controller is configured with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {

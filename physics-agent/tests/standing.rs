@@ -22,7 +22,7 @@ fn hold(angles: &[[f64; 3]; 6]) -> [Option<LegCommand>; 6] {
 fn physics_links_match_the_kinematics() {
     let robot = RobotDescription::default_robot();
     let angles = nominal_angles(&robot);
-    let core = PhysicsCore::new(&robot, angles, robot.gait.standing_height + robot.leg.foot_radius);
+    let core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
     let observation = core.observe();
     let (body_pose, links) = core.world.link_poses();
     let body_rotation = UnitQuaternion::from_quaternion(Quaternion::new(body_pose[6], body_pose[3], body_pose[4], body_pose[5]));
@@ -46,7 +46,7 @@ fn physics_links_match_the_kinematics() {
 fn standing_still_for_10_s_drifts_under_1_mm() {
     let robot = RobotDescription::default_robot();
     let angles = nominal_angles(&robot);
-    let mut core = PhysicsCore::new(&robot, angles, robot.gait.standing_height + robot.leg.foot_radius);
+    let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
     let commands = hold(&angles);
     let foot_world = |core: &PhysicsCore| {
         let (_, links) = core.world.link_poses();
@@ -80,7 +80,7 @@ fn standing_still_for_10_s_drifts_under_1_mm() {
     eprintln!(
         "standing 10 s: body at {:.4} m (sag {:.2} mm from spawn), drift {:.3} mm, foot slide {:.3} mm, feet carry {total_force:.1} N of {weight:.1} N",
         height0,
-        (robot.gait.standing_height + robot.leg.foot_radius - height0) * 1000.0,
+        (robot.standing_body_height() - height0) * 1000.0,
         max_drift * 1000.0,
         max_slide * 1000.0
     );

@@ -341,6 +341,12 @@ impl RobotDescription {
         ]
     }
 
+    /// Height of the body origin above the ground when standing: the standing height is that
+    /// of the foot centres (the D-H foot points), the feet are spheres on the ground.
+    pub fn standing_body_height(&self) -> f64 {
+        self.gait.standing_height + self.leg.foot_radius
+    }
+
     /// Total mass of body and legs (kg).
     pub fn total_mass(&self) -> f64 {
         self.body.mass + 6.0 * self.links().iter().map(|l| l.mass).sum::<f64>()

@@ -3,8 +3,10 @@
 //! - [`legs`]: leg ids, the neighbour topology and the promotion hierarchy of the paper;
 //! - [`messages`]: the fixed-size shared-memory payloads;
 //! - [`services`]: service names within a run namespace;
-//! - [`config`]: the robot description and gait parameters, with validation.
+//! - [`config`]: the robot description and gait parameters, with validation;
+//! - [`bus`]: opening a run's iceoryx2 node and services, with the same limits everywhere.
 
+pub mod bus;
 pub mod config;
 pub mod legs;
 pub mod messages;

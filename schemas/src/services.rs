@@ -63,6 +63,12 @@ impl Namespace {
         self.name("body/state")
     }
 
+    /// legs and body -> physics: "my command of this tick is out" (event service; event id =
+    /// leg index, or 6 for the body). Physics waits on this one listener in lockstep.
+    pub fn physics_inbox(&self) -> String {
+        self.name("physics/inbox")
+    }
+
     /// supervisor -> all: [`crate::Health`].
     pub fn health(&self) -> String {
         self.name("system/health")

@@ -82,11 +82,6 @@ impl RunSetup {
         )
     }
 
-    /// Height of the body origin above the ground at the start: the standing height of the
-    /// foot centres plus the foot radius.
-    pub fn spawn_height(&self) -> f64 {
-        self.robot.gait.standing_height + self.robot.leg.foot_radius
-    }
 }
 
 /// Every message of one control tick, as the bus would carry it.
@@ -113,7 +108,7 @@ pub struct InProcess {
 impl InProcess {
     pub fn new(setup: &RunSetup) -> InProcess {
         let angles = setup.initial_joint_angles();
-        let physics = PhysicsCore::new(&setup.robot, angles, setup.spawn_height());
+        let physics = PhysicsCore::new(&setup.robot, angles, setup.robot.standing_body_height());
         let first = physics.observe();
         let config = setup.controller_config();
         let legs = LegId::ALL
@@ -121,8 +116,8 @@ impl InProcess {
             .map(|&leg| LegController::new(leg, &setup.robot, config.clone(), 1, &first.legs[leg.index()]))
             .collect();
         let body = setup.body_controller();
-        // Before the body agent's first command the legs walk by the profile alone.
-        let body_command = body.command(0, &[None; 6]);
+        // Tick 0 has no previous body command: the legs stand (zero speed, nominal height).
+        let body_command = BodyCommand::default();
         InProcess {
             physics,
             legs,

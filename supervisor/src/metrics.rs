@@ -4,6 +4,7 @@
 
 use body_agent::command::support_margin;
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
+use crate::digest::Digest;
 use crate::harness::TickMessages;
 
 /// Speed statistics start after this warm-up (s): the robot starts from rest.
@@ -26,6 +27,7 @@ pub struct Metrics {
     max_joint_acceleration: f64,
     max_joint_speed: f64,
     pub messages: u64,
+    digest: Digest,
 }
 
 impl Metrics {
@@ -44,6 +46,7 @@ impl Metrics {
             max_joint_acceleration: 0.0,
             max_joint_speed: 0.0,
             messages: 0,
+            digest: Digest::default(),
         }
     }
 
@@ -78,6 +81,12 @@ impl Metrics {
         self.previous_joint_velocity = Some(velocities);
         self.last_state = Some(*body);
         self.messages += Self::MESSAGES_PER_TICK;
+        self.digest.add(tick);
+    }
+
+    /// Digest of every message so far (see [`Digest`]).
+    pub fn digest(&self) -> String {
+        self.digest.hex()
     }
 
     pub fn gait(&self) -> &GaitRecorder {

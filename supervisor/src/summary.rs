@@ -39,6 +39,10 @@ pub struct Summary {
     pub final_body_pose: [f64; 7],
     pub restarts: Vec<serde_json::Value>,
     pub messages: MessageCounts,
+    /// Digest of every message's content (publish times left out): equal digests, equal runs.
+    pub message_digest: String,
+    /// Process ids of the agents (multi-process runs).
+    pub pids: std::collections::BTreeMap<String, u32>,
     pub deadline_misses: u64,
     pub ik_failures: u64,
     pub record: Option<String>,
@@ -60,6 +64,7 @@ pub struct RunFacts {
     pub deadline_misses: u64,
     pub ik_failures: u64,
     pub record: Option<String>,
+    pub pids: std::collections::BTreeMap<String, u32>,
 }
 
 impl Summary {
@@ -94,6 +99,8 @@ impl Summary {
             final_body_pose: metrics.final_pose(),
             restarts: Vec::new(),
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
+            message_digest: metrics.digest(),
+            pids: facts.pids,
             deadline_misses: facts.deadline_misses,
             ik_failures: facts.ik_failures,
             record: facts.record,

@@ -11,7 +11,11 @@ use leg_agent::GaitMode;
 use leg_agent::rules::RuleSwitches;
 use leg_agent::gaits::PeriodicGait;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
-use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
+use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
 
@@ -38,7 +42,8 @@ pub enum InitChoice {
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Run all agents in this process (the reference the multi-process run must equal).
+    /// Run all agents in this process (the reference the multi-process run must equal);
+    /// without it every agent is its own process on iceoryx2.
     #[arg(long)]
     in_process: bool,
     #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
@@ -98,11 +103,6 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
     }
-    if !args.in_process {
-        return Err(Failure::BadInput(
-            "the multi-process runtime is not built yet: run with --in-process".to_string(),
-        ));
-    }
     if args.record.is_some() {
         return Err(Failure::BadInput("--record is not built yet: run without it".to_string()));
     }
@@ -122,19 +122,36 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let ticks = (args.duration / control_period).round() as u64;
     let progress = progress_bar(ticks);
     let started = Instant::now();
-    let mut harness = InProcess::new(&setup);
-    let mut metrics = Metrics::new(control_period);
-    for tick in 0..ticks {
-        let messages = harness.step();
-        metrics.record(&messages);
-        if tick % 100 == 0 {
-            progress.set_position(tick);
+    let (metrics, facts, ik_failures) = if args.in_process {
+        let mut harness = InProcess::new(&setup);
+        let mut metrics = Metrics::new(control_period);
+        for tick in 0..ticks {
+            let messages = harness.step();
+            metrics.record(&messages);
+            if tick % 100 == 0 {
+                progress.set_position(tick);
+            }
         }
-    }
+        (metrics, ProcessFacts::default(), harness.ik_failures())
+    } else {
+        let stop = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(signal, Arc::clone(&stop))
+                .map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+        }
+        let on_tick = |tick: &TickMessages| {
+            if tick.tick % 100 == 0 {
+                progress.set_position(tick.tick);
+            }
+        };
+        let (metrics, facts) = multi_process::run(&setup, &speed_argument(&profile), ticks, &stop, on_tick)
+            .map_err(|e| Failure::Runtime(e.to_string()))?;
+        (metrics, facts, 0)
+    };
     progress.finish_and_clear();
     let summary = Summary::new(
         RunFacts {
-            mode: "in-process",
+            mode: if args.in_process { "in-process" } else { "multi-process" },
             clock: "lockstep",
             gait: format!("{:?}", args.gait).to_lowercase(),
             seed: args.seed,
@@ -146,10 +163,11 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             physics_dt: setup.robot.physics.dt,
             control_period,
             wall_time: started.elapsed().as_secs_f64(),
-            dropped: 0,
-            deadline_misses: 0,
-            ik_failures: harness.ik_failures(),
+            dropped: facts.dropped,
+            deadline_misses: facts.deadline_misses,
+            ik_failures,
             record: None,
+            pids: facts.pids,
         },
         &metrics,
     );
@@ -159,6 +177,14 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(())
+}
+
+/// The speed profile as the body agent takes it on its command line.
+fn speed_argument(profile: &SpeedProfile) -> String {
+    match profile {
+        SpeedProfile::Constant(speed) => format!("{speed:?}"),
+        schedule => schedule.to_string(),
+    }
 }
 
 /// A periodic gait walks with stroke = speed x t_stance; it must fit the robot's stride.

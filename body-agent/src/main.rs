@@ -1,0 +1,99 @@
+//! `body-agent ...`: the body agent as its own process. Woken by physics' body state of
+//! tick k, it computes the body command of tick k from the legs' states of tick k-1
+//! (selected by tick), publishes it and tells physics.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use body_agent::command::{BodyController, SpeedProfile};
+use clap::Parser;
+use schemas::bus::{self, BusError};
+use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace, RobotDescription};
+
+#[derive(Debug, Parser)]
+#[command(name = "body-agent", about = "The body agent (walking command, stability governor), on the run's iceoryx2 bus")]
+struct Args {
+    #[arg(long)]
+    namespace: String,
+    #[arg(long)]
+    config: PathBuf,
+    /// Speed profile: a constant speed (m/s) or a schedule seconds:m/s,...
+    #[arg(long, allow_hyphen_values = true)]
+    speed: String,
+    /// The governor serves the free gait only.
+    #[arg(long)]
+    free_gait: bool,
+    #[arg(long)]
+    ticks: u64,
+    #[arg(long, default_value_t = 30.0)]
+    idle_timeout: f64,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    bus::die_with_parent(std::env::var(bus::SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("body-agent: {error}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
+    let robot = RobotDescription::load(&args.config).map_err(|e| e.to_string())?;
+    let profile = match args.speed.parse::<f64>() {
+        Ok(speed) => SpeedProfile::Constant(speed),
+        Err(_) => args.speed.parse::<SpeedProfile>()?,
+    };
+    let controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
+    let node = bus::open_node(&namespace, "body")?;
+    let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;
+    let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
+    let legs: Vec<_> = LegId::ALL
+        .into_iter()
+        .map(|leg| bus::subscriber::<LegState>(&node, &namespace.leg_state(leg)))
+        .collect::<Result<_, BusError>>()?;
+    let command_out = bus::publisher::<BodyCommand>(&node, &namespace.body_command())?;
+    let finish = bus::listener(&node, &bus::finish_service(&namespace))?;
+    let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
+    bus::notify(&bus::notifier(&node, &bus::ready_service(&namespace))?, bus::READY_BODY)?;
+
+    let mut states: [Vec<LegState>; 6] = Default::default();
+    let mut last_input = Instant::now();
+    loop {
+        bus::wait_events(&wake, Duration::from_millis(200))?;
+        let batch = bus::drain(&body_state)?;
+        if batch.is_empty() {
+            if last_input.elapsed().as_secs_f64() > args.idle_timeout {
+                return Err(format!("no body state for {} s", args.idle_timeout));
+            }
+            continue;
+        }
+        last_input = Instant::now();
+        for reading in batch {
+            let tick = reading.stamp.tick;
+            for (history, subscriber) in states.iter_mut().zip(&legs) {
+                history.extend(bus::drain(subscriber)?);
+                let excess = history.len().saturating_sub(4);
+                history.drain(..excess);
+            }
+            let previous = tick.checked_sub(1);
+            let observed: [Option<LegState>; 6] = std::array::from_fn(|i| {
+                previous.and_then(|p| states[i].iter().rev().find(|s| s.stamp.tick == p).copied())
+            });
+            let mut command = controller.command(tick, &observed);
+            command.stamp.publish_ns = bus::monotonic_ns();
+            bus::send(&command_out, command)?;
+            bus::notify(&inbox, bus::READY_BODY)?;
+            if tick + 1 >= args.ticks {
+                // Stay until the supervisor has read everything (or gives up on us).
+                bus::wait_events(&finish, Duration::from_secs(30))?;
+                return Ok(());
+            }
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! `leg-agent --leg L2 ...`: one leg's controller as its own process. It moves bytes
+//! between iceoryx2 and the pure [`LegController`]: it reads only its own sensors, the
+//! states of the legs it observes and the body command, and publishes only its own state
+//! and command.
+//!
+//! Lockstep: woken by its sensors of tick k, it takes its neighbours' states and the body
+//! command *of tick k-1* (selected by tick, never "whatever is latest": a fast neighbour may
+//! already have published tick k), steps, publishes state(k) then command(k), and tells
+//! physics its command is out.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::Parser;
+use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
+use schemas::bus::{self, BusError};
+use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace, RobotDescription};
+
+#[derive(Debug, Parser)]
+#[command(name = "leg-agent", about = "One leg's local controller, on the run's iceoryx2 bus")]
+struct Args {
+    #[arg(long, value_parser = |s: &str| s.parse::<LegId>().map_err(|e| e.to_string()))]
+    leg: LegId,
+    /// The run's namespace (service names and iceoryx2 resources).
+    #[arg(long)]
+    namespace: String,
+    /// The robot description of the run.
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long, default_value = "free")]
+    gait: GaitMode,
+    /// Ticks to run; the agent exits after its last one.
+    #[arg(long)]
+    ticks: u64,
+    /// Incarnation of this controller (increments on every restart).
+    #[arg(long, default_value_t = 1)]
+    incarnation: u32,
+    /// Give up if no sensors arrive for this long (s).
+    #[arg(long, default_value_t = 30.0)]
+    idle_timeout: f64,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    bus::die_with_parent(std::env::var(bus::SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("leg-agent {}: {error}", args.leg);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Keep the newest few samples of a topic, to pick one by tick.
+fn remember<T: Copy>(history: &mut Vec<T>, new: Vec<T>) {
+    history.extend(new);
+    let excess = history.len().saturating_sub(4);
+    history.drain(..excess);
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let leg = args.leg;
+    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
+    let robot = RobotDescription::load(&args.config).map_err(|e| e.to_string())?;
+    let node = bus::open_node(&namespace, &format!("leg-{leg}"))?;
+    let sensors = bus::subscriber::<LegSensors>(&node, &namespace.leg_sensors(leg))?;
+    let wake = bus::listener(&node, &Namespace::event_of(&namespace.leg_sensors(leg)))?;
+    let body = bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?;
+    let observed: Vec<(LegId, _)> = leg
+        .observed_legs()
+        .into_iter()
+        .map(|other| Ok((other, bus::subscriber::<LegState>(&node, &namespace.leg_state(other))?)))
+        .collect::<Result<_, BusError>>()?;
+    let state_out = bus::publisher::<LegState>(&node, &namespace.leg_state(leg))?;
+    let command_out = bus::publisher::<LegCommand>(&node, &namespace.leg_command(leg))?;
+    let finish = bus::listener(&node, &bus::finish_service(&namespace))?;
+    let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
+    bus::notify(&bus::notifier(&node, &bus::ready_service(&namespace))?, leg.index())?;
+
+    let config = ControllerConfig::new(&robot, robot.physics.control_period, args.gait);
+    let mut controller: Option<LegController> = None;
+    let mut states: [Vec<LegState>; 6] = Default::default();
+    let mut commands: Vec<BodyCommand> = Vec::new();
+    let mut last_input = Instant::now();
+    loop {
+        bus::wait_events(&wake, Duration::from_millis(200))?;
+        let batch = bus::drain(&sensors)?;
+        if batch.is_empty() {
+            if last_input.elapsed().as_secs_f64() > args.idle_timeout {
+                return Err(format!("no sensors for {} s", args.idle_timeout));
+            }
+            continue;
+        }
+        last_input = Instant::now();
+        for reading in batch {
+            let tick = reading.stamp.tick;
+            for (other, subscriber) in &observed {
+                remember(&mut states[other.index()], bus::drain(subscriber)?);
+            }
+            remember(&mut commands, bus::drain(&body)?);
+            let previous = tick.checked_sub(1);
+            let observed_states: [Option<LegState>; 6] = std::array::from_fn(|i| {
+                previous.and_then(|p| states[i].iter().rev().find(|s| s.stamp.tick == p).copied())
+            });
+            // Tick 0 has no previous body command: stand (zero speed, nominal height).
+            let command = previous
+                .and_then(|p| commands.iter().rev().find(|c| c.stamp.tick == p).copied())
+                .unwrap_or_default();
+            if previous.is_some() && !commands.iter().any(|c| Some(c.stamp.tick) == previous) {
+                return Err(format!("tick {tick}: no body command of tick {}", tick - 1));
+            }
+            let controller = controller
+                .get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), args.incarnation, &reading));
+            let mut output = controller.step(&LegInputs {
+                tick,
+                sensors: &reading,
+                body: &command,
+                observed: &observed_states,
+            });
+            output.state.stamp.publish_ns = bus::monotonic_ns();
+            bus::send(&state_out, output.state)?;
+            output.command.stamp.publish_ns = bus::monotonic_ns();
+            bus::send(&command_out, output.command)?;
+            bus::notify(&inbox, leg.index())?;
+            if tick + 1 >= args.ticks {
+                // Stay until the supervisor has read everything (or gives up on us).
+                bus::wait_events(&finish, Duration::from_secs(30))?;
+                return Ok(());
+            }
+        }
+    }
+}

@@ -1,0 +1,231 @@
+//! The bus: how every process opens the run's iceoryx2 node and services, with the same
+//! limits everywhere (a service created by one process must be openable by all others).
+//!
+//! Isolation: every run has its own iceoryx2 root directory and shared-memory prefix, both
+//! derived from its [`Namespace`], so parallel runs (and tests) never see each other and a
+//! run's leftovers can be removed by name ([`remove_run_resources`]).
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+use crate::services::Namespace;
+
+/// Nodes of a run: physics, body, six legs (and restarted incarnations), the supervisor.
+pub const MAX_NODES: usize = 32;
+/// Publishers per topic: one, plus a restarted incarnation overlapping a dead one.
+pub const MAX_PUBLISHERS: usize = 4;
+/// Subscribers per topic: a leg's state is read by up to five legs, the body and the recorder.
+pub const MAX_SUBSCRIBERS: usize = 16;
+/// Samples a subscriber can hold unread: lockstep readers take one a tick; the recorder may
+/// fall behind by this many ticks (1.3 s at 200 Hz) before it loses data.
+pub const SUBSCRIBER_BUFFER: usize = 256;
+
+/// Event ids on a run's `system/ready` service: legs by index, then these.
+pub const READY_BODY: usize = 6;
+pub const READY_SUPERVISOR: usize = 7;
+
+/// A failure of the bus, with what was being done.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("iceoryx2: {0}")]
+pub struct BusError(pub String);
+
+impl From<BusError> for String {
+    fn from(error: BusError) -> String {
+        error.to_string()
+    }
+}
+
+fn bus_error(what: &str, error: impl Debug) -> BusError {
+    BusError(format!("{what}: {error:?}"))
+}
+
+pub type Node = iceoryx2::node::Node<ipc::Service>;
+
+/// The iceoryx2 root directory of a run (its files live there, nowhere else).
+pub fn run_root(namespace: &Namespace) -> String {
+    format!("/tmp/hexapod-iox2-{namespace}/")
+}
+
+/// The shared-memory name prefix of a run (its `/dev/shm` entries all start with it).
+pub fn run_prefix(namespace: &Namespace) -> String {
+    format!("hexapod_{namespace}_")
+}
+
+/// The iceoryx2 configuration of a run.
+pub fn run_config(namespace: &Namespace) -> Result<Config, BusError> {
+    let mut config = Config::default();
+    let root = Path::new(run_root(namespace).as_bytes()).map_err(|e| bus_error("root path", e))?;
+    config.global.set_root_path(&root);
+    config.global.prefix = FileName::new(run_prefix(namespace).as_bytes()).map_err(|e| bus_error("prefix", e))?;
+    Ok(config)
+}
+
+/// Open this process's node in the run. iceoryx2's own logging is limited to errors.
+pub fn open_node(namespace: &Namespace, name: &str) -> Result<Node, BusError> {
+    set_log_level(LogLevel::Error);
+    let config = run_config(namespace)?;
+    let node_name = NodeName::new(name).map_err(|e| bus_error("node name", e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|e| bus_error(&format!("create node {name}"), e))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, BusError> {
+    ServiceName::new(name).map_err(|e| bus_error(&format!("service name {name}"), e))
+}
+
+fn pubsub<T: ZeroCopySend + Debug + 'static>(
+    node: &Node,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, BusError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .history_size(0)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| bus_error(&format!("open {name}"), e))
+}
+
+fn event(node: &Node, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(MAX_NODES)
+        .max_listeners(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .event_id_max_value(15)
+        .open_or_create()
+        .map_err(|e| bus_error(&format!("open event {name}"), e))
+}
+
+pub fn publisher<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Publisher<ipc::Service, T, ()>, BusError> {
+    pubsub::<T>(node, name)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| bus_error(&format!("publisher {name}"), e))
+}
+
+pub fn subscriber<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Subscriber<ipc::Service, T, ()>, BusError> {
+    pubsub::<T>(node, name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| bus_error(&format!("subscriber {name}"), e))
+}
+
+/// A notifier of the event service `name` (e.g. `Namespace::event_of(pubsub)`, the
+/// companion event of a pub-sub service).
+pub fn notifier(node: &Node, name: &str) -> Result<Notifier<ipc::Service>, BusError> {
+    event(node, name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| bus_error(&format!("notifier {name}"), e))
+}
+
+/// A listener of the event service `name`.
+pub fn listener(node: &Node, name: &str) -> Result<Listener<ipc::Service>, BusError> {
+    event(node, name)?
+        .listener_builder()
+        .create()
+        .map_err(|e| bus_error(&format!("listener {name}"), e))
+}
+
+/// `CLOCK_MONOTONIC` in nanoseconds: the publish time stamped on every message.
+pub fn monotonic_ns() -> u64 {
+    let now = nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC).expect("CLOCK_MONOTONIC is available");
+    now.tv_sec() as u64 * 1_000_000_000 + now.tv_nsec() as u64
+}
+
+/// Make this process die with its parent (the supervisor), even if the parent is killed:
+/// `PR_SET_PDEATHSIG` with SIGTERM, which iceoryx2's handler turns into an orderly exit.
+/// If the parent is already gone (it died between fork and here), exit at once.
+pub fn die_with_parent(expected_parent: Option<i32>) {
+    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+    if let Some(parent) = expected_parent {
+        if nix::unistd::getppid().as_raw() != parent {
+            std::process::exit(1);
+        }
+    }
+}
+
+/// The environment variable through which the supervisor tells a child its pid.
+pub const SUPERVISOR_PID_ENV: &str = "HEXAPOD_SUPERVISOR_PID";
+
+/// Publish one sample (copied into shared memory).
+pub fn send<T: ZeroCopySend + Debug + Copy + 'static>(publisher: &Publisher<ipc::Service, T, ()>, value: T) -> Result<(), BusError> {
+    publisher.send_copy(value).map(|_| ()).map_err(|e| bus_error("send", e))
+}
+
+/// Wake the listeners of an event service, with an event id.
+pub fn notify(notifier: &Notifier<ipc::Service>, id: usize) -> Result<(), BusError> {
+    notifier
+        .notify_with_custom_event_id(EventId::new(id))
+        .map(|_| ())
+        .map_err(|e| bus_error("notify", e))
+}
+
+/// Every sample waiting in a subscriber's queue, oldest first.
+pub fn drain<T: ZeroCopySend + Debug + Copy + 'static>(subscriber: &Subscriber<ipc::Service, T, ()>) -> Result<Vec<T>, BusError> {
+    let mut samples = Vec::new();
+    while let Some(sample) = subscriber.receive().map_err(|e| bus_error("receive", e))? {
+        samples.push(*sample.payload());
+    }
+    Ok(samples)
+}
+
+/// Consume a listener's pending events; returns their ids.
+pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusError> {
+    let mut ids = Vec::new();
+    listener
+        .try_wait(|activation| ids.push(activation.id.as_value()))
+        .map_err(|e| bus_error("listen", e))?;
+    Ok(ids)
+}
+
+/// Wait up to `timeout` for a listener's events; returns their ids (empty on timeout or
+/// when a signal interrupted the wait).
+pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
+    let mut ids = Vec::new();
+    match listener.timed_wait(|activation| ids.push(activation.id.as_value()), timeout) {
+        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
+        Err(e) => Err(bus_error("listen", e)),
+    }
+}
+
+/// The event service of the run's start barrier: every agent announces here that its ports
+/// exist; physics starts tick 0 when all have.
+pub fn ready_service(namespace: &Namespace) -> String {
+    format!("hexapod/{namespace}/system/ready")
+}
+
+/// The event service of the run's end barrier: agents that ran their last tick wait here
+/// until the supervisor has read everything they sent, then exit.
+pub fn finish_service(namespace: &Namespace) -> String {
+    format!("hexapod/{namespace}/system/finish")
+}
+
+/// Remove what a run can leave behind after all its processes are gone: its root directory
+/// and its shared-memory segments (iceoryx2 keeps a node-counter segment by design, and a
+/// killed process leaves its ports).
+pub fn remove_run_resources(namespace: &Namespace) {
+    let _ = std::fs::remove_dir_all(run_root(namespace));
+    let prefix = run_prefix(namespace);
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
