@@ -32,13 +32,14 @@ fn physics_links_match_the_kinematics() {
         let foot_physics = Vector3::new(tibia[0], tibia[1], tibia[2]) + tibia_rotation * Vector3::new(robot.leg.tibia.length, 0.0, 0.0);
         let kinematics = LegKinematics::new(&robot, leg);
         let sensed = observation.legs[leg.index()].joint_angle;
+        // The motors have held the pose for one control period under load: a small sag.
         for (a, b) in sensed.iter().zip(&angles[leg.index()]) {
-            assert!((a - b).abs() < 1e-5, "{leg}: sensed {sensed:?} vs set {:?}", angles[leg.index()]);
+            assert!((a - b).abs() < 2e-3, "{leg}: sensed {sensed:?} vs set {:?}", angles[leg.index()]);
         }
         let foot_kinematics = Vector3::new(body_pose[0], body_pose[1], body_pose[2]) + body_rotation * kinematics.forward(&sensed);
         assert!((foot_physics - foot_kinematics).norm() < 1e-5, "{leg}: {foot_physics} vs {foot_kinematics}");
-        // Standing: every foot centre one foot radius above the ground.
-        assert!((foot_physics.z - robot.leg.foot_radius).abs() < 1e-5, "{leg}: {}", foot_physics.z);
+        // Standing: every foot centre one foot radius above the ground (less contact penetration).
+        assert!((foot_physics.z - robot.leg.foot_radius).abs() < 1e-3, "{leg}: {}", foot_physics.z);
     }
 }
 

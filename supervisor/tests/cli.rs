@@ -1,6 +1,5 @@
 //! The `hexapod` command as a user runs it: outputs, exit codes and error messages.
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn hexapod(args: &[&str]) -> Output {
@@ -19,10 +18,9 @@ fn stderr(output: &Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hexapod-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A scratch directory for one test, removed when the test ends.
+fn scratch() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
 }
 
 #[test]
@@ -61,7 +59,8 @@ fn unknown_leg_and_malformed_values_exit_2() {
 
 #[test]
 fn workspace_reports_the_rectangle_and_draws_it() {
-    let png = scratch("workspace.png");
+    let dir = scratch();
+    let png = dir.path().join("workspace.png");
     let output = hexapod(&[
         "kinematics", "workspace", "--leg", "L2", "--height", "-0.14", "--png", png.to_str().unwrap(), "--json",
     ]);
@@ -83,7 +82,8 @@ fn workspace_png_into_a_missing_directory_is_refused() {
 fn config_show_output_is_a_valid_config() {
     let output = hexapod(&["config", "show"]);
     assert!(output.status.success());
-    let file = scratch("shown.toml");
+    let dir = scratch();
+    let file = dir.path().join("shown.toml");
     std::fs::write(&file, &output.stdout).unwrap();
     let check = hexapod(&["config", "check", file.to_str().unwrap()]);
     assert!(check.status.success(), "{}", stderr(&check));
@@ -96,6 +96,7 @@ fn config_show_output_is_a_valid_config() {
 #[test]
 fn bad_descriptions_name_field_value_and_rule() {
     let shown = String::from_utf8(hexapod(&["config", "show"]).stdout).unwrap();
+    let dir = scratch();
     let cases: &[(&str, &str, &str)] = &[
         ("length = 0.2\n", "length = -0.2\n", "leg.tibia.length = -0.2"),
         ("mass = 0.3\n", "mass = 0.0\n", "leg.femur.mass = 0"),
@@ -106,7 +107,7 @@ fn bad_descriptions_name_field_value_and_rule() {
     ];
     for (i, (from, to, expected)) in cases.iter().enumerate() {
         assert!(shown.contains(from), "shown config lacks {from:?}");
-        let file = scratch(&format!("bad-{i}.toml"));
+        let file = dir.path().join(format!("bad-{i}.toml"));
         std::fs::write(&file, shown.replacen(from, to, 1)).unwrap();
         let output = hexapod(&["config", "check", file.to_str().unwrap()]);
         assert_eq!(output.status.code(), Some(2), "{to:?} accepted");
@@ -139,7 +140,8 @@ fn gaits_reproduce_table_2() {
 
 #[test]
 fn run_in_process_writes_a_complete_summary() {
-    let summary = scratch("summary.json");
+    let dir = scratch();
+    let summary = dir.path().join("summary.json");
     let output = hexapod(&[
         "run", "--in-process", "--gait", "free", "--init", "random", "--duration", "2", "--seed", "3",
         "--summary", summary.to_str().unwrap(),

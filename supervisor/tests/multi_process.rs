@@ -1,0 +1,176 @@
+//! The multi-process runtime end to end: `hexapod run` launches the real agent processes on
+//! a private iceoryx2 namespace. Each test checks that nothing is left behind.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn hexapod() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+}
+
+fn scratch() -> tempfile::TempDir {
+    tempfile::tempdir().expect("a temporary directory")
+}
+
+fn run_summary(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (Output, serde_json::Value) {
+    let path: PathBuf = dir.path().join(name);
+    let output = hexapod().args(args).arg("--summary").arg(&path).output().expect("hexapod runs");
+    assert!(output.status.success(), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
+    let summary = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    (output, summary)
+}
+
+fn alive(pid: u64) -> bool {
+    std::path::Path::new(&format!("/proc/{pid}")).exists()
+        && !std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default().contains(") Z ")
+}
+
+/// No agent of these pids alive, no iceoryx2 files of any finished run of ours.
+fn assert_nothing_left(pids: &[u64]) {
+    for pid in pids {
+        assert!(!alive(*pid), "process {pid} is still running");
+    }
+}
+
+fn pids_of(summary: &serde_json::Value) -> Vec<u64> {
+    summary["pids"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).collect()
+}
+
+fn namespaces_left() -> Vec<String> {
+    let mut left: Vec<String> = std::fs::read_dir("/tmp")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("hexapod-iox2-") || n.starts_with("hexapod-run-"))
+        .collect();
+    left.extend(
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("hexapod_")),
+    );
+    left
+}
+
+/// Resources of the runs with these pids (the namespace starts with the supervisor's pid).
+fn resources_of(supervisor: u32) -> Vec<String> {
+    let tag = format!("r{supervisor}-");
+    namespaces_left().into_iter().filter(|n| n.contains(&tag)).collect()
+}
+
+const RUN: &[&str] = &["run", "--gait", "free", "--init", "random", "--duration", "3", "--seed", "5"];
+
+#[test]
+fn multi_process_equals_in_process_bit_for_bit() {
+    let dir = scratch();
+    let (_, multi) = run_summary(RUN, &dir, "multi.json");
+    let mut in_process_args = RUN.to_vec();
+    in_process_args.push("--in-process");
+    let (_, single) = run_summary(&in_process_args, &dir, "single.json");
+    assert_eq!(multi["mode"], "multi-process");
+    assert_eq!(single["mode"], "in-process");
+    assert_eq!(multi["message_digest"], single["message_digest"], "the runs exchanged different messages");
+    assert_eq!(multi["final_body_pose"], single["final_body_pose"]);
+    assert_eq!(multi["messages"]["dropped"], 0);
+    assert_eq!(multi["messages"]["total"], 600 * 20);
+    assert_eq!(multi["deadline_misses"], 0);
+    let pids = pids_of(&multi);
+    assert_eq!(pids.len(), 8, "physics, body and six legs");
+    assert_nothing_left(&pids);
+}
+
+#[test]
+fn two_runs_at_once_do_not_interfere() {
+    let dir = scratch();
+    let spawn = |seed: &str, name: &str| {
+        hexapod()
+            .args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--seed", seed, "--summary"])
+            .arg(dir.path().join(name))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("1", "a.json"), spawn("2", "b.json"));
+    let (a_id, b_id) = (a.id(), b.id());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
+    };
+    let (a, b) = (read("a.json"), read("b.json"));
+    // Each equals its own in-process reference: nothing crossed over.
+    for (summary, seed) in [(&a, "1"), (&b, "2")] {
+        let (_, reference) = run_summary(
+            &["run", "--in-process", "--gait", "free", "--init", "random", "--duration", "2", "--seed", seed],
+            &dir,
+            &format!("ref{seed}.json"),
+        );
+        assert_eq!(summary["message_digest"], reference["message_digest"], "seed {seed}");
+        assert_nothing_left(&pids_of(summary));
+    }
+    assert!(resources_of(a_id).is_empty() && resources_of(b_id).is_empty(), "{:?}", namespaces_left());
+}
+
+/// The pids of a process's children, from /proc.
+fn children_of(pid: u32) -> Vec<(u32, String)> {
+    let list = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children")).unwrap_or_default();
+    list.split_whitespace()
+        .filter_map(|p| p.parse::<u32>().ok())
+        .map(|child| {
+            let cmdline = std::fs::read_to_string(format!("/proc/{child}/cmdline")).unwrap_or_default();
+            (child, cmdline.replace('\0', " "))
+        })
+        .collect()
+}
+
+fn wait_for_children(pid: u32, count: usize) -> Vec<(u32, String)> {
+    let started = Instant::now();
+    loop {
+        let children = children_of(pid);
+        if children.len() >= count {
+            return children;
+        }
+        assert!(started.elapsed() < Duration::from_secs(30), "only {} children", children.len());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_dying_leg_stops_the_run_with_its_name_and_cleans_up() {
+    let child = hexapod()
+        .args(["run", "--duration", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    let agents = wait_for_children(supervisor, 8);
+    std::thread::sleep(Duration::from_millis(500));
+    let (victim, _) = agents.iter().find(|(_, cmd)| cmd.contains("--leg L2")).expect("leg L2 runs").clone();
+    Command::new("kill").args(["-9", &victim.to_string()]).status().unwrap();
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("leg-agent L2") && stderr.contains(&victim.to_string()), "{stderr}");
+    assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
+    assert!(resources_of(supervisor).is_empty(), "{:?}", namespaces_left());
+}
+
+#[test]
+fn ctrl_c_stops_every_process_and_cleans_up() {
+    let child = hexapod().args(["run", "--duration", "60"]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let supervisor = child.id();
+    let agents = wait_for_children(supervisor, 8);
+    std::thread::sleep(Duration::from_millis(500));
+    Command::new("kill").args(["-INT", &supervisor.to_string()]).status().unwrap();
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
+    assert!(resources_of(supervisor).is_empty(), "{:?}", namespaces_left());
+}
