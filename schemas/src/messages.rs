@@ -7,13 +7,16 @@
 //! published, so latency is measured in-band. Vectors are in SI units, in the body frame
 //! unless a field says otherwise; arrays of three joints are ordered
 //! body-coxa (yaw), coxa-femur (pitch), femur-tibia (pitch).
+//!
+//! The same types are recorded to MCAP as protobuf (`foxglove::Encode`, field numbers in
+//! declaration order): once recordings exist, append fields only, never reorder or remove.
 
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::legs::LegId;
 
 /// When a message was made: the simulation tick and the publisher's monotonic clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.Stamp.v1")]
 #[repr(C)]
 pub struct Stamp {
@@ -80,7 +83,7 @@ impl From<u8> for LegPhase {
 }
 
 /// Physics -> leg: what the leg's own sensors read after the last physics step.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.LegSensors.v1")]
 #[repr(C)]
 pub struct LegSensors {
@@ -101,7 +104,7 @@ pub struct LegSensors {
 }
 
 /// Leg -> physics: joint position targets for the leg's motors.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.LegCommand.v1")]
 #[repr(C)]
 pub struct LegCommand {
@@ -116,7 +119,7 @@ pub struct LegCommand {
 }
 
 /// Leg -> neighbours, body and recorder: where the leg is in its step cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.LegState.v1")]
 #[repr(C)]
 pub struct LegState {
@@ -151,7 +154,7 @@ impl LegState {
 }
 
 /// Body -> legs: the walking command.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.BodyCommand.v1")]
 #[repr(C)]
 pub struct BodyCommand {
@@ -167,7 +170,7 @@ pub struct BodyCommand {
 }
 
 /// Physics -> body and recorder: ground-truth body pose and twist, and an IMU-like reading.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.BodyState.v1")]
 #[repr(C)]
 pub struct BodyState {
@@ -189,7 +192,7 @@ pub struct BodyState {
 }
 
 /// Supervisor -> all: which leg controllers are alive and their incarnations.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.Health.v1")]
 #[repr(C)]
 pub struct Health {

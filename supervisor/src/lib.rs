@@ -4,5 +4,6 @@
 pub mod digest;
 pub mod harness;
 pub mod multi_process;
+pub mod record;
 pub mod metrics;
 pub mod summary;

@@ -10,6 +10,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::failure::Failure;
+
 /// A six-legged robot whose legs are independent processes coordinating by local rules.
 ///
 /// Units are SI everywhere (m, rad, s). Every command uses the built-in robot unless
@@ -35,6 +37,13 @@ enum Command {
     Kinematics(commands::kinematics::KinematicsCommand),
     /// The periodic gaits: duty factor, support legs and speed (the paper's Table 2).
     Gaits(commands::gaits::GaitsArgs),
+    /// Rebuild the index of an unfinished recording (e.g. after the supervisor was killed).
+    Recover {
+        /// The damaged MCAP file.
+        input: PathBuf,
+        /// Where to write the repaired copy.
+        output: PathBuf,
+    },
     /// Show or check a robot description.
     #[command(subcommand)]
     Config(commands::config::ConfigCommand),
@@ -48,6 +57,11 @@ fn main() -> ExitCode {
         Command::Kinematics(command) => commands::kinematics::run(command, config),
         Command::Config(command) => commands::config::run(command, config),
         Command::Gaits(args) => commands::gaits::run(args, config),
+        Command::Recover { input, output } => commands::kinematics::check_output_path(&output).and_then(|()| {
+            let copied = supervisor::record::recover(&input, &output).map_err(Failure::BadInput)?;
+            println!("recovered {copied} messages from {} into {}", input.display(), output.display());
+            Ok(())
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

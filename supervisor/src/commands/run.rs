@@ -16,6 +16,7 @@ use std::sync::atomic::AtomicBool;
 
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::multi_process::{self, ProcessFacts};
+use supervisor::record::Recorder;
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
 
@@ -103,9 +104,6 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
     }
-    if args.record.is_some() {
-        return Err(Failure::BadInput("--record is not built yet: run without it".to_string()));
-    }
 
     let setup = RunSetup {
         robot,
@@ -120,14 +118,25 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     };
     let control_period = setup.robot.physics.control_period;
     let ticks = (args.duration / control_period).round() as u64;
+    let mut recorder = match &args.record {
+        Some(path) => Some(Recorder::create(path, &setup.robot).map_err(Failure::Runtime)?),
+        None => None,
+    };
+    let mut record_error = None;
+    let mut record = |tick: &TickMessages| {
+        if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
+            record_error = recorder.record(tick).err();
+        }
+    };
     let progress = progress_bar(ticks);
     let started = Instant::now();
-    let (metrics, facts, ik_failures) = if args.in_process {
+    let (metrics, mut facts, ik_failures) = if args.in_process {
         let mut harness = InProcess::new(&setup);
         let mut metrics = Metrics::new(control_period);
         for tick in 0..ticks {
             let messages = harness.step();
             metrics.record(&messages);
+            record(&messages);
             if tick % 100 == 0 {
                 progress.set_position(tick);
             }
@@ -140,6 +149,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
                 .map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
         }
         let on_tick = |tick: &TickMessages| {
+            record(tick);
             if tick.tick % 100 == 0 {
                 progress.set_position(tick.tick);
             }
@@ -149,6 +159,17 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         (metrics, facts, 0)
     };
     progress.finish_and_clear();
+    if let Some(error) = record_error {
+        return Err(Failure::Runtime(format!("recording failed: {error}")));
+    }
+    if let Some(recorder) = recorder {
+        let counts = recorder.finish().map_err(Failure::Runtime)?;
+        let lost = lost_messages(&counts, metrics.sim_time(), control_period);
+        if lost > 0 {
+            eprintln!("warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {ticks} ticks");
+        }
+        facts.dropped += lost;
+    }
     let summary = Summary::new(
         RunFacts {
             mode: if args.in_process { "in-process" } else { "multi-process" },
@@ -166,7 +187,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             dropped: facts.dropped,
             deadline_misses: facts.deadline_misses,
             ik_failures,
-            record: None,
+            record: args.record.as_ref().map(|p| p.display().to_string()),
             pids: facts.pids,
         },
         &metrics,
@@ -177,6 +198,16 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(())
+}
+
+/// Messages missing from a recording: each of the per-tick topics (18 leg topics, the body
+/// state and command, the frame transforms) must hold one message per tick.
+fn lost_messages(counts: &supervisor::record::TopicCounts, sim_time: f64, period: f64) -> u64 {
+    const PER_TICK_TOPICS: u64 = 21;
+    let ticks = (sim_time / period).round() as u64;
+    let per_tick: Vec<u64> = counts.iter().filter(|(topic, _)| topic.as_str() != "/robot").map(|(_, &c)| c).collect();
+    let short: u64 = per_tick.iter().map(|&count| ticks.saturating_sub(count)).sum();
+    short + PER_TICK_TOPICS.saturating_sub(per_tick.len() as u64) * ticks
 }
 
 /// The speed profile as the body agent takes it on its command line.

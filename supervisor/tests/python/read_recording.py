@@ -1,0 +1,44 @@
+"""Read a Hexapod recording with the independent PyPI `mcap` reader and print what it found.
+
+Usage: read_recording.py FILE.mcap [--no-index]
+Prints one JSON object: per-topic message counts, first/last log times (ns), schema names,
+and the number of messages decoded with mcap-protobuf-support.
+"""
+import json
+import sys
+
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
+
+
+def main(path, use_index):
+    counts = {}
+    schemas = {}
+    decoded = 0
+    first = last = None
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        if use_index:
+            summary = reader.get_summary()
+            stats = summary.statistics
+            indexed = {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()}
+        else:
+            indexed = None
+        for schema, channel, message, proto in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            schemas[channel.topic] = schema.name
+            decoded += 1
+            first = message.log_time if first is None else min(first, message.log_time)
+            last = message.log_time if last is None else max(last, message.log_time)
+            if channel.topic == "/leg/L2/state" and counts[channel.topic] == 1:
+                assert hasattr(proto, "phase") and hasattr(proto, "foot"), proto
+    # The whole file again, record by record, with CRC validation.
+    with open(path, "rb") as f:
+        records = sum(1 for _ in StreamReader(f, validate_crcs=True).records)
+    print(json.dumps({"counts": counts, "indexed": indexed, "schemas": schemas, "decoded": decoded,
+                      "first_log_time": first, "last_log_time": last, "records": records}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], "--no-index" not in sys.argv)

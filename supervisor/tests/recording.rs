@@ -1,0 +1,115 @@
+//! Recordings, read back by an independent reader: the PyPI `mcap` package with
+//! `mcap-protobuf-support` (installed by `.ci/run`).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn hexapod() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+}
+
+/// What the Python reader found in a recording.
+fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_recording.py");
+    let mut command = Command::new("python3");
+    command.arg(script).arg(path);
+    if !use_index {
+        command.arg("--no-index");
+    }
+    let output = command.output().expect("python3 runs");
+    assert!(
+        output.status.success(),
+        "the mcap reader refused {}: {} (is `pip install mcap mcap-protobuf-support` done? .ci/run does it)",
+        path.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+fn assert_complete(found: &serde_json::Value, ticks: u64) {
+    let counts = found["counts"].as_object().unwrap();
+    assert_eq!(counts.len(), 22, "topics: {counts:?}");
+    for (topic, count) in counts {
+        let expected = if topic == "/robot" { 1 } else { ticks };
+        assert_eq!(count.as_u64().unwrap(), expected, "{topic}");
+    }
+    assert_eq!(found["indexed"], found["counts"], "the index disagrees with the messages");
+    assert_eq!(found["decoded"].as_u64().unwrap(), 21 * ticks + 1);
+    assert_eq!(found["first_log_time"], 0);
+    assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
+    assert_eq!(found["schemas"]["/tf"], "foxglove.FrameTransforms");
+    assert_eq!(found["schemas"]["/robot"], "foxglove.SceneUpdate");
+}
+
+#[test]
+fn multi_process_recording_is_complete_and_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("walk.mcap");
+    let output = hexapod()
+        .args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--record"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(String::from_utf8_lossy(&output.stdout).contains("0 dropped"));
+    assert_complete(&read_with_python(&path, true), 400);
+}
+
+#[test]
+fn in_process_recording_is_the_same_file_content() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("walk.mcap");
+    let output = hexapod()
+        .args(["run", "--in-process", "--gait", "tripod", "--duration", "1", "--record"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert_complete(&read_with_python(&path, true), 200);
+}
+
+#[test]
+fn a_killed_supervisor_leaves_a_recoverable_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cut.mcap");
+    let mut child = hexapod()
+        .args(["run", "--duration", "60", "--record"])
+        .arg(&path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    // Wait for a few flushes (one per second of wall time).
+    let started = Instant::now();
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 600_000 {
+        assert!(started.elapsed() < Duration::from_secs(60), "the recording does not grow");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Its agents die with it (PR_SET_PDEATHSIG); a killed supervisor cannot remove the run's
+    // shared memory, so this test does (restarting and cleaning up is the fault-handling work).
+    std::thread::sleep(Duration::from_millis(500));
+    let tag = format!("r{supervisor}-");
+    for root in ["/tmp", "/dev/shm"] {
+        for entry in std::fs::read_dir(root).unwrap().flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.contains(&tag) && name.starts_with("hexapod") {
+                let _ = std::fs::remove_dir_all(entry.path()).or_else(|_| std::fs::remove_file(entry.path()));
+            }
+        }
+    }
+    let fixed = dir.path().join("fixed.mcap");
+    let output = hexapod().arg("recover").arg(&path).arg(&fixed).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let found = read_with_python(&fixed, true);
+    let counts = found["counts"].as_object().unwrap();
+    let body_states = counts["/body/state"].as_u64().unwrap();
+    assert!(body_states > 100, "only {body_states} ticks recovered");
+    for (topic, count) in counts {
+        let count = count.as_u64().unwrap();
+        assert!(topic == "/robot" || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
+    }
+}
