@@ -26,6 +26,8 @@ struct Args {
     free_gait: bool,
     #[arg(long)]
     ticks: u64,
+    #[arg(long, default_value = "lockstep")]
+    clock: bus::Clock,
     #[arg(long, default_value_t = 30.0)]
     idle_timeout: f64,
 }
@@ -81,10 +83,8 @@ fn run(args: &Args) -> Result<(), String> {
                 let excess = history.len().saturating_sub(4);
                 history.drain(..excess);
             }
-            let previous = tick.checked_sub(1);
-            let observed: [Option<LegState>; 6] = std::array::from_fn(|i| {
-                previous.and_then(|p| states[i].iter().rev().find(|s| s.stamp.tick == p).copied())
-            });
+            let observed: [Option<LegState>; 6] =
+                std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
             let mut command = controller.command(tick, &observed);
             command.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&command_out, command)?;

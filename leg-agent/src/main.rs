@@ -6,7 +6,8 @@
 //! Lockstep: woken by its sensors of tick k, it takes its neighbours' states and the body
 //! command *of tick k-1* (selected by tick, never "whatever is latest": a fast neighbour may
 //! already have published tick k), steps, publishes state(k) then command(k), and tells
-//! physics its command is out.
+//! physics its command is out. On the wall clock (`--clock realtime`) it takes the newest
+//! from before tick k instead.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -36,6 +37,8 @@ struct Args {
     /// Incarnation of this controller (increments on every restart).
     #[arg(long, default_value_t = 1)]
     incarnation: u32,
+    #[arg(long, default_value = "lockstep")]
+    clock: bus::Clock,
     /// Give up if no sensors arrive for this long (s).
     #[arg(long, default_value_t = 30.0)]
     idle_timeout: f64,
@@ -100,17 +103,14 @@ fn run(args: &Args) -> Result<(), String> {
                 remember(&mut states[other.index()], bus::drain(subscriber)?);
             }
             remember(&mut commands, bus::drain(&body)?);
-            let previous = tick.checked_sub(1);
-            let observed_states: [Option<LegState>; 6] = std::array::from_fn(|i| {
-                previous.and_then(|p| states[i].iter().rev().find(|s| s.stamp.tick == p).copied())
-            });
-            // Tick 0 has no previous body command: stand (zero speed, nominal height).
-            let command = previous
-                .and_then(|p| commands.iter().rev().find(|c| c.stamp.tick == p).copied())
-                .unwrap_or_default();
-            if previous.is_some() && !commands.iter().any(|c| Some(c.stamp.tick) == previous) {
+            let observed_states: [Option<LegState>; 6] =
+                std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
+            let previous_command = args.clock.select_previous(&commands, tick, |c| c.stamp.tick);
+            if tick > 0 && previous_command.is_none() && args.clock == bus::Clock::Lockstep {
                 return Err(format!("tick {tick}: no body command of tick {}", tick - 1));
             }
+            // Tick 0 has no previous body command: stand (zero speed, nominal height).
+            let command = previous_command.unwrap_or_default();
             let controller = controller
                 .get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), args.incarnation, &reading));
             let mut output = controller.step(&LegInputs {

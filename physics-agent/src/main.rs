@@ -4,6 +4,9 @@
 //! wait (with a wall-clock deadline) until every leg's command(k) and the body command(k)
 //! are in; apply them and step one control period. A command that misses the deadline
 //! counts as a deadline miss and its leg goes limp or holds (by config) for that tick.
+//! With `--clock realtime` it steps on the wall clock instead: each tick lasts one control
+//! period; a command that is not in by the tick's end counts as a deadline miss, and the leg's
+//! newest command (possibly an older tick's) is applied.
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
 //! agents then) and `deadline_misses=N` after its last tick.
 
@@ -28,7 +31,9 @@ struct Args {
     /// Initial joint angles, 18 numbers: legs L1..R3, three joints each, comma-separated.
     #[arg(long, allow_hyphen_values = true)]
     initial_angles: String,
-    /// How long a tick waits for the agents' commands (ms).
+    #[arg(long, default_value = "lockstep")]
+    clock: bus::Clock,
+    /// Lockstep: how long a tick waits for the agents' commands (ms).
     #[arg(long, default_value_t = 2000)]
     deadline_ms: u64,
     /// How long to wait for every agent to connect before tick 0 (s).
@@ -101,7 +106,11 @@ fn run(args: &Args) -> Result<u64, String> {
 
     let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
     let deadline = Duration::from_millis(args.deadline_ms);
+    let period = Duration::from_secs_f64(robot.physics.control_period);
     let mut misses = 0;
+    // Realtime: the newest command of each leg so far, applied until a newer one arrives.
+    let mut latest: [Option<LegCommand>; 6] = [None; 6];
+    let run_started = Instant::now();
     for tick in 0..args.ticks {
         let observation = core.observe();
         for ((publisher, notifier), mut sensors) in sensors_out.iter().zip(observation.legs) {
@@ -114,6 +123,30 @@ fn run(args: &Args) -> Result<u64, String> {
         bus::send(&body_out, body)?;
         bus::notify(&body_wake, 0)?;
 
+        if args.clock == bus::Clock::Realtime {
+            // Step on the wall clock: sleep to this tick's end, collecting whatever arrives.
+            let tick_end = run_started + period * (tick as u32 + 1);
+            let mut fresh = [false; 6];
+            loop {
+                for (leg, subscriber) in commands_in.iter().enumerate() {
+                    for command in bus::drain(subscriber)? {
+                        fresh[leg] |= command.stamp.tick == tick;
+                        if latest[leg].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
+                            latest[leg] = Some(command);
+                        }
+                    }
+                }
+                bus::drain(&body_command_in)?;
+                let left = tick_end.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    break;
+                }
+                bus::wait_events(&inbox, left)?;
+            }
+            misses += fresh.iter().filter(|f| !**f).count() as u64;
+            core.apply_and_step(&latest);
+            continue;
+        }
         let mut commands: [Option<LegCommand>; 6] = [None; 6];
         let mut body_command_in_time = false;
         let tick_started = Instant::now();

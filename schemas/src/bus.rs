@@ -30,6 +30,47 @@ pub const SUBSCRIBER_BUFFER: usize = 256;
 pub const READY_BODY: usize = 6;
 pub const READY_SUPERVISOR: usize = 7;
 
+/// How a run keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Physics waits for every agent's command of a tick before stepping: deterministic.
+    Lockstep,
+    /// Physics steps on the wall clock; a late command is applied at the next step.
+    Realtime,
+}
+
+impl Clock {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Clock::Lockstep => "lockstep",
+            Clock::Realtime => "realtime",
+        }
+    }
+
+    /// From a history of samples (oldest first), the one an agent acting at `tick` uses: in
+    /// lockstep exactly the previous tick's (it is always there); on the wall clock the newest
+    /// from before this tick, since a late publisher may not have sent the previous one yet.
+    pub fn select_previous<T: Copy>(self, history: &[T], tick: u64, tick_of: impl Fn(&T) -> u64) -> Option<T> {
+        let previous = tick.checked_sub(1)?;
+        match self {
+            Clock::Lockstep => history.iter().rev().find(|s| tick_of(s) == previous).copied(),
+            Clock::Realtime => history.iter().rev().find(|s| tick_of(s) <= previous).copied(),
+        }
+    }
+}
+
+impl std::str::FromStr for Clock {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "lockstep" => Ok(Clock::Lockstep),
+            "realtime" => Ok(Clock::Realtime),
+            other => Err(format!("unknown clock {other:?}: allowed are lockstep, realtime")),
+        }
+    }
+}
+
 /// A failure of the bus, with what was being done.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("iceoryx2: {0}")]

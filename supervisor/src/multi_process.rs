@@ -224,6 +224,7 @@ impl Recorder {
 /// messages in order. The run's resources are removed on every way out.
 pub fn run(
     setup: &RunSetup,
+    clock: bus::Clock,
     speed: &str,
     ticks: u64,
     stop: &Arc<AtomicBool>,
@@ -232,7 +233,7 @@ pub fn run(
     let namespace = unique_namespace();
     let run_dir = PathBuf::from(format!("/tmp/hexapod-run-{namespace}"));
     let mut children = Children::new();
-    let result = run_in(setup, speed, ticks, stop, &namespace, &run_dir, &mut children, &mut on_tick);
+    let result = run_in(setup, clock, speed, ticks, stop, &namespace, &run_dir, &mut children, &mut on_tick);
     children.stop_all();
     bus::remove_run_resources(&namespace);
     let _ = std::fs::remove_dir_all(&run_dir);
@@ -245,6 +246,7 @@ pub fn run(
 #[allow(clippy::too_many_arguments)]
 fn run_in(
     setup: &RunSetup,
+    clock: bus::Clock,
     speed: &str,
     ticks: u64,
     stop: &Arc<AtomicBool>,
@@ -258,7 +260,15 @@ fn run_in(
     std::fs::write(&config, setup.robot.to_toml_string())
         .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
     let common = |command: &mut Command| {
-        command.arg("--namespace").arg(namespace.as_str()).arg("--config").arg(&config).arg("--ticks").arg(ticks.to_string());
+        command
+            .arg("--namespace")
+            .arg(namespace.as_str())
+            .arg("--config")
+            .arg(&config)
+            .arg("--ticks")
+            .arg(ticks.to_string())
+            .arg("--clock")
+            .arg(clock.as_str());
     };
     let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
 

@@ -174,6 +174,9 @@ fn run_refuses_bad_input_before_starting() {
         (&["run", "--in-process", "--gait", "tripod", "--speed", "0.5"], "stroke"),
         (&["run", "--in-process", "--speed-profile", "5:0.1"], "start at time 0"),
         (&["run", "--in-process", "--speed", "nan"], "finite"),
+        (&["run", "--record", "/nonexistent/dir/walk.mcap"], "does not exist"),
+        (&["run", "--in-process", "--clock", "realtime"], "separate processes"),
+        (&["run", "--clock", "sundial"], "sundial"),
     ];
     for (args, expected) in cases {
         let output = hexapod(args);

@@ -174,3 +174,16 @@ fn ctrl_c_stops_every_process_and_cleans_up() {
     assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
     assert!(resources_of(supervisor).is_empty(), "{:?}", namespaces_left());
 }
+
+#[test]
+fn the_realtime_clock_walks_and_counts_late_commands() {
+    let dir = scratch();
+    let (_, summary) = run_summary(&["run", "--clock", "realtime", "--duration", "3"], &dir, "rt.json");
+    assert_eq!(summary["clock"], "realtime");
+    let misses = summary["deadline_misses"].as_u64().unwrap();
+    // 600 ticks x 6 legs; on a busy 2-core machine some commands are late, not most.
+    assert!(misses < 1800, "{misses} of 3600 leg commands late");
+    assert!(summary["distance_m"].as_f64().unwrap() > 0.1, "{summary}");
+    assert_eq!(summary["messages"]["dropped"], 0);
+    assert_nothing_left(&pids_of(&summary));
+}

@@ -17,6 +17,7 @@ use std::sync::atomic::AtomicBool;
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::record::Recorder;
+use schemas::bus::Clock;
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
 
@@ -43,6 +44,10 @@ pub enum InitChoice {
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
+    /// lockstep: physics waits for every agent each tick (deterministic); realtime: physics
+    /// steps on the wall clock, late commands apply at the next step (multi-process only).
+    #[arg(long, default_value = "lockstep", value_parser = |s: &str| s.parse::<Clock>())]
+    clock: Clock,
     /// Run all agents in this process (the reference the multi-process run must equal);
     /// without it every agent is its own process on iceoryx2.
     #[arg(long)]
@@ -101,6 +106,11 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     if let GaitMode::Periodic(gait) = mode {
         check_periodic_speeds(gait, &profile, &robot)?;
     }
+    if args.in_process && args.clock == Clock::Realtime {
+        return Err(Failure::BadInput(
+            "--clock realtime needs separate processes: the in-process run is lockstep by construction".into(),
+        ));
+    }
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
     }
@@ -154,7 +164,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
                 progress.set_position(tick.tick);
             }
         };
-        let (metrics, facts) = multi_process::run(&setup, &speed_argument(&profile), ticks, &stop, on_tick)
+        let (metrics, facts) = multi_process::run(&setup, args.clock, &speed_argument(&profile), ticks, &stop, on_tick)
             .map_err(|e| Failure::Runtime(e.to_string()))?;
         (metrics, facts, 0)
     };
@@ -173,7 +183,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let summary = Summary::new(
         RunFacts {
             mode: if args.in_process { "in-process" } else { "multi-process" },
-            clock: "lockstep",
+            clock: args.clock.as_str(),
             gait: format!("{:?}", args.gait).to_lowercase(),
             seed: args.seed,
             init: match args.init {
