@@ -38,8 +38,8 @@ impl GaitRecorder {
     /// Record one tick: which legs are in a swing phase at `time` (s).
     pub fn record(&mut self, time: f64, swinging: [bool; 6]) {
         if self.started {
-            for leg in 0..6 {
-                match (self.was_swinging[leg], swinging[leg]) {
+            for (leg, (&was, &is)) in self.was_swinging.iter().zip(&swinging).enumerate() {
+                match (was, is) {
                     (false, true) => self.lift_offs[leg].push(time),
                     (true, false) => self.touch_downs[leg].push(time),
                     _ => {}

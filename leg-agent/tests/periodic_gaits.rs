@@ -37,10 +37,9 @@ fn periodic_gaits_walk_at_the_table_2_velocities() {
                 if was && !is {
                     touch_down_x = Some(w[1].1[leg].x);
                 }
-                if !was && is {
-                    if let Some(x) = touch_down_x.take() {
-                        strokes.push(x - w[0].1[leg].x);
-                    }
+                if let (false, true, Some(x)) = (was, is, touch_down_x) {
+                    strokes.push(x - w[0].1[leg].x);
+                    touch_down_x = None;
                 }
             }
         }

@@ -18,10 +18,9 @@ pub struct ForceAccumulator {
 impl ForceAccumulator {
     /// Add the impulses of the step just taken (world frame, acting on each foot).
     pub fn add_step(&mut self, world: &HexapodWorld) {
-        for leg in 0..6 {
-            let impulse = foot_impulse(world, leg);
-            for axis in 0..3 {
-                self.impulse[leg][axis] += impulse[axis];
+        for (leg, sum) in self.impulse.iter_mut().enumerate() {
+            for (total, step) in sum.iter_mut().zip(foot_impulse(world, leg)) {
+                *total += step;
             }
         }
         self.time += world.spec.dt;

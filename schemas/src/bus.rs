@@ -189,14 +189,13 @@ pub fn monotonic_ns() -> u64 {
 }
 
 /// Make this process die with its parent (the supervisor), even if the parent is killed:
-/// `PR_SET_PDEATHSIG` with SIGTERM, which iceoryx2's handler turns into an orderly exit.
+/// `PR_SET_PDEATHSIG` with SIGTERM (the agents install no handler, so it ends them; the
+/// supervisor, or the next run's cleanup, removes what they leave).
 /// If the parent is already gone (it died between fork and here), exit at once.
 pub fn die_with_parent(expected_parent: Option<i32>) {
     let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
-    if let Some(parent) = expected_parent {
-        if nix::unistd::getppid().as_raw() != parent {
-            std::process::exit(1);
-        }
+    if expected_parent.is_some_and(|parent| nix::unistd::getppid().as_raw() != parent) {
+        std::process::exit(1);
     }
 }
 

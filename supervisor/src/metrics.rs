@@ -70,12 +70,10 @@ impl Metrics {
         self.min_margin = self.min_margin.min(support_margin(&tick.leg_states.map(Some)));
         self.gait.record(time, tick.leg_states.map(|s| s.phase().is_swing()));
         let velocities = tick.sensors.map(|s| s.joint_velocity);
-        if time >= WARM_UP {
-            if let Some(previous) = self.previous_joint_velocity {
-                for (now, before) in velocities.iter().flatten().zip(previous.iter().flatten()) {
-                    self.max_joint_acceleration = self.max_joint_acceleration.max((now - before).abs() / self.period);
-                    self.max_joint_speed = self.max_joint_speed.max(now.abs());
-                }
+        if let (true, Some(previous)) = (time >= WARM_UP, self.previous_joint_velocity) {
+            for (now, before) in velocities.iter().flatten().zip(previous.iter().flatten()) {
+                self.max_joint_acceleration = self.max_joint_acceleration.max((now - before).abs() / self.period);
+                self.max_joint_speed = self.max_joint_speed.max(now.abs());
             }
         }
         self.previous_joint_velocity = Some(velocities);

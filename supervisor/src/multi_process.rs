@@ -178,7 +178,7 @@ impl Assembler {
 }
 
 /// The supervisor's subscriptions: every topic of the run.
-struct Recorder {
+struct Subscriptions {
     sensors: Vec<iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, LegSensors, ()>>,
     states: Vec<iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, LegState, ()>>,
     commands: Vec<iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, LegCommand, ()>>,
@@ -186,10 +186,10 @@ struct Recorder {
     body_command: iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, BodyCommand, ()>,
 }
 
-impl Recorder {
-    fn new(node: &Node, ns: &Namespace) -> Result<Recorder, BusError> {
+impl Subscriptions {
+    fn new(node: &Node, ns: &Namespace) -> Result<Subscriptions, BusError> {
         let each = |f: &dyn Fn(LegId) -> String| LegId::ALL.map(f);
-        Ok(Recorder {
+        Ok(Subscriptions {
             sensors: each(&|l| ns.leg_sensors(l)).iter().map(|n| bus::subscriber(node, n)).collect::<Result<_, _>>()?,
             states: each(&|l| ns.leg_state(l)).iter().map(|n| bus::subscriber(node, n)).collect::<Result<_, _>>()?,
             commands: each(&|l| ns.leg_command(l)).iter().map(|n| bus::subscriber(node, n)).collect::<Result<_, _>>()?,
@@ -279,7 +279,7 @@ fn run_in(
     wait_for_physics_line(children, "ready", stop)?;
 
     let node = bus::open_node(namespace, "supervisor")?;
-    let recorder = Recorder::new(&node, namespace)?;
+    let subscriptions = Subscriptions::new(&node, namespace)?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
     let finish = bus::notifier(&node, &bus::finish_service(namespace))?;
 
@@ -308,7 +308,7 @@ fn run_in(
             return Err(RunError::Interrupted);
         }
         bus::wait_events(&wake, Duration::from_millis(20))?;
-        recorder.read_into(&mut assembler)?;
+        subscriptions.read_into(&mut assembler)?;
         while let Some(tick) = assembler.take(next) {
             metrics.record(&tick);
             on_tick(&tick);

@@ -56,10 +56,12 @@ pub fn workspace_figure(
     let half = section.resolution / 2.0;
     let reachable_colour = RGBColor(170, 200, 235).filled();
     chart.draw_series(section.zs.iter().enumerate().flat_map(|(iz, &z)| {
-        section.xs.iter().enumerate().filter_map(move |(ix, &x)| {
-            section.reachable[iz][ix]
-                .then(|| Rectangle::new([(x - half, z - half), (x + half, z + half)], reachable_colour))
-        })
+        section
+            .xs
+            .iter()
+            .enumerate()
+            .filter(move |&(ix, _)| section.reachable[iz][ix])
+            .map(move |(_, &x)| Rectangle::new([(x - half, z - half), (x + half, z + half)], reachable_colour))
     }))?
     .label("reachable")
     .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], reachable_colour));

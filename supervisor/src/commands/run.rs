@@ -147,7 +147,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             let messages = harness.step();
             metrics.record(&messages);
             record(&messages);
-            if tick % 100 == 0 {
+            if tick.is_multiple_of(100) {
                 progress.set_position(tick);
             }
         }
@@ -160,7 +160,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         }
         let on_tick = |tick: &TickMessages| {
             record(tick);
-            if tick.tick % 100 == 0 {
+            if tick.tick.is_multiple_of(100) {
                 progress.set_position(tick.tick);
             }
         };
