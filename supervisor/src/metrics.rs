@@ -28,6 +28,9 @@ pub struct Metrics {
     max_joint_speed: f64,
     pub messages: u64,
     digest: Digest,
+    /// Per leg and tick: publish time of the command minus that of its sensors (ns), where
+    /// the messages carry publish times (multi-process runs).
+    reaction_ns: Vec<u64>,
 }
 
 impl Metrics {
@@ -47,6 +50,7 @@ impl Metrics {
             max_joint_speed: 0.0,
             messages: 0,
             digest: Digest::default(),
+            reaction_ns: Vec::new(),
         }
     }
 
@@ -80,6 +84,24 @@ impl Metrics {
         self.last_state = Some(*body);
         self.messages += Self::MESSAGES_PER_TICK;
         self.digest.add(tick);
+        for (sensors, command) in tick.sensors.iter().zip(&tick.leg_commands) {
+            if sensors.stamp.publish_ns > 0 && command.stamp.publish_ns >= sensors.stamp.publish_ns {
+                self.reaction_ns.push(command.stamp.publish_ns - sensors.stamp.publish_ns);
+            }
+        }
+    }
+
+    /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its
+    /// command, as (median, 99th percentile, maximum) in microseconds; `None` without
+    /// publish times (in-process runs).
+    pub fn reaction_time_us(&self) -> Option<(f64, f64, f64)> {
+        if self.reaction_ns.is_empty() {
+            return None;
+        }
+        let mut sorted = self.reaction_ns.clone();
+        sorted.sort_unstable();
+        let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize] as f64 / 1e3;
+        Some((at(0.5), at(0.99), at(1.0)))
     }
 
     /// Digest of every message so far (see [`Digest`]).

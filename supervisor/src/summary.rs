@@ -41,6 +41,7 @@ pub struct Summary {
     pub messages: MessageCounts,
     /// Digest of every message's content (publish times left out): equal digests, equal runs.
     pub message_digest: String,
+    pub leg_reaction_time: Option<ReactionTime>,
     /// Process ids of the agents (multi-process runs).
     pub pids: std::collections::BTreeMap<String, u32>,
     pub deadline_misses: u64,
@@ -65,6 +66,15 @@ pub struct RunFacts {
     pub ik_failures: u64,
     pub record: Option<String>,
     pub pids: std::collections::BTreeMap<String, u32>,
+}
+
+/// Sensors-to-command time of the legs (multi-process runs), microseconds, from the
+/// publish times every message carries (CLOCK_MONOTONIC, one clock for all processes).
+#[derive(Debug, Clone, Serialize)]
+pub struct ReactionTime {
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
 }
 
 impl Summary {
@@ -100,6 +110,9 @@ impl Summary {
             restarts: Vec::new(),
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             message_digest: metrics.digest(),
+            leg_reaction_time: metrics
+                .reaction_time_us()
+                .map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
             pids: facts.pids,
             deadline_misses: facts.deadline_misses,
             ik_failures: facts.ik_failures,
@@ -128,6 +141,12 @@ impl Summary {
             ("min stability margin", format!("{:.3} m", self.min_stability_margin_m)),
             ("min body height", format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" })),
             ("joints", format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2)),
+            (
+                "leg reaction time",
+                self.leg_reaction_time.as_ref().map_or("n/a (in-process)".to_string(), |r| {
+                    format!("sensors -> command median {:.0} us, p99 {:.0} us, max {:.0} us", r.p50_us, r.p99_us, r.max_us)
+                }),
+            ),
             ("messages", format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses)),
             ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
         ];

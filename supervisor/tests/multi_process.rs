@@ -76,6 +76,10 @@ fn multi_process_equals_in_process_bit_for_bit() {
     assert_eq!(multi["messages"]["dropped"], 0);
     assert_eq!(multi["messages"]["total"], 600 * 20);
     assert_eq!(multi["deadline_misses"], 0);
+    // Latency is measured in-band from the publish times; the in-process run has none.
+    let reaction = &multi["leg_reaction_time"];
+    assert!(reaction["p50_us"].as_f64().unwrap() > 0.0 && reaction["p99_us"].as_f64() >= reaction["p50_us"].as_f64());
+    assert!(single["leg_reaction_time"].is_null());
     let pids = pids_of(&multi);
     assert_eq!(pids.len(), 8, "physics, body and six legs");
     assert_nothing_left(&pids);
