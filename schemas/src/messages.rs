@@ -191,6 +191,13 @@ pub struct BodyState {
     pub body_ground_contact: bool,
 }
 
+impl Health {
+    /// Health at `tick` with every leg alive in the given incarnations.
+    pub fn all_alive(tick: u64, incarnation: [u32; 6]) -> Health {
+        Health { stamp: Stamp { tick, publish_ns: 0 }, incarnation, alive: [true; 6] }
+    }
+}
+
 /// Supervisor -> all: which leg controllers are alive and their incarnations.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.Health.v1")]

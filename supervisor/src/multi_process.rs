@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use schemas::bus::{self, BusError, Node};
-use schemas::{BodyCommand, BodyState, LegCommand, LegId, LegSensors, LegState, Namespace};
+use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, Namespace};
 
 use crate::harness::{RunSetup, TickMessages};
 use crate::metrics::Metrics;
@@ -228,7 +228,7 @@ pub fn run(
     speed: &str,
     ticks: u64,
     stop: &Arc<AtomicBool>,
-    mut on_tick: impl FnMut(&TickMessages),
+    mut on_tick: impl FnMut(&TickMessages, &Health),
 ) -> Result<(Metrics, ProcessFacts), RunError> {
     let namespace = unique_namespace();
     let run_dir = PathBuf::from(format!("/tmp/hexapod-run-{namespace}"));
@@ -253,7 +253,7 @@ fn run_in(
     namespace: &Namespace,
     run_dir: &Path,
     children: &mut Children,
-    on_tick: &mut dyn FnMut(&TickMessages),
+    on_tick: &mut dyn FnMut(&TickMessages, &Health),
 ) -> Result<(Metrics, ProcessFacts), RunError> {
     std::fs::create_dir_all(run_dir).map_err(|e| RunError::Setup(format!("cannot create {}: {e}", run_dir.display())))?;
     let config = run_dir.join("robot.toml");
@@ -282,6 +282,7 @@ fn run_in(
     let subscriptions = Subscriptions::new(&node, namespace)?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
     let finish = bus::notifier(&node, &bus::finish_service(namespace))?;
+    let health_out = bus::publisher::<Health>(&node, &namespace.health())?;
 
     let mut body = Command::new(sibling("body-agent")?);
     common(&mut body);
@@ -311,7 +312,11 @@ fn run_in(
         subscriptions.read_into(&mut assembler)?;
         while let Some(tick) = assembler.take(next) {
             metrics.record(&tick);
-            on_tick(&tick);
+            // Every leg that sent this tick's messages was alive in its incarnation.
+            let mut health = Health::all_alive(tick.tick, tick.leg_states.map(|s| s.incarnation));
+            health.stamp.publish_ns = bus::monotonic_ns();
+            bus::send(&health_out, health)?;
+            on_tick(&tick, &health);
             next += 1;
         }
         if next == ticks {

@@ -22,7 +22,7 @@ use leg_agent::kinematics::LegKinematics;
 use mcap::records::MessageHeader;
 use mcap::write::{NoSeek, WriteOptions};
 use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
-use schemas::{LegId, RobotDescription};
+use schemas::{Health, LegId, RobotDescription};
 
 use crate::harness::TickMessages;
 
@@ -105,8 +105,9 @@ impl Recorder {
         self.writer.write_to_known_channel(&header, &data).map_err(|e| format!("write {topic}: {e}"))
     }
 
-    /// Record every message of one tick, and the robot's link frames.
-    pub fn record(&mut self, tick: &TickMessages) -> Result<(), String> {
+    /// Record every message of one tick, the supervisor's health message of that tick, and
+    /// the robot's link frames.
+    pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), String> {
         let log_time = (tick.tick as f64 * self.control_period * 1e9).round() as u64;
         for leg in LegId::ALL {
             let i = leg.index();
@@ -116,6 +117,7 @@ impl Recorder {
         }
         self.write(log_time, tick.body_state.stamp.publish_ns, "/body/state", &tick.body_state)?;
         self.write(log_time, tick.body_command.stamp.publish_ns, "/body/command", &tick.body_command)?;
+        self.write(log_time, health.stamp.publish_ns, "/system/health", health)?;
         let transforms = self.frame_transforms(tick, log_time);
         self.write(log_time, tick.body_state.stamp.publish_ns, "/tf", &transforms)?;
         if self.last_flush.elapsed() >= FLUSH_EVERY {

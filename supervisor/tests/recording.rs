@@ -29,13 +29,13 @@ fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
 
 fn assert_complete(found: &serde_json::Value, ticks: u64) {
     let counts = found["counts"].as_object().unwrap();
-    assert_eq!(counts.len(), 22, "topics: {counts:?}");
+    assert_eq!(counts.len(), 23, "topics: {counts:?}");
     for (topic, count) in counts {
         let expected = if topic == "/robot" { 1 } else { ticks };
         assert_eq!(count.as_u64().unwrap(), expected, "{topic}");
     }
     assert_eq!(found["indexed"], found["counts"], "the index disagrees with the messages");
-    assert_eq!(found["decoded"].as_u64().unwrap(), 21 * ticks + 1);
+    assert_eq!(found["decoded"].as_u64().unwrap(), 22 * ticks + 1);
     assert_eq!(found["first_log_time"], 0);
     assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
     assert_eq!(found["schemas"]["/tf"], "foxglove.FrameTransforms");

@@ -17,6 +17,7 @@ use std::sync::atomic::AtomicBool;
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::record::Recorder;
+use schemas::Health;
 use schemas::bus::Clock;
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
@@ -133,9 +134,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         None => None,
     };
     let mut record_error = None;
-    let mut record = |tick: &TickMessages| {
+    let mut record = |tick: &TickMessages, health: &Health| {
         if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
-            record_error = recorder.record(tick).err();
+            record_error = recorder.record(tick, health).err();
         }
     };
     let progress = progress_bar(ticks);
@@ -146,7 +147,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         for tick in 0..ticks {
             let messages = harness.step();
             metrics.record(&messages);
-            record(&messages);
+            record(&messages, &Health::all_alive(messages.tick, messages.leg_states.map(|s| s.incarnation)));
             if tick.is_multiple_of(100) {
                 progress.set_position(tick);
             }
@@ -158,8 +159,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             signal_hook::flag::register(signal, Arc::clone(&stop))
                 .map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
         }
-        let on_tick = |tick: &TickMessages| {
-            record(tick);
+        let on_tick = |tick: &TickMessages, health: &Health| {
+            record(tick, health);
             if tick.tick.is_multiple_of(100) {
                 progress.set_position(tick.tick);
             }
@@ -211,9 +212,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
 }
 
 /// Messages missing from a recording: each of the per-tick topics (18 leg topics, the body
-/// state and command, the frame transforms) must hold one message per tick.
+/// state and command, health, the frame transforms) must hold one message per tick.
 fn lost_messages(counts: &supervisor::record::TopicCounts, sim_time: f64, period: f64) -> u64 {
-    const PER_TICK_TOPICS: u64 = 21;
+    const PER_TICK_TOPICS: u64 = 22;
     let ticks = (sim_time / period).round() as u64;
     let per_tick: Vec<u64> = counts.iter().filter(|(topic, _)| topic.as_str() != "/robot").map(|(_, &c)| c).collect();
     let short: u64 = per_tick.iter().map(|&count| ticks.saturating_sub(count)).sum();
