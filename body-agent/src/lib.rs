@@ -2,8 +2,10 @@
 //!
 //! - [`command`]: the body command from a speed profile, with the stability governor;
 //! - [`stability`]: the static stability margin of the support polygon;
-//! - [`gait_analysis`]: step events, duty factor, convergence and the emerging pattern.
+//! - [`gait_analysis`]: step events, duty factor, convergence and the emerging pattern;
+//! - [`odometry`]: the body's displacement estimated from the stance legs.
 
 pub mod command;
 pub mod gait_analysis;
+pub mod odometry;
 pub mod stability;

@@ -4,6 +4,7 @@
 
 use body_agent::command::support_margin;
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
+use body_agent::odometry::Odometry;
 use crate::digest::Digest;
 use crate::harness::TickMessages;
 
@@ -31,6 +32,7 @@ pub struct Metrics {
     /// Per leg and tick: publish time of the command minus that of its sensors (ns), where
     /// the messages carry publish times (multi-process runs).
     reaction_ns: Vec<u64>,
+    odometry: Odometry,
 }
 
 impl Metrics {
@@ -51,6 +53,7 @@ impl Metrics {
             messages: 0,
             digest: Digest::default(),
             reaction_ns: Vec::new(),
+            odometry: Odometry::new(),
         }
     }
 
@@ -73,6 +76,7 @@ impl Metrics {
         self.body_ground_contact |= body.body_ground_contact;
         self.min_margin = self.min_margin.min(support_margin(&tick.leg_states.map(Some)));
         self.gait.record(time, tick.leg_states.map(|s| s.phase().is_swing()));
+        self.odometry.update(&tick.leg_states);
         let velocities = tick.sensors.map(|s| s.joint_velocity);
         if let (true, Some(previous)) = (time >= WARM_UP, self.previous_joint_velocity) {
             for (now, before) in velocities.iter().flatten().zip(previous.iter().flatten()) {
@@ -115,6 +119,11 @@ impl Metrics {
 
     pub fn sim_time(&self) -> f64 {
         self.track.len() as f64 * self.period
+    }
+
+    /// Forward distance (m) as the stance legs' kinematic odometry estimates it.
+    pub fn odometry_distance(&self) -> f64 {
+        self.odometry.position[0]
     }
 
     pub fn distance(&self) -> f64 {

@@ -104,6 +104,9 @@ fn the_free_gait_from_random_phases_converges_at_constant_speed() {
         assert!((speed / 0.1 - 1.0).abs() < 0.10, "seed {seed}: {speed} m/s");
         assert!(cv < 0.1, "seed {seed}: speed CV {cv}");
         assert!(!metrics.body_ground_contact());
+        // The stance legs' odometry agrees with the ground truth within 5 %: no slipping.
+        let (odometry, truth) = (metrics.odometry_distance(), metrics.distance());
+        assert!((odometry / truth - 1.0).abs() < 0.05, "seed {seed}: odometry {odometry} m, truth {truth} m");
     }
 }
 
