@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use body_agent::command::{BodyController, SpeedProfile};
 use clap::Parser;
@@ -65,23 +65,11 @@ fn run(args: &Args) -> Result<(), String> {
     bus::notify(&bus::notifier(&node, &bus::ready_service(&namespace))?, bus::READY_BODY)?;
 
     let mut states: [Vec<LegState>; 6] = Default::default();
-    let mut last_input = Instant::now();
     loop {
-        bus::wait_events(&wake, Duration::from_millis(200))?;
-        let batch = bus::drain(&body_state)?;
-        if batch.is_empty() {
-            if last_input.elapsed().as_secs_f64() > args.idle_timeout {
-                return Err(format!("no body state for {} s", args.idle_timeout));
-            }
-            continue;
-        }
-        last_input = Instant::now();
-        for reading in batch {
+        for reading in bus::next_batch(&wake, &body_state, Duration::from_secs_f64(args.idle_timeout))? {
             let tick = reading.stamp.tick;
             for (history, subscriber) in states.iter_mut().zip(&legs) {
-                history.extend(bus::drain(subscriber)?);
-                let excess = history.len().saturating_sub(4);
-                history.drain(..excess);
+                bus::remember(history, subscriber)?;
             }
             let observed: [Option<LegState>; 6] =
                 std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));

@@ -11,7 +11,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::Parser;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
@@ -56,13 +56,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// Keep the newest few samples of a topic, to pick one by tick.
-fn remember<T: Copy>(history: &mut Vec<T>, new: Vec<T>) {
-    history.extend(new);
-    let excess = history.len().saturating_sub(4);
-    history.drain(..excess);
-}
-
 fn run(args: &Args) -> Result<(), String> {
     let leg = args.leg;
     let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
@@ -86,23 +79,13 @@ fn run(args: &Args) -> Result<(), String> {
     let mut controller: Option<LegController> = None;
     let mut states: [Vec<LegState>; 6] = Default::default();
     let mut commands: Vec<BodyCommand> = Vec::new();
-    let mut last_input = Instant::now();
     loop {
-        bus::wait_events(&wake, Duration::from_millis(200))?;
-        let batch = bus::drain(&sensors)?;
-        if batch.is_empty() {
-            if last_input.elapsed().as_secs_f64() > args.idle_timeout {
-                return Err(format!("no sensors for {} s", args.idle_timeout));
-            }
-            continue;
-        }
-        last_input = Instant::now();
-        for reading in batch {
+        for reading in bus::next_batch(&wake, &sensors, Duration::from_secs_f64(args.idle_timeout))? {
             let tick = reading.stamp.tick;
             for (other, subscriber) in &observed {
-                remember(&mut states[other.index()], bus::drain(subscriber)?);
+                bus::remember(&mut states[other.index()], subscriber)?;
             }
-            remember(&mut commands, bus::drain(&body)?);
+            bus::remember(&mut commands, &body)?;
             let observed_states: [Option<LegState>; 6] =
                 std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
             let previous_command = args.clock.select_previous(&commands, tick, |c| c.stamp.tick);

@@ -224,6 +224,38 @@ pub fn drain<T: ZeroCopySend + Debug + Copy + 'static>(subscriber: &Subscriber<i
     Ok(samples)
 }
 
+/// An agent's input loop: block until `subscriber` has samples, woken by `wake`; an error
+/// if nothing arrives for `idle_timeout` (the run is gone).
+pub fn next_batch<T: ZeroCopySend + Debug + Copy + 'static>(
+    wake: &Listener<ipc::Service>,
+    subscriber: &Subscriber<ipc::Service, T, ()>,
+    idle_timeout: Duration,
+) -> Result<Vec<T>, BusError> {
+    let started = std::time::Instant::now();
+    loop {
+        wait_events(wake, Duration::from_millis(200))?;
+        let batch = drain(subscriber)?;
+        if !batch.is_empty() {
+            return Ok(batch);
+        }
+        if started.elapsed() > idle_timeout {
+            return Err(BusError(format!("no input for {} s", idle_timeout.as_secs_f64())));
+        }
+    }
+}
+
+/// Append a subscriber's new samples to a short history (oldest first) from which an agent
+/// picks the sample of a given tick; only the newest few are kept.
+pub fn remember<T: ZeroCopySend + Debug + Copy + 'static>(
+    history: &mut Vec<T>,
+    subscriber: &Subscriber<ipc::Service, T, ()>,
+) -> Result<(), BusError> {
+    history.extend(drain(subscriber)?);
+    let excess = history.len().saturating_sub(4);
+    history.drain(..excess);
+    Ok(())
+}
+
 /// Consume a listener's pending events; returns their ids.
 pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusError> {
     let mut ids = Vec::new();
