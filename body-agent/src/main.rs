@@ -34,14 +34,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    bus::die_with_parent(std::env::var(bus::SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("body-agent: {error}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::run_agent("body-agent", || run(&args))
 }
 
 fn run(args: &Args) -> Result<(), String> {

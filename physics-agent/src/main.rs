@@ -43,14 +43,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    bus::die_with_parent(std::env::var(bus::SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
-    match run(&args) {
-        Ok(_) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("physics-agent: {error}");
-            ExitCode::FAILURE
-        }
-    }
+    bus::run_agent("physics-agent", || run(&args))
 }
 
 fn parse_angles(text: &str) -> Result<[[f64; 3]; 6], String> {

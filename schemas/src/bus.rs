@@ -199,6 +199,19 @@ pub fn die_with_parent(expected_parent: Option<i32>) {
     }
 }
 
+/// An agent binary's `main` after argument parsing: die with the supervisor, run, and turn
+/// the outcome into the exit code (failures are printed as `<who>: <error>`).
+pub fn run_agent<T>(who: &str, run: impl FnOnce() -> Result<T, String>) -> std::process::ExitCode {
+    die_with_parent(std::env::var(SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
+    match run() {
+        Ok(_) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("{who}: {error}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// The environment variable through which the supervisor tells a child its pid.
 pub const SUPERVISOR_PID_ENV: &str = "HEXAPOD_SUPERVISOR_PID";
 
