@@ -140,9 +140,10 @@ impl BodyController {
 
     /// The command for `tick`, from the legs' states of the previous tick.
     pub fn command(&self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
-        // Before every leg has reported there is no polygon to judge: walk as profiled.
-        let all_reported = states.iter().all(Option::is_some);
-        let scale = if all_reported && self.spec.governor {
+        // Tick 0 has no states yet: nothing to judge. Later, a leg without a state of the
+        // previous tick is down (dead or restarting) and gives no support: the margin of the
+        // other feet decides, so the body slows or pauses while the robot stands on five.
+        let scale = if tick > 0 && self.spec.governor {
             governor_scale(support_margin(states), held_back_room(states), &self.spec)
         } else {
             1.0

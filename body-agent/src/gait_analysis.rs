@@ -94,10 +94,15 @@ impl GaitRecorder {
             .map(|w| (t - w[0]) / (w[1] - w[0]))
     }
 
-    /// When the gait converged (see the module docs); `None` if it did not.
-    pub fn convergence_time(&self) -> Option<f64> {
+    /// Start of the last third of the record, over which steady values are taken.
+    fn tail_start(&self) -> Option<f64> {
         let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);
-        let tail_start = last - (last - first) / 3.0;
+        Some(last - (last - first) / 3.0)
+    }
+
+    /// The steady period P*: the median step period over the last third of the record.
+    pub fn steady_period(&self) -> Option<f64> {
+        let tail_start = self.tail_start()?;
         let mut tail_periods: Vec<f64> = self
             .lift_offs
             .iter()
@@ -107,7 +112,49 @@ impl GaitRecorder {
             return None;
         }
         tail_periods.sort_by(f64::total_cmp);
-        let steady_period = tail_periods[tail_periods.len() / 2];
+        Some(tail_periods[tail_periods.len() / 2])
+    }
+
+    /// After a disturbance at `from` (a leg's new incarnation took over), when the gait was
+    /// steady again before `until` (the next disturbance, or the end of the record), as time
+    /// since `from`: the earliest time after which every leg steps with the steady period
+    /// (within [`PERIOD_TOLERANCE`]) and keeps its phase in L1's cycle from one step to the
+    /// next (within [`PHASE_TOLERANCE`]), each leg confirming it with at least one such step.
+    /// This needs no reference pattern: after a fault the legs may lock into the same
+    /// pattern or another one. `None` if some leg is not steady again before `until`.
+    pub fn reconvergence_time(&self, from: f64, until: f64) -> Option<f64> {
+        let steady_period = self.steady_period()?;
+        let mut settled_at = from;
+        for lift_offs in &self.lift_offs {
+            let window: Vec<f64> = lift_offs.iter().copied().filter(|&t| t >= from && t < until).collect();
+            // Step i runs from lift-off i-1 to lift-off i.
+            let steady_step = |i: usize| {
+                let period_ok = ((window[i] - window[i - 1]) / steady_period - 1.0).abs() < PERIOD_TOLERANCE;
+                let phase_ok = match (self.relative_phase(window[i - 1]), self.relative_phase(window[i])) {
+                    (Some(a), Some(b)) => circular_distance(a, b) < PHASE_TOLERANCE,
+                    // Outside a complete L1 cycle (the record's last): the period decides.
+                    _ => true,
+                };
+                period_ok && phase_ok
+            };
+            let last = window.len().checked_sub(1).filter(|&last| last > 0)?;
+            if !steady_step(last) {
+                return None;
+            }
+            let mut settled = last - 1;
+            while settled > 0 && steady_step(settled) {
+                settled -= 1;
+            }
+            settled_at = settled_at.max(window[settled]);
+        }
+        Some(settled_at - from)
+    }
+
+    /// When the gait converged (see the module docs); `None` if it did not.
+    pub fn convergence_time(&self) -> Option<f64> {
+        let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);
+        let tail_start = self.tail_start()?;
+        let steady_period = self.steady_period()?;
 
         let mut converged_at = first;
         for lift_offs in &self.lift_offs {
@@ -232,6 +279,34 @@ mod tests {
         assert_eq!(recorder.pattern(), GaitPattern::TetrapodLike);
         assert_eq!(recorder.adjacent_overlap_ticks(), 0);
         assert!((recorder.mean_period(0.0).unwrap() - 3.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn a_steady_gait_is_steady_again_at_each_legs_first_step_after_a_disturbance() {
+        let recorder = periodic(3.0, 0.98, [2.05, 1.05, 0.05, 1.05, 0.05, 2.05], 30.0);
+        let after = recorder.reconvergence_time(10.0, 30.0).unwrap();
+        assert!(after < 3.0, "{after}");
+        // A window too short for any leg to confirm a steady step: not known to be steady.
+        assert_eq!(recorder.reconvergence_time(10.0, 12.0), None);
+    }
+
+    #[test]
+    fn a_leg_that_lost_its_phase_is_steady_again_once_it_keeps_a_new_one() {
+        // R2 (index 4) is knocked out of step at 10 s and resumes at 12.5 s with a phase
+        // shifted by a third of a cycle; the others keep stepping.
+        let mut recorder = GaitRecorder::new();
+        let offsets = [2.05, 1.05, 0.05, 1.05, 0.05, 2.05];
+        for k in 0..3000 {
+            let t = k as f64 * 0.01;
+            let swinging = std::array::from_fn(|leg| {
+                let offset = if leg == 4 && t >= 10.0 { offsets[leg] + 1.0 } else { offsets[leg] };
+                let knocked_out = leg == 4 && (10.0..12.5).contains(&t);
+                !knocked_out && (t - offset).rem_euclid(3.0) < 0.98
+            });
+            recorder.record(t, swinging);
+        }
+        let after = recorder.reconvergence_time(10.0, 30.0).unwrap();
+        assert!((3.0..6.5).contains(&after), "{after}");
     }
 
     #[test]

@@ -1,33 +1,29 @@
 //! `body-agent ...`: the body agent as its own process. Woken by physics' body state of
 //! tick k, it computes the body command of tick k from the legs' states of tick k-1
-//! (selected by tick), publishes it and tells physics.
+//! (selected by tick), publishes it and tells physics. A restarted incarnation
+//! (`--join-tick j`) acts from tick j on: the body command is a function of the tick and the
+//! legs' states alone, so it carries no state across restarts.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use body_agent::command::{BodyController, SpeedProfile};
 use clap::Parser;
 use schemas::bus::{self, BusError};
-use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace, RobotDescription};
+use schemas::launch::AgentLaunch;
+use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace};
 
 #[derive(Debug, Parser)]
 #[command(name = "body-agent", about = "The body agent (walking command, stability governor), on the run's iceoryx2 bus")]
 struct Args {
-    #[arg(long)]
-    namespace: String,
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    launch: AgentLaunch,
     /// Speed profile: a constant speed (m/s) or a schedule seconds:m/s,...
     #[arg(long, allow_hyphen_values = true)]
     speed: String,
     /// The governor serves the free gait only.
     #[arg(long)]
     free_gait: bool,
-    #[arg(long)]
-    ticks: u64,
-    #[arg(long, default_value = "lockstep")]
-    clock: bus::Clock,
     #[arg(long, default_value_t = 30.0)]
     idle_timeout: f64,
 }
@@ -38,14 +34,16 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
-    let robot = RobotDescription::load(&args.config).map_err(|e| e.to_string())?;
+    let launch = &args.launch;
+    let run = launch.run_paths()?;
+    let robot = launch.robot(&run)?;
+    let namespace = &run.namespace;
     let profile = match args.speed.parse::<f64>() {
         Ok(speed) => SpeedProfile::Constant(speed),
         Err(_) => args.speed.parse::<SpeedProfile>()?,
     };
     let controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
-    let node = bus::open_node(&namespace, "body")?;
+    let node = bus::open_node(&run, "body")?;
     let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
     let legs: Vec<_> = LegId::ALL
@@ -53,9 +51,9 @@ fn run(args: &Args) -> Result<(), String> {
         .map(|leg| bus::subscriber::<LegState>(&node, &namespace.leg_state(leg)))
         .collect::<Result<_, BusError>>()?;
     let command_out = bus::publisher::<BodyCommand>(&node, &namespace.body_command())?;
-    let finish = bus::listener(&node, &bus::finish_service(&namespace))?;
+    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
-    bus::notify(&bus::notifier(&node, &bus::ready_service(&namespace))?, bus::READY_BODY)?;
+    bus::notify(&bus::notifier(&node, &bus::ready_service(namespace))?, bus::READY_BODY)?;
 
     let mut states: [Vec<LegState>; 6] = Default::default();
     loop {
@@ -64,13 +62,16 @@ fn run(args: &Args) -> Result<(), String> {
             for (history, subscriber) in states.iter_mut().zip(&legs) {
                 bus::remember(history, subscriber)?;
             }
+            if tick < launch.join_tick {
+                continue;
+            }
             let observed: [Option<LegState>; 6] =
-                std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
+                std::array::from_fn(|i| launch.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
             let mut command = controller.command(tick, &observed);
             command.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&command_out, command)?;
             bus::notify(&inbox, bus::READY_BODY)?;
-            if tick + 1 >= args.ticks {
+            if tick + 1 >= launch.ticks {
                 // Stay until the supervisor has read everything (or gives up on us).
                 bus::wait_events(&finish, Duration::from_secs(30))?;
                 return Ok(());

@@ -8,15 +8,15 @@ use schemas::{LegPhase, LegState};
 
 #[derive(Debug, Clone, Default)]
 pub struct Odometry {
-    previous: Option<[LegState; 6]>,
+    previous: Option<[Option<LegState>; 6]>,
     /// Accumulated body displacement, body frame (m).
     pub position: [f64; 2],
     /// Ticks on which no leg stood at both ends (the estimate did not move).
     pub blind_ticks: u64,
 }
 
-fn standing(state: &LegState) -> bool {
-    state.phase() == LegPhase::Stance && state.contact
+fn standing(state: &Option<LegState>) -> bool {
+    state.is_some_and(|s| s.phase() == LegPhase::Stance && s.contact)
 }
 
 impl Odometry {
@@ -24,13 +24,14 @@ impl Odometry {
         Odometry::default()
     }
 
-    /// Update with the legs' states of the next tick.
-    pub fn update(&mut self, states: &[LegState; 6]) {
+    /// Update with the legs' states of the next tick (`None` for a leg that is down).
+    pub fn update(&mut self, states: &[Option<LegState>; 6]) {
         if let Some(previous) = &self.previous {
             let moves: Vec<[f64; 2]> = previous
                 .iter()
                 .zip(states)
                 .filter(|(before, now)| standing(before) && standing(now))
+                .filter_map(|(before, now)| Some((before.as_ref()?, now.as_ref()?)))
                 .map(|(before, now)| [now.foot[0] - before.foot[0], now.foot[1] - before.foot[1]])
                 .collect();
             if moves.is_empty() {
@@ -58,7 +59,7 @@ mod tests {
             // One leg swings (its foot moves forward fast): it must not count.
             let states = [leg(x, LegPhase::Stance), leg(x, LegPhase::Stance), leg(x, LegPhase::Stance),
                           leg(x, LegPhase::Stance), leg(-0.1 + 0.003 * k as f64, LegPhase::Swing), leg(x, LegPhase::Stance)];
-            odometry.update(&states);
+            odometry.update(&states.map(Some));
         }
         assert!((odometry.position[0] - 0.099).abs() < 1e-12, "{:?}", odometry.position);
         assert!(odometry.position[1].abs() < 1e-12);

@@ -295,8 +295,8 @@ impl LegController {
         self.nominal_pep() - self.config.rules.inhibition_shift
     }
 
-    fn neighbour_swinging(&self, seen: &Observations) -> bool {
-        self.config.switches.inhibition && rules::neighbour_swinging(self.leg, seen)
+    fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
+        self.config.switches.inhibition && rules::neighbour_not_supporting(self.leg, seen)
     }
 
     /// Rule 1's stability guard: lifting off now would leave the centre of mass too close
@@ -325,15 +325,15 @@ impl LegController {
         let room = along - self.rear_limit();
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
-        let neighbour_swinging = self.neighbour_swinging(seen);
-        if !urgent && (neighbour_swinging || self.would_destabilise(seen)) {
+        let inhibited = self.neighbour_not_supporting(seen);
+        if !urgent && (inhibited || self.would_destabilise(seen)) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;
         }
         let requested_before = self.last_state.swing_request && self.last_state.phase() == LegPhase::Stance;
-        let clear = !neighbour_swinging || room <= 0.0;
+        let clear = !inhibited || room <= 0.0;
         if requested_before && clear && !rules::must_yield(self.leg, &self.last_state, seen) {
-            if neighbour_swinging {
+            if inhibited {
                 self.forced_lift_offs += 1;
             }
             LiftOff::Now { duration: self.planned_swing() }
@@ -472,7 +472,7 @@ impl LegController {
         let axis_or_x = axis.unwrap_or(Vector3::x());
         let threshold = self.pep_threshold(&axis_or_x);
         // The effective PEP: rule 1 holds it at the rear limit while a neighbour swings.
-        let effective = if self.neighbour_swinging(seen) { self.rear_limit() } else { threshold };
+        let effective = if self.neighbour_not_supporting(seen) { self.rear_limit() } else { threshold };
         let ground_z = self.expected_ground_z(input.body);
         let mut pep = self.nominal_foot + axis_or_x * effective;
         pep.z = ground_z;

@@ -7,38 +7,31 @@
 //! command *of tick k-1* (selected by tick, never "whatever is latest": a fast neighbour may
 //! already have published tick k), steps, publishes state(k) then command(k), and tells
 //! physics its command is out. On the wall clock (`--clock realtime`) it takes the newest
-//! from before tick k instead.
+//! from before tick k instead. A body command of tick k-1 that does not exist (the body
+//! agent is down) is replaced by the newest earlier one: the leg walks on as last told.
+//!
+//! A restarted incarnation (`--incarnation n --join-tick j`) starts from what it senses at
+//! tick j, never from saved state; it connects a tick early, so it has seen its neighbours'
+//! states of tick j-1.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
 use schemas::bus::{self, BusError};
-use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace, RobotDescription};
+use schemas::launch::AgentLaunch;
+use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
 
 #[derive(Debug, Parser)]
 #[command(name = "leg-agent", about = "One leg's local controller, on the run's iceoryx2 bus")]
 struct Args {
     #[arg(long, value_parser = |s: &str| s.parse::<LegId>().map_err(|e| e.to_string()))]
     leg: LegId,
-    /// The run's namespace (service names and iceoryx2 resources).
-    #[arg(long)]
-    namespace: String,
-    /// The robot description of the run.
-    #[arg(long)]
-    config: PathBuf,
+    #[command(flatten)]
+    launch: AgentLaunch,
     #[arg(long, default_value = "free")]
     gait: GaitMode,
-    /// Ticks to run; the agent exits after its last one.
-    #[arg(long)]
-    ticks: u64,
-    /// Incarnation of this controller (increments on every restart).
-    #[arg(long, default_value_t = 1)]
-    incarnation: u32,
-    #[arg(long, default_value = "lockstep")]
-    clock: bus::Clock,
     /// Give up if no sensors arrive for this long (s).
     #[arg(long, default_value_t = 30.0)]
     idle_timeout: f64,
@@ -51,9 +44,11 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<(), String> {
     let leg = args.leg;
-    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
-    let robot = RobotDescription::load(&args.config).map_err(|e| e.to_string())?;
-    let node = bus::open_node(&namespace, &format!("leg-{leg}"))?;
+    let launch = &args.launch;
+    let run = launch.run_paths()?;
+    let robot = launch.robot(&run)?;
+    let namespace = &run.namespace;
+    let node = bus::open_node(&run, &format!("leg-{leg}"))?;
     let sensors = bus::subscriber::<LegSensors>(&node, &namespace.leg_sensors(leg))?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.leg_sensors(leg)))?;
     let body = bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?;
@@ -64,9 +59,9 @@ fn run(args: &Args) -> Result<(), String> {
         .collect::<Result<_, BusError>>()?;
     let state_out = bus::publisher::<LegState>(&node, &namespace.leg_state(leg))?;
     let command_out = bus::publisher::<LegCommand>(&node, &namespace.leg_command(leg))?;
-    let finish = bus::listener(&node, &bus::finish_service(&namespace))?;
+    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
-    bus::notify(&bus::notifier(&node, &bus::ready_service(&namespace))?, leg.index())?;
+    bus::notify(&bus::notifier(&node, &bus::ready_service(namespace))?, leg.index())?;
 
     let config = ControllerConfig::new(&robot, robot.physics.control_period, args.gait);
     let mut controller: Option<LegController> = None;
@@ -79,16 +74,17 @@ fn run(args: &Args) -> Result<(), String> {
                 bus::remember(&mut states[other.index()], subscriber)?;
             }
             bus::remember(&mut commands, &body)?;
-            let observed_states: [Option<LegState>; 6] =
-                std::array::from_fn(|i| args.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
-            let previous_command = args.clock.select_previous(&commands, tick, |c| c.stamp.tick);
-            if tick > 0 && previous_command.is_none() && args.clock == bus::Clock::Lockstep {
-                return Err(format!("tick {tick}: no body command of tick {}", tick - 1));
+            if tick < launch.join_tick {
+                continue;
             }
+            let observed_states: [Option<LegState>; 6] =
+                std::array::from_fn(|i| launch.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
             // Tick 0 has no previous body command: stand (zero speed, nominal height).
-            let command = previous_command.unwrap_or_default();
+            // The newest from before this tick: of tick k-1 while the body agent is alive
+            // (lockstep guarantees it is in), the last one it sent while it is down.
+            let command = bus::newest_before(&commands, tick, |c| c.stamp.tick).unwrap_or_default();
             let controller = controller
-                .get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), args.incarnation, &reading));
+                .get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), launch.incarnation, &reading));
             let mut output = controller.step(&LegInputs {
                 tick,
                 sensors: &reading,
@@ -100,7 +96,7 @@ fn run(args: &Args) -> Result<(), String> {
             output.command.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&command_out, output.command)?;
             bus::notify(&inbox, leg.index())?;
-            if tick + 1 >= args.ticks {
+            if tick + 1 >= launch.ticks {
                 // Stay until the supervisor has read everything (or gives up on us).
                 bus::wait_events(&finish, Duration::from_secs(30))?;
                 return Ok(());

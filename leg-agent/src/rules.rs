@@ -31,8 +31,12 @@
 //!   neighbour to step), like an inhibited leg.
 //! - Forward shifts add up to at most `max_forward_shift` and are cleared when the leg lifts
 //!   off: each stance starts from the nominal PEP.
-//! - A leg whose state is missing (never started, dead) is neither swinging, nor requesting,
-//!   nor in stance: it inhibits nobody and is skipped as a promotion target.
+//! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
+//!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
+//!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
+//!   urgent), because lifting off next to it could leave two adjacent feet off the ground;
+//!   it requests nothing, and it is skipped as a promotion target (rules 2 and 3), since it
+//!   cannot step. When its new incarnation publishes again it takes part as before.
 
 use schemas::{LegId, LegPhase, LegState};
 
@@ -85,9 +89,11 @@ impl Observations {
     }
 }
 
-/// Rule 1: is an adjacent leg swinging?
-pub fn neighbour_swinging(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| seen.phase(n).is_swing())
+/// Rule 1: is an adjacent leg not supporting the body: swinging, or missing (dead)?
+pub fn neighbour_not_supporting(me: LegId, seen: &Observations) -> bool {
+    me.neighbours()
+        .into_iter()
+        .any(|n| seen.phase(n).is_swing() || seen.phase(n) == LegPhase::Unknown)
 }
 
 /// Rule 1's stability guard: the signed distance (m) from the centre of mass (body origin)
@@ -203,11 +209,33 @@ mod tests {
 
     #[test]
     fn rule_1_sees_only_adjacent_swings() {
-        let o = seen(&[(R2, LegPhase::Swing), (L1, LegPhase::Stance)], &[]);
-        assert!(neighbour_swinging(L2, &o));
-        assert!(neighbour_swinging(R1, &o));
-        assert!(!neighbour_swinging(L1, &o));
-        assert!(!neighbour_swinging(L3, &o));
+        let all_standing = [(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)];
+        let mut latest = all_standing.to_vec();
+        latest.push((R2, LegPhase::Swing));
+        let o = seen(&latest, &[]);
+        assert!(neighbour_not_supporting(L2, &o));
+        assert!(neighbour_not_supporting(R1, &o));
+        assert!(!neighbour_not_supporting(L1, &o));
+        assert!(!neighbour_not_supporting(L3, &o));
+    }
+
+    #[test]
+    fn a_dead_neighbour_inhibits_like_a_swinging_one() {
+        // R2 is dead: no state. Its neighbours R1, R3 and L2 wait; the others do not.
+        let o = seen(&[(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)], &[]);
+        for leg in [R1, R3, L2] {
+            assert!(neighbour_not_supporting(leg, &o), "{leg}");
+        }
+        for leg in [L1, L3] {
+            assert!(!neighbour_not_supporting(leg, &o), "{leg}");
+        }
+    }
+
+    #[test]
+    fn a_dead_leg_is_skipped_as_a_promotion_target() {
+        // L3 lifts off; its first target L2 is dead: the promotion goes to R2.
+        let o = seen(&[(L3, LegPhase::LiftOff), (R2, LegPhase::Stance)], &[(L3, LegPhase::Stance)]);
+        assert_eq!(promotion(R2, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.03);
     }
 
     #[test]

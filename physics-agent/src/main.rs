@@ -1,41 +1,40 @@
-//! `physics-agent ...`: the world as its own process, and the clock of a lockstep run.
+//! `physics-agent ...`: the world as its own process, and the clock of the run.
 //!
-//! Tick k: publish every leg's sensors(k) and the body state(k) and wake their readers;
-//! wait (with a wall-clock deadline) until every leg's command(k) and the body command(k)
-//! are in; apply them and step one control period. A command that misses the deadline
-//! counts as a deadline miss and its leg goes limp or holds (by config) for that tick.
-//! With `--clock realtime` it steps on the wall clock instead: each tick lasts one control
-//! period; a command that is not in by the tick's end counts as a deadline miss, and the leg's
-//! newest command (possibly an older tick's) is applied.
+//! Tick k (lockstep): publish every leg's sensors(k) and the body state(k) and wake their
+//! readers; wait until every agent that takes part in tick k has sent its command(k); apply
+//! them and step one control period. The legs of agents that are down go limp or hold (by
+//! config). An agent that has not answered within the hang deadline is hung: down from
+//! tick k, and the supervisor kills and restarts it (see `clock.rs` for holds, deaths and
+//! joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
+//! control period; a command that is not in by the tick's end counts as a deadline miss, and
+//! the leg's newest command (possibly an older tick's) is applied; `hang_periods` ticks in a
+//! row without one make the agent hung.
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
 //! agents then) and `deadline_misses=N` after its last tick.
 
-use std::path::PathBuf;
+mod clock;
+
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
+use clock::SupervisedClock;
 use physics_agent::PhysicsCore;
-use schemas::bus::{self, BusError};
-use schemas::{BodyCommand, BodyState, LegCommand, LegId, LegSensors, Namespace, RobotDescription};
+use schemas::bus::{self, BusError, EventListener, Sub};
+use schemas::launch::AgentLaunch;
+use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
 
 #[derive(Debug, Parser)]
-#[command(name = "physics-agent", about = "The physics world and lockstep clock, on the run's iceoryx2 bus")]
+#[command(name = "physics-agent", about = "The physics world and the clock, on the run's iceoryx2 bus")]
 struct Args {
-    #[arg(long)]
-    namespace: String,
-    #[arg(long)]
-    config: PathBuf,
-    #[arg(long)]
-    ticks: u64,
+    #[command(flatten)]
+    launch: AgentLaunch,
     /// Initial joint angles, 18 numbers: legs L1..R3, three joints each, comma-separated.
     #[arg(long, allow_hyphen_values = true)]
     initial_angles: String,
-    #[arg(long, default_value = "lockstep")]
-    clock: bus::Clock,
-    /// Lockstep: how long a tick waits for the agents' commands (ms).
-    #[arg(long, default_value_t = 2000)]
-    deadline_ms: u64,
+    /// Ticks at which the clock holds until the supervisor has sent that tick's faults.
+    #[arg(long, value_delimiter = ',')]
+    hold_ticks: Vec<u64>,
     /// How long to wait for every agent to connect before tick 0 (s).
     #[arg(long, default_value_t = 30.0)]
     connect_timeout: f64,
@@ -57,11 +56,20 @@ fn parse_angles(text: &str) -> Result<[[f64; 3]; 6], String> {
     Ok(std::array::from_fn(|leg| std::array::from_fn(|joint| values[leg * 3 + joint])))
 }
 
+/// What physics reads each tick.
+struct Inputs {
+    commands: Vec<Sub<LegCommand>>,
+    body_command: Sub<BodyCommand>,
+    inbox: EventListener,
+}
+
 fn run(args: &Args) -> Result<u64, String> {
-    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
-    let robot = RobotDescription::load(&args.config).map_err(|e| e.to_string())?;
+    let launch = &args.launch;
+    let run = launch.run_paths()?;
+    let robot = launch.robot(&run)?;
+    let namespace = &run.namespace;
     let angles = parse_angles(&args.initial_angles)?;
-    let node = bus::open_node(&namespace, "physics")?;
+    let node = bus::open_node(&run, "physics")?;
     let sensors_out: Vec<_> = LegId::ALL
         .into_iter()
         .map(|leg| {
@@ -71,40 +79,42 @@ fn run(args: &Args) -> Result<u64, String> {
         .collect::<Result<_, BusError>>()?;
     let body_out = bus::publisher::<BodyState>(&node, &namespace.body_state())?;
     let body_wake = bus::notifier(&node, &Namespace::event_of(&namespace.body_state()))?;
-    let commands_in: Vec<_> = LegId::ALL
-        .into_iter()
-        .map(|leg| bus::subscriber::<LegCommand>(&node, &namespace.leg_command(leg)))
-        .collect::<Result<_, BusError>>()?;
-    let body_command_in = bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?;
-    let inbox = bus::listener(&node, &namespace.physics_inbox())?;
-    let ready = bus::listener(&node, &bus::ready_service(&namespace))?;
-    let finish = bus::listener(&node, &bus::finish_service(&namespace))?;
+    let inputs = Inputs {
+        commands: LegId::ALL
+            .into_iter()
+            .map(|leg| bus::subscriber::<LegCommand>(&node, &namespace.leg_command(leg)))
+            .collect::<Result<_, BusError>>()?,
+        body_command: bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?,
+        inbox: bus::listener(&node, &namespace.physics_inbox())?,
+    };
+    let period = robot.physics.control_period;
+    let restart_delay_ticks = (robot.supervision.restart_delay / period).round() as u64;
+    let mut clock = SupervisedClock::new(
+        bus::publisher(&node, &namespace.physics_notes())?,
+        bus::subscriber(&node, &namespace.supervisor_notes())?,
+        bus::notifier(&node, &namespace.supervisor_inbox())?,
+        bus::listener(&node, &bus::ready_service(namespace))?,
+        (launch.clock == bus::Clock::Lockstep).then_some(restart_delay_ticks),
+    );
+    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
     // Tell the supervisor our listeners exist: now the other agents may start and announce.
     println!("ready");
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
-
-    // Start barrier: every leg, the body and the supervisor have their ports.
-    let mut connected = [false; 8];
-    let started = Instant::now();
-    while !connected.iter().all(|&c| c) {
-        for id in bus::wait_events(&ready, Duration::from_millis(100))? {
-            if let Some(slot) = connected.get_mut(id) {
-                *slot = true;
-            }
-        }
-        if started.elapsed().as_secs_f64() > args.connect_timeout {
-            return Err(format!("agents not connected after {} s: {connected:?}", args.connect_timeout));
-        }
-    }
+    clock.await_start(Duration::from_secs_f64(args.connect_timeout))?;
 
     let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
-    let deadline = Duration::from_millis(args.deadline_ms);
-    let period = Duration::from_secs_f64(robot.physics.control_period);
+    let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
+    let mut realtime = RealtimeState::new(robot.supervision.hang_periods);
     let mut misses = 0;
-    // Realtime: the newest command of each leg so far, applied until a newer one arrives.
-    let mut latest: [Option<LegCommand>; 6] = [None; 6];
     let run_started = Instant::now();
-    for tick in 0..args.ticks {
+    for tick in 0..launch.ticks {
+        if args.hold_ticks.contains(&tick) {
+            clock.hold(tick, &inputs.inbox)?;
+        }
+        clock.take_deaths(tick, 0)?;
+        if launch.clock == bus::Clock::Lockstep {
+            clock.await_joining(tick)?;
+        }
         let observation = core.observe();
         for ((publisher, notifier), mut sensors) in sensors_out.iter().zip(observation.legs) {
             sensors.stamp.publish_ns = bus::monotonic_ns();
@@ -115,55 +125,148 @@ fn run(args: &Args) -> Result<u64, String> {
         body.stamp.publish_ns = bus::monotonic_ns();
         bus::send(&body_out, body)?;
         bus::notify(&body_wake, 0)?;
+        clock.tick_published()?;
 
-        if args.clock == bus::Clock::Realtime {
-            // Step on the wall clock: sleep to this tick's end, collecting whatever arrives.
-            let tick_end = run_started + period * (tick as u32 + 1);
-            let mut fresh = [false; 6];
-            loop {
-                for (leg, subscriber) in commands_in.iter().enumerate() {
-                    for command in bus::drain(subscriber)? {
-                        fresh[leg] |= command.stamp.tick == tick;
-                        if latest[leg].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
-                            latest[leg] = Some(command);
-                        }
-                    }
-                }
-                bus::drain(&body_command_in)?;
-                let left = tick_end.saturating_duration_since(Instant::now());
-                if left.is_zero() {
-                    break;
-                }
-                bus::wait_events(&inbox, left)?;
+        let commands = match launch.clock {
+            bus::Clock::Lockstep => lockstep_commands(&inputs, &mut clock, tick, hang_deadline, &mut misses)?,
+            bus::Clock::Realtime => {
+                let tick_end = run_started + Duration::from_secs_f64(period) * (tick as u32 + 1);
+                realtime.commands(&inputs, &mut clock, tick, tick_end, &mut misses)?
             }
-            misses += fresh.iter().filter(|f| !**f).count() as u64;
-            core.apply_and_step(&latest);
-            continue;
-        }
-        let mut commands: [Option<LegCommand>; 6] = [None; 6];
-        let mut body_command_in_time = false;
-        let tick_started = Instant::now();
-        loop {
-            for (slot, subscriber) in commands.iter_mut().zip(&commands_in) {
-                if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
-                    *slot = Some(command);
-                }
-            }
-            body_command_in_time |= bus::drain(&body_command_in)?.iter().any(|c| c.stamp.tick == tick);
-            if commands.iter().all(Option::is_some) && body_command_in_time {
-                break;
-            }
-            let left = deadline.saturating_sub(tick_started.elapsed());
-            if left.is_zero() {
-                misses += commands.iter().filter(|c| c.is_none()).count() as u64 + u64::from(!body_command_in_time);
-                break;
-            }
-            bus::wait_events(&inbox, left)?;
-        }
+        };
         core.apply_and_step(&commands);
     }
     println!("deadline_misses={misses}");
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     bus::wait_events(&finish, Duration::from_secs(30))?;
     Ok(misses)
+}
+
+/// Lockstep: the commands of `tick` from every agent that takes part in it; an agent that
+/// has not answered by the hang deadline is hung, down from this tick.
+fn lockstep_commands(
+    inputs: &Inputs,
+    clock: &mut SupervisedClock,
+    tick: u64,
+    hang_deadline: Duration,
+    misses: &mut u64,
+) -> Result<[Option<LegCommand>; 6], String> {
+    let mut commands: [Option<LegCommand>; 6] = [None; 6];
+    let mut answered = 0u8;
+    let started = Instant::now();
+    loop {
+        for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
+            if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
+                commands[leg.index()] = Some(command);
+                answered |= AgentId::Leg(leg).bit();
+            }
+        }
+        if bus::drain(&inputs.body_command)?.iter().any(|c| c.stamp.tick == tick) {
+            answered |= AgentId::Body.bit();
+        }
+        clock.take_deaths(tick, answered)?;
+        let expected = AgentId::ALL
+            .into_iter()
+            .filter(|&a| clock.liveness.is_up(a, tick))
+            .fold(0u8, |mask, a| mask | a.bit());
+        let missing = expected & !answered;
+        if missing == 0 {
+            break;
+        }
+        let left = hang_deadline.saturating_sub(started.elapsed());
+        if left.is_zero() {
+            *misses += u64::from(missing.count_ones());
+            clock.mark_down(missing, tick, DownCause::Hung)?;
+            break;
+        }
+        bus::wait_events(&inputs.inbox, left)?;
+    }
+    // Only the commands of agents that take part (a dead agent's late command is dropped).
+    Ok(std::array::from_fn(|i| commands[i].filter(|_| clock.liveness.is_up(AgentId::Leg(LegId::ALL[i]), tick))))
+}
+
+/// The realtime clock's memory: each leg's newest command, and how long each agent has been
+/// silent.
+struct RealtimeState {
+    latest: [Option<LegCommand>; 6],
+    /// Ticks in a row without a fresh command, per agent.
+    silent: [u32; 7],
+    /// Per leg: the incarnation that went down (its commands are ignored from then on).
+    dead_incarnation: [u32; 6],
+    hang_periods: u32,
+}
+
+impl RealtimeState {
+    fn new(hang_periods: u32) -> RealtimeState {
+        RealtimeState { latest: [None; 6], silent: [0; 7], dead_incarnation: [0; 6], hang_periods }
+    }
+
+    /// Sleep to the tick's end collecting whatever arrives; the newest command of each live
+    /// leg (possibly an older tick's) is applied.
+    fn commands(
+        &mut self,
+        inputs: &Inputs,
+        clock: &mut SupervisedClock,
+        tick: u64,
+        tick_end: Instant,
+        misses: &mut u64,
+    ) -> Result<[Option<LegCommand>; 6], String> {
+        let mut fresh = 0u8;
+        loop {
+            for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
+                let agent = AgentId::Leg(leg);
+                for command in bus::drain(subscriber)? {
+                    if command.incarnation <= self.dead_incarnation[leg.index()] {
+                        continue;
+                    }
+                    if clock.liveness.is_down_open(agent) {
+                        clock.mark_joined(agent, tick)?;
+                    }
+                    fresh |= if command.stamp.tick == tick { agent.bit() } else { 0 };
+                    if self.latest[leg.index()].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
+                        self.latest[leg.index()] = Some(command);
+                    }
+                }
+            }
+            for command in bus::drain(&inputs.body_command)? {
+                if clock.liveness.is_down_open(AgentId::Body) && command.stamp.tick >= tick.saturating_sub(1) {
+                    clock.mark_joined(AgentId::Body, tick)?;
+                }
+                fresh |= if command.stamp.tick == tick { AgentId::Body.bit() } else { 0 };
+            }
+            clock.take_deaths(tick, fresh)?;
+            let left = tick_end.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                break;
+            }
+            bus::wait_events(&inputs.inbox, left)?;
+        }
+        let mut hung = 0u8;
+        for agent in AgentId::ALL {
+            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) {
+                self.silent[agent.index()] = 0;
+                continue;
+            }
+            if fresh & agent.bit() != 0 {
+                self.silent[agent.index()] = 0;
+            } else {
+                *misses += 1;
+                self.silent[agent.index()] += 1;
+                if self.silent[agent.index()] >= self.hang_periods {
+                    hung |= agent.bit();
+                }
+            }
+        }
+        if hung != 0 {
+            clock.mark_down(hung, tick, DownCause::Hung)?;
+        }
+        for leg in LegId::ALL {
+            if clock.liveness.is_down_open(AgentId::Leg(leg)) {
+                if let Some(last) = self.latest[leg.index()].take() {
+                    self.dead_incarnation[leg.index()] = last.incarnation;
+                }
+            }
+        }
+        Ok(self.latest)
+    }
 }

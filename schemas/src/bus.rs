@@ -1,11 +1,12 @@
 //! The bus: how every process opens the run's iceoryx2 node and services, with the same
 //! limits everywhere (a service created by one process must be openable by all others).
 //!
-//! Isolation: every run has its own iceoryx2 root directory and shared-memory prefix, both
-//! derived from its [`Namespace`], so parallel runs (and tests) never see each other and a
-//! run's leftovers can be removed by name ([`remove_run_resources`]).
+//! Isolation: every run has its own private directory (which holds its iceoryx2 root) and a
+//! shared-memory prefix derived from its [`Namespace`], so parallel runs (and tests) never
+//! see each other and a run's leftovers can be removed by name ([`remove_run_resources`]).
 
 use std::fmt::Debug;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
@@ -26,9 +27,50 @@ pub const MAX_SUBSCRIBERS: usize = 16;
 /// fall behind by this many ticks (1.3 s at 200 Hz) before it loses data.
 pub const SUBSCRIBER_BUFFER: usize = 256;
 
-/// Event ids on a run's `system/ready` service: legs by index, then these.
+/// Event ids on a run's `system/ready` service and on physics' inbox: legs by index, then
+/// these.
 pub const READY_BODY: usize = 6;
 pub const READY_SUPERVISOR: usize = 7;
+/// Event ids on the supervisor's inbox: physics stepped (new messages to read), physics
+/// wrote a supervision note.
+pub const SUPERVISOR_WAKE_TICK: usize = 0;
+pub const SUPERVISOR_WAKE_NOTE: usize = 1;
+
+/// Where one run lives: its namespace and its private directory (created fresh with mode
+/// 0700 by the supervisor), which holds the robot description the agents read, the iceoryx2
+/// root, the supervisor's control socket and `run.json`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunPaths {
+    pub namespace: Namespace,
+    pub dir: PathBuf,
+}
+
+impl RunPaths {
+    pub fn new(namespace: Namespace, dir: impl Into<PathBuf>) -> RunPaths {
+        RunPaths { namespace, dir: dir.into() }
+    }
+
+    /// The iceoryx2 root directory (its files live there, nowhere else).
+    pub fn iceoryx_root(&self) -> String {
+        format!("{}/iox2/", self.dir.display())
+    }
+
+    /// The robot description every agent of the run reads.
+    pub fn robot_config(&self) -> PathBuf {
+        self.dir.join("robot.toml")
+    }
+
+    /// The supervisor's control socket (`hexapod ps`, `hexapod fault`).
+    pub fn control_socket(&self) -> PathBuf {
+        self.dir.join("control.sock")
+    }
+
+    /// What `hexapod ps` reads of a run: namespace and supervisor (see the supervisor's
+    /// `live_runs`).
+    pub fn info_file(&self) -> PathBuf {
+        self.dir.join("run.json")
+    }
+}
 
 /// How a run keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,12 +93,19 @@ impl Clock {
     /// lockstep exactly the previous tick's (it is always there); on the wall clock the newest
     /// from before this tick, since a late publisher may not have sent the previous one yet.
     pub fn select_previous<T: Copy>(self, history: &[T], tick: u64, tick_of: impl Fn(&T) -> u64) -> Option<T> {
-        let previous = tick.checked_sub(1)?;
         match self {
-            Clock::Lockstep => history.iter().rev().find(|s| tick_of(s) == previous).copied(),
-            Clock::Realtime => history.iter().rev().find(|s| tick_of(s) <= previous).copied(),
+            Clock::Lockstep => {
+                let previous = tick.checked_sub(1)?;
+                history.iter().rev().find(|s| tick_of(s) == previous).copied()
+            }
+            Clock::Realtime => newest_before(history, tick, tick_of),
         }
     }
+}
+
+/// From a history of samples (oldest first), the newest from before `tick`.
+pub fn newest_before<T: Copy>(history: &[T], tick: u64, tick_of: impl Fn(&T) -> u64) -> Option<T> {
+    history.iter().rev().find(|s| tick_of(s) < tick).copied()
 }
 
 impl std::str::FromStr for Clock {
@@ -87,11 +136,10 @@ fn bus_error(what: &str, error: impl Debug) -> BusError {
 }
 
 pub type Node = iceoryx2::node::Node<ipc::Service>;
-
-/// The iceoryx2 root directory of a run (its files live there, nowhere else).
-pub fn run_root(namespace: &Namespace) -> String {
-    format!("/tmp/hexapod-iox2-{namespace}/")
-}
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+pub type EventListener = Listener<ipc::Service>;
+pub type EventNotifier = Notifier<ipc::Service>;
 
 /// The shared-memory name prefix of a run (its `/dev/shm` entries all start with it).
 pub fn run_prefix(namespace: &Namespace) -> String {
@@ -99,18 +147,18 @@ pub fn run_prefix(namespace: &Namespace) -> String {
 }
 
 /// The iceoryx2 configuration of a run.
-pub fn run_config(namespace: &Namespace) -> Result<Config, BusError> {
+pub fn run_config(run: &RunPaths) -> Result<Config, BusError> {
     let mut config = Config::default();
-    let root = Path::new(run_root(namespace).as_bytes()).map_err(|e| bus_error("root path", e))?;
+    let root = Path::new(run.iceoryx_root().as_bytes()).map_err(|e| bus_error("root path", e))?;
     config.global.set_root_path(&root);
-    config.global.prefix = FileName::new(run_prefix(namespace).as_bytes()).map_err(|e| bus_error("prefix", e))?;
+    config.global.prefix = FileName::new(run_prefix(&run.namespace).as_bytes()).map_err(|e| bus_error("prefix", e))?;
     Ok(config)
 }
 
 /// Open this process's node in the run. iceoryx2's own logging is limited to errors.
-pub fn open_node(namespace: &Namespace, name: &str) -> Result<Node, BusError> {
+pub fn open_node(run: &RunPaths, name: &str) -> Result<Node, BusError> {
     set_log_level(LogLevel::Error);
-    let config = run_config(namespace)?;
+    let config = run_config(run)?;
     let node_name = NodeName::new(name).map_err(|e| bus_error("node name", e))?;
     NodeBuilder::new()
         .name(&node_name)
@@ -300,12 +348,19 @@ pub fn finish_service(namespace: &Namespace) -> String {
     format!("hexapod/{namespace}/system/finish")
 }
 
-/// Remove what a run can leave behind after all its processes are gone: its root directory
-/// and its shared-memory segments (iceoryx2 keeps a node-counter segment by design, and a
-/// killed process leaves its ports).
-pub fn remove_run_resources(namespace: &Namespace) {
-    let _ = std::fs::remove_dir_all(run_root(namespace));
-    let prefix = run_prefix(namespace);
+/// Remove the iceoryx2 resources of the run's dead nodes (a killed agent leaves its node,
+/// ports and shared memory behind; iceoryx2 sees it as dead once its parent has reaped it).
+/// Returns how many dead nodes were removed.
+pub fn remove_dead_nodes(node: &Node) -> u64 {
+    node.try_cleanup_dead_nodes().cleanups
+}
+
+/// Remove what a run can leave behind after all its processes are gone: its directory (with
+/// the iceoryx2 root) and its shared-memory segments (iceoryx2 keeps a node-counter segment
+/// by design, and a killed process leaves its ports).
+pub fn remove_run_resources(run: &RunPaths) {
+    let _ = std::fs::remove_dir_all(&run.dir);
+    let prefix = run_prefix(&run.namespace);
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
             if entry.file_name().to_string_lossy().starts_with(&prefix) {

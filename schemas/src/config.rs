@@ -66,6 +66,43 @@ pub struct RobotDescription {
     /// The simulation: time steps, solver, motors, ground and sensors.
     #[serde(default)]
     pub physics: PhysicsSpec,
+    /// How the supervisor detects dead and hung agents and restarts them.
+    #[serde(default)]
+    pub supervision: SupervisionSpec,
+}
+
+/// Supervision, OTP-style and one-for-one: a dead or hung agent is restarted on its own,
+/// at most `max_restarts` times within any `restart_window` of simulation time; one more
+/// stops the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisionSpec {
+    /// Simulation time from the first tick an agent misses to the tick its new incarnation
+    /// joins (s). Lockstep waits at that tick until the new process is connected, so a
+    /// faulted run is deterministic; on the realtime clock the agent is down as long as the
+    /// restart really takes.
+    pub restart_delay: f64,
+    /// Lockstep: wall time physics waits for an agent's command before it declares the agent
+    /// hung (s).
+    pub hang_deadline: f64,
+    /// Realtime clock: control periods without a command after which an agent is hung.
+    pub hang_periods: u32,
+    /// Restart intensity: at most this many restarts ...
+    pub max_restarts: u32,
+    /// ... within this much simulation time (s).
+    pub restart_window: f64,
+}
+
+impl Default for SupervisionSpec {
+    fn default() -> Self {
+        SupervisionSpec {
+            restart_delay: 0.25,
+            hang_deadline: 0.05,
+            hang_periods: 10,
+            max_restarts: 5,
+            restart_window: 10.0,
+        }
+    }
 }
 
 /// What physics does for a leg whose controller is missing (dead, or not started yet).
@@ -475,6 +512,24 @@ impl RobotDescription {
                 format!("must be greater than body_control.stop_margin ({})", control.stop_margin),
             ));
         }
+
+        let supervision = &self.supervision;
+        let period = physics.control_period;
+        if !(supervision.restart_delay.is_finite() && supervision.restart_delay >= 2.0 * period && supervision.restart_delay <= 60.0) {
+            return Err(ConfigError::invalid(
+                "supervision.restart_delay",
+                supervision.restart_delay,
+                format!("must be within [{}, 60] s: at least two control periods (the new incarnation connects a tick before it joins)", 2.0 * period),
+            ));
+        }
+        positive("supervision.hang_deadline", supervision.hang_deadline, 60.0)?;
+        if !(1..=10_000).contains(&supervision.hang_periods) {
+            return Err(ConfigError::invalid("supervision.hang_periods", supervision.hang_periods, "must be within [1, 10000]"));
+        }
+        if supervision.max_restarts > 1_000_000 {
+            return Err(ConfigError::invalid("supervision.max_restarts", supervision.max_restarts, "must be within [0, 1000000]"));
+        }
+        positive("supervision.restart_window", supervision.restart_window, 1.0e6)?;
         Ok(())
     }
 }

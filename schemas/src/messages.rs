@@ -191,21 +191,151 @@ pub struct BodyState {
     pub body_ground_contact: bool,
 }
 
-impl Health {
-    /// Health at `tick` with every leg alive in the given incarnations.
-    pub fn all_alive(tick: u64, incarnation: [u32; 6]) -> Health {
-        Health { stamp: Stamp { tick, publish_ns: 0 }, incarnation, alive: [true; 6] }
+/// What the supervisor knows of an agent on a tick (stored as `u8` in [`Health`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum AgentStatus {
+    Unknown = 0,
+    /// Its controller takes part in this tick.
+    Alive = 1,
+    /// This is the first tick it missed: its process died (killed or crashed).
+    Dead = 2,
+    /// This is the first tick it missed: it did not answer within the hang deadline, and is
+    /// killed and restarted like a dead one.
+    Hung = 3,
+    /// Down since an earlier tick; its new incarnation joins at a tick fixed by the schedule.
+    Restarting = 4,
+}
+
+impl AgentStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AgentStatus::Unknown => "unknown",
+            AgentStatus::Alive => "alive",
+            AgentStatus::Dead => "dead",
+            AgentStatus::Hung => "hung",
+            AgentStatus::Restarting => "restarting",
+        }
     }
 }
 
-/// Supervisor -> all: which leg controllers are alive and their incarnations.
+impl From<u8> for AgentStatus {
+    fn from(code: u8) -> Self {
+        match code {
+            1 => AgentStatus::Alive,
+            2 => AgentStatus::Dead,
+            3 => AgentStatus::Hung,
+            4 => AgentStatus::Restarting,
+            _ => AgentStatus::Unknown,
+        }
+    }
+}
+
+/// Supervisor -> all, and the recording: which agents take part in a tick, their
+/// incarnations and how often each was restarted. Per-leg arrays by [`LegId::index`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
-#[type_name("hexapod.Health.v1")]
+#[type_name("hexapod.Health.v2")]
 #[repr(C)]
 pub struct Health {
     pub stamp: Stamp,
-    /// Incarnation per leg (index [`LegId::index`]); 0 means never started.
+    /// Incarnation per leg; 0 means never started.
     pub incarnation: [u32; 6],
-    /// Per leg: the controller process is alive.
+    /// Per leg: its controller takes part in this tick (status alive).
     pub alive: [bool; 6],
+    /// Per leg: [`AgentStatus`] as `u8`.
+    pub status: [u8; 6],
+    /// Per leg: restarts so far.
+    pub restarts: [u32; 6],
+    /// The body agent's [`AgentStatus`], incarnation and restarts.
+    pub body_status: u8,
+    pub body_incarnation: u32,
+    pub body_restarts: u32,
+}
+
+/// What a supervision note says (stored as `u8` in [`SupervisionNote::kind`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum NoteKind {
+    Unknown = 0,
+    /// Physics -> supervisor: the clock holds at `stamp.tick`, before its sensors, until
+    /// the supervisor has sent the faults scheduled for that tick.
+    Holding = 1,
+    /// Supervisor -> physics: the faults of `stamp.tick` are sent; `agents` were killed
+    /// (and reaped).
+    Released = 2,
+    /// Supervisor -> physics: `agents` died outside any schedule (a live fault, a crash).
+    Died = 3,
+    /// Physics -> supervisor: `agents` take no part from `stamp.tick` on (`cause`); their
+    /// new incarnations join at `join_tick` (0: as soon as they are connected).
+    Down = 4,
+    /// Physics -> supervisor (realtime clock): the new incarnations of `agents` took part
+    /// from `stamp.tick` on.
+    Joined = 5,
+}
+
+impl From<u8> for NoteKind {
+    fn from(code: u8) -> Self {
+        match code {
+            1 => NoteKind::Holding,
+            2 => NoteKind::Released,
+            3 => NoteKind::Died,
+            4 => NoteKind::Down,
+            5 => NoteKind::Joined,
+            _ => NoteKind::Unknown,
+        }
+    }
+}
+
+/// Why an agent went down (stored as `u8` in [`SupervisionNote::cause`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum DownCause {
+    /// Its process died.
+    Dead = 1,
+    /// It missed the hang deadline.
+    Hung = 2,
+}
+
+impl DownCause {
+    pub fn from_code(code: u8) -> Option<DownCause> {
+        match code {
+            1 => Some(DownCause::Dead),
+            2 => Some(DownCause::Hung),
+            _ => None,
+        }
+    }
+
+    /// The [`AgentStatus`] on the first tick it missed.
+    pub fn status(self) -> AgentStatus {
+        match self {
+            DownCause::Dead => AgentStatus::Dead,
+            DownCause::Hung => AgentStatus::Hung,
+        }
+    }
+}
+
+/// Physics <-> supervisor: the clock's side of supervision (see [`NoteKind`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hexapod.SupervisionNote.v1")]
+#[repr(C)]
+pub struct SupervisionNote {
+    pub stamp: Stamp,
+    /// See [`NoteKind::Down`].
+    pub join_tick: u64,
+    /// [`NoteKind`] as `u8`.
+    pub kind: u8,
+    /// Bit mask of [`crate::AgentId::bit`].
+    pub agents: u8,
+    /// [`DownCause`] as `u8` (for `Down`).
+    pub cause: u8,
+}
+
+impl SupervisionNote {
+    pub fn new(kind: NoteKind, tick: u64, agents: u8) -> SupervisionNote {
+        SupervisionNote { stamp: Stamp { tick, publish_ns: 0 }, kind: kind as u8, agents, ..SupervisionNote::default() }
+    }
+
+    pub fn kind(&self) -> NoteKind {
+        NoteKind::from(self.kind)
+    }
 }

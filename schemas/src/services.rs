@@ -69,6 +69,21 @@ impl Namespace {
         self.name("physics/inbox")
     }
 
+    /// physics -> supervisor: [`crate::SupervisionNote`] (holding for faults, agents down).
+    pub fn physics_notes(&self) -> String {
+        self.name("system/physics-notes")
+    }
+
+    /// supervisor -> physics: [`crate::SupervisionNote`] (faults sent, agents died).
+    pub fn supervisor_notes(&self) -> String {
+        self.name("system/supervisor-notes")
+    }
+
+    /// physics -> supervisor: wake-ups (event service; ids `bus::SUPERVISOR_WAKE_*`).
+    pub fn supervisor_inbox(&self) -> String {
+        self.name("system/supervisor-inbox")
+    }
+
     /// supervisor -> all: [`crate::Health`].
     pub fn health(&self) -> String {
         self.name("system/health")

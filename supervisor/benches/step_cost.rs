@@ -6,6 +6,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use leg_agent::GaitMode;
 use leg_agent::rules::RuleSwitches;
 use schemas::RobotDescription;
+use supervisor::faults::FaultSchedule;
 use supervisor::harness::{InProcess, InitialPose, RunSetup};
 
 fn walking() -> InProcess {
@@ -16,11 +17,12 @@ fn walking() -> InProcess {
         init: InitialPose::Random,
         seed: 1,
         switches: RuleSwitches::ALL_ON,
+        faults: FaultSchedule::none(),
     };
     let mut harness = InProcess::new(&setup);
     // Into the walk, so that the benchmark sees swings and contacts, not a start from rest.
     for _ in 0..400 {
-        harness.step();
+        harness.step().unwrap();
     }
     harness
 }
@@ -29,7 +31,7 @@ fn step_cost(c: &mut Criterion) {
     let mut harness = walking();
     c.bench_function("physics step (1 ms)", |b| b.iter(|| harness.physics.world.step()));
     let mut harness = walking();
-    c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step()));
+    c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
 }
 
 criterion_group! {

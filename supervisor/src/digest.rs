@@ -80,14 +80,30 @@ impl Digest {
         self.bytes(&[u8::from(m.body_ground_contact)]);
     }
 
-    /// Fold in all messages of one tick.
+    /// Whether a message of an agent that may be down is there.
+    fn present<T>(&mut self, message: &Option<T>) -> bool {
+        self.bytes(&[u8::from(message.is_some())]);
+        message.is_some()
+    }
+
+    /// Fold in all messages of one tick (and which agents sent none: they were down).
     pub fn add(&mut self, tick: &TickMessages) {
         self.u64(tick.tick);
         tick.sensors.iter().for_each(|m| self.sensors(m));
         self.body_state(&tick.body_state);
-        self.body_command(&tick.body_command);
-        tick.leg_states.iter().for_each(|m| self.state(m));
-        tick.leg_commands.iter().for_each(|m| self.command(m));
+        if let (true, Some(m)) = (self.present(&tick.body_command), &tick.body_command) {
+            self.body_command(m);
+        }
+        for m in &tick.leg_states {
+            if let (true, Some(m)) = (self.present(m), m) {
+                self.state(m);
+            }
+        }
+        for m in &tick.leg_commands {
+            if let (true, Some(m)) = (self.present(m), m) {
+                self.command(m);
+            }
+        }
     }
 
     pub fn hex(&self) -> String {

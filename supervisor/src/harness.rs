@@ -8,6 +8,12 @@
 //! observes; physics applies the commands(k) and steps one control period. Everything an
 //! agent reads from another agent is one tick old, so the order in which agents run within
 //! a tick does not matter.
+//!
+//! Faults are simulated as the multi-process run takes them: an agent that is killed (or
+//! stopped for longer than the hang deadline) at tick k is dropped and takes no part from
+//! tick k on; its new incarnation is created from its sensors at tick k + restart_delay.
+//! The body agent's command of a tick it is down in is missing: the legs walk on as last
+//! told. So a faulted lockstep run has an in-process reference too.
 
 use body_agent::command::{BodyController, SpeedProfile};
 use leg_agent::gaits::PeriodicGait;
@@ -18,7 +24,10 @@ use nalgebra::Vector3;
 use physics_agent::PhysicsCore;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use schemas::{BodyCommand, BodyState, LegCommand, LegId, LegSensors, LegState, RobotDescription};
+use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, LegState, Liveness, RobotDescription};
+
+use crate::faults::{FaultKind, FaultSchedule};
+use crate::supervision::{FaultLog, RestartPolicy};
 
 /// Where the feet start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,6 +50,8 @@ pub struct RunSetup {
     pub seed: u64,
     /// Which local rules are on (all, normally; off for experiments).
     pub switches: RuleSwitches,
+    /// Faults to inject (none, normally).
+    pub faults: FaultSchedule,
 }
 
 impl RunSetup {
@@ -84,25 +95,45 @@ impl RunSetup {
 
 }
 
-/// Every message of one control tick, as the bus would carry it.
+/// Every message of one control tick, as the bus would carry it. An agent that is down in
+/// this tick sent nothing: `None`.
 #[derive(Debug, Clone, Copy)]
 pub struct TickMessages {
     pub tick: u64,
     pub sensors: [LegSensors; 6],
     pub body_state: BodyState,
-    pub body_command: BodyCommand,
-    pub leg_states: [LegState; 6],
-    pub leg_commands: [LegCommand; 6],
+    pub body_command: Option<BodyCommand>,
+    pub leg_states: [Option<LegState>; 6],
+    pub leg_commands: [Option<LegCommand>; 6],
+}
+
+impl TickMessages {
+    /// How many messages the tick holds.
+    pub fn message_count(&self) -> u64 {
+        let present = |n: usize| n as u64;
+        7 + present(self.leg_states.iter().flatten().count())
+            + present(self.leg_commands.iter().flatten().count())
+            + u64::from(self.body_command.is_some())
+    }
 }
 
 /// The robot with all its agents in one process.
 #[derive(Debug)]
 pub struct InProcess {
     pub physics: PhysicsCore,
-    legs: Vec<LegController>,
+    robot: RobotDescription,
+    config: ControllerConfig,
+    /// Each leg's controller; `None` while the leg is down.
+    legs: [Option<LegController>; 6],
     body: BodyController,
     states: [Option<LegState>; 6],
     body_command: BodyCommand,
+    faults: FaultSchedule,
+    liveness: Liveness,
+    policy: RestartPolicy,
+    restart_delay_ticks: u64,
+    log: FaultLog,
+    ik_failures_of_the_dead: u64,
 }
 
 impl InProcess {
@@ -111,53 +142,106 @@ impl InProcess {
         let physics = PhysicsCore::new(&setup.robot, angles, setup.robot.standing_body_height());
         let first = physics.observe();
         let config = setup.controller_config();
-        let legs = LegId::ALL
-            .iter()
-            .map(|&leg| LegController::new(leg, &setup.robot, config.clone(), 1, &first.legs[leg.index()]))
-            .collect();
-        let body = setup.body_controller();
-        // Tick 0 has no previous body command: the legs stand (zero speed, nominal height).
-        let body_command = BodyCommand::default();
+        let legs = LegId::ALL.map(|leg| Some(LegController::new(leg, &setup.robot, config.clone(), 1, &first.legs[leg.index()])));
+        let supervision = &setup.robot.supervision;
+        let period = setup.robot.physics.control_period;
         InProcess {
             physics,
+            robot: setup.robot.clone(),
+            config,
             legs,
-            body,
+            body: setup.body_controller(),
             states: [None; 6],
-            body_command,
+            // Tick 0 has no previous body command: the legs stand (zero speed, nominal height).
+            body_command: BodyCommand::default(),
+            faults: setup.faults.clone(),
+            liveness: Liveness::new(),
+            policy: RestartPolicy::new(supervision, period),
+            restart_delay_ticks: (supervision.restart_delay / period).round() as u64,
+            log: FaultLog::default(),
+            ik_failures_of_the_dead: 0,
         }
     }
 
-    /// Run one control tick; returns its messages.
-    pub fn step(&mut self) -> TickMessages {
+    /// Apply the faults scheduled for `tick`; an error if a restart exceeds the intensity.
+    fn inject_faults(&mut self, tick: u64) -> Result<(), String> {
+        let faults: Vec<_> = self.faults.at_tick(tick).copied().collect();
+        for fault in faults {
+            self.log.injected(fault.target, fault.kind, Some(tick), None);
+            if !fault.kind.takes_agent_down(&self.robot.supervision) {
+                continue;
+            }
+            let cause = match fault.kind {
+                FaultKind::Kill => DownCause::Dead,
+                FaultKind::Stop { .. } => DownCause::Hung,
+            };
+            let window = self.liveness.mark_down(fault.target, tick, Some(tick + self.restart_delay_ticks), cause);
+            self.log.went_down(window, None);
+            self.policy.check(&self.liveness, &window)?;
+            if let AgentId::Leg(leg) = fault.target {
+                let dropped = self.legs[leg.index()].take();
+                self.ik_failures_of_the_dead += dropped.map_or(0, |c| c.ik_failures());
+            }
+        }
+        Ok(())
+    }
+
+    /// Run one control tick; returns its messages, or an error if a fault's restart
+    /// exceeds the restart intensity (the run stops).
+    pub fn step(&mut self) -> Result<TickMessages, String> {
         let observation = self.physics.observe();
         let tick = observation.tick;
-        let body_command = self.body.command(tick, &self.states);
-        let mut leg_states = [LegState::default(); 6];
-        let mut leg_commands = [LegCommand::default(); 6];
-        for (i, controller) in self.legs.iter_mut().enumerate() {
-            let output = controller.step(&LegInputs {
-                tick,
-                sensors: &observation.legs[i],
-                body: &self.body_command,
-                observed: &self.states,
-            });
-            leg_states[i] = output.state;
-            leg_commands[i] = output.command;
+        self.inject_faults(tick)?;
+        let joining = self.liveness.joining_at(tick);
+        for agent in AgentId::in_mask(joining) {
+            if let AgentId::Leg(leg) = agent {
+                // The new incarnation starts from what it senses, never from saved state.
+                let incarnation = self.liveness.incarnation(agent, tick);
+                self.legs[leg.index()] =
+                    Some(LegController::new(leg, &self.robot, self.config.clone(), incarnation, &observation.legs[leg.index()]));
+            }
         }
-        self.physics.apply_and_step(&leg_commands.map(Some));
-        self.states = leg_states.map(Some);
-        self.body_command = body_command;
-        TickMessages {
+        let body_command =
+            self.liveness.is_up(AgentId::Body, tick).then(|| self.body.command(tick, &self.states));
+        let mut leg_states = [None; 6];
+        let mut leg_commands = [None; 6];
+        for (i, controller) in self.legs.iter_mut().enumerate() {
+            if let Some(controller) = controller {
+                let output = controller.step(&LegInputs {
+                    tick,
+                    sensors: &observation.legs[i],
+                    body: &self.body_command,
+                    observed: &self.states,
+                });
+                leg_states[i] = Some(output.state);
+                leg_commands[i] = Some(output.command);
+            }
+        }
+        self.physics.apply_and_step(&leg_commands);
+        self.states = leg_states;
+        if let Some(command) = body_command {
+            self.body_command = command;
+        }
+        Ok(TickMessages {
             tick,
             sensors: observation.legs,
             body_state: observation.body,
             body_command,
             leg_states,
             leg_commands,
-        }
+        })
+    }
+
+    /// The supervisor's health message of a tick this harness ran.
+    pub fn health(&self, tick: u64) -> schemas::Health {
+        self.liveness.health(tick)
+    }
+
+    pub fn fault_log(&self) -> &FaultLog {
+        &self.log
     }
 
     pub fn ik_failures(&self) -> u64 {
-        self.legs.iter().map(LegController::ik_failures).sum()
+        self.ik_failures_of_the_dead + self.legs.iter().flatten().map(LegController::ik_failures).sum::<u64>()
     }
 }

@@ -1,9 +1,13 @@
 //! The supervisor's library: how runs are set up, executed in one process, measured and
 //! summarised. The `hexapod` binary is its command-line front end.
 
+pub mod control;
 pub mod digest;
+pub mod faults;
 pub mod harness;
 pub mod multi_process;
 pub mod record;
+pub mod runs;
 pub mod metrics;
 pub mod summary;
+pub mod supervision;

@@ -57,9 +57,6 @@ impl Metrics {
         }
     }
 
-    /// Messages of one tick: 6 sensors, 6 states, 6 commands, body command, body state.
-    pub const MESSAGES_PER_TICK: u64 = 20;
-
     pub fn record(&mut self, tick: &TickMessages) {
         let time = tick.tick as f64 * self.period;
         let body = &tick.body_state;
@@ -74,8 +71,9 @@ impl Metrics {
         self.track.push((time, forward, speed));
         self.min_body_height = self.min_body_height.min(body.position[2]);
         self.body_ground_contact |= body.body_ground_contact;
-        self.min_margin = self.min_margin.min(support_margin(&tick.leg_states.map(Some)));
-        self.gait.record(time, tick.leg_states.map(|s| s.phase().is_swing()));
+        self.min_margin = self.min_margin.min(support_margin(&tick.leg_states));
+        // A leg that is down does not swing: it takes no steps.
+        self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing())));
         self.odometry.update(&tick.leg_states);
         let velocities = tick.sensors.map(|s| s.joint_velocity);
         if let (true, Some(previous)) = (time >= WARM_UP, self.previous_joint_velocity) {
@@ -86,9 +84,10 @@ impl Metrics {
         }
         self.previous_joint_velocity = Some(velocities);
         self.last_state = Some(*body);
-        self.messages += Self::MESSAGES_PER_TICK;
+        self.messages += tick.message_count();
         self.digest.add(tick);
         for (sensors, command) in tick.sensors.iter().zip(&tick.leg_commands) {
+            let Some(command) = command else { continue };
             if sensors.stamp.publish_ns > 0 && command.stamp.publish_ns >= sensors.stamp.publish_ns {
                 self.reaction_ns.push(command.stamp.publish_ns - sensors.stamp.publish_ns);
             }
@@ -119,6 +118,11 @@ impl Metrics {
 
     pub fn sim_time(&self) -> f64 {
         self.track.len() as f64 * self.period
+    }
+
+    /// Ticks recorded.
+    pub fn ticks(&self) -> u64 {
+        self.track.len() as u64
     }
 
     /// Forward distance (m) as the stance legs' kinematic odometry estimates it.

@@ -112,11 +112,17 @@ impl Recorder {
         for leg in LegId::ALL {
             let i = leg.index();
             self.write(log_time, tick.sensors[i].stamp.publish_ns, &topic_leg(leg, "sensors"), &tick.sensors[i])?;
-            self.write(log_time, tick.leg_states[i].stamp.publish_ns, &topic_leg(leg, "state"), &tick.leg_states[i])?;
-            self.write(log_time, tick.leg_commands[i].stamp.publish_ns, &topic_leg(leg, "command"), &tick.leg_commands[i])?;
+            if let Some(state) = &tick.leg_states[i] {
+                self.write(log_time, state.stamp.publish_ns, &topic_leg(leg, "state"), state)?;
+            }
+            if let Some(command) = &tick.leg_commands[i] {
+                self.write(log_time, command.stamp.publish_ns, &topic_leg(leg, "command"), command)?;
+            }
         }
         self.write(log_time, tick.body_state.stamp.publish_ns, "/body/state", &tick.body_state)?;
-        self.write(log_time, tick.body_command.stamp.publish_ns, "/body/command", &tick.body_command)?;
+        if let Some(command) = &tick.body_command {
+            self.write(log_time, command.stamp.publish_ns, "/body/command", command)?;
+        }
         self.write(log_time, health.stamp.publish_ns, "/system/health", health)?;
         let transforms = self.frame_transforms(tick, log_time);
         self.write(log_time, tick.body_state.stamp.publish_ns, "/tf", &transforms)?;

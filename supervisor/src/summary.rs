@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use crate::metrics::Metrics;
+use crate::supervision::RestartEntry;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct MessageCounts {
@@ -39,7 +40,8 @@ pub struct Summary {
     pub max_joint_speed_radps: f64,
     pub max_joint_acceleration_radps2: f64,
     pub final_body_pose: [f64; 7],
-    pub restarts: Vec<serde_json::Value>,
+    /// Every fault and how it healed.
+    pub restarts: Vec<RestartEntry>,
     pub messages: MessageCounts,
     /// Digest of every message's content (publish times left out): equal digests, equal runs.
     pub message_digest: String,
@@ -68,6 +70,7 @@ pub struct RunFacts {
     pub ik_failures: u64,
     pub record: Option<String>,
     pub pids: std::collections::BTreeMap<String, u32>,
+    pub restarts: Vec<RestartEntry>,
 }
 
 /// Sensors-to-command time of the legs (multi-process runs), microseconds, from the
@@ -77,6 +80,25 @@ pub struct ReactionTime {
     pub p50_us: f64,
     pub p99_us: f64,
     pub max_us: f64,
+}
+
+/// One fault as a table row.
+fn restart_row(r: &RestartEntry) -> String {
+    let opt = |v: Option<f64>, unit: &str, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$} {unit}"));
+    let at = opt(r.at_s, "s", 3);
+    match r.outcome {
+        "delay" => format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart", r.fault, r.leg),
+        _ => format!(
+            "{} {} at {at}: {}, detected after {}, restarted after {}, down {:.3} s, reconverged after {}",
+            r.fault,
+            r.leg,
+            r.outcome,
+            opt(r.detected_after_ms, "ms", 1),
+            opt(r.restarted_after_ms, "ms", 1),
+            r.down_s,
+            opt(r.reconverged_after_s, "s", 2)
+        ),
+    }
 }
 
 impl Summary {
@@ -110,7 +132,7 @@ impl Summary {
             max_joint_speed_radps: metrics.max_joint_speed(),
             max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
             final_body_pose: metrics.final_pose(),
-            restarts: Vec::new(),
+            restarts: facts.restarts,
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             message_digest: metrics.digest(),
             leg_reaction_time: metrics
@@ -154,6 +176,8 @@ impl Summary {
             ("messages", format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses)),
             ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
         ];
+        let mut rows = rows;
+        rows.extend(self.restarts.iter().map(|r| ("fault", restart_row(r))));
         let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
         rows.iter().map(|(k, v)| format!("{k:<width$}  {v}\n")).collect()
     }

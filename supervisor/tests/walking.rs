@@ -7,6 +7,7 @@ use leg_agent::gaits::PeriodicGait;
 use leg_agent::rules::RuleSwitches;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use schemas::RobotDescription;
+use supervisor::faults::FaultSchedule;
 use supervisor::harness::{InProcess, InitialPose, RunSetup};
 use supervisor::metrics::Metrics;
 
@@ -18,6 +19,7 @@ fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
         init,
         seed,
         switches: RuleSwitches::ALL_ON,
+        faults: FaultSchedule::none(),
     }
 }
 
@@ -26,7 +28,7 @@ fn run(setup: &RunSetup, seconds: f64) -> Metrics {
     let period = setup.robot.physics.control_period;
     let mut metrics = Metrics::new(period);
     for _ in 0..(seconds / period).round() as usize {
-        metrics.record(&harness.step());
+        metrics.record(&harness.step().unwrap());
     }
     metrics
 }
@@ -47,18 +49,18 @@ fn standing_with_controllers_for_10_s() {
     let tibia = setup.robot.leg.tibia.length;
     let ticks_per_second = (1.0 / setup.robot.physics.control_period) as usize;
     for _ in 0..ticks_per_second / 2 {
-        harness.step();
+        harness.step().unwrap();
     }
-    let height0 = harness.step().body_state.position[2];
+    let height0 = harness.step().unwrap().body_state.position[2];
     let feet0 = feet_in_world(&harness, tibia);
     let (mut drift, mut slide) = (0.0f64, 0.0f64);
     for _ in 0..10 * ticks_per_second {
-        let messages = harness.step();
+        let messages = harness.step().unwrap();
         drift = drift.max((messages.body_state.position[2] - height0).abs());
         for (now, start) in feet_in_world(&harness, tibia).iter().zip(&feet0) {
             slide = slide.max((now - start).xy().norm());
         }
-        assert!(messages.leg_states.iter().all(|s| s.phase() == schemas::LegPhase::Stance));
+        assert!(messages.leg_states.iter().flatten().all(|s| s.phase() == schemas::LegPhase::Stance));
     }
     eprintln!("standing 10 s with controllers: height drift {:.3} mm, foot slide {:.3} mm", drift * 1e3, slide * 1e3);
     assert!(drift < 1e-3, "body height drifted {drift} m");

@@ -14,10 +14,11 @@ use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use supervisor::faults::{Fault, FaultSchedule};
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::record::Recorder;
-use schemas::Health;
+use schemas::{DownCause, Health};
 use schemas::bus::Clock;
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
@@ -79,6 +80,11 @@ pub struct RunArgs {
     /// Record every message to this MCAP file.
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
+    /// Inject a fault (repeatable): kill:AGENT@T sends SIGKILL at simulation time T,
+    /// stop:AGENT@T+D sends SIGSTOP at T and SIGCONT D seconds (wall) later; AGENT is
+    /// L1..R3 or body. The supervisor restarts the agent; in-process the same is simulated.
+    #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<Fault>())]
+    faults: Vec<Fault>,
 }
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
@@ -115,6 +121,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
     }
+    let control_period = robot.physics.control_period;
+    let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
 
     let setup = RunSetup {
         robot,
@@ -126,8 +134,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         },
         seed: args.seed,
         switches: RuleSwitches::ALL_ON,
+        faults,
     };
-    let control_period = setup.robot.physics.control_period;
     let ticks = (args.duration / control_period).round() as u64;
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot).map_err(Failure::Runtime)?),
@@ -145,14 +153,17 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         let mut harness = InProcess::new(&setup);
         let mut metrics = Metrics::new(control_period);
         for tick in 0..ticks {
-            let messages = harness.step();
+            let messages = harness.step().map_err(Failure::Runtime)?;
             metrics.record(&messages);
-            record(&messages, &Health::all_alive(messages.tick, messages.leg_states.map(|s| s.incarnation)));
+            record(&messages, &harness.health(messages.tick));
             if tick.is_multiple_of(100) {
                 progress.set_position(tick);
             }
         }
-        (metrics, ProcessFacts::default(), harness.ik_failures())
+        // A simulated hang is a missed deadline, as in the multi-process run.
+        let deadline_misses = harness.fault_log().records().iter().filter(|r| r.window.is_some_and(|w| w.cause == DownCause::Hung)).count() as u64;
+        let facts = ProcessFacts { faults: harness.fault_log().clone(), deadline_misses, ..ProcessFacts::default() };
+        (metrics, facts, harness.ik_failures())
     } else {
         let stop = Arc::new(AtomicBool::new(false));
         for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -175,7 +186,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     }
     if let Some(recorder) = recorder {
         let counts = recorder.finish().map_err(Failure::Runtime)?;
-        let lost = lost_messages(&counts, metrics.sim_time(), control_period);
+        let lost = lost_messages(&counts, &metrics);
         if lost > 0 {
             eprintln!("warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {ticks} ticks");
         }
@@ -200,6 +211,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             ik_failures,
             record: args.record.as_ref().map(|p| p.display().to_string()),
             pids: facts.pids,
+            restarts: facts.faults.entries(&metrics, control_period),
         },
         &metrics,
     );
@@ -211,14 +223,12 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Messages missing from a recording: each of the per-tick topics (18 leg topics, the body
-/// state and command, health, the frame transforms) must hold one message per tick.
-fn lost_messages(counts: &supervisor::record::TopicCounts, sim_time: f64, period: f64) -> u64 {
-    const PER_TICK_TOPICS: u64 = 22;
-    let ticks = (sim_time / period).round() as u64;
-    let per_tick: Vec<u64> = counts.iter().filter(|(topic, _)| topic.as_str() != "/robot").map(|(_, &c)| c).collect();
-    let short: u64 = per_tick.iter().map(|&count| ticks.saturating_sub(count)).sum();
-    short + PER_TICK_TOPICS.saturating_sub(per_tick.len() as u64) * ticks
+/// Messages missing from a recording: every message the run read, plus per tick the health
+/// and the frame transforms, plus the robot model once.
+fn lost_messages(counts: &supervisor::record::TopicCounts, metrics: &Metrics) -> u64 {
+    let ticks = metrics.ticks();
+    let expected = metrics.messages + 2 * ticks + 1;
+    expected.saturating_sub(counts.values().sum())
 }
 
 /// The speed profile as the body agent takes it on its command line.

@@ -1,0 +1,174 @@
+//! The physics agent's side of supervision (part of the `physics-agent` binary): the clock
+//! decides which agents take part in which tick, and tells the supervisor.
+//!
+//! - At a tick with scheduled faults it *holds* before publishing the sensors, until the
+//!   supervisor has sent the signals (and reaped what it killed): the fault acts exactly at
+//!   that tick boundary.
+//! - An agent the supervisor reports dead is down from the tick physics is at (the next one
+//!   if its command of this tick is already in); one that misses the hang deadline is down,
+//!   hung, from the tick it missed.
+//! - Lockstep: a down agent's new incarnation joins `restart_delay` later; physics waits at
+//!   the tick before for it to connect, so it hears that tick's states. Realtime: it joins
+//!   with its first command.
+//!
+//! Every decision is announced as a [`NoteKind::Down`] (or `Joined`) note, before the
+//! sensors of the next tick: the supervisor's record of down windows is physics' own.
+
+use std::time::{Duration, Instant};
+
+use schemas::bus::{self, BusError, EventListener, EventNotifier, Pub, Sub};
+use schemas::{AgentId, DownCause, Liveness, NoteKind, SupervisionNote};
+
+/// How long physics waits for the supervisor or a restarted agent before giving up.
+const SUPERVISOR_TIMEOUT: Duration = Duration::from_secs(30);
+
+pub struct SupervisedClock {
+    pub liveness: Liveness,
+    notes_out: Pub<SupervisionNote>,
+    notes_in: Sub<SupervisionNote>,
+    supervisor_wake: EventNotifier,
+    ready: EventListener,
+    /// Agents (bit mask) that announced their ports since they last went down.
+    announced: u8,
+    /// Lockstep: ticks from going down to joining; realtime: `None` (join on first command).
+    restart_delay_ticks: Option<u64>,
+    /// Released notes the supervisor sent for ticks physics has not held at yet.
+    releases: Vec<SupervisionNote>,
+}
+
+impl SupervisedClock {
+    pub fn new(
+        notes_out: Pub<SupervisionNote>,
+        notes_in: Sub<SupervisionNote>,
+        supervisor_wake: EventNotifier,
+        ready: EventListener,
+        restart_delay_ticks: Option<u64>,
+    ) -> SupervisedClock {
+        SupervisedClock {
+            liveness: Liveness::new(),
+            notes_out,
+            notes_in,
+            supervisor_wake,
+            ready,
+            announced: 0,
+            restart_delay_ticks,
+            releases: Vec::new(),
+        }
+    }
+
+    fn tell_supervisor(&self, mut note: SupervisionNote) -> Result<(), BusError> {
+        note.stamp.publish_ns = bus::monotonic_ns();
+        bus::send(&self.notes_out, note)?;
+        bus::notify(&self.supervisor_wake, bus::SUPERVISOR_WAKE_NOTE)
+    }
+
+    /// Physics published the messages of a tick: the supervisor may read them.
+    pub fn tick_published(&self) -> Result<(), BusError> {
+        bus::notify(&self.supervisor_wake, bus::SUPERVISOR_WAKE_TICK)
+    }
+
+    /// Start barrier: wait until every leg, the body and the supervisor have their ports.
+    pub fn await_start(&mut self, timeout: Duration) -> Result<(), String> {
+        let everyone = (1u16 << (bus::READY_SUPERVISOR + 1)) - 1;
+        let started = Instant::now();
+        let mut connected = 0u16;
+        while connected != everyone {
+            for id in bus::wait_events(&self.ready, Duration::from_millis(100))? {
+                connected |= 1 << id;
+            }
+            if started.elapsed() > timeout {
+                return Err(format!("agents not connected after {} s (mask {connected:#b})", timeout.as_secs_f64()));
+            }
+        }
+        Ok(())
+    }
+
+    /// `agents` take no part from `from` on.
+    pub fn mark_down(&mut self, agents: u8, from: u64, cause: DownCause) -> Result<(), BusError> {
+        let join = self.restart_delay_ticks.map(|delay| from + delay);
+        for agent in AgentId::in_mask(agents) {
+            self.liveness.mark_down(agent, from, join, cause);
+            self.announced &= !agent.bit();
+        }
+        let mut note = SupervisionNote::new(NoteKind::Down, from, agents);
+        note.join_tick = join.unwrap_or(0);
+        note.cause = cause as u8;
+        self.tell_supervisor(note)
+    }
+
+    /// Realtime: `agent`'s new incarnation sent its first command at `tick`.
+    pub fn mark_joined(&mut self, agent: AgentId, tick: u64) -> Result<(), BusError> {
+        self.liveness.set_join(agent, tick);
+        self.tell_supervisor(SupervisionNote::new(NoteKind::Joined, tick, agent.bit()))
+    }
+
+    /// Read the supervisor's notes: agents it reports dead go down (from `tick`, or from the
+    /// next tick for those whose command of `tick` is already in: `answered`).
+    pub fn take_deaths(&mut self, tick: u64, answered: u8) -> Result<(), BusError> {
+        for note in bus::drain(&self.notes_in)? {
+            match note.kind() {
+                NoteKind::Died => {
+                    let down = note.agents & !self.already_down(tick);
+                    let (late, now) = (down & answered, down & !answered);
+                    if now != 0 {
+                        self.mark_down(now, tick, DownCause::Dead)?;
+                    }
+                    if late != 0 {
+                        self.mark_down(late, tick + 1, DownCause::Dead)?;
+                    }
+                }
+                NoteKind::Released => self.releases.push(note),
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    fn already_down(&self, tick: u64) -> u8 {
+        AgentId::ALL
+            .into_iter()
+            .filter(|&a| !self.liveness.is_up(a, tick) || self.liveness.is_down_open(a))
+            .fold(0, |mask, a| mask | a.bit())
+    }
+
+    /// Hold the clock at `tick` until the supervisor has sent its faults; the agents it
+    /// killed are down from this tick.
+    pub fn hold(&mut self, tick: u64, inbox: &EventListener) -> Result<(), String> {
+        self.tell_supervisor(SupervisionNote::new(NoteKind::Holding, tick, 0))?;
+        let started = Instant::now();
+        loop {
+            self.take_deaths(tick, 0)?;
+            if let Some(at) = self.releases.iter().position(|n| n.stamp.tick == tick) {
+                let released = self.releases.remove(at);
+                let killed = released.agents & !self.already_down(tick);
+                if killed != 0 {
+                    self.mark_down(killed, tick, DownCause::Dead)?;
+                }
+                return Ok(());
+            }
+            if started.elapsed() > SUPERVISOR_TIMEOUT {
+                return Err(format!("the supervisor did not release tick {tick} within {} s", SUPERVISOR_TIMEOUT.as_secs()));
+            }
+            bus::wait_events(inbox, Duration::from_millis(100))?;
+        }
+    }
+
+    /// Lockstep: wait until the new incarnations that join at `tick + 1` are connected.
+    pub fn await_joining(&mut self, tick: u64) -> Result<(), String> {
+        let joining = self.liveness.joining_at(tick + 1);
+        let started = Instant::now();
+        while self.announced & joining != joining {
+            for id in bus::wait_events(&self.ready, Duration::from_millis(20))? {
+                if let Some(agent) = AgentId::from_index(id) {
+                    self.announced |= agent.bit();
+                }
+            }
+            self.take_deaths(tick, 0)?;
+            if started.elapsed() > SUPERVISOR_TIMEOUT {
+                let missing: Vec<String> = AgentId::in_mask(joining & !self.announced).map(|a| a.to_string()).collect();
+                return Err(format!("restarted {} not connected within {} s", missing.join(", "), SUPERVISOR_TIMEOUT.as_secs()));
+            }
+        }
+        Ok(())
+    }
+}

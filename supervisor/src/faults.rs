@@ -1,0 +1,222 @@
+//! Fault schedules: `kill:L2@5.0` (SIGKILL that agent's process at simulation time 5 s) and
+//! `stop:R1@9.0+0.5` (SIGSTOP at 9 s, SIGCONT 0.5 s of wall time later), for any leg or the
+//! body. A scheduled fault acts at the boundary of the tick its time falls on.
+//!
+//! How a stop ends is decided by the hang deadline: longer than it, the agent is found hung
+//! and restarted like a killed one; shorter, it is only a delay. The in-process harness
+//! simulates the same rule (it has no wall clock to miss).
+
+use std::fmt;
+use std::str::FromStr;
+
+use schemas::{AgentId, SupervisionSpec};
+
+/// What a fault does to an agent's process.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// SIGKILL.
+    Kill,
+    /// SIGSTOP, then SIGCONT after this many seconds of wall time.
+    Stop { seconds: f64 },
+}
+
+impl FaultKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::Kill => "kill",
+            FaultKind::Stop { .. } => "stop",
+        }
+    }
+
+    /// Whether the agent misses the hang deadline: then it is down and restarted.
+    pub fn takes_agent_down(self, supervision: &SupervisionSpec) -> bool {
+        match self {
+            FaultKind::Kill => true,
+            FaultKind::Stop { seconds } => seconds > supervision.hang_deadline,
+        }
+    }
+}
+
+/// One scheduled fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    pub target: AgentId,
+    /// Simulation time (s).
+    pub at: f64,
+}
+
+impl Fault {
+    /// The tick at whose boundary it acts.
+    pub fn tick(&self, control_period: f64) -> u64 {
+        (self.at / control_period).round() as u64
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.kind {
+            FaultKind::Kill => write!(f, "kill:{}@{}", self.target, self.at),
+            FaultKind::Stop { seconds } => write!(f, "stop:{}@{}+{}", self.target, self.at, seconds),
+        }
+    }
+}
+
+impl FromStr for Fault {
+    type Err = String;
+
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        let bad = |why: String| format!("--fault {spec:?}: {why}");
+        let (kind, rest) = spec
+            .split_once(':')
+            .ok_or_else(|| bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5".into()))?;
+        let (target, time) = rest.split_once('@').ok_or_else(|| bad("missing @T (simulation time, s)".into()))?;
+        let target: AgentId = target.parse().map_err(bad)?;
+        let number = |text: &str, what: &str| {
+            text.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(format!("{what} {text:?} is not a finite number")))
+        };
+        match kind {
+            "kill" => Ok(Fault { kind: FaultKind::Kill, target, at: number(time, "time")? }),
+            "stop" => {
+                let (at, seconds) = time
+                    .split_once('+')
+                    .ok_or_else(|| bad("a stop needs its wall-clock duration: stop:AGENT@T+D".into()))?;
+                let seconds = number(seconds, "duration")?;
+                if seconds <= 0.0 {
+                    return Err(bad(format!("duration {seconds} s must be positive")));
+                }
+                Ok(Fault { kind: FaultKind::Stop { seconds }, target, at: number(at, "time")? })
+            }
+            other => Err(bad(format!("unknown fault {other:?}: allowed are kill and stop"))),
+        }
+    }
+}
+
+/// The faults of one run, checked against it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FaultSchedule {
+    faults: Vec<Fault>,
+    control_period: f64,
+}
+
+impl FaultSchedule {
+    pub fn none() -> FaultSchedule {
+        FaultSchedule::default()
+    }
+
+    /// Check the faults against a run of `duration` s: each inside the run, no agent twice
+    /// on one tick, nor again while a restart of it is still pending.
+    pub fn new(mut faults: Vec<Fault>, duration: f64, control_period: f64, supervision: &SupervisionSpec) -> Result<FaultSchedule, String> {
+        faults.sort_by(|a, b| a.at.total_cmp(&b.at));
+        let last_tick = (duration / control_period).round() as u64;
+        for fault in &faults {
+            let tick = fault.tick(control_period);
+            if fault.at <= 0.0 || tick == 0 || tick >= last_tick {
+                return Err(format!(
+                    "--fault {fault}: time {} s is outside the run: allowed are times within (0, {duration}) s (after tick 0, before the last tick)",
+                    fault.at
+                ));
+            }
+        }
+        for (i, a) in faults.iter().enumerate() {
+            for b in faults[i + 1..].iter().filter(|b| b.target == a.target) {
+                let (ta, tb) = (a.tick(control_period), b.tick(control_period));
+                if ta == tb {
+                    return Err(format!("--fault {a} and --fault {b}: the same agent twice at the same time"));
+                }
+                let restart_pending = a.kind.takes_agent_down(supervision) && b.at < a.at + supervision.restart_delay + control_period;
+                if restart_pending {
+                    return Err(format!(
+                        "--fault {b}: {} is still restarting after --fault {a} (supervision.restart_delay = {} s): allowed from {} s on",
+                        b.target,
+                        supervision.restart_delay,
+                        a.at + supervision.restart_delay + control_period
+                    ));
+                }
+            }
+        }
+        Ok(FaultSchedule { faults, control_period })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.faults.is_empty()
+    }
+
+    pub fn faults(&self) -> &[Fault] {
+        &self.faults
+    }
+
+    /// The faults that act at the boundary of `tick`.
+    pub fn at_tick(&self, tick: u64) -> impl Iterator<Item = &Fault> {
+        self.faults.iter().filter(move |f| f.tick(self.control_period) == tick)
+    }
+
+    /// The ticks at which the clock must hold for faults, ascending, each once.
+    pub fn hold_ticks(&self) -> Vec<u64> {
+        let mut ticks: Vec<u64> = self.faults.iter().map(|f| f.tick(self.control_period)).collect();
+        ticks.dedup();
+        ticks
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use schemas::LegId;
+
+    use super::*;
+
+    fn schedule(specs: &[&str], duration: f64) -> Result<FaultSchedule, String> {
+        let faults = specs.iter().map(|s| s.parse()).collect::<Result<Vec<Fault>, _>>()?;
+        FaultSchedule::new(faults, duration, 0.005, &SupervisionSpec::default())
+    }
+
+    #[test]
+    fn kills_and_stops_parse() {
+        let kill: Fault = "kill:L2@5.0".parse().unwrap();
+        assert_eq!(kill, Fault { kind: FaultKind::Kill, target: AgentId::Leg(LegId::L2), at: 5.0 });
+        assert_eq!(kill.tick(0.005), 1000);
+        let stop: Fault = "stop:body@9+0.5".parse().unwrap();
+        assert_eq!(stop, Fault { kind: FaultKind::Stop { seconds: 0.5 }, target: AgentId::Body, at: 9.0 });
+        assert_eq!(stop.to_string().parse::<Fault>(), Ok(stop));
+    }
+
+    #[test]
+    fn bad_specs_name_the_spec_and_what_is_allowed() {
+        for (spec, says) in [
+            ("kill:L7@5", "allowed are L1"),
+            ("kill:physics@5", "clock"),
+            ("kill:supervisor@5", "children die"),
+            ("stop:R1@5+-0.5", "must be positive"),
+            ("stop:R1@5", "wall-clock duration"),
+            ("pause:R1@5", "allowed are kill and stop"),
+            ("kill:L1@x", "not a finite number"),
+            ("kill:L1", "missing @T"),
+        ] {
+            let error = spec.parse::<Fault>().unwrap_err();
+            assert!(error.contains(spec) && error.contains(says), "{spec}: {error}");
+        }
+    }
+
+    #[test]
+    fn schedules_are_checked_against_the_run() {
+        assert!(schedule(&["kill:L2@25"], 20.0).unwrap_err().contains("outside the run"));
+        assert!(schedule(&["kill:L2@0"], 20.0).unwrap_err().contains("outside the run"));
+        assert!(schedule(&["kill:L2@5", "stop:L2@5+0.1"], 20.0).unwrap_err().contains("same agent twice"));
+        assert!(schedule(&["kill:L2@5", "kill:L2@5.1"], 20.0).unwrap_err().contains("still restarting"));
+        let ok = schedule(&["kill:L3@9", "kill:L2@5", "stop:L2@5.3+0.01", "kill:R1@5"], 20.0).unwrap();
+        assert_eq!(ok.hold_ticks(), [1000, 1060, 1800]);
+        assert_eq!(ok.at_tick(1000).count(), 2);
+    }
+
+    #[test]
+    fn a_stop_longer_than_the_hang_deadline_takes_the_agent_down() {
+        let spec = SupervisionSpec::default();
+        assert!(FaultKind::Kill.takes_agent_down(&spec));
+        assert!(FaultKind::Stop { seconds: 0.5 }.takes_agent_down(&spec));
+        assert!(!FaultKind::Stop { seconds: 0.01 }.takes_agent_down(&spec));
+    }
+}

@@ -1,0 +1,135 @@
+//! The child processes of a run: started with the supervisor's pid in their environment
+//! (they die with it, `PR_SET_PDEATHSIG`), each reaped the moment it exits by a thread of
+//! its own (iceoryx2 sees a killed process as dead only once it is reaped), and all stopped
+//! on every way out.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::time::{Duration, Instant};
+
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use schemas::bus;
+
+pub enum Event {
+    /// A child was reaped, at `at_ns` (`CLOCK_MONOTONIC`).
+    Exited { name: String, pid: u32, status: std::io::Result<ExitStatus>, at_ns: u64 },
+    /// A line on physics' stdout.
+    PhysicsSaid(String),
+}
+
+/// The children of a run, by name (`physics-agent`, `body-agent`, `leg-agent L2`).
+pub struct Children {
+    /// The newest process of each name.
+    pub pids: BTreeMap<String, u32>,
+    /// The processes not reaped yet.
+    pub running: BTreeMap<String, u32>,
+    events: Receiver<Event>,
+    sender: Sender<Event>,
+    /// Events taken while waiting for a particular one, to be handled in order later.
+    backlog: VecDeque<Event>,
+}
+
+impl Children {
+    pub fn new() -> Children {
+        let (sender, events) = mpsc::channel();
+        Children { pids: BTreeMap::new(), running: BTreeMap::new(), events, sender, backlog: VecDeque::new() }
+    }
+
+    /// Start a child; a thread waits for it, so it is reaped the moment it exits.
+    pub fn spawn(&mut self, name: &str, mut command: Command, read_stdout: bool) -> Result<u32, String> {
+        command.env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
+        command.stdin(Stdio::null());
+        command.stdout(if read_stdout { Stdio::piped() } else { Stdio::null() });
+        let mut child: Child = command.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
+        let pid = child.id();
+        if let Some(stdout) = child.stdout.take() {
+            let sender = self.sender.clone();
+            std::thread::spawn(move || {
+                for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                    let _ = sender.send(Event::PhysicsSaid(line));
+                }
+            });
+        }
+        let sender = self.sender.clone();
+        let owned = name.to_string();
+        std::thread::spawn(move || {
+            let status = child.wait();
+            let _ = sender.send(Event::Exited { name: owned, pid, status, at_ns: bus::monotonic_ns() });
+        });
+        self.pids.insert(name.to_string(), pid);
+        self.running.insert(name.to_string(), pid);
+        Ok(pid)
+    }
+
+    /// The next event, if one is waiting.
+    pub fn try_event(&mut self) -> Option<Event> {
+        self.backlog.pop_front().or_else(|| self.events.try_recv().ok())
+    }
+
+    /// The next event, waiting up to `timeout`.
+    pub fn event_within(&mut self, timeout: Duration) -> Option<Event> {
+        self.backlog.pop_front().or_else(|| self.events.recv_timeout(timeout).ok())
+    }
+
+    /// Mark a reaped child as gone.
+    pub fn reaped(&mut self, name: &str, pid: u32) {
+        if self.running.get(name) == Some(&pid) {
+            self.running.remove(name);
+        }
+    }
+
+    /// Send `signal` to the running child `name`; its pid, if it runs.
+    pub fn signal(&self, name: &str, signal: Signal) -> Option<u32> {
+        let pid = *self.running.get(name)?;
+        kill(Pid::from_raw(pid as i32), signal).ok()?;
+        Some(pid)
+    }
+
+    /// Wait until the child `name` with `pid` has been reaped; the time it was (ns). Other
+    /// events that arrive meanwhile are kept for later.
+    pub fn await_exit(&mut self, name: &str, pid: u32, timeout: Duration) -> Result<u64, String> {
+        if let Some(at) = self.backlog.iter().position(|e| matches!(e, Event::Exited { pid: p, .. } if *p == pid)) {
+            if let Some(Event::Exited { at_ns, .. }) = self.backlog.remove(at) {
+                self.reaped(name, pid);
+                return Ok(at_ns);
+            }
+        }
+        let started = Instant::now();
+        while started.elapsed() < timeout {
+            match self.events.recv_timeout(Duration::from_millis(50)) {
+                Ok(Event::Exited { pid: p, at_ns, .. }) if p == pid => {
+                    self.reaped(name, pid);
+                    return Ok(at_ns);
+                }
+                Ok(other) => self.backlog.push_back(other),
+                Err(_) => {}
+            }
+        }
+        Err(format!("{name} (pid {pid}) did not exit within {} s of SIGKILL", timeout.as_secs_f64()))
+    }
+
+    /// SIGTERM every running child, wait for them (SIGKILL after a grace period).
+    pub fn stop_all(&mut self) {
+        for pid in self.running.values() {
+            // A stopped child cannot act on SIGTERM until it is continued.
+            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGTERM);
+            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGCONT);
+        }
+        let grace = Instant::now();
+        while !self.running.is_empty() {
+            match self.event_within(Duration::from_millis(100)) {
+                Some(Event::Exited { name, pid, .. }) => self.reaped(&name, pid),
+                Some(Event::PhysicsSaid(_)) => {}
+                None if grace.elapsed() > Duration::from_secs(3) => {
+                    for pid in self.running.values() {
+                        let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGKILL);
+                    }
+                }
+                None => {}
+            }
+        }
+    }
+}

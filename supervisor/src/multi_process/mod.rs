@@ -1,0 +1,538 @@
+//! The multi-process run: the supervisor launches physics, the body agent and six legs as
+//! separate processes on a run-private iceoryx2 namespace, reads every message they
+//! exchange (the recorder's view), supervises them, and tears everything down at the end.
+//!
+//! Start: physics first (it prints `ready` once its listeners exist), then the body and the
+//! legs; each announces on `system/ready` when its ports exist, the supervisor too after
+//! its subscribers; physics starts tick 0 when all eight have. End: every agent waits on
+//! `system/finish` after its last tick until the supervisor has read all ticks, so nothing
+//! is lost when publishers go away. Every child dies with the supervisor (PR_SET_PDEATHSIG).
+//!
+//! Supervision (OTP-style, one-for-one): a scheduled fault is sent while physics holds the
+//! clock at its tick; a leg or the body that dies (reaped at once) is reported to physics,
+//! which takes it down; one that physics finds hung is killed. Either way the supervisor
+//! removes the dead node's iceoryx2 resources and starts the next incarnation, which joins
+//! at the tick physics fixed. More restarts than the restart intensity allows stop the run.
+//! Physics dying ends the run with an error naming it.
+
+mod assembly;
+mod children;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::process::{Command, ExitStatus};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use nix::sys::signal::Signal;
+use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
+use schemas::launch::AgentLaunch;
+use schemas::{AgentId, DownCause, DownWindow, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
+
+use self::assembly::{Assembler, Subscriptions};
+use self::children::{Children, Event};
+use crate::control::{ControlSocket, Pending, Request};
+use crate::faults::FaultKind;
+use crate::harness::{RunSetup, TickMessages};
+use crate::metrics::Metrics;
+use crate::runs;
+use crate::supervision::{FaultLog, RestartPolicy};
+
+/// How long the supervisor waits for a killed child to be reaped.
+const REAP_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What only a multi-process run knows.
+#[derive(Debug, Clone, Default)]
+pub struct ProcessFacts {
+    /// The newest process of each agent.
+    pub pids: BTreeMap<String, u32>,
+    pub deadline_misses: u64,
+    /// Messages expected but never read.
+    pub dropped: u64,
+    pub faults: FaultLog,
+    /// Dead iceoryx2 nodes the supervisor removed.
+    pub dead_nodes_removed: u64,
+}
+
+/// Why a multi-process run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{0}")]
+    Setup(String),
+    #[error("process {name} (pid {pid}) {what}")]
+    Child { name: String, pid: u32, what: String },
+    #[error("{0}")]
+    Supervision(String),
+    #[error("interrupted by a signal; all processes stopped")]
+    Interrupted,
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}
+
+impl From<String> for RunError {
+    fn from(message: String) -> Self {
+        RunError::Supervision(message)
+    }
+}
+
+/// A fresh namespace for one run: process id and time, so parallel runs never collide.
+pub fn unique_namespace() -> Namespace {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    Namespace::new(&format!("r{}-{nanos:09}", std::process::id())).expect("a valid namespace")
+}
+
+/// The agent binaries, found next to this executable.
+fn sibling(name: &str) -> Result<PathBuf, RunError> {
+    let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
+    let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
+    // Test binaries live one level deeper (target/debug/deps).
+    [directory.join(name), directory.join("..").join(name)]
+        .into_iter()
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            RunError::Setup(format!(
+                "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
+                exe.display()
+            ))
+        })
+}
+
+/// Run `ticks` control ticks of `setup` as separate processes; `on_tick` sees every tick's
+/// messages and health in order. Stale runs of this machine are cleaned first; this run's
+/// resources are removed on every way out.
+pub fn run(
+    setup: &RunSetup,
+    clock: bus::Clock,
+    speed: &str,
+    ticks: u64,
+    stop: &Arc<AtomicBool>,
+    mut on_tick: impl FnMut(&TickMessages, &Health),
+) -> Result<(Metrics, ProcessFacts), RunError> {
+    runs::clean_stale();
+    let namespace = unique_namespace();
+    let paths = runs::create(&namespace).map_err(RunError::Setup)?;
+    let mut children = Children::new();
+    let result = Supervisor::start(setup, clock, speed, ticks, &paths, &mut children)
+        .and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
+    children.stop_all();
+    bus::remove_run_resources(&paths);
+    result.map(|(metrics, mut facts)| {
+        facts.pids = children.pids.clone();
+        (metrics, facts)
+    })
+}
+
+/// One multi-process run in progress.
+struct Supervisor<'a> {
+    setup: &'a RunSetup,
+    clock: bus::Clock,
+    speed: &'a str,
+    ticks: u64,
+    paths: &'a RunPaths,
+    children: &'a mut Children,
+    node: Node,
+    subscriptions: Subscriptions,
+    wake: bus::EventListener,
+    finish: EventNotifier,
+    health_out: Pub<Health>,
+    notes_out: Pub<SupervisionNote>,
+    notes_in: Sub<SupervisionNote>,
+    physics_inbox: EventNotifier,
+    control: ControlSocket,
+    liveness: Liveness,
+    log: FaultLog,
+    policy: RestartPolicy,
+    /// Processes the supervisor killed itself: their exits are no crash.
+    killed: BTreeSet<u32>,
+    /// SIGCONTs due: when, to which process.
+    continues: Vec<(Instant, String, u32)>,
+    /// The next tick to assemble.
+    next: u64,
+    physics_finished: bool,
+    facts: ProcessFacts,
+}
+
+impl<'a> Supervisor<'a> {
+    fn start(
+        setup: &'a RunSetup,
+        clock: bus::Clock,
+        speed: &'a str,
+        ticks: u64,
+        paths: &'a RunPaths,
+        children: &'a mut Children,
+    ) -> Result<Supervisor<'a>, RunError> {
+        let config = paths.robot_config();
+        std::fs::write(&config, setup.robot.to_toml_string())
+            .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
+        let control = ControlSocket::bind(&paths.control_socket()).map_err(RunError::Setup)?;
+        let namespace = &paths.namespace;
+        let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
+        let hold_ticks: Vec<String> = setup.faults.hold_ticks().iter().map(u64::to_string).collect();
+        let mut physics = Command::new(sibling("physics-agent")?);
+        physics.args(launch(paths, ticks, clock, 1, 0).to_args()).arg("--initial-angles").arg(angles.join(","));
+        if !hold_ticks.is_empty() {
+            physics.arg("--hold-ticks").arg(hold_ticks.join(","));
+        }
+        children.spawn("physics-agent", physics, true).map_err(RunError::Setup)?;
+        wait_for_physics_line(children, "ready")?;
+
+        let node = bus::open_node(paths, "supervisor")?;
+        let supervisor = Supervisor {
+            setup,
+            clock,
+            speed,
+            ticks,
+            paths,
+            subscriptions: Subscriptions::new(&node, namespace)?,
+            wake: bus::listener(&node, &namespace.supervisor_inbox())?,
+            finish: bus::notifier(&node, &bus::finish_service(namespace))?,
+            health_out: bus::publisher::<Health>(&node, &namespace.health())?,
+            notes_out: bus::publisher(&node, &namespace.supervisor_notes())?,
+            notes_in: bus::subscriber(&node, &namespace.physics_notes())?,
+            physics_inbox: bus::notifier(&node, &namespace.physics_inbox())?,
+            node,
+            children,
+            control,
+            liveness: Liveness::new(),
+            log: FaultLog::default(),
+            policy: RestartPolicy::new(&setup.robot.supervision, setup.robot.physics.control_period),
+            killed: BTreeSet::new(),
+            continues: Vec::new(),
+            next: 0,
+            physics_finished: false,
+            facts: ProcessFacts::default(),
+        };
+        let mut supervisor = supervisor;
+        for agent in AgentId::ALL {
+            supervisor.spawn_agent(agent, 1, 0)?;
+        }
+        bus::notify(&bus::notifier(&supervisor.node, &bus::ready_service(namespace))?, bus::READY_SUPERVISOR)?;
+        Ok(supervisor)
+    }
+
+    /// Start an incarnation of `agent` that acts from `join_tick` on.
+    fn spawn_agent(&mut self, agent: AgentId, incarnation: u32, join_tick: u64) -> Result<u32, RunError> {
+        let args = launch(self.paths, self.ticks, self.clock, incarnation, join_tick).to_args();
+        let command = match agent {
+            AgentId::Leg(leg) => {
+                let mut command = Command::new(sibling("leg-agent")?);
+                command.args(args).arg("--leg").arg(leg.as_str()).arg("--gait").arg(self.setup.mode.to_string());
+                command
+            }
+            AgentId::Body => {
+                let mut command = Command::new(sibling("body-agent")?);
+                command.args(args).arg("--speed").arg(self.speed);
+                if self.setup.mode == leg_agent::GaitMode::Free {
+                    command.arg("--free-gait");
+                }
+                command
+            }
+        };
+        self.children.spawn(&agent.process_name(), command, false).map_err(RunError::Setup)
+    }
+
+    fn tell_physics(&self, kind: NoteKind, tick: u64, agents: u8) -> Result<(), BusError> {
+        let mut note = SupervisionNote::new(kind, tick, agents);
+        note.stamp.publish_ns = bus::monotonic_ns();
+        bus::send(&self.notes_out, note)?;
+        bus::notify(&self.physics_inbox, bus::READY_SUPERVISOR)
+    }
+
+    /// Read everything until the last tick is assembled and every child has exited.
+    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(Metrics, ProcessFacts), RunError> {
+        let mut metrics = Metrics::new(self.setup.robot.physics.control_period);
+        let mut assembler = Assembler::default();
+        let mut finish_sent = false;
+        while !(self.next == self.ticks && self.children.running.is_empty()) {
+            if stop.load(Ordering::Relaxed) {
+                return Err(RunError::Interrupted);
+            }
+            bus::wait_events(&self.wake, Duration::from_millis(20))?;
+            self.subscriptions.read_into(&mut assembler)?;
+            for note in bus::drain(&self.notes_in)? {
+                self.on_note(note)?;
+            }
+            while let Some(tick) = assembler.take(self.next, &self.liveness, self.physics_finished) {
+                self.assembled(&tick, &mut metrics, on_tick)?;
+            }
+            if self.next == self.ticks && !finish_sent {
+                bus::notify(&self.finish, 0)?;
+                finish_sent = true;
+            }
+            while let Some(event) = self.children.try_event() {
+                self.on_child_event(event)?;
+            }
+            self.send_due_continues();
+            for pending in self.control.poll() {
+                self.answer(pending);
+            }
+        }
+        let expected: u64 = (0..self.ticks).map(|t| self.expected_messages(t)).sum();
+        self.facts.dropped = expected.saturating_sub(metrics.messages);
+        self.facts.faults = self.log.clone();
+        Ok((metrics, std::mem::take(&mut self.facts)))
+    }
+
+    /// Messages tick `tick` should hold: the sensors and body state always, a state and a
+    /// command from every leg and a command from the body that took part.
+    fn expected_messages(&self, tick: u64) -> u64 {
+        let up_legs = LegId::ALL.iter().filter(|&&l| self.liveness.is_up(AgentId::Leg(l), tick)).count() as u64;
+        7 + 2 * up_legs + u64::from(self.liveness.is_up(AgentId::Body, tick))
+    }
+
+    fn assembled(&mut self, tick: &TickMessages, metrics: &mut Metrics, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(), BusError> {
+        for leg in LegId::ALL {
+            if let Some(command) = tick.leg_commands[leg.index()] {
+                self.log.commanded(AgentId::Leg(leg), tick.tick, command.stamp.publish_ns);
+            }
+        }
+        if let Some(command) = tick.body_command {
+            self.log.commanded(AgentId::Body, tick.tick, command.stamp.publish_ns);
+        }
+        metrics.record(tick);
+        let mut health = self.liveness.health(tick.tick);
+        health.stamp.publish_ns = bus::monotonic_ns();
+        bus::send(&self.health_out, health)?;
+        on_tick(tick, &health);
+        self.next += 1;
+        Ok(())
+    }
+
+    fn on_note(&mut self, note: SupervisionNote) -> Result<(), RunError> {
+        match note.kind() {
+            NoteKind::Holding => self.inject_scheduled(note.stamp.tick),
+            NoteKind::Down => {
+                let cause = DownCause::from_code(note.cause).unwrap_or(DownCause::Dead);
+                let join = (note.join_tick > 0).then_some(note.join_tick);
+                for agent in AgentId::in_mask(note.agents) {
+                    let window = self.liveness.mark_down(agent, note.stamp.tick, join, cause);
+                    let detected = (cause == DownCause::Hung).then_some(note.stamp.publish_ns);
+                    self.log.went_down(window, detected);
+                    self.policy.check(&self.liveness, &window)?;
+                    self.restart(window)?;
+                }
+                Ok(())
+            }
+            NoteKind::Joined => {
+                for agent in AgentId::in_mask(note.agents) {
+                    self.liveness.set_join(agent, note.stamp.tick);
+                    self.log.joined(agent, note.stamp.tick);
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Send the faults scheduled for `tick` (physics holds the clock meanwhile), then let
+    /// physics go on.
+    fn inject_scheduled(&mut self, tick: u64) -> Result<(), RunError> {
+        let faults: Vec<_> = self.setup.faults.at_tick(tick).copied().collect();
+        let mut killed = 0u8;
+        for fault in faults {
+            let (signal_ns, reaped_ns) = self.inject(fault.kind, fault.target)?;
+            self.log.injected(fault.target, fault.kind, Some(tick), Some(signal_ns));
+            if let Some(reaped_ns) = reaped_ns {
+                self.log.detected(fault.target, reaped_ns);
+                killed |= fault.target.bit();
+            }
+        }
+        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
+        self.tell_physics(NoteKind::Released, tick, killed)?;
+        Ok(())
+    }
+
+    /// Signal `target`: a kill is waited for until the child is reaped (then the supervisor
+    /// knows); a stop is continued later. Returns the signal's time and the reap's (ns).
+    fn inject(&mut self, kind: FaultKind, target: AgentId) -> Result<(u64, Option<u64>), RunError> {
+        let name = target.process_name();
+        let not_running = || RunError::Supervision(format!("cannot signal {name}: it is not running (restarting?)"));
+        let signal_ns = bus::monotonic_ns();
+        match kind {
+            FaultKind::Kill => {
+                let pid = self.children.signal(&name, Signal::SIGKILL).ok_or_else(not_running)?;
+                self.killed.insert(pid);
+                let reaped_ns = self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
+                Ok((signal_ns, Some(reaped_ns)))
+            }
+            FaultKind::Stop { seconds } => {
+                let pid = self.children.signal(&name, Signal::SIGSTOP).ok_or_else(not_running)?;
+                await_stopped(pid);
+                self.continues.push((Instant::now() + Duration::from_secs_f64(seconds), name, pid));
+                Ok((signal_ns, None))
+            }
+        }
+    }
+
+    /// Physics took `window.agent` down: make sure its process is gone (a hung one is
+    /// killed), remove its dead node, and start the next incarnation for the join tick.
+    fn restart(&mut self, window: DownWindow) -> Result<(), RunError> {
+        let name = window.agent.process_name();
+        if let Some(pid) = self.children.signal(&name, Signal::SIGKILL) {
+            self.killed.insert(pid);
+            self.continues.retain(|(_, _, p)| *p != pid);
+            self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
+        }
+        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
+        let incarnation = 1 + self.liveness.windows().iter().filter(|w| w.agent == window.agent).count() as u32;
+        self.spawn_agent(window.agent, incarnation, window.join.unwrap_or(0))?;
+        Ok(())
+    }
+
+    fn on_child_event(&mut self, event: Event) -> Result<(), RunError> {
+        match event {
+            Event::PhysicsSaid(line) => {
+                if let Some(n) = line.strip_prefix("deadline_misses=") {
+                    self.facts.deadline_misses = n.trim().parse().unwrap_or(0);
+                    self.physics_finished = true;
+                }
+                Ok(())
+            }
+            Event::Exited { name, pid, status, at_ns } => {
+                self.children.reaped(&name, pid);
+                if self.killed.remove(&pid) {
+                    return Ok(());
+                }
+                let agent = AgentId::ALL.into_iter().find(|a| a.process_name() == name);
+                match (agent, status) {
+                    (_, Ok(status)) if status.success() && self.next == self.ticks => Ok(()),
+                    (Some(agent), _) if !self.physics_finished => {
+                        // Died by itself (or by a signal from outside): physics takes it down.
+                        self.log.detected(agent, at_ns);
+                        self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
+                        Ok(())
+                    }
+                    (_, Ok(status)) if status.success() => Err(RunError::Child {
+                        name,
+                        pid,
+                        what: format!("exited early, at tick {} of {}", self.next, self.ticks),
+                    }),
+                    (_, status) => Err(RunError::Child { name, pid, what: describe(&status) }),
+                }
+            }
+        }
+    }
+
+    /// End the stops whose time is up (a stopped process killed meanwhile is skipped).
+    fn send_due_continues(&mut self) {
+        let now = Instant::now();
+        let (due, later): (Vec<_>, Vec<_>) = self.continues.drain(..).partition(|(at, _, _)| *at <= now);
+        self.continues = later;
+        for (_, name, pid) in due {
+            if self.children.running.get(&name) == Some(&pid) {
+                let _ = self.children.signal(&name, Signal::SIGCONT);
+            }
+        }
+    }
+
+    /// A request on the control socket: the run's status, or a live fault.
+    fn answer(&mut self, pending: Pending) {
+        let reply = match pending.request {
+            Err(ref error) => serde_json::json!({"ok": false, "error": error}),
+            Ok(Request::Status) => self.status(),
+            Ok(Request::Fault { kind, target }) => {
+                let name = target.process_name();
+                let pid = self.children.running.get(&name).copied();
+                match self.inject(kind, target) {
+                    Ok((signal_ns, reaped_ns)) => {
+                        self.log.injected(target, kind, None, Some(signal_ns));
+                        if let Some(reaped_ns) = reaped_ns {
+                            self.log.detected(target, reaped_ns);
+                            // Killed by request, so not a crash: physics takes it down.
+                            if let Err(e) = self.tell_physics(NoteKind::Died, self.next, target.bit()) {
+                                eprintln!("warning: {e}");
+                            }
+                        }
+                        serde_json::json!({"ok": true, "agent": target.to_string(), "pid": pid, "fault": kind.as_str(),
+                                           "sim_time_s": self.sim_time()})
+                    }
+                    Err(error) => serde_json::json!({"ok": false, "error": error.to_string()}),
+                }
+            }
+        };
+        pending.reply(&reply);
+    }
+
+    fn sim_time(&self) -> f64 {
+        self.next as f64 * self.setup.robot.physics.control_period
+    }
+
+    fn status(&self) -> serde_json::Value {
+        let tick = self.next.saturating_sub(1);
+        let agents: Vec<serde_json::Value> = AgentId::ALL
+            .into_iter()
+            .map(|agent| {
+                serde_json::json!({
+                    "agent": agent.to_string(),
+                    "pid": self.children.running.get(&agent.process_name()),
+                    "incarnation": 1 + self.liveness.windows().iter().filter(|w| w.agent == agent).count(),
+                    "status": self.liveness.status(agent, tick).as_str(),
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "ok": true,
+            "namespace": self.paths.namespace.as_str(),
+            "supervisor_pid": std::process::id(),
+            "physics_pid": self.children.running.get("physics-agent"),
+            "clock": self.clock.as_str(),
+            "sim_time_s": self.sim_time(),
+            "duration_s": self.ticks as f64 * self.setup.robot.physics.control_period,
+            "agents": agents,
+        })
+    }
+}
+
+/// The launch arguments of an agent of this run.
+fn launch(paths: &RunPaths, ticks: u64, clock: bus::Clock, incarnation: u32, join_tick: u64) -> AgentLaunch {
+    AgentLaunch {
+        namespace: paths.namespace.to_string(),
+        run_dir: paths.dir.clone(),
+        ticks,
+        clock,
+        incarnation,
+        join_tick,
+    }
+}
+
+fn describe(status: &std::io::Result<ExitStatus>) -> String {
+    match status {
+        Ok(status) => format!("failed: {status}"),
+        Err(e) => format!("could not be waited for: {e}"),
+    }
+}
+
+/// Wait (briefly, bounded) until the kernel shows `pid` stopped, so a stop acts at the tick
+/// boundary it was scheduled for.
+fn await_stopped(pid: u32) {
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_millis(500) {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let state = stat.rfind(')').and_then(|i| stat[i + 1..].split_whitespace().next().map(str::to_string));
+        if matches!(state.as_deref(), Some("T" | "t") | None) {
+            return;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+fn wait_for_physics_line(children: &mut Children, expected: &str) -> Result<(), RunError> {
+    let started = Instant::now();
+    loop {
+        match children.event_within(Duration::from_millis(100)) {
+            Some(Event::PhysicsSaid(line)) if line == expected => return Ok(()),
+            Some(Event::PhysicsSaid(_)) => {}
+            Some(Event::Exited { name, pid, status, .. }) => {
+                children.reaped(&name, pid);
+                return Err(RunError::Child { name, pid, what: format!("exited before it was ready: {status:?}") });
+            }
+            None if started.elapsed() > Duration::from_secs(30) => {
+                return Err(RunError::Setup("physics-agent did not get ready within 30 s".into()));
+            }
+            None => {}
+        }
+    }
+}
