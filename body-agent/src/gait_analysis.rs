@@ -115,18 +115,33 @@ impl GaitRecorder {
         Some(tail_periods[tail_periods.len() / 2])
     }
 
+    /// The median step period of the whole record: the healthy gait's period when most steps
+    /// are undisturbed (the last third may hold faults).
+    pub fn median_period(&self) -> Option<f64> {
+        let mut periods: Vec<f64> = self.lift_offs.iter().flat_map(|t| t.windows(2).map(|w| w[1] - w[0])).collect();
+        if periods.is_empty() {
+            return None;
+        }
+        periods.sort_by(f64::total_cmp);
+        Some(periods[periods.len() / 2])
+    }
+
     /// After a disturbance at `from` (a leg's new incarnation took over), when the gait was
     /// steady again before `until` (the next disturbance, or the end of the record), as time
-    /// since `from`: the earliest time after which every leg steps with the steady period
+    /// since `from`: the earliest time after which every leg steps with the median period
     /// (within [`PERIOD_TOLERANCE`]) and keeps its phase in L1's cycle from one step to the
     /// next (within [`PHASE_TOLERANCE`]), each leg confirming it with at least one such step.
+    /// A leg whose step across `from` was already steady was not disturbed: 0 s for it.
     /// This needs no reference pattern: after a fault the legs may lock into the same
     /// pattern or another one. `None` if some leg is not steady again before `until`.
     pub fn reconvergence_time(&self, from: f64, until: f64) -> Option<f64> {
-        let steady_period = self.steady_period()?;
+        let steady_period = self.median_period()?;
         let mut settled_at = from;
         for lift_offs in &self.lift_offs {
-            let window: Vec<f64> = lift_offs.iter().copied().filter(|&t| t >= from && t < until).collect();
+            // From the last lift-off before the disturbance: a leg whose step across it was
+            // steady was not disturbed at all.
+            let first = lift_offs.iter().rposition(|&t| t < from).unwrap_or(0);
+            let window: Vec<f64> = lift_offs[first..].iter().copied().filter(|&t| t < until).collect();
             // Step i runs from lift-off i-1 to lift-off i.
             let steady_step = |i: usize| {
                 let period_ok = ((window[i] - window[i - 1]) / steady_period - 1.0).abs() < PERIOD_TOLERANCE;

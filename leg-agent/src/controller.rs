@@ -438,8 +438,10 @@ impl LegController {
 
     fn touch_down(&mut self, body: &BodyCommand) {
         self.phase = LegPhase::Stance;
-        self.swing = None;
-        self.touch_down_foot = Some(self.foot);
+        // After a swing, the stance lasts at least the minimum stroke. A new incarnation that
+        // searched for the ground it already stood on (a limp foot carries too little load to
+        // feel contact) did not swing: it may lift off as soon as it is past its PEP.
+        self.touch_down_foot = self.swing.take().map(|_| self.foot);
         self.foot_velocity = stance_velocity(body, &self.foot);
     }
 

@@ -153,7 +153,7 @@ impl Default for PhysicsSpec {
             motor_damping: [8.0, 8.0, 8.0],
             friction: 1.0,
             contact_threshold: 3.0,
-            missing_leg: MissingLegMode::Limp,
+            missing_leg: MissingLegMode::Hold,
         }
     }
 }

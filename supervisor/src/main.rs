@@ -47,6 +47,11 @@ enum Command {
     /// Show or check a robot description.
     #[command(subcommand)]
     Config(commands::config::ConfigCommand),
+    /// List the runs on this machine (namespace, pids, incarnations, simulation time).
+    Ps(commands::ps::PsArgs),
+    /// Inject a fault into a live run: kill or stop one of its agents.
+    #[command(subcommand)]
+    Fault(commands::fault::FaultCommand),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +62,8 @@ fn main() -> ExitCode {
         Command::Kinematics(command) => commands::kinematics::run(command, config),
         Command::Config(command) => commands::config::run(command, config),
         Command::Gaits(args) => commands::gaits::run(args, config),
+        Command::Ps(args) => commands::ps::run(args),
+        Command::Fault(command) => commands::fault::run(command),
         Command::Recover { input, output } => commands::kinematics::check_output_path(&output).and_then(|()| {
             let copied = supervisor::record::recover(&input, &output).map_err(Failure::BadInput)?;
             println!("recovered {copied} messages from {} into {}", input.display(), output.display());

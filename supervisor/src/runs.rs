@@ -92,6 +92,26 @@ pub fn clean_stale() -> Vec<String> {
         .collect()
 }
 
+/// The live run a command acts on: the one named by `namespace`, or the only live one.
+pub fn choose_live(namespace: Option<&str>) -> Result<FoundRun, String> {
+    let live: Vec<FoundRun> = find_runs().into_iter().filter(|r| r.live).collect();
+    let names = || live.iter().map(|r| r.info.namespace.as_str()).collect::<Vec<_>>().join(", ");
+    match namespace {
+        Some(wanted) => live.iter().find(|r| r.info.namespace == wanted).cloned().ok_or_else(|| {
+            if live.is_empty() {
+                format!("run {wanted:?} is not live: no hexapod run is live on this machine")
+            } else {
+                format!("run {wanted:?} is not live; live runs: {}", names())
+            }
+        }),
+        None => match live.len() {
+            0 => Err("no hexapod run is live on this machine (start one with `hexapod run`)".into()),
+            1 => Ok(live[0].clone()),
+            _ => Err(format!("{} runs are live: choose one with --run NAMESPACE ({})", live.len(), names())),
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,6 +1,8 @@
 //! One module per `hexapod` subcommand.
 
 pub mod config;
+pub mod fault;
 pub mod gaits;
 pub mod kinematics;
+pub mod ps;
 pub mod run;

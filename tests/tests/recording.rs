@@ -1,26 +1,26 @@
 //! Recordings, read back by an independent reader: the PyPI `mcap` package with
-//! `mcap-protobuf-support` (installed by `.ci/run`).
+//! `mcap-protobuf-support` (provisioned by `support::python` if the machine lacks it).
+
+mod support;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-fn hexapod() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hexapod"))
-}
+use support::{alive, children_of, hexapod, resources_of};
 
 /// What the Python reader found in a recording.
 fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_recording.py");
-    let mut command = Command::new("python3");
-    command.arg(script).arg(path);
+    let mut command = support::python::python3(&script);
+    command.arg(path);
     if !use_index {
         command.arg("--no-index");
     }
     let output = command.output().expect("python3 runs");
     assert!(
         output.status.success(),
-        "the mcap reader refused {}: {} (is `pip install mcap mcap-protobuf-support` done? .ci/run does it)",
+        "the mcap reader refused {}: {}",
         path.display(),
         String::from_utf8_lossy(&output.stderr)
     );
@@ -87,20 +87,20 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
         assert!(started.elapsed() < Duration::from_secs(60), "the recording does not grow");
         std::thread::sleep(Duration::from_millis(100));
     }
+    let agents = children_of(supervisor);
+    assert_eq!(agents.len(), 8, "{agents:?}");
     child.kill().unwrap();
     child.wait().unwrap();
-    // Its agents die with it (PR_SET_PDEATHSIG); a killed supervisor cannot remove the run's
-    // shared memory, so this test does (restarting and cleaning up is the fault-handling work).
-    std::thread::sleep(Duration::from_millis(500));
-    let tag = format!("r{supervisor}-");
-    for root in ["/tmp", "/dev/shm"] {
-        for entry in std::fs::read_dir(root).unwrap().flatten() {
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if name.contains(&tag) && name.starts_with("hexapod") {
-                let _ = std::fs::remove_dir_all(entry.path()).or_else(|_| std::fs::remove_file(entry.path()));
-            }
-        }
+    // Its agents die with it (PR_SET_PDEATHSIG) within a second ...
+    std::thread::sleep(Duration::from_secs(1));
+    for (pid, command) in &agents {
+        assert!(!alive(u64::from(*pid)), "{command} (pid {pid}) outlived its supervisor");
     }
+    // ... and what a killed supervisor could not remove, `hexapod ps --clean` does.
+    assert!(!resources_of(supervisor).is_empty(), "a killed supervisor cannot clean up after itself");
+    let clean = hexapod().args(["ps", "--clean"]).output().unwrap();
+    assert!(clean.status.success(), "{}", String::from_utf8_lossy(&clean.stderr));
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
     let fixed = dir.path().join("fixed.mcap");
     let output = hexapod().arg("recover").arg(&path).arg(&fixed).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));

@@ -1,0 +1,279 @@
+//! Faults end to end, with real signals to real processes: legs and the body killed or
+//! stopped mid-walk, the supervisor restarting them, the gait going on; the restart
+//! intensity; a hundred kills leaking nothing; a fault injected from a second shell.
+
+mod support;
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use support::*;
+
+/// The fields of a summary that must be equal between two runs of the same seed and fault
+/// schedule (wall-clock measurements and pids left out).
+fn deterministic(summary: &serde_json::Value) -> serde_json::Value {
+    let restarts: Vec<serde_json::Value> = summary["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| serde_json::json!([r["leg"], r["fault"], r["outcome"], r["at_s"], r["down_s"], r["reconverged_after_s"]]))
+        .collect();
+    serde_json::json!({
+        "digest": summary["message_digest"],
+        "pose": summary["final_body_pose"],
+        "distance": summary["distance_m"],
+        "messages": summary["messages"],
+        "deadline_misses": summary["deadline_misses"],
+        "restarts": restarts,
+    })
+}
+
+fn restarts(summary: &serde_json::Value) -> Vec<serde_json::Value> {
+    summary["restarts"].as_array().unwrap().clone()
+}
+
+#[test]
+fn killing_each_leg_once_the_robot_walks_on_and_heals() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let walk = ["run", "--gait", "free", "--init", "random", "--seed", "3", "--stride", "0.1", "--duration", "30", "--config", config.to_str().unwrap()];
+    let kills = ["kill:L1@3", "kill:R2@7.5", "kill:L3@12", "kill:R1@16.5", "kill:L2@21", "kill:R3@25.5"];
+    let mut faulted_args = walk.to_vec();
+    for kill in &kills {
+        faulted_args.extend(["--fault", kill]);
+    }
+    let (output, faulted) = run_summary(&faulted_args, &dir, "faulted.json");
+    let mut reference_args = walk.to_vec();
+    reference_args.push("--in-process");
+    let (_, reference) = run_summary(&reference_args, &dir, "reference.json");
+
+    assert_eq!(faulted["body_ground_contact"], false, "{faulted}");
+    let height = faulted["min_body_height_m"].as_f64().unwrap();
+    let reference_height = reference["min_body_height_m"].as_f64().unwrap();
+    assert!(height >= 0.7 * reference_height, "body down to {height} m (without faults {reference_height} m)");
+    let distance = faulted["distance_m"].as_f64().unwrap();
+    let reference_distance = reference["distance_m"].as_f64().unwrap();
+    assert!(distance >= 0.8 * reference_distance, "walked {distance} m (without faults {reference_distance} m)");
+    let restarts = restarts(&faulted);
+    assert_eq!(restarts.len(), 6, "{restarts:?}");
+    for (restart, kill) in restarts.iter().zip(kills) {
+        assert_eq!(restart["fault"], "kill");
+        assert_eq!(restart["outcome"], "restarted", "{restart}");
+        assert!(kill.contains(restart["leg"].as_str().unwrap()), "{restart} for {kill}");
+        assert!((restart["down_s"].as_f64().unwrap() - 0.25).abs() < 1e-9, "{restart}");
+        let detected = restart["detected_after_ms"].as_f64().unwrap();
+        let restarted = restart["restarted_after_ms"].as_f64().unwrap();
+        assert!(0.0 <= detected && detected <= restarted, "{restart}");
+    }
+    // Every leg is in its second incarnation; the table shows every fault.
+    let table = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(table.matches("kill ").count(), 6, "{table}");
+    assert_nothing_left(&pids_of(&faulted));
+}
+
+#[test]
+fn a_long_stop_is_a_hang_and_a_short_one_only_a_delay() {
+    let dir = scratch();
+    let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);
+    let (output, summary) = run_summary(
+        &["run", "--duration", "5", "--config", config.to_str().unwrap(), "--fault", "stop:R1@1.5+1.5", "--fault", "stop:L2@3+0.05"],
+        &dir,
+        "stops.json",
+    );
+    let restarts = restarts(&summary);
+    assert_eq!(restarts.len(), 2, "{restarts:?}");
+    let (long, short) = (&restarts[0], &restarts[1]);
+    assert_eq!((long["leg"].as_str(), long["fault"].as_str(), long["outcome"].as_str()), (Some("R1"), Some("stop"), Some("restarted")));
+    let detected = long["detected_after_ms"].as_f64().unwrap();
+    assert!((500.0..1500.0).contains(&detected), "a hang is found at the deadline, not before: {long}");
+    assert_eq!((short["leg"].as_str(), short["outcome"].as_str()), (Some("L2"), Some("delay")));
+    assert_eq!(short["down_s"], 0.0);
+    assert_eq!(summary["deadline_misses"], 1, "only the long stop missed the deadline");
+    assert!(String::from_utf8_lossy(&output.stdout).contains("only a delay"));
+    assert_nothing_left(&pids_of(&summary));
+}
+
+#[test]
+fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
+    let dir = scratch();
+    let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);
+    let args = [
+        "run", "--init", "random", "--seed", "7", "--duration", "4", "--config", config.to_str().unwrap(),
+        "--fault", "kill:L2@1", "--fault", "kill:body@1.8", "--fault", "stop:R3@2.5+1.5",
+    ];
+    let (_, first) = run_summary(&args, &dir, "first.json");
+    let (_, second) = run_summary(&args, &dir, "second.json");
+    let mut in_process_args = args.to_vec();
+    in_process_args.push("--in-process");
+    let (_, reference) = run_summary(&in_process_args, &dir, "in-process.json");
+    assert_eq!(restarts(&first).len(), 3, "{first}");
+    assert_eq!(deterministic(&first), deterministic(&second));
+    assert_eq!(deterministic(&first), deterministic(&reference));
+    assert_eq!(first["messages"]["dropped"], 0);
+}
+
+#[test]
+fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
+    let dir = scratch();
+    let config = robot_config(&dir, "strict.toml", &[("max_restarts = 5", "max_restarts = 2")]);
+    let child = hexapod()
+        .args(["run", "--duration", "5", "--config"])
+        .arg(&config)
+        .args(["--fault", "kill:L1@1", "--fault", "kill:R2@1.5", "--fault", "kill:L3@2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    let agents = wait_for_children(supervisor, 8);
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("restart intensity exceeded") && stderr.contains("L3") && stderr.contains("at most 2"), "{stderr}");
+    std::thread::sleep(Duration::from_millis(200));
+    assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+}
+
+/// What a run holds while it runs: the supervisor's open files, the run's shared-memory
+/// entries and the files under its iceoryx2 root.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Holdings {
+    fds: usize,
+    shm: usize,
+    iceoryx_files: usize,
+}
+
+fn holdings(supervisor: u32) -> Option<Holdings> {
+    let resources = resources_of(supervisor);
+    let run_dir = resources.iter().find(|r| r.starts_with("/tmp/"))?;
+    let iceoryx_files = walk_count(&std::path::Path::new(run_dir).join("iox2"));
+    Some(Holdings { fds: open_fds(supervisor), shm: resources.len() - 1, iceoryx_files })
+}
+
+fn walk_count(dir: &std::path::Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |entries| {
+        entries.flatten().map(|e| if e.path().is_dir() { walk_count(&e.path()) } else { 1 }).sum()
+    })
+}
+
+#[test]
+fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
+    let dir = scratch();
+    let config = robot_config(
+        &dir,
+        "soak.toml",
+        &[("max_restarts = 5", "max_restarts = 1000"), ("hang_deadline = 0.05", "hang_deadline = 2.0")],
+    );
+    // Every 0.3 s another agent (six legs and the body in turn): 100 kills in 30.5 s.
+    let agents = ["L1", "L2", "L3", "R1", "R2", "R3", "body"];
+    let faults: Vec<String> = (0..100).map(|i| format!("kill:{}@{:.2}", agents[i % 7], 0.5 + 0.3 * i as f64)).collect();
+    let summary_path = dir.path().join("soak.json");
+    let mut command = hexapod();
+    command.args(["run", "--duration", "31", "--config"]).arg(&config).arg("--summary").arg(&summary_path);
+    for fault in &faults {
+        command.args(["--fault", fault]);
+    }
+    let child = command.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let supervisor = child.id();
+    let mut samples = Vec::new();
+    let started = Instant::now();
+    while support::alive(u64::from(supervisor)) && started.elapsed() < Duration::from_secs(600) {
+        if let Some(sample) = holdings(supervisor) {
+            samples.push(sample);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        if children_of(supervisor).is_empty() && !samples.is_empty() {
+            break;
+        }
+    }
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    let restarted = restarts(&summary).iter().filter(|r| r["outcome"] == "restarted").count();
+    assert_eq!(restarted, 100, "{summary}");
+    // While it ran: what it held late in the run is no more than early on.
+    assert!(samples.len() >= 20, "{} samples", samples.len());
+    let quarter = samples.len() / 4;
+    let early = |f: fn(&Holdings) -> usize| samples[..quarter].iter().map(f).max().unwrap();
+    let late = |f: fn(&Holdings) -> usize| samples[samples.len() - quarter..].iter().map(f).max().unwrap();
+    for (what, f) in [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)] {
+        assert!(late(f) <= early(f) + 2, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
+    }
+    // And after it: nothing.
+    assert_nothing_left(&pids_of(&summary));
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+}
+
+#[test]
+fn a_fault_from_a_second_shell_is_healed_and_ps_shows_the_run() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let summary_path = dir.path().join("live.json");
+    let child = hexapod()
+        .args(["run", "--duration", "20", "--config"])
+        .arg(&config)
+        .arg("--summary")
+        .arg(&summary_path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    // `hexapod ps` lists it, with its agents, once it runs.
+    let started = Instant::now();
+    let status = loop {
+        let ps = hexapod().args(["ps", "--json"]).output().unwrap();
+        assert!(ps.status.success());
+        let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();
+        let ours = runs.as_array().unwrap().iter().find(|r| r["supervisor_pid"] == supervisor).cloned();
+        if let Some(run) = ours.filter(|r| r["sim_time_s"].as_f64().unwrap() > 1.0) {
+            break run;
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "the run never showed in hexapod ps");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert_eq!(status["agents"].as_array().unwrap().len(), 7, "{status}");
+    let namespace = status["namespace"].as_str().unwrap().to_string();
+    let readable = hexapod().arg("ps").output().unwrap();
+    assert!(String::from_utf8_lossy(&readable.stdout).contains(&namespace));
+
+    let kill = hexapod().args(["fault", "kill", "L2", "--run", &namespace]).output().unwrap();
+    assert!(kill.status.success(), "{}", String::from_utf8_lossy(&kill.stderr));
+    assert!(String::from_utf8_lossy(&kill.stdout).contains("killed L2"));
+    // A run that is not live, or an agent that is not one: clear errors, exit 2.
+    let missing = hexapod().args(["fault", "kill", "L2", "--run", "no-such-run"]).output().unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("is not live"));
+    let physics = hexapod().args(["fault", "kill", "physics", "--run", &namespace]).output().unwrap();
+    assert_eq!(physics.status.code(), Some(2));
+
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    let restarts = restarts(&summary);
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    assert_eq!((restarts[0]["leg"].as_str(), restarts[0]["fault"].as_str()), (Some("L2"), Some("kill")));
+    assert_eq!(restarts[0]["outcome"], "restarted", "{}", restarts[0]);
+    assert_nothing_left(&pids_of(&summary));
+    assert!(resources_of(supervisor).is_empty());
+}
+
+#[test]
+fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
+    for (spec, says) in [
+        ("kill:physics@1", "clock"),
+        ("kill:supervisor@1", "children"),
+        ("kill:L7@1", "allowed are L1"),
+        ("kill:L2@9", "outside the run"),
+        ("stop:R1@1+-0.5", "must be positive"),
+    ] {
+        let output = hexapod().args(["run", "--duration", "2", "--fault", spec]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{spec}: {stderr}");
+        assert!(stderr.contains(spec) && stderr.contains(says), "{spec}: {stderr}");
+    }
+    let twice = hexapod().args(["run", "--duration", "2", "--fault", "kill:L2@1", "--fault", "stop:L2@1+0.1"]).output().unwrap();
+    assert_eq!(twice.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("same agent twice"));
+}

@@ -1,0 +1,131 @@
+//! What the end-to-end tests share: the built binaries (found from this test executable's
+//! own place in the target directory), runs with summaries, and checks that a run left
+//! nothing behind.
+
+#![allow(dead_code)] // each test binary uses a part of this
+
+pub mod python;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+/// The target directory's profile folder (`target/debug`): test executables live in its
+/// `deps/`.
+pub fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    exe.parent().and_then(Path::parent).expect("test executables live in target/<profile>/deps").to_path_buf()
+}
+
+/// The `hexapod` binary of this build.
+pub fn hexapod() -> Command {
+    let path = profile_dir().join("hexapod");
+    assert!(path.is_file(), "{} is missing: build the workspace first (cargo build --workspace, or cargo test --workspace)", path.display());
+    Command::new(path)
+}
+
+pub fn scratch() -> tempfile::TempDir {
+    tempfile::tempdir().expect("a temporary directory")
+}
+
+/// A robot description with `replace` applied to the built-in one's TOML (as `hexapod
+/// config show` prints it), written to `dir/name`.
+pub fn robot_config(dir: &tempfile::TempDir, name: &str, replace: &[(&str, &str)]) -> PathBuf {
+    let output = hexapod().args(["config", "show"]).output().unwrap();
+    assert!(output.status.success());
+    let mut text = String::from_utf8(output.stdout).unwrap();
+    for (from, to) in replace {
+        assert!(text.contains(from), "{from:?} is not in the robot description");
+        text = text.replace(from, to);
+    }
+    let path = dir.path().join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A config whose lockstep hang deadline is generous: on a loaded 2-core test machine a
+/// healthy agent may be late by more than the default 50 ms, and a run that must equal its
+/// in-process reference cannot afford a spurious restart.
+pub fn patient_config(dir: &tempfile::TempDir) -> PathBuf {
+    robot_config(dir, "patient.toml", &[("hang_deadline = 0.05", "hang_deadline = 2.0")])
+}
+
+pub fn run_summary(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (Output, serde_json::Value) {
+    let path: PathBuf = dir.path().join(name);
+    let output = hexapod().args(args).arg("--summary").arg(&path).output().expect("hexapod runs");
+    assert!(output.status.success(), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
+    let summary = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    (output, summary)
+}
+
+pub fn alive(pid: u64) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+        && !std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default().contains(") Z ")
+}
+
+/// None of these processes is alive.
+pub fn assert_nothing_left(pids: &[u64]) {
+    for pid in pids {
+        assert!(!alive(*pid), "process {pid} is still running");
+    }
+}
+
+pub fn pids_of(summary: &serde_json::Value) -> Vec<u64> {
+    summary["pids"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).collect()
+}
+
+/// Run directories (`/tmp/hexapod-run-*`) of the supervisor with this pid, and its
+/// shared-memory entries (their prefix holds the namespace `r<pid>-...`).
+pub fn resources_of(supervisor: u32) -> Vec<String> {
+    let mut left = Vec::new();
+    for entry in std::fs::read_dir("/tmp").unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !name.starts_with("hexapod-run-") {
+            continue;
+        }
+        let info = std::fs::read_to_string(entry.path().join("run.json")).unwrap_or_default();
+        let owner = serde_json::from_str::<serde_json::Value>(&info).ok().and_then(|v| v["supervisor_pid"].as_u64());
+        if owner == Some(u64::from(supervisor)) {
+            left.push(entry.path().display().to_string());
+        }
+    }
+    let tag = format!("hexapod_r{supervisor}-");
+    left.extend(
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&tag)),
+    );
+    left
+}
+
+/// The pids and command lines of a process's children, from /proc.
+pub fn children_of(pid: u32) -> Vec<(u32, String)> {
+    let list = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children")).unwrap_or_default();
+    list.split_whitespace()
+        .filter_map(|p| p.parse::<u32>().ok())
+        .map(|child| {
+            let cmdline = std::fs::read_to_string(format!("/proc/{child}/cmdline")).unwrap_or_default();
+            (child, cmdline.replace('\0', " "))
+        })
+        .collect()
+}
+
+/// Wait until a process has at least `count` children.
+pub fn wait_for_children(pid: u32, count: usize) -> Vec<(u32, String)> {
+    let started = Instant::now();
+    loop {
+        let children = children_of(pid);
+        if children.len() >= count {
+            return children;
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "only {} children", children.len());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Open file descriptors of a process.
+pub fn open_fds(pid: u32) -> usize {
+    std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count())
+}
