@@ -4,9 +4,8 @@
 //! - At a tick with scheduled faults it *holds* before publishing the sensors, until the
 //!   supervisor has sent the signals (and reaped what it killed): the fault acts exactly at
 //!   that tick boundary.
-//! - An agent the supervisor reports dead is down from the tick physics is at (the next one
-//!   if its command of this tick is already in); one that misses the hang deadline is down,
-//!   hung, from the tick it missed.
+//! - An agent the supervisor reports dead is down from the first tick physics has no command
+//!   of; one that misses the hang deadline is down, hung, from the tick it missed.
 //! - Lockstep: a down agent's new incarnation joins `restart_delay` later; physics waits at
 //!   the tick before for it to connect, so it hears that tick's states. Realtime: it joins
 //!   with its first command.
@@ -102,19 +101,14 @@ impl SupervisedClock {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Joined, tick, agent.bit()))
     }
 
-    /// Read the supervisor's notes: agents it reports dead go down (from `tick`, or from the
-    /// next tick for those whose command of `tick` is already in: `answered`).
-    pub fn take_deaths(&mut self, tick: u64, answered: u8) -> Result<(), BusError> {
+    /// Read the supervisor's notes: an agent it reports dead goes down from the first tick
+    /// physics has no command of (`first_missing`, by agent index).
+    pub fn take_deaths(&mut self, tick: u64, first_missing: [u64; 7]) -> Result<(), BusError> {
         for note in bus::drain(&self.notes_in)? {
             match note.kind() {
                 NoteKind::Died => {
-                    let down = note.agents & !self.already_down(tick);
-                    let (late, now) = (down & answered, down & !answered);
-                    if now != 0 {
-                        self.mark_down(now, tick, DownCause::Dead)?;
-                    }
-                    if late != 0 {
-                        self.mark_down(late, tick + 1, DownCause::Dead)?;
+                    for agent in AgentId::in_mask(note.agents & !self.already_down(tick)) {
+                        self.mark_down(agent.bit(), first_missing[agent.index()], DownCause::Dead)?;
                     }
                 }
                 NoteKind::Released => self.releases.push(note),
@@ -137,7 +131,7 @@ impl SupervisedClock {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Holding, tick, 0))?;
         let started = Instant::now();
         loop {
-            self.take_deaths(tick, 0)?;
+            self.take_deaths(tick, [tick; 7])?;
             if let Some(at) = self.releases.iter().position(|n| n.stamp.tick == tick) {
                 let released = self.releases.remove(at);
                 let killed = released.agents & !self.already_down(tick);
@@ -163,7 +157,7 @@ impl SupervisedClock {
                     self.announced |= agent.bit();
                 }
             }
-            self.take_deaths(tick, 0)?;
+            self.take_deaths(tick, [tick; 7])?;
             if started.elapsed() > SUPERVISOR_TIMEOUT {
                 let missing: Vec<String> = AgentId::in_mask(joining & !self.announced).map(|a| a.to_string()).collect();
                 return Err(format!("restarted {} not connected within {} s", missing.join(", "), SUPERVISOR_TIMEOUT.as_secs()));

@@ -111,7 +111,7 @@ fn run(args: &Args) -> Result<u64, String> {
         if args.hold_ticks.contains(&tick) {
             clock.hold(tick, &inputs.inbox)?;
         }
-        clock.take_deaths(tick, 0)?;
+        clock.take_deaths(tick, [tick; 7])?;
         if launch.clock == bus::Clock::Lockstep {
             clock.await_joining(tick)?;
         }
@@ -164,7 +164,7 @@ fn lockstep_commands(
         if bus::drain(&inputs.body_command)?.iter().any(|c| c.stamp.tick == tick) {
             answered |= AgentId::Body.bit();
         }
-        clock.take_deaths(tick, answered)?;
+        clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL
             .into_iter()
             .filter(|&a| clock.liveness.is_up(a, tick))
@@ -185,20 +185,20 @@ fn lockstep_commands(
     Ok(std::array::from_fn(|i| commands[i].filter(|_| clock.liveness.is_up(AgentId::Leg(LegId::ALL[i]), tick))))
 }
 
-/// The realtime clock's memory: each leg's newest command, and how long each agent has been
-/// silent.
+/// The realtime clock's memory: each leg's newest command, the newest tick each agent
+/// commanded, and how long each agent has been silent.
 struct RealtimeState {
     latest: [Option<LegCommand>; 6],
+    /// Per agent: one past the newest tick it sent a command of.
+    commanded_until: [u64; 7],
     /// Ticks in a row without a fresh command, per agent.
     silent: [u32; 7],
-    /// Per leg: the incarnation that went down (its commands are ignored from then on).
-    dead_incarnation: [u32; 6],
     hang_periods: u32,
 }
 
 impl RealtimeState {
     fn new(hang_periods: u32) -> RealtimeState {
-        RealtimeState { latest: [None; 6], silent: [0; 7], dead_incarnation: [0; 6], hang_periods }
+        RealtimeState { latest: [None; 6], commanded_until: [0; 7], silent: [0; 7], hang_periods }
     }
 
     /// Sleep to the tick's end collecting whatever arrives; the newest command of each live
@@ -216,55 +216,57 @@ impl RealtimeState {
             for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
                 let agent = AgentId::Leg(leg);
                 for command in bus::drain(subscriber)? {
-                    if command.incarnation <= self.dead_incarnation[leg.index()] {
+                    // A late command of an incarnation that is down is dropped; the first of
+                    // the next incarnation ends the down window.
+                    if command.incarnation < clock.liveness.newest_incarnation(agent) {
                         continue;
                     }
                     if clock.liveness.is_down_open(agent) {
                         clock.mark_joined(agent, tick)?;
                     }
                     fresh |= if command.stamp.tick == tick { agent.bit() } else { 0 };
+                    let until = &mut self.commanded_until[agent.index()];
+                    *until = (*until).max(command.stamp.tick + 1);
                     if self.latest[leg.index()].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
                         self.latest[leg.index()] = Some(command);
                     }
                 }
             }
             for command in bus::drain(&inputs.body_command)? {
-                if clock.liveness.is_down_open(AgentId::Body) && command.stamp.tick >= tick.saturating_sub(1) {
+                // The dead incarnation sent nothing from the first tick it missed on.
+                let down_since = clock.liveness.down_at(AgentId::Body, tick).filter(|w| w.join.is_none()).map(|w| w.from);
+                if down_since.is_some_and(|from| command.stamp.tick >= from) {
                     clock.mark_joined(AgentId::Body, tick)?;
                 }
                 fresh |= if command.stamp.tick == tick { AgentId::Body.bit() } else { 0 };
+                let until = &mut self.commanded_until[AgentId::Body.index()];
+                *until = (*until).max(command.stamp.tick + 1);
             }
-            clock.take_deaths(tick, fresh)?;
+            clock.take_deaths(tick, self.commanded_until)?;
             let left = tick_end.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 break;
             }
             bus::wait_events(&inputs.inbox, left)?;
         }
-        let mut hung = 0u8;
         for agent in AgentId::ALL {
-            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) {
-                self.silent[agent.index()] = 0;
+            let silent = &mut self.silent[agent.index()];
+            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) || fresh & agent.bit() != 0 {
+                *silent = 0;
                 continue;
             }
-            if fresh & agent.bit() != 0 {
-                self.silent[agent.index()] = 0;
-            } else {
-                *misses += 1;
-                self.silent[agent.index()] += 1;
-                if self.silent[agent.index()] >= self.hang_periods {
-                    hung |= agent.bit();
-                }
+            *misses += 1;
+            *silent += 1;
+            if *silent >= self.hang_periods {
+                // Hung since the first tick it missed.
+                let from = tick + 1 - u64::from(*silent);
+                *silent = 0;
+                clock.mark_down(agent.bit(), from, DownCause::Hung)?;
             }
-        }
-        if hung != 0 {
-            clock.mark_down(hung, tick, DownCause::Hung)?;
         }
         for leg in LegId::ALL {
             if clock.liveness.is_down_open(AgentId::Leg(leg)) {
-                if let Some(last) = self.latest[leg.index()].take() {
-                    self.dead_incarnation[leg.index()] = last.incarnation;
-                }
+                self.latest[leg.index()] = None;
             }
         }
         Ok(self.latest)

@@ -83,6 +83,11 @@ impl Liveness {
         1 + self.windows.iter().filter(|w| w.agent == agent && w.join.is_some_and(|j| j <= tick)).count() as u32
     }
 
+    /// The incarnation of `agent` started after its latest down window (1 before any).
+    pub fn newest_incarnation(&self, agent: AgentId) -> u32 {
+        1 + self.windows.iter().filter(|w| w.agent == agent).count() as u32
+    }
+
     /// How often `agent` went down up to and including `tick`.
     pub fn restarts(&self, agent: AgentId, tick: u64) -> u32 {
         self.windows.iter().filter(|w| w.agent == agent && w.from <= tick).count() as u32

@@ -91,7 +91,8 @@ fn ctrl_c_stops_every_process_and_cleans_up() {
 #[test]
 fn the_realtime_clock_walks_and_counts_late_commands() {
     let dir = scratch();
-    let (_, summary) = run_summary(&["run", "--clock", "realtime", "--duration", "3"], &dir, "rt.json");
+    let config = patient_config(&dir);
+    let (_, summary) = run_summary(&["run", "--clock", "realtime", "--duration", "3", "--config", config.to_str().unwrap()], &dir, "rt.json");
     assert_eq!(summary["clock"], "realtime");
     let misses = summary["deadline_misses"].as_u64().unwrap();
     // 600 ticks x 6 legs; on a busy 2-core machine some commands are late, not most.

@@ -333,6 +333,11 @@ impl<'a> Supervisor<'a> {
         let faults: Vec<_> = self.setup.faults.at_tick(tick).copied().collect();
         let mut killed = 0u8;
         for fault in faults {
+            if !self.children.running.contains_key(&fault.target.process_name()) {
+                // Only on the realtime clock, where a restart takes as long as it takes.
+                eprintln!("warning: --fault {fault} skipped: {} is restarting", fault.target);
+                continue;
+            }
             let (signal_ns, reaped_ns) = self.inject(fault.kind, fault.target)?;
             self.log.injected(fault.target, fault.kind, Some(tick), Some(signal_ns));
             if let Some(reaped_ns) = reaped_ns {
@@ -377,7 +382,7 @@ impl<'a> Supervisor<'a> {
             self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
         }
         self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
-        let incarnation = 1 + self.liveness.windows().iter().filter(|w| w.agent == window.agent).count() as u32;
+        let incarnation = self.liveness.newest_incarnation(window.agent);
         self.spawn_agent(window.agent, incarnation, window.join.unwrap_or(0))?;
         Ok(())
     }
@@ -468,7 +473,7 @@ impl<'a> Supervisor<'a> {
                 serde_json::json!({
                     "agent": agent.to_string(),
                     "pid": self.children.running.get(&agent.process_name()),
-                    "incarnation": 1 + self.liveness.windows().iter().filter(|w| w.agent == agent).count(),
+                    "incarnation": self.liveness.newest_incarnation(agent),
                     "status": self.liveness.status(agent, tick).as_str(),
                 })
             })

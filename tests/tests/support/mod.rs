@@ -43,11 +43,12 @@ pub fn robot_config(dir: &tempfile::TempDir, name: &str, replace: &[(&str, &str)
     path
 }
 
-/// A config whose lockstep hang deadline is generous: on a loaded 2-core test machine a
-/// healthy agent may be late by more than the default 50 ms, and a run that must equal its
-/// in-process reference cannot afford a spurious restart.
+/// A config whose hang deadlines are generous (2 s in lockstep, 400 periods on the realtime
+/// clock): on a loaded 2-core test machine a healthy debug-build agent may be late by more
+/// than the default 50 ms, and a run that must equal its in-process reference cannot afford
+/// a spurious restart.
 pub fn patient_config(dir: &tempfile::TempDir) -> PathBuf {
-    robot_config(dir, "patient.toml", &[("hang_deadline = 0.05", "hang_deadline = 2.0")])
+    robot_config(dir, "patient.toml", &[("hang_deadline = 0.05", "hang_deadline = 2.0"), ("hang_periods = 10", "hang_periods = 400")])
 }
 
 pub fn run_summary(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (Output, serde_json::Value) {
