@@ -134,7 +134,7 @@ mod tests {
         assert_eq!((liveness.incarnation(L2, 149), liveness.incarnation(L2, 150)), (1, 2));
         assert_eq!(liveness.joining_at(150), L2.bit());
         let health = liveness.health(120);
-        assert_eq!(health.alive[LegId::L2.index()], false);
+        assert!(!health.alive[LegId::L2.index()]);
         assert_eq!(health.restarts[LegId::L2.index()], 1);
         assert_eq!(health.status[LegId::L1.index()], AgentStatus::Alive as u8);
         assert_eq!(health.body_status, AgentStatus::Alive as u8);

@@ -96,10 +96,14 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
     for (pid, command) in &agents {
         assert!(!alive(u64::from(*pid)), "{command} (pid {pid}) outlived its supervisor");
     }
-    // ... and what a killed supervisor could not remove, `hexapod ps --clean` does.
-    assert!(!resources_of(supervisor).is_empty(), "a killed supervisor cannot clean up after itself");
+    // ... and what a killed supervisor could not remove, `hexapod ps --clean` does (or the
+    // next run's start, if another test started one meanwhile).
+    let left = resources_of(supervisor);
     let clean = hexapod().args(["ps", "--clean"]).output().unwrap();
     assert!(clean.status.success(), "{}", String::from_utf8_lossy(&clean.stderr));
+    if !left.is_empty() {
+        assert!(String::from_utf8_lossy(&clean.stderr).contains("removed the leftovers of dead run"), "{left:?}");
+    }
     assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
     let fixed = dir.path().join("fixed.mcap");
     let output = hexapod().arg("recover").arg(&path).arg(&fixed).output().unwrap();

@@ -91,11 +91,10 @@ impl Children {
     /// Wait until the child `name` with `pid` has been reaped; the time it was (ns). Other
     /// events that arrive meanwhile are kept for later.
     pub fn await_exit(&mut self, name: &str, pid: u32, timeout: Duration) -> Result<u64, String> {
-        if let Some(at) = self.backlog.iter().position(|e| matches!(e, Event::Exited { pid: p, .. } if *p == pid)) {
-            if let Some(Event::Exited { at_ns, .. }) = self.backlog.remove(at) {
-                self.reaped(name, pid);
-                return Ok(at_ns);
-            }
+        let waiting = self.backlog.iter().position(|e| matches!(e, Event::Exited { pid: p, .. } if *p == pid));
+        if let Some(Event::Exited { at_ns, .. }) = waiting.and_then(|at| self.backlog.remove(at)) {
+            self.reaped(name, pid);
+            return Ok(at_ns);
         }
         let started = Instant::now();
         while started.elapsed() < timeout {
