@@ -14,9 +14,15 @@
 //! removes the dead node's iceoryx2 resources and starts the next incarnation, which joins
 //! at the tick physics fixed. More restarts than the restart intensity allows stop the run.
 //! Physics dying ends the run with an error naming it.
+//!
+//! Modules: `children` (spawn, reap, stop), `assembly` (the recorder's view, tick by tick),
+//! `injection` (faults and restarts), `status` (the control socket's requests); this file
+//! is the run itself: start, the supervision loop, physics' notes, children's exits.
 
 mod assembly;
 mod children;
+mod injection;
+mod status;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -25,15 +31,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use nix::sys::signal::Signal;
 use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
 use schemas::launch::AgentLaunch;
-use schemas::{AgentId, DownCause, DownWindow, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
+use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
 
 use self::assembly::{Assembler, Subscriptions};
 use self::children::{Children, Event};
-use crate::control::{ControlSocket, Pending, Request};
-use crate::faults::FaultKind;
+use crate::control::ControlSocket;
 use crate::harness::{RunSetup, TickMessages};
 use crate::metrics::Metrics;
 use crate::runs;
@@ -180,7 +184,7 @@ impl<'a> Supervisor<'a> {
         wait_for_physics_line(children, "ready")?;
 
         let node = bus::open_node(paths, "supervisor")?;
-        let supervisor = Supervisor {
+        let mut supervisor = Supervisor {
             setup,
             clock,
             speed,
@@ -205,7 +209,6 @@ impl<'a> Supervisor<'a> {
             physics_finished: false,
             facts: ProcessFacts::default(),
         };
-        let mut supervisor = supervisor;
         for agent in AgentId::ALL {
             supervisor.spawn_agent(agent, 1, 0)?;
         }
@@ -327,66 +330,6 @@ impl<'a> Supervisor<'a> {
         }
     }
 
-    /// Send the faults scheduled for `tick` (physics holds the clock meanwhile), then let
-    /// physics go on.
-    fn inject_scheduled(&mut self, tick: u64) -> Result<(), RunError> {
-        let faults: Vec<_> = self.setup.faults.at_tick(tick).copied().collect();
-        let mut killed = 0u8;
-        for fault in faults {
-            if !self.children.running.contains_key(&fault.target.process_name()) {
-                // Only on the realtime clock, where a restart takes as long as it takes.
-                eprintln!("warning: --fault {fault} skipped: {} is restarting", fault.target);
-                continue;
-            }
-            let (signal_ns, reaped_ns) = self.inject(fault.kind, fault.target)?;
-            self.log.injected(fault.target, fault.kind, Some(tick), Some(signal_ns));
-            if let Some(reaped_ns) = reaped_ns {
-                self.log.detected(fault.target, reaped_ns);
-                killed |= fault.target.bit();
-            }
-        }
-        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
-        self.tell_physics(NoteKind::Released, tick, killed)?;
-        Ok(())
-    }
-
-    /// Signal `target`: a kill is waited for until the child is reaped (then the supervisor
-    /// knows); a stop is continued later. Returns the signal's time and the reap's (ns).
-    fn inject(&mut self, kind: FaultKind, target: AgentId) -> Result<(u64, Option<u64>), RunError> {
-        let name = target.process_name();
-        let not_running = || RunError::Supervision(format!("cannot signal {name}: it is not running (restarting?)"));
-        let signal_ns = bus::monotonic_ns();
-        match kind {
-            FaultKind::Kill => {
-                let pid = self.children.signal(&name, Signal::SIGKILL).ok_or_else(not_running)?;
-                self.killed.insert(pid);
-                let reaped_ns = self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
-                Ok((signal_ns, Some(reaped_ns)))
-            }
-            FaultKind::Stop { seconds } => {
-                let pid = self.children.signal(&name, Signal::SIGSTOP).ok_or_else(not_running)?;
-                await_stopped(pid);
-                self.continues.push((Instant::now() + Duration::from_secs_f64(seconds), name, pid));
-                Ok((signal_ns, None))
-            }
-        }
-    }
-
-    /// Physics took `window.agent` down: make sure its process is gone (a hung one is
-    /// killed), remove its dead node, and start the next incarnation for the join tick.
-    fn restart(&mut self, window: DownWindow) -> Result<(), RunError> {
-        let name = window.agent.process_name();
-        if let Some(pid) = self.children.signal(&name, Signal::SIGKILL) {
-            self.killed.insert(pid);
-            self.continues.retain(|(_, _, p)| *p != pid);
-            self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
-        }
-        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
-        let incarnation = self.liveness.newest_incarnation(window.agent);
-        self.spawn_agent(window.agent, incarnation, window.join.unwrap_or(0))?;
-        Ok(())
-    }
-
     fn on_child_event(&mut self, event: Event) -> Result<(), RunError> {
         match event {
             Event::PhysicsSaid(line) => {
@@ -404,6 +347,8 @@ impl<'a> Supervisor<'a> {
                 let agent = AgentId::ALL.into_iter().find(|a| a.process_name() == name);
                 match (agent, status) {
                     (_, Ok(status)) if status.success() && self.next == self.ticks => Ok(()),
+                    // Before the first tick a death is a failure to start, not a fault to heal.
+                    (Some(_), status) if self.next == 0 => Err(RunError::Child { name, pid, what: describe(&status) }),
                     (Some(agent), _) if !self.physics_finished => {
                         // Died by itself (or by a signal from outside): physics takes it down.
                         self.log.detected(agent, at_ns);
@@ -421,74 +366,6 @@ impl<'a> Supervisor<'a> {
         }
     }
 
-    /// End the stops whose time is up (a stopped process killed meanwhile is skipped).
-    fn send_due_continues(&mut self) {
-        let now = Instant::now();
-        let (due, later): (Vec<_>, Vec<_>) = self.continues.drain(..).partition(|(at, _, _)| *at <= now);
-        self.continues = later;
-        for (_, name, pid) in due {
-            if self.children.running.get(&name) == Some(&pid) {
-                let _ = self.children.signal(&name, Signal::SIGCONT);
-            }
-        }
-    }
-
-    /// A request on the control socket: the run's status, or a live fault.
-    fn answer(&mut self, pending: Pending) {
-        let reply = match pending.request {
-            Err(ref error) => serde_json::json!({"ok": false, "error": error}),
-            Ok(Request::Status) => self.status(),
-            Ok(Request::Fault { kind, target }) => {
-                let name = target.process_name();
-                let pid = self.children.running.get(&name).copied();
-                match self.inject(kind, target) {
-                    Ok((signal_ns, reaped_ns)) => {
-                        self.log.injected(target, kind, None, Some(signal_ns));
-                        if let Some(reaped_ns) = reaped_ns {
-                            self.log.detected(target, reaped_ns);
-                            // Killed by request, so not a crash: physics takes it down.
-                            if let Err(e) = self.tell_physics(NoteKind::Died, self.next, target.bit()) {
-                                eprintln!("warning: {e}");
-                            }
-                        }
-                        serde_json::json!({"ok": true, "agent": target.to_string(), "pid": pid, "fault": kind.as_str(),
-                                           "sim_time_s": self.sim_time()})
-                    }
-                    Err(error) => serde_json::json!({"ok": false, "error": error.to_string()}),
-                }
-            }
-        };
-        pending.reply(&reply);
-    }
-
-    fn sim_time(&self) -> f64 {
-        self.next as f64 * self.setup.robot.physics.control_period
-    }
-
-    fn status(&self) -> serde_json::Value {
-        let tick = self.next.saturating_sub(1);
-        let agents: Vec<serde_json::Value> = AgentId::ALL
-            .into_iter()
-            .map(|agent| {
-                serde_json::json!({
-                    "agent": agent.to_string(),
-                    "pid": self.children.running.get(&agent.process_name()),
-                    "incarnation": self.liveness.newest_incarnation(agent),
-                    "status": self.liveness.status(agent, tick).as_str(),
-                })
-            })
-            .collect();
-        serde_json::json!({
-            "ok": true,
-            "namespace": self.paths.namespace.as_str(),
-            "supervisor_pid": std::process::id(),
-            "physics_pid": self.children.running.get("physics-agent"),
-            "clock": self.clock.as_str(),
-            "sim_time_s": self.sim_time(),
-            "duration_s": self.ticks as f64 * self.setup.robot.physics.control_period,
-            "agents": agents,
-        })
-    }
 }
 
 /// The launch arguments of an agent of this run.
@@ -505,22 +382,8 @@ fn launch(paths: &RunPaths, ticks: u64, clock: bus::Clock, incarnation: u32, joi
 
 fn describe(status: &std::io::Result<ExitStatus>) -> String {
     match status {
-        Ok(status) => format!("failed: {status}"),
+        Ok(status) => format!("exited before the run ended: {status}"),
         Err(e) => format!("could not be waited for: {e}"),
-    }
-}
-
-/// Wait (briefly, bounded) until the kernel shows `pid` stopped, so a stop acts at the tick
-/// boundary it was scheduled for.
-fn await_stopped(pid: u32) {
-    let started = Instant::now();
-    while started.elapsed() < Duration::from_millis(500) {
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-        let state = stat.rfind(')').and_then(|i| stat[i + 1..].split_whitespace().next().map(str::to_string));
-        if matches!(state.as_deref(), Some("T" | "t") | None) {
-            return;
-        }
-        std::thread::sleep(Duration::from_micros(200));
     }
 }
 
