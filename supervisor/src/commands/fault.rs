@@ -21,7 +21,7 @@ pub enum FaultCommand {
         #[command(flatten)]
         target: Target,
         /// How long the process stays stopped (s, wall time).
-        #[arg(long = "for", value_name = "SECONDS", value_parser = cli_values::positive)]
+        #[arg(long = "for", value_name = "SECONDS", allow_negative_numbers = true, value_parser = cli_values::positive)]
         seconds: f64,
     },
 }
