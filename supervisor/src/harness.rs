@@ -55,6 +55,20 @@ pub struct RunSetup {
 }
 
 impl RunSetup {
+    /// The paper's experiment: the free gait from random leg positions (seeded) at the
+    /// commanded 0.1 m/s, no faults: what the benchmarks run.
+    pub fn paper_experiment(robot: RobotDescription, seed: u64) -> RunSetup {
+        RunSetup {
+            robot,
+            mode: GaitMode::Free,
+            profile: SpeedProfile::Constant(0.1),
+            init: InitialPose::Random,
+            seed,
+            switches: RuleSwitches::ALL_ON,
+            faults: FaultSchedule::none(),
+        }
+    }
+
     /// The joint angles every leg starts with: feet on the ground at the standing height.
     pub fn initial_joint_angles(&self) -> [[f64; 3]; 6] {
         let stride = self.robot.gait.stride;
@@ -117,6 +131,15 @@ impl TickMessages {
     }
 }
 
+/// Wall time an in-process run spent in physics (observing, applying, stepping) and in the
+/// control agents (six legs and the body), over `ticks` ticks.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepCosts {
+    pub physics: std::time::Duration,
+    pub control: std::time::Duration,
+    pub ticks: u64,
+}
+
 /// The robot with all its agents in one process.
 #[derive(Debug)]
 pub struct InProcess {
@@ -134,6 +157,7 @@ pub struct InProcess {
     restart_delay_ticks: u64,
     log: FaultLog,
     ik_failures_of_the_dead: u64,
+    costs: StepCosts,
 }
 
 impl InProcess {
@@ -160,6 +184,7 @@ impl InProcess {
             restart_delay_ticks: (supervision.restart_delay / period).round() as u64,
             log: FaultLog::default(),
             ik_failures_of_the_dead: 0,
+            costs: StepCosts::default(),
         }
     }
 
@@ -189,8 +214,10 @@ impl InProcess {
     /// Run one control tick; returns its messages, or an error if a fault's restart
     /// exceeds the restart intensity (the run stops).
     pub fn step(&mut self) -> Result<TickMessages, String> {
+        let started = std::time::Instant::now();
         let observation = self.physics.observe();
         let tick = observation.tick;
+        let observed = started.elapsed();
         self.inject_faults(tick)?;
         let joining = self.liveness.joining_at(tick);
         for agent in AgentId::in_mask(joining) {
@@ -217,7 +244,11 @@ impl InProcess {
                 leg_commands[i] = Some(output.command);
             }
         }
+        let controlled = started.elapsed();
         self.physics.apply_and_step(&leg_commands);
+        self.costs.physics += observed + (started.elapsed() - controlled);
+        self.costs.control += controlled - observed;
+        self.costs.ticks += 1;
         self.states = leg_states;
         if let Some(command) = body_command {
             self.body_command = command;
@@ -235,6 +266,11 @@ impl InProcess {
     /// The supervisor's health message of a tick this harness ran.
     pub fn health(&self, tick: u64) -> schemas::Health {
         self.liveness.health(tick)
+    }
+
+    /// Where the wall time of the ticks so far went.
+    pub fn costs(&self) -> StepCosts {
+        self.costs
     }
 
     pub fn fault_log(&self) -> &FaultLog {

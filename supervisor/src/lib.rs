@@ -1,6 +1,7 @@
 //! The supervisor's library: how runs are set up, executed in one process, measured and
 //! summarised. The `hexapod` binary is its command-line front end.
 
+pub mod bench;
 pub mod control;
 pub mod digest;
 pub mod faults;

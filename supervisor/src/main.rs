@@ -52,6 +52,9 @@ enum Command {
     /// Inject a fault into a live run: kill or stop one of its agents.
     #[command(subcommand)]
     Fault(commands::fault::FaultCommand),
+    /// Benchmarks of the running system (use a release build).
+    #[command(subcommand)]
+    Bench(commands::bench::BenchCommand),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
         Command::Gaits(args) => commands::gaits::run(args, config),
         Command::Ps(args) => commands::ps::run(args),
         Command::Fault(command) => commands::fault::run(command),
+        Command::Bench(command) => commands::bench::run(command, config),
         Command::Recover { input, output } => commands::kinematics::check_output_path(&output).and_then(|()| {
             let copied = supervisor::record::recover(&input, &output).map_err(Failure::BadInput)?;
             println!("recovered {copied} messages from {} into {}", input.display(), output.display());

@@ -1,5 +1,6 @@
 //! One module per `hexapod` subcommand.
 
+pub mod bench;
 pub mod config;
 pub mod fault;
 pub mod gaits;

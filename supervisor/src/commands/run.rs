@@ -176,7 +176,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
                 progress.set_position(tick.tick);
             }
         };
-        let (metrics, facts) = multi_process::run(&setup, args.clock, &speed_argument(&profile), ticks, &stop, on_tick)
+        let (metrics, facts) = multi_process::run(&setup, args.clock, ticks, &stop, on_tick)
             .map_err(|e| Failure::Runtime(e.to_string()))?;
         (metrics, facts, 0)
     };
@@ -229,14 +229,6 @@ fn lost_messages(counts: &supervisor::record::TopicCounts, metrics: &Metrics) ->
     let ticks = metrics.ticks();
     let expected = metrics.messages + 2 * ticks + 1;
     expected.saturating_sub(counts.values().sum())
-}
-
-/// The speed profile as the body agent takes it on its command line.
-fn speed_argument(profile: &SpeedProfile) -> String {
-    match profile {
-        SpeedProfile::Constant(speed) => format!("{speed:?}"),
-        schedule => schedule.to_string(),
-    }
 }
 
 /// A periodic gait walks with stroke = speed x t_stance; it must fit the robot's stride.

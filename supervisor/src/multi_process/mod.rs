@@ -31,6 +31,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use body_agent::command::SpeedProfile;
 use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
 use schemas::launch::AgentLaunch;
 use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
@@ -110,7 +111,6 @@ fn sibling(name: &str) -> Result<PathBuf, RunError> {
 pub fn run(
     setup: &RunSetup,
     clock: bus::Clock,
-    speed: &str,
     ticks: u64,
     stop: &Arc<AtomicBool>,
     mut on_tick: impl FnMut(&TickMessages, &Health),
@@ -119,7 +119,7 @@ pub fn run(
     let namespace = unique_namespace();
     let paths = runs::create(&namespace).map_err(RunError::Setup)?;
     let mut children = Children::new();
-    let result = Supervisor::start(setup, clock, speed, ticks, &paths, &mut children)
+    let result = Supervisor::start(setup, clock, ticks, &paths, &mut children)
         .and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
     children.stop_all();
     bus::remove_run_resources(&paths);
@@ -133,7 +133,6 @@ pub fn run(
 struct Supervisor<'a> {
     setup: &'a RunSetup,
     clock: bus::Clock,
-    speed: &'a str,
     ticks: u64,
     paths: &'a RunPaths,
     children: &'a mut Children,
@@ -163,7 +162,6 @@ impl<'a> Supervisor<'a> {
     fn start(
         setup: &'a RunSetup,
         clock: bus::Clock,
-        speed: &'a str,
         ticks: u64,
         paths: &'a RunPaths,
         children: &'a mut Children,
@@ -187,7 +185,6 @@ impl<'a> Supervisor<'a> {
         let mut supervisor = Supervisor {
             setup,
             clock,
-            speed,
             ticks,
             paths,
             subscriptions: Subscriptions::new(&node, namespace)?,
@@ -227,7 +224,7 @@ impl<'a> Supervisor<'a> {
             }
             AgentId::Body => {
                 let mut command = Command::new(sibling("body-agent")?);
-                command.args(args).arg("--speed").arg(self.speed);
+                command.args(args).arg("--speed").arg(speed_argument(&self.setup.profile));
                 if self.setup.mode == leg_agent::GaitMode::Free {
                     command.arg("--free-gait");
                 }
@@ -366,6 +363,14 @@ impl<'a> Supervisor<'a> {
         }
     }
 
+}
+
+/// The speed profile as the body agent takes it on its command line.
+fn speed_argument(profile: &SpeedProfile) -> String {
+    match profile {
+        SpeedProfile::Constant(speed) => format!("{speed:?}"),
+        schedule => schedule.to_string(),
+    }
 }
 
 /// The launch arguments of an agent of this run.

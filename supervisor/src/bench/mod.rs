@@ -1,0 +1,6 @@
+//! Benchmarks of the running system (`hexapod bench ...`). Every figure is reported with the
+//! machine and build it was measured on, and beside its baseline from the same invocation:
+//! the machine is shared and noisy.
+
+pub mod machine;
+pub mod throughput;

@@ -1,0 +1,61 @@
+//! The cost of distribution as one number: the same run (seed, robot, duration) executed as
+//! nine processes in lockstep and in one process, one after the other in one invocation.
+//! Real-time factor = simulated time / wall time of the whole run, start-up included; the
+//! physics step and control tick costs come from the in-process run, where each is timed
+//! on its own.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use schemas::bus::Clock;
+use serde::Serialize;
+
+use crate::harness::{InProcess, RunSetup};
+use crate::multi_process;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    pub multi_process_rtf: f64,
+    pub in_process_rtf: f64,
+    /// multi-process RTF / in-process RTF.
+    pub ratio: f64,
+    /// One physics step (`physics.dt` of simulated time), in-process (us).
+    pub physics_step_us: f64,
+    /// One control tick of the six legs and the body, in-process (us).
+    pub control_tick_us: f64,
+    pub sim_time_s: f64,
+    pub multi_process_wall_s: f64,
+    pub in_process_wall_s: f64,
+}
+
+/// Run `setup` for `ticks` both ways; `progress` hears what is running.
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, String> {
+    let period = setup.robot.physics.control_period;
+    let sim_time = ticks as f64 * period;
+    progress("multi-process lockstep run (9 processes)");
+    let started = Instant::now();
+    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
+    let multi_wall = started.elapsed().as_secs_f64();
+
+    progress("in-process run");
+    let started = Instant::now();
+    let mut harness = InProcess::new(setup);
+    for _ in 0..ticks {
+        harness.step()?;
+    }
+    let in_wall = started.elapsed().as_secs_f64();
+    let costs = harness.costs();
+    let steps = costs.ticks * u64::from(setup.robot.physics.substeps());
+    let (multi_process_rtf, in_process_rtf) = (sim_time / multi_wall, sim_time / in_wall);
+    Ok(Throughput {
+        multi_process_rtf,
+        in_process_rtf,
+        ratio: multi_process_rtf / in_process_rtf,
+        physics_step_us: costs.physics.as_secs_f64() * 1e6 / steps.max(1) as f64,
+        control_tick_us: costs.control.as_secs_f64() * 1e6 / costs.ticks.max(1) as f64,
+        sim_time_s: sim_time,
+        multi_process_wall_s: multi_wall,
+        in_process_wall_s: in_wall,
+    })
+}

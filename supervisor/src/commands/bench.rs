@@ -1,0 +1,79 @@
+//! `hexapod bench ...`: benchmarks of the running system, printed as a table and written as
+//! JSON (`{"machine": ..., "throughput": ...}`; names kept stable across versions).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::{Args, Subcommand};
+use leg_agent::workspace::load_checked_robot;
+use serde_json::json;
+use supervisor::bench::machine::Machine;
+use supervisor::bench::throughput;
+use supervisor::harness::RunSetup;
+
+use crate::cli_values;
+use crate::commands::kinematics::check_output_path;
+use crate::failure::Failure;
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// The cost of distribution: the paper's experiment run multi-process (lockstep) and
+    /// in-process in one invocation; real-time factors, their ratio, physics step and
+    /// control tick costs.
+    Throughput(ThroughputArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ThroughputArgs {
+    /// Simulated duration of each run (s).
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = cli_values::positive)]
+    duration: f64,
+    /// Seed of the random start.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Also write the results as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
+}
+
+pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> {
+    match command {
+        BenchCommand::Throughput(args) => run_throughput(args, config),
+    }
+}
+
+fn run_throughput(args: ThroughputArgs, config: Option<&Path>) -> Result<(), Failure> {
+    let robot = load_checked_robot(config)?;
+    if let Some(path) = &args.json {
+        check_output_path(path)?;
+    }
+    let ticks = (args.duration / robot.physics.control_period).round().max(1.0) as u64;
+    let setup = RunSetup::paper_experiment(robot, args.seed);
+    let machine = Machine::this();
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+    }
+    let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))
+        .map_err(Failure::Runtime)?;
+    let rows = [
+        ("machine", machine.describe()),
+        ("run", format!("free gait from a random start (seed {}), {:.1} s simulated, lockstep", args.seed, result.sim_time_s)),
+        ("multi-process", format!("{:.2} s wall: x{:.2} real time (9 processes, start-up included)", result.multi_process_wall_s, result.multi_process_rtf)),
+        ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
+        ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
+        ("physics step", format!("{:.0} us per {} ms step (in-process)", result.physics_step_us, setup.robot.physics.dt * 1e3)),
+        ("control tick", format!("{:.0} us per {} ms tick, six legs + body (in-process)", result.control_tick_us, setup.robot.physics.control_period * 1e3)),
+    ];
+    let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+    for (key, value) in &rows {
+        println!("{key:<width$}  {value}");
+    }
+    if let Some(path) = &args.json {
+        let document = json!({"machine": machine, "throughput": result});
+        std::fs::write(path, serde_json::to_string_pretty(&document).expect("serialises") + "\n")
+            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+    }
+    Ok(())
+}
