@@ -1,25 +1,22 @@
-//! What one physics step and one whole control tick cost (physics substeps, six leg
-//! controllers, the body agent), on the default robot walking the free gait.
+//! What the pieces of one control tick cost, on the default robot walking the free gait:
+//! the analytic IK of one leg, one leg controller step, one physics step, one whole tick of
+//! the in-process harness (five physics steps, six legs, the body), and the recorder's
+//! encoding of one tick (every message, health and the frame transforms).
 
-use body_agent::command::SpeedProfile;
-use criterion::{Criterion, criterion_group, criterion_main};
-use leg_agent::GaitMode;
-use leg_agent::rules::RuleSwitches;
-use schemas::RobotDescription;
-use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use leg_agent::kinematics::LegKinematics;
+use leg_agent::{LegController, LegInputs};
+use nalgebra::Vector3;
+use schemas::{LegId, RobotDescription};
+use supervisor::harness::{InProcess, RunSetup};
+use supervisor::record::Recorder;
+
+fn setup() -> RunSetup {
+    RunSetup::paper_experiment(RobotDescription::default_robot(), 1)
+}
 
 fn walking() -> InProcess {
-    let setup = RunSetup {
-        robot: RobotDescription::default_robot(),
-        mode: GaitMode::Free,
-        profile: SpeedProfile::Constant(0.1),
-        init: InitialPose::Random,
-        seed: 1,
-        switches: RuleSwitches::ALL_ON,
-        faults: FaultSchedule::none(),
-    };
-    let mut harness = InProcess::new(&setup);
+    let mut harness = InProcess::new(&setup());
     // Into the walk, so that the benchmark sees swings and contacts, not a start from rest.
     for _ in 0..400 {
         harness.step().unwrap();
@@ -28,10 +25,34 @@ fn walking() -> InProcess {
 }
 
 fn step_cost(c: &mut Criterion) {
+    let robot = RobotDescription::default_robot();
+    let kinematics = LegKinematics::new(&robot, LegId::L1);
+    let foot = Vector3::from(robot.nominal_foot(LegId::L1));
+    c.bench_function("leg IK (nearest solution)", |b| b.iter(|| kinematics.inverse_nearest(&foot, &[0.0, -0.4, 1.8])));
+
+    let mut harness = walking();
+    let tick = harness.step().unwrap();
+    let setup = setup();
+    let controller = LegController::new(LegId::L2, &robot, setup.controller_config(), 1, &tick.sensors[LegId::L2.index()]);
+    let inputs = LegInputs {
+        tick: tick.tick + 1,
+        sensors: &tick.sensors[LegId::L2.index()],
+        body: tick.body_command.as_ref().expect("the body is alive"),
+        observed: &tick.leg_states,
+    };
+    c.bench_function("leg controller step", |b| {
+        b.iter_batched(|| controller.clone(), |mut controller| controller.step(&inputs), BatchSize::SmallInput)
+    });
+
     let mut harness = walking();
     c.bench_function("physics step (1 ms)", |b| b.iter(|| harness.physics.world.step()));
     let mut harness = walking();
     c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
+
+    let directory = tempfile::tempdir().unwrap();
+    let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot).unwrap();
+    let health = harness.health(tick.tick);
+    c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick, &health).unwrap()));
 }
 
 criterion_group! {
