@@ -10,7 +10,8 @@
 //! the leg's newest command (possibly an older tick's) is applied; `hang_periods` ticks in a
 //! row without one make the agent hung.
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
-//! agents then) and `deadline_misses=N` after its last tick.
+//! agents then) and, after its last tick, `leg_deadline_misses=L` and `deadline_misses=N`
+//! (legs and body; the second line says physics is done).
 
 mod clock;
 
@@ -105,7 +106,7 @@ fn run(args: &Args) -> Result<u64, String> {
     let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
     let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
     let mut realtime = RealtimeState::new(robot.supervision.hang_periods);
-    let mut misses = 0;
+    let mut misses = Misses::default();
     let run_started = Instant::now();
     for tick in 0..launch.ticks {
         if args.hold_ticks.contains(&tick) {
@@ -136,10 +137,25 @@ fn run(args: &Args) -> Result<u64, String> {
         };
         core.apply_and_step(&commands);
     }
-    println!("deadline_misses={misses}");
+    println!("leg_deadline_misses={}", misses.legs);
+    println!("deadline_misses={}", misses.legs + misses.body);
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     bus::wait_events(&finish, Duration::from_secs(30))?;
-    Ok(misses)
+    Ok(misses.legs + misses.body)
+}
+
+/// Commands that were not in by their tick's deadline.
+#[derive(Debug, Default)]
+struct Misses {
+    legs: u64,
+    body: u64,
+}
+
+impl Misses {
+    fn add(&mut self, agents: u8) {
+        self.body += u64::from(agents & AgentId::Body.bit() != 0);
+        self.legs += u64::from((agents & !AgentId::Body.bit()).count_ones());
+    }
 }
 
 /// Lockstep: the commands of `tick` from every agent that takes part in it; an agent that
@@ -149,7 +165,7 @@ fn lockstep_commands(
     clock: &mut SupervisedClock,
     tick: u64,
     hang_deadline: Duration,
-    misses: &mut u64,
+    misses: &mut Misses,
 ) -> Result<[Option<LegCommand>; 6], String> {
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
     let mut answered = 0u8;
@@ -175,7 +191,7 @@ fn lockstep_commands(
         }
         let left = hang_deadline.saturating_sub(started.elapsed());
         if left.is_zero() {
-            *misses += u64::from(missing.count_ones());
+            misses.add(missing);
             clock.mark_down(missing, tick, DownCause::Hung)?;
             break;
         }
@@ -209,7 +225,7 @@ impl RealtimeState {
         clock: &mut SupervisedClock,
         tick: u64,
         tick_end: Instant,
-        misses: &mut u64,
+        misses: &mut Misses,
     ) -> Result<[Option<LegCommand>; 6], String> {
         let mut fresh = 0u8;
         loop {
@@ -255,7 +271,7 @@ impl RealtimeState {
                 *silent = 0;
                 continue;
             }
-            *misses += 1;
+            misses.add(agent.bit());
             *silent += 1;
             if *silent >= self.hang_periods {
                 // Hung since the first tick it missed.

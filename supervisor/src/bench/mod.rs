@@ -3,4 +3,5 @@
 //! the machine is shared and noisy.
 
 pub mod machine;
+pub mod realtime;
 pub mod throughput;

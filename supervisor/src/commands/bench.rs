@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
 use serde_json::json;
 use supervisor::bench::machine::Machine;
-use supervisor::bench::throughput;
+use supervisor::bench::{realtime, throughput};
 use supervisor::harness::RunSetup;
 
 use crate::cli_values;
@@ -21,11 +21,14 @@ pub enum BenchCommand {
     /// The cost of distribution: the paper's experiment run multi-process (lockstep) and
     /// in-process in one invocation; real-time factors, their ratio, physics step and
     /// control tick costs.
-    Throughput(ThroughputArgs),
+    Throughput(BenchArgs),
+    /// The realtime clock: the paper's experiment with physics on the wall clock; leg
+    /// commands that miss their tick (per 10,000 leg-ticks) and the tick start jitter.
+    Realtime(BenchArgs),
 }
 
 #[derive(Debug, Args)]
-pub struct ThroughputArgs {
+pub struct BenchArgs {
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = cli_values::positive)]
     duration: f64,
@@ -39,41 +42,66 @@ pub struct ThroughputArgs {
 
 pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> {
     match command {
-        BenchCommand::Throughput(args) => run_throughput(args, config),
+        BenchCommand::Throughput(args) => {
+            let (setup, ticks, stop) = prepare(&args, config)?;
+            let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))
+                .map_err(Failure::Runtime)?;
+            report(&args, "throughput", throughput_rows(&args, &setup, &result), &result)
+        }
+        BenchCommand::Realtime(args) => {
+            let (setup, ticks, stop) = prepare(&args, config)?;
+            eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
+            let result = realtime::measure(&setup, ticks, &stop).map_err(Failure::Runtime)?;
+            let rows = vec![
+                ("run", format!("free gait from a random start (seed {}), {} s, realtime clock", args.seed, args.duration)),
+                ("deadline misses", format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k)),
+                ("body misses", format!("{} of {} ticks", result.body_deadline_misses, result.leg_ticks / 6)),
+                ("tick jitter", format!("start error p99 {:.0} us, max {:.0} us (in-band, against tick 0)", result.tick_jitter_p99_us, result.tick_jitter_max_us)),
+                ("restarts", format!("{} (agents silent for supervision.hang_periods ticks)", result.restarts)),
+            ];
+            report(&args, "realtime", rows, &result)
+        }
     }
 }
 
-fn run_throughput(args: ThroughputArgs, config: Option<&Path>) -> Result<(), Failure> {
+/// Check the arguments before anything runs; the setup, its ticks and the stop flag.
+fn prepare(args: &BenchArgs, config: Option<&Path>) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
     let robot = load_checked_robot(config)?;
     if let Some(path) = &args.json {
         check_output_path(path)?;
     }
     let ticks = (args.duration / robot.physics.control_period).round().max(1.0) as u64;
-    let setup = RunSetup::paper_experiment(robot, args.seed);
-    let machine = Machine::this();
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
     }
-    let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))
-        .map_err(Failure::Runtime)?;
-    let rows = [
-        ("machine", machine.describe()),
+    Ok((RunSetup::paper_experiment(robot, args.seed), ticks, stop))
+}
+
+/// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.
+fn report(args: &BenchArgs, key: &str, rows: Vec<(&str, String)>, result: &impl serde::Serialize) -> Result<(), Failure> {
+    let machine = Machine::this();
+    let mut rows = rows;
+    rows.insert(0, ("machine", machine.describe()));
+    let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+    for (name, value) in &rows {
+        println!("{name:<width$}  {value}");
+    }
+    if let Some(path) = &args.json {
+        let document = json!({"machine": machine, key: result});
+        std::fs::write(path, serde_json::to_string_pretty(&document).expect("serialises") + "\n")
+            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Throughput) -> Vec<(&'static str, String)> {
+    vec![
         ("run", format!("free gait from a random start (seed {}), {:.1} s simulated, lockstep", args.seed, result.sim_time_s)),
         ("multi-process", format!("{:.2} s wall: x{:.2} real time (9 processes, start-up included)", result.multi_process_wall_s, result.multi_process_rtf)),
         ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
         ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
         ("physics step", format!("{:.0} us per {} ms step (in-process)", result.physics_step_us, setup.robot.physics.dt * 1e3)),
         ("control tick", format!("{:.0} us per {} ms tick, six legs + body (in-process)", result.control_tick_us, setup.robot.physics.control_period * 1e3)),
-    ];
-    let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
-    for (key, value) in &rows {
-        println!("{key:<width$}  {value}");
-    }
-    if let Some(path) = &args.json {
-        let document = json!({"machine": machine, "throughput": result});
-        std::fs::write(path, serde_json::to_string_pretty(&document).expect("serialises") + "\n")
-            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
-    }
-    Ok(())
+    ]
 }

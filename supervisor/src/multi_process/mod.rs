@@ -53,6 +53,8 @@ pub struct ProcessFacts {
     /// The newest process of each agent.
     pub pids: BTreeMap<String, u32>,
     pub deadline_misses: u64,
+    /// Of those, the legs' (the rest are the body's).
+    pub leg_deadline_misses: u64,
     /// Messages expected but never read.
     pub dropped: u64,
     pub faults: FaultLog,
@@ -330,6 +332,9 @@ impl<'a> Supervisor<'a> {
     fn on_child_event(&mut self, event: Event) -> Result<(), RunError> {
         match event {
             Event::PhysicsSaid(line) => {
+                if let Some(n) = line.strip_prefix("leg_deadline_misses=") {
+                    self.facts.leg_deadline_misses = n.trim().parse().unwrap_or(0);
+                }
                 if let Some(n) = line.strip_prefix("deadline_misses=") {
                     self.facts.deadline_misses = n.trim().parse().unwrap_or(0);
                     self.physics_finished = true;
