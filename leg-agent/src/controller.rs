@@ -439,8 +439,8 @@ impl LegController {
     fn touch_down(&mut self, body: &BodyCommand) {
         self.phase = LegPhase::Stance;
         // After a swing, the stance lasts at least the minimum stroke. A new incarnation that
-        // searched for the ground it already stood on (a limp foot carries too little load to
-        // feel contact) did not swing: it may lift off as soon as it is past its PEP.
+        // searched for the ground (its foot, held or limp while it was down, carried too little
+        // load to feel contact) did not swing: it may lift off as soon as it is past its PEP.
         self.touch_down_foot = self.swing.take().map(|_| self.foot);
         self.foot_velocity = stance_velocity(body, &self.foot);
     }
@@ -473,7 +473,7 @@ impl LegController {
     ) -> LegState {
         let axis_or_x = axis.unwrap_or(Vector3::x());
         let threshold = self.pep_threshold(&axis_or_x);
-        // The effective PEP: rule 1 holds it at the rear limit while a neighbour swings.
+        // The effective PEP: rule 1 holds it at the rear limit while a neighbour swings (or is down).
         let effective = if self.neighbour_not_supporting(seen) { self.rear_limit() } else { threshold };
         let ground_z = self.expected_ground_z(input.body);
         let mut pep = self.nominal_foot + axis_or_x * effective;

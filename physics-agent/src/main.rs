@@ -89,7 +89,7 @@ fn run(args: &Args) -> Result<u64, String> {
         inbox: bus::listener(&node, &namespace.physics_inbox())?,
     };
     let period = robot.physics.control_period;
-    let restart_delay_ticks = (robot.supervision.restart_delay / period).round() as u64;
+    let restart_delay_ticks = robot.supervision.restart_delay_ticks(period);
     let mut clock = SupervisedClock::new(
         bus::publisher(&node, &namespace.physics_notes())?,
         bus::subscriber(&node, &namespace.supervisor_notes())?,

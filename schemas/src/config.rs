@@ -93,6 +93,14 @@ pub struct SupervisionSpec {
     pub restart_window: f64,
 }
 
+impl SupervisionSpec {
+    /// `restart_delay` in control ticks: from the first tick an agent missed to the tick its
+    /// new incarnation joins (lockstep).
+    pub fn restart_delay_ticks(&self, control_period: f64) -> u64 {
+        (self.restart_delay / control_period).round() as u64
+    }
+}
+
 impl Default for SupervisionSpec {
     fn default() -> Self {
         SupervisionSpec {

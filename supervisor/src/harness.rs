@@ -181,7 +181,7 @@ impl InProcess {
             faults: setup.faults.clone(),
             liveness: Liveness::new(),
             policy: RestartPolicy::new(supervision, period),
-            restart_delay_ticks: (supervision.restart_delay / period).round() as u64,
+            restart_delay_ticks: supervision.restart_delay_ticks(period),
             log: FaultLog::default(),
             ik_failures_of_the_dead: 0,
             costs: StepCosts::default(),

@@ -80,6 +80,11 @@ impl FaultLog {
         &self.records
     }
 
+    /// Faults that took an agent down as hung: each is a missed deadline.
+    pub fn hangs(&self) -> u64 {
+        self.records.iter().filter(|r| r.window.is_some_and(|w| w.cause == DownCause::Hung)).count() as u64
+    }
+
     /// A fault was injected (`at_tick`: scheduled at that tick boundary; `None`: live).
     pub fn injected(&mut self, agent: AgentId, kind: FaultKind, at_tick: Option<u64>, signal_ns: Option<u64>) {
         self.records.push(FaultRecord {

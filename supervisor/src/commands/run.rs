@@ -18,7 +18,7 @@ use supervisor::faults::{Fault, FaultSchedule};
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::record::Recorder;
-use schemas::{DownCause, Health};
+use schemas::Health;
 use schemas::bus::Clock;
 use supervisor::metrics::Metrics;
 use supervisor::summary::{RunFacts, Summary};
@@ -161,7 +161,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             }
         }
         // A simulated hang is a missed deadline, as in the multi-process run.
-        let deadline_misses = harness.fault_log().records().iter().filter(|r| r.window.is_some_and(|w| w.cause == DownCause::Hung)).count() as u64;
+        let deadline_misses = harness.fault_log().hangs();
         let facts = ProcessFacts { faults: harness.fault_log().clone(), deadline_misses, ..ProcessFacts::default() };
         (metrics, facts, harness.ik_failures())
     } else {
