@@ -207,7 +207,7 @@ struct RealtimeState {
     latest: [Option<LegCommand>; 6],
     /// Per agent: one past the newest tick it sent a command of.
     commanded_until: [u64; 7],
-    /// Ticks in a row without a fresh command, per agent.
+    /// Ticks in a row in which an agent sent no command at all (not even a late one).
     silent: [u32; 7],
     hang_periods: u32,
 }
@@ -227,7 +227,8 @@ impl RealtimeState {
         tick_end: Instant,
         misses: &mut Misses,
     ) -> Result<[Option<LegCommand>; 6], String> {
-        let mut fresh = 0u8;
+        // Agents whose command of this tick is in, and agents heard from at all.
+        let (mut fresh, mut heard) = (0u8, 0u8);
         loop {
             for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
                 let agent = AgentId::Leg(leg);
@@ -241,6 +242,7 @@ impl RealtimeState {
                         clock.mark_joined(agent, tick)?;
                     }
                     fresh |= if command.stamp.tick == tick { agent.bit() } else { 0 };
+                    heard |= agent.bit();
                     let until = &mut self.commanded_until[agent.index()];
                     *until = (*until).max(command.stamp.tick + 1);
                     if self.latest[leg.index()].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
@@ -255,6 +257,7 @@ impl RealtimeState {
                     clock.mark_joined(AgentId::Body, tick)?;
                 }
                 fresh |= if command.stamp.tick == tick { AgentId::Body.bit() } else { 0 };
+                heard |= AgentId::Body.bit();
                 let until = &mut self.commanded_until[AgentId::Body.index()];
                 *until = (*until).max(command.stamp.tick + 1);
             }
@@ -267,17 +270,19 @@ impl RealtimeState {
         }
         for agent in AgentId::ALL {
             let silent = &mut self.silent[agent.index()];
-            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) || fresh & agent.bit() != 0 {
+            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) {
                 *silent = 0;
                 continue;
             }
-            misses.add(agent.bit());
-            *silent += 1;
+            if fresh & agent.bit() == 0 {
+                misses.add(agent.bit());
+            }
+            // Late is not hung: an agent that still sends (older ticks' commands) is alive.
+            *silent = if heard & agent.bit() != 0 { 0 } else { *silent + 1 };
             if *silent >= self.hang_periods {
-                // Hung since the first tick it missed.
-                let from = tick + 1 - u64::from(*silent);
                 *silent = 0;
-                clock.mark_down(agent.bit(), from, DownCause::Hung)?;
+                // Down from the first tick it sent no command of.
+                clock.mark_down(agent.bit(), self.commanded_until[agent.index()], DownCause::Hung)?;
             }
         }
         for leg in LegId::ALL {

@@ -113,6 +113,32 @@ fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
 }
 
 #[test]
+fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
+    let dir = scratch();
+    // Hung after 40 silent periods (0.2 s): a busy debug build is often late, not silent.
+    let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
+    let (_, summary) = run_summary(
+        &["run", "--clock", "realtime", "--duration", "4", "--config", config.to_str().unwrap(), "--fault", "kill:L2@1", "--fault", "stop:R1@2+1.0"],
+        &dir,
+        "realtime.json",
+    );
+    let restarts = restarts(&summary);
+    assert_eq!(restarts.len(), 2, "{restarts:?}");
+    for restart in &restarts {
+        assert_eq!(restart["outcome"], "restarted", "{restart}");
+        // Down for as long as the restart really took: more than a tick, far less than a second.
+        let down = restart["down_s"].as_f64().unwrap();
+        assert!(down > 0.0 && down < 1.0, "{restart}");
+    }
+    // A stop is found by silence (40 ticks, which can run shorter than 5 ms while physics
+    // catches up), a kill by the reap at once.
+    assert!(restarts[1]["detected_after_ms"].as_f64().unwrap() >= 100.0, "{}", restarts[1]);
+    assert!(restarts[0]["detected_after_ms"].as_f64().unwrap() < 100.0, "{}", restarts[0]);
+    assert_eq!(summary["messages"]["dropped"], 0);
+    assert_nothing_left(&pids_of(&summary));
+}
+
+#[test]
 fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
     let dir = scratch();
     let config = robot_config(&dir, "strict.toml", &[("max_restarts = 5", "max_restarts = 2")]);
