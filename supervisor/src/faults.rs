@@ -142,14 +142,6 @@ impl FaultSchedule {
         Ok(FaultSchedule { faults, control_period })
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.faults.is_empty()
-    }
-
-    pub fn faults(&self) -> &[Fault] {
-        &self.faults
-    }
-
     /// The faults that act at the boundary of `tick`.
     pub fn at_tick(&self, tick: u64) -> impl Iterator<Item = &Fault> {
         self.faults.iter().filter(move |f| f.tick(self.control_period) == tick)

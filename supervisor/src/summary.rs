@@ -82,23 +82,25 @@ pub struct ReactionTime {
     pub max_us: f64,
 }
 
-/// One fault as a table row.
+/// One fault as a table row (wall-clock latencies only where they were measured).
 fn restart_row(r: &RestartEntry) -> String {
     let opt = |v: Option<f64>, unit: &str, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$} {unit}"));
     let at = opt(r.at_s, "s", 3);
-    match r.outcome {
-        "delay" => format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart", r.fault, r.leg),
-        _ => format!(
-            "{} {} at {at}: {}, detected after {}, restarted after {}, down {:.3} s, reconverged after {}",
-            r.fault,
-            r.leg,
-            r.outcome,
-            opt(r.detected_after_ms, "ms", 1),
-            opt(r.restarted_after_ms, "ms", 1),
-            r.down_s,
-            opt(r.reconverged_after_s, "s", 2)
-        ),
+    if r.outcome == "delay" {
+        return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart", r.fault, r.leg);
     }
+    let latencies = match (r.detected_after_ms, r.restarted_after_ms) {
+        (None, None) => String::new(),
+        (detected, restarted) => format!(", detected after {}, restarted after {}", opt(detected, "ms", 1), opt(restarted, "ms", 1)),
+    };
+    format!(
+        "{} {} at {at}: {}{latencies}, down {:.3} s, reconverged after {}",
+        r.fault,
+        r.leg,
+        r.outcome,
+        r.down_s,
+        opt(r.reconverged_after_s, "s", 2)
+    )
 }
 
 impl Summary {
