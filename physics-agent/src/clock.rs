@@ -5,7 +5,8 @@
 //!   supervisor has sent the signals (and reaped what it killed): the fault acts exactly at
 //!   that tick boundary.
 //! - An agent the supervisor reports dead is down from the first tick physics has no command
-//!   of; one that misses the hang deadline is down, hung, from the tick it missed.
+//!   of; one that misses the hang deadline (lockstep), or sends nothing for `hang_periods`
+//!   ticks (realtime), is down, hung, from the first tick it missed.
 //! - Lockstep: a down agent's new incarnation joins `restart_delay` later; physics waits at
 //!   the tick before for it to connect, so it hears that tick's states. Realtime: it joins
 //!   with its first command.
