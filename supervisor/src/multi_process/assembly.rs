@@ -113,7 +113,9 @@ impl Assembler {
     /// Drop what is left of ticks already taken (late messages of agents that were down).
     fn forget_up_to(&mut self, tick: u64) {
         fn keep_after<T>(map: &mut BTreeMap<u64, T>, tick: u64) {
-            *map = map.split_off(&(tick + 1));
+            while map.first_key_value().is_some_and(|(&t, _)| t <= tick) {
+                map.pop_first();
+            }
         }
         keep_after(&mut self.states, tick);
         keep_after(&mut self.commands, tick);

@@ -286,13 +286,15 @@ impl<'a> Supervisor<'a> {
     }
 
     fn assembled(&mut self, tick: &TickMessages, metrics: &mut Metrics, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(), BusError> {
-        for leg in LegId::ALL {
-            if let Some(command) = tick.leg_commands[leg.index()] {
-                self.log.commanded(AgentId::Leg(leg), tick.tick, command.stamp.publish_ns);
+        // A new incarnation's first command ends its restart's accounting.
+        for agent in AgentId::in_mask(self.liveness.joining_at(tick.tick)) {
+            let command = match agent {
+                AgentId::Leg(leg) => tick.leg_commands[leg.index()].map(|c| c.stamp),
+                AgentId::Body => tick.body_command.map(|c| c.stamp),
+            };
+            if let Some(stamp) = command {
+                self.log.commanded(agent, tick.tick, stamp.publish_ns);
             }
-        }
-        if let Some(command) = tick.body_command {
-            self.log.commanded(AgentId::Body, tick.tick, command.stamp.publish_ns);
         }
         metrics.record(tick);
         let mut health = self.liveness.health(tick.tick);
