@@ -20,6 +20,7 @@ use std::time::Duration;
 use clap::Parser;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
 use schemas::bus::{self, BusError};
+use schemas::latency::{LatencyRecorder, Series};
 use schemas::launch::AgentLaunch;
 use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
 
@@ -67,11 +68,22 @@ fn run(args: &Args) -> Result<(), String> {
     let mut controller: Option<LegController> = None;
     let mut states: [Vec<LegState>; 6] = Default::default();
     let mut commands: Vec<BodyCommand> = Vec::new();
+    let mut latency = LatencyRecorder::new();
     loop {
-        for reading in bus::next_batch(&wake, &sensors, Duration::from_secs_f64(args.idle_timeout))? {
+        let batch = bus::next_batch(&wake, &sensors, Duration::from_secs_f64(args.idle_timeout))?;
+        let sensed_ns = bus::monotonic_ns();
+        for reading in batch {
             let tick = reading.stamp.tick;
+            latency.record_since(Series::Sensors, reading.stamp.publish_ns, sensed_ns);
+            // A neighbour's state is read when this leg needs it: at its next tick (lockstep
+            // uses the previous tick's states), so this hop includes that wait.
+            let states_read_ns = bus::monotonic_ns();
             for (other, subscriber) in &observed {
-                bus::remember(&mut states[other.index()], subscriber)?;
+                let fresh = bus::drain(subscriber)?;
+                for state in &fresh {
+                    latency.record_since(Series::State, state.stamp.publish_ns, states_read_ns);
+                }
+                bus::keep_newest(&mut states[other.index()], fresh);
             }
             bus::remember(&mut commands, &body)?;
             if tick < launch.join_tick {
@@ -94,9 +106,11 @@ fn run(args: &Args) -> Result<(), String> {
             output.state.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&state_out, output.state)?;
             output.command.stamp.publish_ns = bus::monotonic_ns();
+            latency.record_since(Series::Reaction, sensed_ns, output.command.stamp.publish_ns);
             bus::send(&command_out, output.command)?;
             bus::notify(&inbox, leg.index())?;
             if tick + 1 >= launch.ticks {
+                run.save_latency(&format!("leg-{leg}"), launch.incarnation, &latency)?;
                 // Stay until the supervisor has read everything (or gives up on us).
                 bus::wait_events(&finish, Duration::from_secs(30))?;
                 return Ok(());

@@ -3,9 +3,11 @@
 //!
 //! - [`world`]: bodies, joints, motors, ground; limp and hold modes;
 //! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
-//! - [`core`]: one control tick (apply commands, step, report).
+//! - [`core`]: one control tick (apply commands, step, report);
+//! - [`schedule`]: when each tick is due on the realtime clock.
 
 pub mod core;
+pub mod schedule;
 pub mod sensors;
 pub mod world;
 

@@ -8,10 +8,13 @@
 //! joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
 //! control period; a command that is not in by the tick's end counts as a deadline miss, and
 //! the leg's newest command (possibly an older tick's) is applied; `hang_periods` ticks in a
-//! row without one make the agent hung.
+//! row without one make the agent hung; when physics itself starts a tick more than half a
+//! period late, the schedule slips (`schedule.rs`).
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
-//! agents then) and, after its last tick, `leg_deadline_misses=L` and `deadline_misses=N`
-//! (legs and body; the second line says physics is done).
+//! agents then) and, after its last tick, `clock_slips=S clock_slipped_us=U`,
+//! `leg_deadline_misses=L` and `deadline_misses=N` (legs and body; the last line says
+//! physics is done). Its latency histograms (`command`, `tick`; `tick_start` on the
+//! realtime clock) are in the run directory by then.
 
 mod clock;
 
@@ -21,7 +24,9 @@ use std::time::{Duration, Instant};
 use clap::Parser;
 use clock::SupervisedClock;
 use physics_agent::PhysicsCore;
+use physics_agent::schedule::Schedule;
 use schemas::bus::{self, BusError, EventListener, Sub};
+use schemas::latency::{LatencyRecorder, Series};
 use schemas::launch::AgentLaunch;
 use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
 
@@ -107,7 +112,8 @@ fn run(args: &Args) -> Result<u64, String> {
     let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
     let mut realtime = RealtimeState::new(robot.supervision.hang_periods);
     let mut misses = Misses::default();
-    let run_started = Instant::now();
+    let mut latency = LatencyRecorder::new();
+    let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
     for tick in 0..launch.ticks {
         if args.hold_ticks.contains(&tick) {
             clock.hold(tick, &inputs.inbox)?;
@@ -117,6 +123,10 @@ fn run(args: &Args) -> Result<u64, String> {
             clock.await_joining(tick)?;
         }
         let observation = core.observe();
+        if launch.clock == bus::Clock::Realtime {
+            latency.record(Series::TickStart, schedule.start(tick, Instant::now()).as_nanos() as u64);
+        }
+        let tick_published_ns = bus::monotonic_ns();
         for ((publisher, notifier), mut sensors) in sensors_out.iter().zip(observation.legs) {
             sensors.stamp.publish_ns = bus::monotonic_ns();
             bus::send(publisher, sensors)?;
@@ -129,14 +139,18 @@ fn run(args: &Args) -> Result<u64, String> {
         clock.tick_published()?;
 
         let commands = match launch.clock {
-            bus::Clock::Lockstep => lockstep_commands(&inputs, &mut clock, tick, hang_deadline, &mut misses)?,
-            bus::Clock::Realtime => {
-                let tick_end = run_started + Duration::from_secs_f64(period) * (tick as u32 + 1);
-                realtime.commands(&inputs, &mut clock, tick, tick_end, &mut misses)?
+            bus::Clock::Lockstep => {
+                let commands = lockstep_commands(&inputs, &mut clock, tick, hang_deadline, &mut misses, &mut latency)?;
+                latency.record_since(Series::Tick, tick_published_ns, bus::monotonic_ns());
+                commands
             }
+            bus::Clock::Realtime => realtime.commands(&inputs, &mut clock, tick, schedule.end(tick), &mut misses)?,
         };
         core.apply_and_step(&commands);
     }
+    run.save_latency("physics", 0, &latency)?;
+    let (slips, slipped) = schedule.slips();
+    println!("clock_slips={slips} clock_slipped_us={}", slipped.as_micros());
     println!("leg_deadline_misses={}", misses.legs);
     println!("deadline_misses={}", misses.legs + misses.body);
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
@@ -166,13 +180,17 @@ fn lockstep_commands(
     tick: u64,
     hang_deadline: Duration,
     misses: &mut Misses,
+    latency: &mut LatencyRecorder,
 ) -> Result<[Option<LegCommand>; 6], String> {
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
     let mut answered = 0u8;
     let started = Instant::now();
     loop {
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
-            if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
+            let received = bus::drain(subscriber)?;
+            let received_ns = bus::monotonic_ns();
+            if let Some(command) = received.into_iter().find(|c| c.stamp.tick == tick) {
+                latency.record_since(Series::Command, command.stamp.publish_ns, received_ns);
                 commands[leg.index()] = Some(command);
                 answered |= AgentId::Leg(leg).bit();
             }
@@ -266,7 +284,12 @@ impl RealtimeState {
             if left.is_zero() {
                 break;
             }
-            bus::wait_events(&inputs.inbox, left)?;
+            // Sleep, do not wait on the inbox: a listener's timed wait is a socket receive
+            // timeout, which Linux rounds up to whole jiffies (asked 0.09 ms, slept 5.9 ms),
+            // and that overshoot made one tick in ten start late. Commands are only applied
+            // at the tick's end anyway.
+            std::thread::sleep(left);
+            bus::take_events(&inputs.inbox)?;
         }
         for agent in AgentId::ALL {
             let silent = &mut self.silent[agent.index()];

@@ -65,6 +65,19 @@ impl RunPaths {
         self.dir.join("control.sock")
     }
 
+    /// Where each process leaves its latency histograms when it ends (see [`crate::latency`]).
+    pub fn latency_dir(&self) -> PathBuf {
+        self.dir.join("latency")
+    }
+
+    /// Write one process's latency histograms into [`RunPaths::latency_dir`]; each
+    /// incarnation its own file.
+    pub fn save_latency(&self, process: &str, incarnation: u32, recorder: &crate::latency::LatencyRecorder) -> Result<(), String> {
+        let dir = self.latency_dir();
+        std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        recorder.save(&dir.join(format!("{process}-{incarnation}.hdr")))
+    }
+
     /// What `hexapod ps` reads of a run: namespace and supervisor (see the supervisor's
     /// `live_runs`).
     pub fn info_file(&self) -> PathBuf {
@@ -311,10 +324,15 @@ pub fn remember<T: ZeroCopySend + Debug + Copy + 'static>(
     history: &mut Vec<T>,
     subscriber: &Subscriber<ipc::Service, T, ()>,
 ) -> Result<(), BusError> {
-    history.extend(drain(subscriber)?);
+    keep_newest(history, drain(subscriber)?);
+    Ok(())
+}
+
+/// Append `fresh` samples to a short history, keeping only the newest few.
+pub fn keep_newest<T>(history: &mut Vec<T>, fresh: Vec<T>) {
+    history.extend(fresh);
     let excess = history.len().saturating_sub(4);
     history.drain(..excess);
-    Ok(())
 }
 
 /// Consume a listener's pending events; returns their ids.

@@ -2,6 +2,7 @@
 //!
 //! - [`agents`]: the restartable agents (six legs and the body);
 //! - [`launch`]: the arguments every agent binary takes;
+//! - [`latency`]: in-band latency histograms, recorded by receivers, merged per run;
 //! - [`legs`]: leg ids, the neighbour topology and the promotion hierarchy of the paper;
 //! - [`liveness`]: which agents take part in which ticks (down windows, health);
 //! - [`messages`]: the fixed-size shared-memory payloads;
@@ -12,6 +13,7 @@
 pub mod agents;
 pub mod bus;
 pub mod config;
+pub mod latency;
 pub mod launch;
 pub mod legs;
 pub mod liveness;

@@ -31,3 +31,13 @@ impl Machine {
         format!("{} cores, {}, {}, {} build", self.cores, self.kernel, self.cpu_model, self.build)
     }
 }
+
+/// Time the hypervisor ran something else while this VM's vCPUs wanted to run (the `steal`
+/// column of `/proc/stat`, all CPUs), in milliseconds since boot; `None` where it is not
+/// reported. A stall of the whole VM shows here, not in any of our processes.
+pub fn steal_ms() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let steal_ticks: f64 = stat.lines().next()?.split_whitespace().nth(8)?.parse().ok()?;
+    // /proc/stat counts in USER_HZ, which Linux fixes at 100 for user space.
+    Some(steal_ticks * 10.0)
+}

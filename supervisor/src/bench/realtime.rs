@@ -1,14 +1,18 @@
 //! The realtime clock's figures: how many leg commands miss their tick (per 10,000
-//! leg-ticks), and how far each tick starts from its schedule. The tick start is measured
-//! in-band: physics stamps the body state at the start of every tick, so tick k's error is
-//! `publish(k) - publish(0) - k * period` (relative to tick 0; `CLOCK_MONOTONIC`).
+//! leg-ticks), how late physics starts its ticks against the schedule (measured by physics
+//! itself, `tick_start` in [`schemas::latency`]), how often that schedule slipped because
+//! physics was not run for more than half a period, and how much CPU time the hypervisor
+//! took from the VM meanwhile (steal time: a stall of the VM is not a fault of ours, but it
+//! is in the figures).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use schemas::bus::Clock;
+use schemas::latency::Series;
 use serde::Serialize;
 
+use crate::bench::machine::steal_ms;
 use crate::harness::RunSetup;
 use crate::multi_process;
 
@@ -17,11 +21,19 @@ pub struct Realtime {
     pub leg_ticks: u64,
     pub deadline_misses: u64,
     pub misses_per_10k: f64,
-    /// 99th percentile of the absolute tick start error (us).
+    /// 99th percentile of how late physics started a tick (us): the step of the previous
+    /// tick (about 1 ms) is part of it.
     pub tick_jitter_p99_us: f64,
+    pub tick_start_p50_us: f64,
     pub tick_jitter_max_us: f64,
     /// The body agent's commands not in by their tick's end (not in `deadline_misses`).
     pub body_deadline_misses: u64,
+    /// Ticks physics started more than half a period late, and the time lost in all (ms).
+    pub clock_slips: u64,
+    pub clock_slipped_ms: f64,
+    /// CPU time the hypervisor took from this VM during the run (ms, all CPUs; null where
+    /// the kernel does not report it).
+    pub vm_steal_ms: Option<f64>,
     /// Agents restarted because they were silent for `supervision.hang_periods`: their
     /// down time is part of the figures above.
     pub restarts: usize,
@@ -29,26 +41,22 @@ pub struct Realtime {
 
 /// Run `setup` for `ticks` on the realtime clock.
 pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, String> {
-    let period_ns = setup.robot.physics.control_period * 1e9;
-    let mut starts: Vec<u64> = Vec::with_capacity(ticks as usize);
-    let (_, facts) = multi_process::run(setup, Clock::Realtime, ticks, stop, |tick, _| starts.push(tick.body_state.stamp.publish_ns))
-        .map_err(|e| e.to_string())?;
-    let first = starts.first().copied().unwrap_or(0) as f64;
-    let mut errors: Vec<f64> = starts
-        .iter()
-        .enumerate()
-        .map(|(k, &start)| (start as f64 - first - k as f64 * period_ns).abs() / 1e3)
-        .collect();
-    errors.sort_by(f64::total_cmp);
-    let percentile = |q: f64| errors.get(((errors.len().saturating_sub(1)) as f64 * q).round() as usize).copied().unwrap_or(0.0);
+    let steal_before = steal_ms();
+    let (_, facts) = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
+    let vm_steal_ms = steal_before.zip(steal_ms()).map(|(before, after)| after - before);
+    let start = facts.latency.percentiles(Series::TickStart).ok_or("physics recorded no tick starts")?;
     let leg_ticks = 6 * ticks;
     Ok(Realtime {
         leg_ticks,
         deadline_misses: facts.leg_deadline_misses,
         misses_per_10k: facts.leg_deadline_misses as f64 * 1e4 / leg_ticks as f64,
-        tick_jitter_p99_us: percentile(0.99),
-        tick_jitter_max_us: percentile(1.0),
+        tick_jitter_p99_us: start.p99_us,
+        tick_start_p50_us: start.p50_us,
+        tick_jitter_max_us: start.max_us,
         body_deadline_misses: facts.deadline_misses - facts.leg_deadline_misses,
+        clock_slips: facts.clock_slips,
+        clock_slipped_ms: facts.clock_slipped_us as f64 / 1e3,
+        vm_steal_ms,
         restarts: facts.faults.records().len(),
     })
 }

@@ -56,7 +56,9 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
                 ("run", format!("free gait from a random start (seed {}), {} s, realtime clock", args.seed, args.duration)),
                 ("deadline misses", format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k)),
                 ("body misses", format!("{} of {} ticks", result.body_deadline_misses, result.leg_ticks / 6)),
-                ("tick jitter", format!("start error p99 {:.0} us, max {:.0} us (in-band, against tick 0)", result.tick_jitter_p99_us, result.tick_jitter_max_us)),
+                ("tick start", format!("late by p50 {:.0} us, p99 {:.0} us, max {:.0} us (after the previous tick's step; measured by physics)", result.tick_start_p50_us, result.tick_jitter_p99_us, result.tick_jitter_max_us)),
+                ("clock slips", format!("{} (physics not run for over half a period; {:.1} ms lost in all)", result.clock_slips, result.clock_slipped_ms)),
+                ("VM steal", result.vm_steal_ms.map_or("not reported by the kernel".into(), |ms| format!("{ms:.0} ms of CPU taken by the hypervisor during the run"))),
                 ("restarts", format!("{} (agents silent for supervision.hang_periods ticks)", result.restarts)),
             ];
             report(&args, "realtime", rows, &result)

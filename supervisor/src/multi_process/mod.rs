@@ -33,6 +33,7 @@ use std::time::{Duration, Instant};
 
 use body_agent::command::SpeedProfile;
 use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
+use schemas::latency::LatencyRecorder;
 use schemas::launch::AgentLaunch;
 use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
 
@@ -60,6 +61,12 @@ pub struct ProcessFacts {
     pub faults: FaultLog,
     /// Dead iceoryx2 nodes the supervisor removed.
     pub dead_nodes_removed: u64,
+    /// The in-band latency histograms of all processes, merged.
+    pub latency: LatencyRecorder,
+    /// Realtime clock: how often physics started a tick so late that the schedule slipped,
+    /// and the time lost in all (us).
+    pub clock_slips: u64,
+    pub clock_slipped_us: u64,
 }
 
 /// Why a multi-process run failed.
@@ -124,11 +131,13 @@ pub fn run(
     let result = Supervisor::start(setup, clock, ticks, &paths, &mut children)
         .and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
     children.stop_all();
+    // Every process has ended: its latency histograms are complete.
+    let latency = LatencyRecorder::load_dir(&paths.latency_dir());
     bus::remove_run_resources(&paths);
-    result.map(|(metrics, mut facts)| {
-        facts.pids = children.pids.clone();
-        (metrics, facts)
-    })
+    let (metrics, mut facts) = result?;
+    facts.pids = children.pids.clone();
+    facts.latency = latency.map_err(RunError::Setup)?;
+    Ok((metrics, facts))
 }
 
 /// One multi-process run in progress.
@@ -334,6 +343,11 @@ impl<'a> Supervisor<'a> {
     fn on_child_event(&mut self, event: Event) -> Result<(), RunError> {
         match event {
             Event::PhysicsSaid(line) => {
+                if let Some(slips) = line.strip_prefix("clock_slips=") {
+                    let mut numbers = slips.split(" clock_slipped_us=").map(|n| n.trim().parse().unwrap_or(0));
+                    self.facts.clock_slips = numbers.next().unwrap_or(0);
+                    self.facts.clock_slipped_us = numbers.next().unwrap_or(0);
+                }
                 if let Some(n) = line.strip_prefix("leg_deadline_misses=") {
                     self.facts.leg_deadline_misses = n.trim().parse().unwrap_or(0);
                 }
