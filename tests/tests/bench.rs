@@ -52,3 +52,53 @@ fn bench_throughput_refuses_bad_input_before_running() {
     let output = hexapod().args(["bench", "throughput", "--json", "/nonexistent/dir/t.json"]).output().unwrap();
     assert_eq!(output.status.code(), Some(2), "{}", String::from_utf8_lossy(&output.stderr));
 }
+
+#[test]
+fn bench_latency_reports_every_hop_of_the_robot_and_of_both_baseline_transports() {
+    let dir = scratch();
+    let (json, plot) = (dir.path().join("latency.json"), dir.path().join("latency.png"));
+    let child = hexapod()
+        .args(["bench", "latency", "--duration", "0.5", "--json"])
+        .arg(&json)
+        .arg("--plot")
+        .arg(&plot)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let table = String::from_utf8_lossy(&output.stdout);
+    assert!(table.contains("baseline uds spin-block") && table.contains("hexapod iceoryx2 block"), "{table}");
+    let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = document["latency"].as_array().unwrap();
+    let has = |system: &str, transport: &str, wait: &str, hop: &str| {
+        rows.iter().any(|r| r["system"] == system && r["transport"] == transport && r["wait"] == wait && r["hop"] == hop && r["pinned"] == false)
+    };
+    for hop in ["sensors", "state", "command", "reaction", "tick"] {
+        assert!(has("hexapod", "iceoryx2", "block", hop), "hexapod {hop}: {document}");
+        for transport in ["iceoryx2", "uds"] {
+            for wait in ["block", "spin-block"] {
+                assert!(has("baseline", transport, wait, hop), "baseline {transport} {wait} {hop}: {document}");
+            }
+        }
+    }
+    for row in rows {
+        // 100 ticks: 600 sensors per configuration, one tick hop per tick.
+        let expected = if row["hop"] == "tick" { 100 } else { 600 };
+        assert!(row["count"].as_u64().unwrap() >= expected, "{row}");
+        let p = |key: &str| row[key].as_f64().unwrap();
+        assert!(p("p50_us") > 0.0 && p("p50_us") <= p("p90_us") && p("p90_us") <= p("p99_us") && p("p99_us") <= p("p999_us") && p("p999_us") <= p("max_us"), "{row}");
+    }
+    let png = std::fs::read(&plot).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 50_000, "{} bytes", png.len());
+    assert_eq!(resources_of(supervisor), Vec::<String>::new(), "the runs left files behind");
+}
+
+#[test]
+fn bench_latency_refuses_a_spin_budget_of_zero_before_running() {
+    let output = hexapod().args(["bench", "latency", "--spin-us", "0"]).output().unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--spin-us"));
+}

@@ -2,6 +2,8 @@
 //! machine and build it was measured on, and beside its baseline from the same invocation:
 //! the machine is shared and noisy.
 
+pub mod baseline;
+pub mod latency;
 pub mod machine;
 pub mod realtime;
 pub mod throughput;

@@ -4,12 +4,15 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
 use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
 use serde_json::json;
 use supervisor::bench::machine::Machine;
-use supervisor::bench::{realtime, throughput};
+use schemas::latency::Series;
+use supervisor::bench::{latency, realtime, throughput};
+use crate::plot::{CdfCurve, latency_cdf_figure};
 use supervisor::harness::RunSetup;
 
 use crate::cli_values;
@@ -25,6 +28,33 @@ pub enum BenchCommand {
     /// The realtime clock: the paper's experiment with physics on the wall clock; leg
     /// commands that miss their tick (per 10,000 leg-ticks) and the tick start jitter.
     Realtime(BenchArgs),
+    /// Per-hop latency (sensors, state, reaction, command, tick) of the robot's nine
+    /// processes, then of a baseline with the same topology and messages at the same rate
+    /// over iceoryx2 and Unix datagram sockets, blocking and spin-then-block.
+    Latency(LatencyArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct LatencyArgs {
+    /// Simulated duration of the robot's run (s); each baseline runs as many ticks. The
+    /// default gives >= 10^5 samples of every per-leg hop (the tick hop has one per tick).
+    #[arg(long, default_value_t = 85.0, allow_negative_numbers = true, value_parser = cli_values::positive)]
+    duration: f64,
+    /// Seed of the random start.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Spin budget of the spin-then-block wait (us).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    spin_us: u64,
+    /// Also run the baseline pinned: clock on CPU 0, legs on CPU 1 (sched_setaffinity).
+    #[arg(long)]
+    pin: bool,
+    /// Also write the results as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
+    /// Also draw the latency CDFs (per hop, per transport and wait; log-x) to this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -43,13 +73,14 @@ pub struct BenchArgs {
 pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> {
     match command {
         BenchCommand::Throughput(args) => {
-            let (setup, ticks, stop) = prepare(&args, config)?;
+            let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))
                 .map_err(Failure::Runtime)?;
             report(&args, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
+        BenchCommand::Latency(args) => latency(&args, config),
         BenchCommand::Realtime(args) => {
-            let (setup, ticks, stop) = prepare(&args, config)?;
+            let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
             let result = realtime::measure(&setup, ticks, &stop).map_err(Failure::Runtime)?;
             let rows = vec![
@@ -66,18 +97,60 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
     }
 }
 
-/// Check the arguments before anything runs; the setup, its ticks and the stop flag.
-fn prepare(args: &BenchArgs, config: Option<&Path>) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
-    let robot = load_checked_robot(config)?;
+fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
+    let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json, &args.plot], config)?;
+    let options = latency::LatencyOptions { spin: Duration::from_micros(args.spin_us), pin: args.pin };
+    let result = latency::measure(&setup, ticks, options, &stop, |what| eprintln!("running: {what}")).map_err(Failure::Runtime)?;
+    let machine = Machine::this();
+    println!("machine  {}", machine.describe());
+    println!(
+        "runs     {} ticks each at {:.0} ticks/s (the robot's lockstep rate); spin budget {} us; times in us",
+        result.ticks, result.rate_hz, args.spin_us
+    );
+    println!("note     the robot's state hop is read at the neighbour's next tick (lockstep reads tick k-1): it includes the rest of the tick");
+    println!();
+    println!("{:<38} {:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9}", "system transport wait", "hop", "count", "p50", "p90", "p99", "p99.9", "max");
+    for measured in &result.measured {
+        for row in result.rows().iter().filter(|r| r.system == measured.system && r.transport == measured.transport.name() && r.wait == measured.wait.name() && r.pinned == measured.pinned) {
+            println!(
+                "{:<38} {:<9} {:>8} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.1}",
+                measured.label(), row.hop, row.count, row.p50_us, row.p90_us, row.p99_us, row.p999_us, row.max_us
+            );
+        }
+    }
+    if let Some(path) = &args.plot {
+        let panels: Vec<(&str, Vec<CdfCurve>)> = Series::HOPS
+            .into_iter()
+            .map(|hop| (hop.name(), result.measured.iter().map(|m| (m.label(), m.latency.cdf(hop))).filter(|(_, c)| !c.is_empty()).collect()))
+            .collect();
+        let title = format!("Hop latency CDFs: {} ticks at {:.0} ticks/s, {}", result.ticks, result.rate_hz, machine.describe());
+        latency_cdf_figure(path, &title, &panels).map_err(|e| Failure::Runtime(format!("cannot draw {}: {e}", path.display())))?;
+        eprintln!("wrote {}", path.display());
+    }
     if let Some(path) = &args.json {
+        let document = json!({"machine": machine, "latency": result.rows(), "latency_rate_hz": result.rate_hz, "latency_spin_us": args.spin_us});
+        write_json(path, &document)?;
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, document: &serde_json::Value) -> Result<(), Failure> {
+    std::fs::write(path, serde_json::to_string_pretty(document).expect("serialises") + "\n")
+        .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))
+}
+
+/// Check the arguments before anything runs; the setup, its ticks and the stop flag.
+fn prepare(duration: f64, seed: u64, outputs: &[&Option<PathBuf>], config: Option<&Path>) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
+    let robot = load_checked_robot(config)?;
+    for path in outputs.iter().copied().flatten() {
         check_output_path(path)?;
     }
-    let ticks = (args.duration / robot.physics.control_period).round().max(1.0) as u64;
+    let ticks = (duration / robot.physics.control_period).round().max(1.0) as u64;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
     }
-    Ok((RunSetup::paper_experiment(robot, args.seed), ticks, stop))
+    Ok((RunSetup::paper_experiment(robot, seed), ticks, stop))
 }
 
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.
@@ -90,9 +163,7 @@ fn report(args: &BenchArgs, key: &str, rows: Vec<(&str, String)>, result: &impl 
         println!("{name:<width$}  {value}");
     }
     if let Some(path) = &args.json {
-        let document = json!({"machine": machine, key: result});
-        std::fs::write(path, serde_json::to_string_pretty(&document).expect("serialises") + "\n")
-            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+        write_json(path, &json!({"machine": machine, key: result}))?;
     }
     Ok(())
 }

@@ -99,7 +99,7 @@ pub fn unique_namespace() -> Namespace {
 }
 
 /// The agent binaries, found next to this executable.
-fn sibling(name: &str) -> Result<PathBuf, RunError> {
+pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
     let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
     let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
     // Test binaries live one level deeper (target/debug/deps).

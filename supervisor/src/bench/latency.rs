@@ -1,0 +1,135 @@
+//! `hexapod bench latency`: the robot's hops measured in-band during a lockstep run of all
+//! nine processes (the standard free-gait run), then the transport baseline of the same
+//! topology ([`crate::bench::baseline`]) at the rate the robot ticked, over iceoryx2 and
+//! Unix datagram sockets, blocking and spin-then-block, in the same invocation.
+//!
+//! Read the robot's `state` hop with care: a leg reads its neighbours' states when it needs
+//! them, at its next tick (lockstep takes the previous tick's states), so that hop holds the
+//! rest of the tick and physics' step; the baseline's legs wait for the same tick's states,
+//! so there the hop is a wake-up.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use schemas::bus::Clock;
+use schemas::latency::{LatencyRecorder, Series};
+use serde::Serialize;
+
+use crate::bench::baseline::link::{Transport, Wait};
+use crate::bench::baseline::{self, BaselineSpec};
+use crate::harness::RunSetup;
+use crate::multi_process;
+
+/// One row of the JSON (names kept across versions).
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencyRow {
+    pub system: &'static str,
+    pub transport: &'static str,
+    pub wait: &'static str,
+    pub pinned: bool,
+    pub hop: &'static str,
+    pub count: u64,
+    pub p50_us: f64,
+    pub p90_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+/// One measured configuration: its label and merged histograms.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    pub system: &'static str,
+    pub transport: Transport,
+    pub wait: Wait,
+    pub pinned: bool,
+    pub latency: LatencyRecorder,
+}
+
+impl Measured {
+    pub fn label(&self) -> String {
+        let pinned = if self.pinned { ", pinned" } else { "" };
+        format!("{} {} {}{pinned}", self.system, self.transport.name(), self.wait.name())
+    }
+
+    fn rows(&self) -> Vec<LatencyRow> {
+        Series::HOPS
+            .into_iter()
+            .filter_map(|hop| {
+                let p = self.latency.percentiles(hop)?;
+                Some(LatencyRow {
+                    system: self.system,
+                    transport: self.transport.name(),
+                    wait: self.wait.name(),
+                    pinned: self.pinned,
+                    hop: hop.name(),
+                    count: p.count,
+                    p50_us: p.p50_us,
+                    p90_us: p.p90_us,
+                    p99_us: p.p99_us,
+                    p999_us: p.p999_us,
+                    max_us: p.max_us,
+                })
+            })
+            .collect()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct LatencyResult {
+    pub measured: Vec<Measured>,
+    /// Ticks per second of the robot's run: the baseline's rate.
+    pub rate_hz: f64,
+    pub ticks: u64,
+}
+
+impl LatencyResult {
+    pub fn rows(&self) -> Vec<LatencyRow> {
+        self.measured.iter().flat_map(Measured::rows).collect()
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct LatencyOptions {
+    pub spin: Duration,
+    /// Also run the baseline pinned (clock on CPU 0, legs on CPU 1).
+    pub pin: bool,
+}
+
+/// Run the robot for `ticks`, then every baseline configuration for as many ticks.
+pub fn measure(
+    setup: &RunSetup,
+    ticks: u64,
+    options: LatencyOptions,
+    stop: &Arc<AtomicBool>,
+    mut progress: impl FnMut(&str),
+) -> Result<LatencyResult, String> {
+    progress(&format!("hexapod: 9 processes, lockstep, {ticks} ticks"));
+    let mut first_tick: Option<Instant> = None;
+    let mut last_tick = Instant::now();
+    let (_, facts) = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {
+        let now = Instant::now();
+        first_tick.get_or_insert(now);
+        last_tick = now;
+    })
+    .map_err(|e| e.to_string())?;
+    let ticked_for = last_tick.duration_since(first_tick.ok_or("the robot ran no tick")?).as_secs_f64();
+    let rate_hz = ticks.saturating_sub(1).max(1) as f64 / ticked_for.max(1e-6);
+    let mut measured = vec![Measured { system: "hexapod", transport: Transport::Iceoryx2, wait: Wait::Block, pinned: false, latency: facts.latency }];
+    let placements: &[bool] = if options.pin { &[false, true] } else { &[false] };
+    for &pinned in placements {
+        for transport in [Transport::Iceoryx2, Transport::Uds] {
+            for wait in [Wait::Block, Wait::SpinThenBlock { spin: options.spin }] {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err("stopped".into());
+                }
+                let spec = BaselineSpec { transport, wait, pinned, ticks, rate_hz };
+                let entry = Measured { system: "baseline", transport, wait, pinned, latency: LatencyRecorder::new() };
+                progress(&format!("{}: 7 processes, {ticks} ticks at {rate_hz:.0} Hz", entry.label()));
+                measured.push(Measured { latency: baseline::run(&spec)?, ..entry });
+            }
+        }
+    }
+    Ok(LatencyResult { measured, rate_hz, ticks })
+}
