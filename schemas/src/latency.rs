@@ -58,7 +58,7 @@ impl Series {
 }
 
 /// Percentiles of one series, in microseconds.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Percentiles {
     pub count: u64,
     pub p50_us: f64,

@@ -13,7 +13,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use schemas::bus::Clock;
-use schemas::latency::{LatencyRecorder, Series};
+use schemas::latency::{LatencyRecorder, Percentiles, Series};
 use serde::Serialize;
 
 use crate::bench::baseline::link::{Transport, Wait};
@@ -29,12 +29,9 @@ pub struct LatencyRow {
     pub wait: &'static str,
     pub pinned: bool,
     pub hop: &'static str,
-    pub count: u64,
-    pub p50_us: f64,
-    pub p90_us: f64,
-    pub p99_us: f64,
-    pub p999_us: f64,
-    pub max_us: f64,
+    /// `count`, `p50_us`, `p90_us`, `p99_us`, `p999_us`, `max_us`.
+    #[serde(flatten)]
+    pub percentiles: Percentiles,
 }
 
 /// One measured configuration: its label and merged histograms.
@@ -57,19 +54,14 @@ impl Measured {
         Series::HOPS
             .into_iter()
             .filter_map(|hop| {
-                let p = self.latency.percentiles(hop)?;
+                let percentiles = self.latency.percentiles(hop)?;
                 Some(LatencyRow {
                     system: self.system,
                     transport: self.transport.name(),
                     wait: self.wait.name(),
                     pinned: self.pinned,
                     hop: hop.name(),
-                    count: p.count,
-                    p50_us: p.p50_us,
-                    p90_us: p.p90_us,
-                    p99_us: p.p99_us,
-                    p999_us: p.p999_us,
-                    max_us: p.max_us,
+                    percentiles,
                 })
             })
             .collect()

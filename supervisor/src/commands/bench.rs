@@ -112,9 +112,10 @@ fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
     println!("{:<38} {:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9}", "system transport wait", "hop", "count", "p50", "p90", "p99", "p99.9", "max");
     for measured in &result.measured {
         for row in result.rows().iter().filter(|r| r.system == measured.system && r.transport == measured.transport.name() && r.wait == measured.wait.name() && r.pinned == measured.pinned) {
+            let p = &row.percentiles;
             println!(
                 "{:<38} {:<9} {:>8} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.1}",
-                measured.label(), row.hop, row.count, row.p50_us, row.p90_us, row.p99_us, row.p999_us, row.max_us
+                measured.label(), row.hop, p.count, p.p50_us, p.p90_us, p.p99_us, p.p999_us, p.max_us
             );
         }
     }
