@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use schemas::config::{GaitSpec, RuleSpec};
 use schemas::{BodyCommand, LegCommand, LegId, LegPhase, LegSensors, LegState, Stamp};
 
-use crate::gaits::PeriodicGait;
+use crate::gaits::{PeriodicGait, free_gait_stride};
 use crate::kinematics::{JointAngles, LegKinematics};
 use crate::rules::{self, Observations, RuleSwitches};
 use crate::trajectory::{SwingTrajectory, stance_step, stance_velocity};
@@ -113,6 +113,8 @@ pub struct LegController {
     incarnation: u32,
     /// Foot the nominal stride is centred on (body frame).
     nominal_foot: Vector3<f64>,
+    /// The free gait's stride at the commanded speed (m; see `gaits::free_gait_stride`).
+    stride: f64,
     phase: LegPhase,
     /// Commanded foot position and velocity (body frame).
     foot: Vector3<f64>,
@@ -148,6 +150,7 @@ impl LegController {
         LegController {
             leg,
             kinematics,
+            stride: config.gait.stride,
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
@@ -190,6 +193,8 @@ impl LegController {
         let body = input.body;
         let dt = self.config.dt;
         let axis = self.stride_axis(body);
+        let gait = &self.config.gait;
+        self.stride = free_gait_stride(gait.stride, gait.max_stride, stance_velocity(body, &self.nominal_foot).norm(), gait.t_swing);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
 
@@ -287,7 +292,7 @@ impl LegController {
     }
 
     fn nominal_pep(&self) -> f64 {
-        -self.config.gait.stride / 2.0
+        -self.stride / 2.0
     }
 
     /// Rule 1 can hold a leg back at most this far (along the stride axis).
@@ -370,7 +375,7 @@ impl LegController {
     /// the stroke the periodic gait needs at the commanded speed.
     fn aep(&self, body: &BodyCommand, axis: &Vector3<f64>, ground_z: f64) -> Vector3<f64> {
         let half_stroke = match self.config.mode {
-            GaitMode::Free => self.config.gait.stride / 2.0,
+            GaitMode::Free => self.stride / 2.0,
             GaitMode::Periodic(gait) => {
                 stance_velocity(body, &self.nominal_foot).norm() * gait.stance_time(self.config.gait.t_swing) / 2.0
             }
@@ -483,7 +488,7 @@ impl LegController {
             (LegPhase::Stance, _) => {
                 let start = match &self.touch_down_foot {
                     Some(foot) => self.along(foot, &axis_or_x),
-                    None => self.config.gait.stride / 2.0,
+                    None => self.stride / 2.0,
                 };
                 let span = start - threshold;
                 if span > 1e-9 { (start - self.along(&self.foot, &axis_or_x)) / span } else { 1.0 }

@@ -11,6 +11,18 @@ use std::str::FromStr;
 
 use schemas::LegId;
 
+/// The free gait's stride at stance speed `speed`: the nominal S, lengthened up to S_max
+/// where S would leave fewer than three legs in stance. With every swing lasting t_swing,
+/// the duty factor is beta = S / (S + v t_swing), at least 1/2 while S >= v t_swing.
+pub fn free_gait_stride(stride: f64, max_stride: f64, speed: f64, t_swing: f64) -> f64 {
+    (speed * t_swing).max(stride).min(max_stride)
+}
+
+/// The fastest speed the free gait walks with at least three legs in stance (S_max / t_swing).
+pub fn free_gait_max_speed(max_stride: f64, t_swing: f64) -> f64 {
+    max_stride / t_swing
+}
+
 /// A fixed periodic gait.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PeriodicGait {

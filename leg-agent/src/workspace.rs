@@ -145,12 +145,12 @@ fn longer(best: Option<(usize, usize)>, run: (usize, usize)) -> Option<(usize, u
     }
 }
 
-/// The planned stride rectangle of `leg`: the stride centred on its nominal foot position,
-/// extended rearwards by the rule-1 inhibition shift (how far behind its nominal PEP a leg
-/// may be held), bottom edge on the ground at the standing height.
+/// The planned stride rectangle of `leg`: the longest stride (S_max) centred on its nominal
+/// foot position, extended rearwards by the rule-1 inhibition shift (how far behind its
+/// PEP a leg may be held), bottom edge on the ground at the standing height.
 pub fn planned_rectangle(robot: &RobotDescription, leg: LegId) -> StrideRectangle {
     let [x, y, z] = robot.nominal_foot(leg);
-    let half = robot.gait.stride / 2.0;
+    let half = robot.gait.max_stride / 2.0;
     StrideRectangle {
         plane_y: y,
         x_min: x - half - robot.rules.inhibition_shift,
@@ -174,13 +174,13 @@ pub fn check_stride_fits(robot: &RobotDescription) -> Result<(), ConfigError> {
             )
             .map_or("none".to_string(), |r| format!("{:.3} m", r.stride()));
             return Err(ConfigError::invalid(
-                "gait.stride",
-                robot.gait.stride,
+                "gait.max_stride",
+                robot.gait.max_stride,
                 format!(
-                    "leg {}'s planned rectangle (stride plus rules.inhibition_shift = {:.3} m along x, \
+                    "leg {}'s planned rectangle (longest stride plus rules.inhibition_shift = {:.3} m along x, \
                      from x = {:.3} m, at y = {:.3} m; lift {:.3} m from z = {:.3} m) must lie in its workspace, \
                      but ({:.3}, {:.3}, {:.3}) is unreachable; the largest stride with this lift at this \
-                     height is {largest} (change gait.stride, gait.lift, gait.standing_height, \
+                     height is {largest} (change gait.max_stride, gait.lift, gait.standing_height, \
                      gait.foot_reach, rules.inhibition_shift or the leg)",
                     kinematics.leg,
                     rectangle.stride(),
@@ -242,9 +242,9 @@ mod tests {
     #[test]
     fn an_oversized_stride_is_rejected_with_the_largest_possible() {
         let mut robot = RobotDescription::default_robot();
-        robot.gait.stride = 0.9;
+        robot.gait.max_stride = 0.9;
         let error = check_stride_fits(&robot).unwrap_err().to_string();
-        assert!(error.contains("gait.stride = 0.9"), "{error}");
+        assert!(error.contains("gait.max_stride = 0.9"), "{error}");
         assert!(error.contains("largest stride"), "{error}");
     }
 

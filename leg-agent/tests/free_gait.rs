@@ -14,7 +14,21 @@ const DT: f64 = 0.01;
 const SPEED: f64 = 0.1;
 
 fn run(seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
+    run_with(RobotDescription::default_robot(), seed, switches, governor, seconds)
+}
+
+/// The same at the longest stride, S = S_max = 0.2 m: at 0.1 m/s a tetrapod-like gait
+/// (beta 2/3, period 3 s) in which legs mostly lift off at their own PEP, so rules 2 and 3
+/// decide the timing. At the default S = 0.1 m the tripod's legs are held by rule 1 through
+/// their whole stance and promotions change nothing measurable (50 seeds: convergence
+/// median/p95 3.7/5.4 s with rule 3 and without): their effects are measured here.
+fn run_at_max_stride(seed: u64, switches: RuleSwitches, seconds: f64) -> IdealGround {
     let mut robot = RobotDescription::default_robot();
+    robot.gait.stride = robot.gait.max_stride;
+    run_with(robot, seed, switches, true, seconds)
+}
+
+fn run_with(mut robot: RobotDescription, seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
     robot.body_control.governor = governor;
     let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
     config.switches = switches;
@@ -50,10 +64,10 @@ fn from_200_random_starts_the_free_gait_settles_safely() {
         assert_eq!(h.ik_failures(), 0, "seed {seed}: a foot left the workspace");
         assert!(h.max_stance_slip < 1e-9, "seed {seed}: stance foot slid {} m", h.max_stance_slip);
         let t_c = r.convergence_time().unwrap_or_else(|| panic!("seed {seed}: did not converge"));
-        // 200 mm stride at 0.1 m/s and 1 s swing: 2 s stance, beta 2/3 (see DESIGN.md).
-        assert_eq!(r.pattern(), GaitPattern::TetrapodLike, "seed {seed}");
+        // The paper's S = 100 mm at 0.1 m/s and 1 s swing: 1 s stance, beta 1/2, period 2 s.
+        assert_eq!(r.pattern(), GaitPattern::TripodLike, "seed {seed}");
         let period = r.mean_period(t_c).unwrap();
-        assert!((period - 3.0).abs() < 0.1, "seed {seed}: period {period}");
+        assert!((period - 2.0).abs() < 0.1, "seed {seed}: period {period}");
         convergence.push(t_c);
         margins.push(h.min_margin);
     }
@@ -90,8 +104,8 @@ fn rules_2_and_3_propagate_a_rear_to_front_wave() {
     let off = RuleSwitches { lift_off_promotion: false, touch_down_promotion: false, ..RuleSwitches::ALL_ON };
     let (mut lag_on, mut lag_off, mut irregular_off) = (0.0, 0.0, 0);
     for seed in 0..30 {
-        let on = run(seed, RuleSwitches::ALL_ON, true, 60.0);
-        let without = run(seed, off, true, 60.0);
+        let on = run_at_max_stride(seed, RuleSwitches::ALL_ON, 60.0);
+        let without = run_at_max_stride(seed, off, 60.0);
         for (from, to) in [(LegId::L3, LegId::L2), (LegId::L2, LegId::L1), (LegId::R3, LegId::R2), (LegId::R2, LegId::R1)] {
             lag_on += wave_lag(&on, from, to, 30.0) / 120.0;
             lag_off += wave_lag(&without, from, to, 30.0) / 120.0;
@@ -107,10 +121,10 @@ fn rules_2_and_3_propagate_a_rear_to_front_wave() {
     assert!(irregular_off >= 5);
 }
 
-/// Median and 95th percentile of the convergence time over `seeds`.
+/// Median and 95th percentile of the convergence time over `seeds`, at the longest stride.
 fn convergence(switches: RuleSwitches, seeds: u64) -> (f64, f64) {
     let times: Vec<f64> = (0..seeds)
-        .map(|seed| run(seed, switches, true, 60.0).recorder.convergence_time().unwrap_or(60.0))
+        .map(|seed| run_at_max_stride(seed, switches, 60.0).recorder.convergence_time().unwrap_or(60.0))
         .collect();
     let (median, p95, _) = distribution(times);
     (median, p95)

@@ -265,8 +265,13 @@ pub struct LegMount {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaitSpec {
-    /// Nominal stride S: distance from PEP to AEP along body x (m).
+    /// Nominal stride S: distance from PEP to AEP along body x (m); the paper's Table 2
+    /// value. The free gait lengthens it at speeds above S / t_swing (see `max_stride`).
     pub stride: f64,
+    /// S_max: the longest stride (m), the planning bound of the workspace rectangle. Up to
+    /// it the free gait lengthens its stride so that at least three legs stay in stance
+    /// (duty factor S / (S + v t_swing) >= 1/2); speeds above S_max / t_swing are refused.
+    pub max_stride: f64,
     /// Apex height H of the swing above the stance plane (m).
     pub lift: f64,
     /// Swing duration t_swing, lift-off at PEP to touch-down at AEP (s).
@@ -465,7 +470,8 @@ impl RobotDescription {
         }
 
         let gait = &self.gait;
-        positive("gait.stride", gait.stride, 2.0)?;
+        positive("gait.max_stride", gait.max_stride, 2.0)?;
+        positive("gait.stride", gait.stride, gait.max_stride)?;
         positive("gait.lift", gait.lift, 1.0)?;
         positive("gait.t_swing", gait.t_swing, 60.0)?;
         positive("gait.standing_height", gait.standing_height, 10.0)?;
@@ -485,8 +491,10 @@ impl RobotDescription {
         positive("rules.search_speed", rules.search_speed, 10.0)?;
 
         let physics = &self.physics;
-        positive("physics.dt", physics.dt, 0.1)?;
-        positive("physics.control_period", physics.control_period, 1.0)?;
+        // Bounded so that rapier stays stable (above 10 ms the stiff joint motors diverge) and
+        // a run finishes (below 0.1 ms a 20 s walk is 200,000 steps and more).
+        within("physics.dt", physics.dt, 1e-4, 0.01)?;
+        within("physics.control_period", physics.control_period, 1e-3, 0.05)?;
         let ratio = physics.control_period / physics.dt;
         if (ratio - ratio.round()).abs() > 1e-6 || ratio.round() < 1.0 {
             return Err(ConfigError::invalid(
@@ -563,6 +571,14 @@ fn positive(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
             value,
             format!("must be greater than 0 and at most {max} (SI units)"),
         ))
+    }
+}
+
+fn within(field: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, value, format!("must be within [{min}, {max}] s")))
     }
 }
 

@@ -9,6 +9,7 @@ pub mod harness;
 pub mod multi_process;
 pub mod record;
 pub mod runs;
+pub mod speed_limits;
 pub mod metrics;
 pub mod summary;
 pub mod supervision;

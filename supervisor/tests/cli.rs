@@ -100,8 +100,10 @@ fn bad_descriptions_name_field_value_and_rule() {
     let cases: &[(&str, &str, &str)] = &[
         ("length = 0.2\n", "length = -0.2\n", "leg.tibia.length = -0.2"),
         ("mass = 0.3\n", "mass = 0.0\n", "leg.femur.mass = 0"),
-        ("stride = 0.2\n", "stride = 0.95\n", "gait.stride = 0.95"),
+        ("max_stride = 0.2\n", "max_stride = 0.95\n", "gait.max_stride = 0.95"),
+        ("\nstride = 0.1\n", "\nstride = 0.3\n", "gait.stride = 0.3"),
         ("[legs.L2]", "[legs.X9]", "legs.X9"),
+        ("dt = 0.001\n", "dt = 1e-12\n", "physics.dt"),
         ("beta2 = 0.0\n", "beta2 = -3.5\n", "legs.L1.beta2 = -3.5"),
         ("angle_max = 1.6\n", "angle_max = -1.7\n", "leg.femur.angle_max"),
     ];
@@ -172,6 +174,10 @@ fn run_refuses_bad_input_before_starting() {
         (&["run", "--in-process", "--config", "/nonexistent/robot.toml"], "cannot read"),
         (&["run", "--in-process", "--summary", "/nonexistent/dir/s.json"], "does not exist"),
         (&["run", "--in-process", "--gait", "tripod", "--speed", "0.5"], "stroke"),
+        (&["run", "--in-process", "--speed", "0.5"], "allowed speeds are within [0, 0.2000] m/s"),
+        (&["run", "--in-process", "--speed", "-0.1"], "backwards"),
+        (&["run", "--in-process", "--speed-profile", "0:0.1,5:0.3"], "0.3 m/s is too fast"),
+        (&["run", "--in-process", "--stride", "0.3"], "gait.stride = 0.3"),
         (&["run", "--in-process", "--speed-profile", "5:0.1"], "start at time 0"),
         (&["run", "--in-process", "--speed", "nan"], "finite"),
         (&["run", "--record", "/nonexistent/dir/walk.mcap"], "does not exist"),

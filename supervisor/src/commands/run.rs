@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
 use leg_agent::rules::RuleSwitches;
 use leg_agent::gaits::PeriodicGait;
+use supervisor::speed_limits::check_speeds;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -110,9 +111,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing))
         }
     };
-    if let GaitMode::Periodic(gait) = mode {
-        check_periodic_speeds(gait, &profile, &robot)?;
-    }
+    check_speeds(mode, &profile, &robot).map_err(Failure::BadInput)?;
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput(
             "--clock realtime needs separate processes: the in-process run is lockstep by construction".into(),
@@ -229,25 +228,6 @@ fn lost_messages(counts: &supervisor::record::TopicCounts, metrics: &Metrics) ->
     let ticks = metrics.ticks();
     let expected = metrics.messages + 2 * ticks + 1;
     expected.saturating_sub(counts.values().sum())
-}
-
-/// A periodic gait walks with stroke = speed x t_stance; it must fit the robot's stride.
-fn check_periodic_speeds(gait: PeriodicGait, profile: &SpeedProfile, robot: &schemas::RobotDescription) -> Result<(), Failure> {
-    let speeds = match profile {
-        SpeedProfile::Constant(v) => vec![*v],
-        SpeedProfile::Schedule(steps) => steps.iter().map(|s| s.1).collect(),
-    };
-    let t_stance = gait.stance_time(robot.gait.t_swing);
-    let fastest = robot.gait.stride / t_stance;
-    match speeds.iter().find(|v| v.abs() > fastest + 1e-12) {
-        Some(v) => Err(Failure::BadInput(format!(
-            "speed {v} m/s: the {gait} gait's stroke would be {:.3} m, more than gait.stride = {} m; \
-             allowed speeds are within +-{fastest:.4} m/s (or raise --stride)",
-            v.abs() * t_stance,
-            robot.gait.stride
-        ))),
-        None => Ok(()),
-    }
 }
 
 fn progress_bar(ticks: u64) -> ProgressBar {
