@@ -2,9 +2,11 @@
 //! pattern, stability, body height, joint smoothness. The same for in-process and
 //! multi-process runs, since both produce the same messages.
 
-use body_agent::command::support_margin;
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
 use body_agent::odometry::Odometry;
+use body_agent::stability::{StabilityRecord, centre_of_pressure, polygon_margin};
+use leg_agent::kinematics::LegKinematics;
+use schemas::{LegPhase, RobotDescription};
 use crate::digest::Digest;
 use crate::harness::TickMessages;
 
@@ -21,7 +23,14 @@ pub struct Metrics {
     /// (time, forward position along the start heading, forward speed).
     track: Vec<(f64, f64, f64)>,
     last_state: Option<schemas::BodyState>,
-    min_margin: f64,
+    /// The centre of mass (body origin) against the feet of the legs whose controllers say
+    /// they are in stance: the stability the rules control.
+    planned: StabilityRecord,
+    /// The same against the feet that carry load (sensed contact, `physics.contact_threshold`)
+    /// where the joints put them, and the centre of pressure of their forces in that polygon.
+    measured: StabilityRecord,
+    centre_of_pressure: StabilityRecord,
+    kinematics: [LegKinematics; 6],
     min_body_height: f64,
     body_ground_contact: bool,
     previous_joint_velocity: Option<[[f64; 3]; 6]>,
@@ -36,15 +45,18 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    pub fn new(control_period: f64) -> Metrics {
+    pub fn new(robot: &RobotDescription) -> Metrics {
         Metrics {
-            period: control_period,
+            period: robot.physics.control_period,
             gait: GaitRecorder::new(),
             start: None,
             start_yaw: 0.0,
             track: Vec::new(),
             last_state: None,
-            min_margin: f64::INFINITY,
+            planned: StabilityRecord::default(),
+            measured: StabilityRecord::default(),
+            centre_of_pressure: StabilityRecord::default(),
+            kinematics: LegKinematics::all(robot),
             min_body_height: f64::INFINITY,
             body_ground_contact: false,
             previous_joint_velocity: None,
@@ -71,7 +83,7 @@ impl Metrics {
         self.track.push((time, forward, speed));
         self.min_body_height = self.min_body_height.min(body.position[2]);
         self.body_ground_contact |= body.body_ground_contact;
-        self.min_margin = self.min_margin.min(support_margin(&tick.leg_states));
+        self.record_stability(tick);
         // A leg that is down does not swing: it takes no steps.
         self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing())));
         self.odometry.update(&tick.leg_states);
@@ -92,6 +104,26 @@ impl Metrics {
                 self.reaction_ns.push(command.stamp.publish_ns - sensors.stamp.publish_ns);
             }
         }
+    }
+
+    fn record_stability(&mut self, tick: &TickMessages) {
+        const COM: [f64; 2] = [0.0, 0.0];
+        let standing: Vec<[f64; 2]> =
+            tick.leg_states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]).collect();
+        self.planned.record(polygon_margin(COM, &standing));
+        let loaded: Vec<([f64; 2], f64)> = tick
+            .sensors
+            .iter()
+            .zip(&self.kinematics)
+            .filter(|(s, _)| s.contact)
+            .map(|(s, k)| {
+                let foot = k.forward(&s.joint_angle);
+                ([foot.x, foot.y], s.foot_force[2])
+            })
+            .collect();
+        let feet: Vec<[f64; 2]> = loaded.iter().map(|(p, _)| *p).collect();
+        self.measured.record(polygon_margin(COM, &feet));
+        self.centre_of_pressure.record(centre_of_pressure(&loaded).and_then(|cop| polygon_margin(cop, &feet)));
     }
 
     /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its
@@ -183,8 +215,14 @@ impl Metrics {
         self.gait.duty_factor(since)
     }
 
-    pub fn min_margin(&self) -> f64 {
-        self.min_margin
+    /// Stability by the legs' published phases (what the rules control).
+    pub fn planned_stability(&self) -> StabilityRecord {
+        self.planned
+    }
+
+    /// Stability by the loaded feet, and the centre of pressure's margin in their polygon.
+    pub fn measured_stability(&self) -> (StabilityRecord, StabilityRecord) {
+        (self.measured, self.centre_of_pressure)
     }
 
     pub fn min_body_height(&self) -> f64 {
@@ -219,3 +257,44 @@ fn yaw_of(q: [f64; 4]) -> f64 {
     let [x, y, z, w] = q;
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use body_agent::stability::stability_margin;
+    use schemas::{BodyState, LegCommand, LegSensors, LegState};
+
+    fn tick_with_stance_feet(feet: &[[f64; 3]]) -> TickMessages {
+        let mut leg_states = [None; 6];
+        for (i, foot) in feet.iter().enumerate() {
+            leg_states[i] = Some(LegState { phase: LegPhase::Stance as u8, foot: *foot, ..LegState::default() });
+        }
+        for state in leg_states.iter_mut().skip(feet.len()) {
+            *state = Some(LegState { phase: LegPhase::Swing as u8, ..LegState::default() });
+        }
+        TickMessages {
+            tick: 0,
+            sensors: [LegSensors::default(); 6],
+            body_state: BodyState::default(),
+            body_command: None,
+            leg_states,
+            leg_commands: [None::<LegCommand>; 6],
+        }
+    }
+
+    #[test]
+    fn the_planned_figure_is_the_margin_of_the_legs_the_controllers_say_stand() {
+        let mut metrics = Metrics::new(&RobotDescription::default_robot());
+        let tripod = [[0.24, 0.32, -0.14], [0.0, -0.32, -0.14], [-0.24, 0.32, -0.14]];
+        metrics.record(&tick_with_stance_feet(&tripod));
+        let expected = stability_margin([0.0, 0.0], &tripod.map(|f| [f[0], f[1]]));
+        assert_eq!(metrics.planned_stability().min_margin, Some(expected));
+        metrics.record(&tick_with_stance_feet(&tripod[..2]));
+        let planned = metrics.planned_stability();
+        assert_eq!((planned.ticks, planned.fewer_than_three_feet, planned.below_zero), (2, 1, 1));
+        assert_eq!(planned.min_margin, Some(expected), "two feet are counted, not measured");
+        // No foot senses contact in these ticks: the measured figure has no polygon at all.
+        assert_eq!(metrics.measured_stability().0.fewer_than_three_feet, 2);
+    }
+}
+

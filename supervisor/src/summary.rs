@@ -2,6 +2,8 @@
 
 use serde::Serialize;
 
+use body_agent::stability::StabilityRecord;
+
 use crate::metrics::Metrics;
 use crate::supervision::RestartEntry;
 
@@ -34,7 +36,10 @@ pub struct Summary {
     pub convergence_time_s: Option<f64>,
     pub gait_pattern: &'static str,
     pub duty_factor: Option<f64>,
-    pub min_stability_margin_m: f64,
+    /// Static stability by the legs' published phases: what the rules control.
+    pub stability_planned: StabilityFigure,
+    /// Static stability by the feet that carry load, and their centre of pressure.
+    pub stability_measured: MeasuredStability,
     pub min_body_height_m: f64,
     pub body_ground_contact: bool,
     pub max_joint_speed_radps: f64,
@@ -51,6 +56,52 @@ pub struct Summary {
     pub deadline_misses: u64,
     pub ik_failures: u64,
     pub record: Option<String>,
+}
+
+/// One stability figure of a run: the least margin of the centre of mass (body origin) in
+/// the support polygon over the ticks that had one (m, `null` if none did), the fraction of
+/// ticks below zero or without a polygon, and the ticks with fewer than three feet.
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityFigure {
+    pub min_margin_m: Option<f64>,
+    pub below_zero_fraction: f64,
+    pub fewer_than_three_feet_ticks: u64,
+}
+
+impl From<StabilityRecord> for StabilityFigure {
+    fn from(record: StabilityRecord) -> StabilityFigure {
+        StabilityFigure {
+            min_margin_m: record.min_margin,
+            below_zero_fraction: record.below_zero_fraction(),
+            fewer_than_three_feet_ticks: record.fewer_than_three_feet,
+        }
+    }
+}
+
+impl StabilityFigure {
+    fn describe(&self, feet: &str) -> String {
+        let margin = self.min_margin_m.map_or("n/a".to_string(), |m| format!("{m:.3} m"));
+        format!(
+            "min margin {margin}, {:.2} % of ticks below 0, {} ticks with fewer than 3 {feet}",
+            self.below_zero_fraction * 100.0,
+            self.fewer_than_three_feet_ticks
+        )
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct MeasuredStability {
+    #[serde(flatten)]
+    pub support: StabilityFigure,
+    /// The least margin of the measured ground forces' centre of pressure in the polygon of
+    /// the loaded feet (m): how close the load came to an edge.
+    pub centre_of_pressure_min_margin_m: Option<f64>,
+}
+
+impl From<(StabilityRecord, StabilityRecord)> for MeasuredStability {
+    fn from((support, cop): (StabilityRecord, StabilityRecord)) -> MeasuredStability {
+        MeasuredStability { support: support.into(), centre_of_pressure_min_margin_m: cop.min_margin }
+    }
 }
 
 /// How the run was set up, for the summary.
@@ -128,7 +179,8 @@ impl Summary {
             convergence_time_s: metrics.convergence_time(),
             gait_pattern: metrics.pattern().as_str(),
             duty_factor: metrics.duty_factor(),
-            min_stability_margin_m: metrics.min_margin(),
+            stability_planned: StabilityFigure::from(metrics.planned_stability()),
+            stability_measured: MeasuredStability::from(metrics.measured_stability()),
             min_body_height_m: metrics.min_body_height(),
             body_ground_contact: metrics.body_ground_contact(),
             max_joint_speed_radps: metrics.max_joint_speed(),
@@ -166,7 +218,9 @@ impl Summary {
             ("speed CV (after convergence)", opt(self.speed_cv, "", 3)),
             ("convergence time", opt(self.convergence_time_s, "s", 2)),
             ("gait pattern", format!("{} (duty factor {})", self.gait_pattern, opt(self.duty_factor, "", 3))),
-            ("min stability margin", format!("{:.3} m", self.min_stability_margin_m)),
+            ("stability (stance phases)", self.stability_planned.describe("legs in stance")),
+            ("stability (loaded feet)", self.stability_measured.support.describe("loaded feet")),
+            ("centre of pressure", format!("min margin {} in the loaded feet's polygon", self.stability_measured.centre_of_pressure_min_margin_m.map_or("n/a".into(), |m| format!("{m:.3} m")))),
             ("min body height", format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" })),
             ("joints", format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2)),
             (

@@ -154,7 +154,7 @@ fn run_in_process_writes_a_complete_summary() {
     for key in [
         "mode", "clock", "gait", "seed", "commanded_speed_mps", "sim_time_s", "wall_time_s", "real_time_factor",
         "physics_dt_s", "control_period_s", "distance_m", "mean_speed_mps", "speed_cv", "convergence_time_s",
-        "gait_pattern", "duty_factor", "min_stability_margin_m", "min_body_height_m", "body_ground_contact",
+        "gait_pattern", "duty_factor", "stability_planned", "stability_measured", "min_body_height_m", "body_ground_contact",
         "final_body_pose", "restarts", "messages", "deadline_misses", "record",
     ] {
         assert!(value.get(key).is_some(), "summary lacks {key}: {value}");

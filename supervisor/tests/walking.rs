@@ -26,7 +26,7 @@ fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
 fn run(setup: &RunSetup, seconds: f64) -> Metrics {
     let mut harness = InProcess::new(setup);
     let period = setup.robot.physics.control_period;
-    let mut metrics = Metrics::new(period);
+    let mut metrics = Metrics::new(&setup.robot);
     for _ in 0..(seconds / period).round() as usize {
         metrics.record(&harness.step().unwrap());
     }
@@ -96,16 +96,26 @@ fn the_free_gait_from_random_phases_converges_at_constant_speed() {
         let (speed, cv) = (metrics.mean_speed().unwrap(), metrics.speed_cv().unwrap());
         eprintln!(
             "free gait seed {seed}: converged at {t_c:?} s, {} (duty factor {:.3}), {speed:.4} m/s, speed CV {cv:.3}, \
-             max joint accel {:.0} rad/s^2, min margin {:.3} m",
+             max joint accel {:.0} rad/s^2, stability {:?} (stance phases), {:?} (loaded feet)",
             metrics.pattern().as_str(),
             metrics.duty_factor().unwrap(),
             metrics.max_joint_acceleration(),
-            metrics.min_margin()
+            metrics.planned_stability(),
+            metrics.measured_stability()
         );
         assert!(t_c.is_some_and(|t| t < 20.0), "seed {seed}: no convergence");
         assert!((speed / 0.1 - 1.0).abs() < 0.10, "seed {seed}: {speed} m/s");
         assert!(cv < 0.1, "seed {seed}: speed CV {cv}");
         assert!(!metrics.body_ground_contact());
+        // The paper's parameters (the defaults) end tripod-like.
+        assert_eq!(metrics.pattern(), body_agent::gait_analysis::GaitPattern::TripodLike, "seed {seed}");
+        // Both stability figures are finite; by the legs' own states the centre of mass never
+        // leaves the support and three legs always stand.
+        let planned = metrics.planned_stability();
+        let (measured, pressure) = metrics.measured_stability();
+        assert!(planned.min_margin.is_some_and(|m| m > 0.0 && m.is_finite()), "seed {seed}: {planned:?}");
+        assert_eq!((planned.below_zero, planned.fewer_than_three_feet), (0, 0), "seed {seed}: {planned:?}");
+        assert!(measured.min_margin.is_some_and(f64::is_finite) && pressure.min_margin.is_some_and(f64::is_finite));
         // The stance legs' odometry agrees with the ground truth within 5 %: no slipping.
         let (odometry, truth) = (metrics.odometry_distance(), metrics.distance());
         assert!((odometry / truth - 1.0).abs() < 0.05, "seed {seed}: odometry {odometry} m, truth {truth} m");

@@ -150,7 +150,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let started = Instant::now();
     let (metrics, mut facts, ik_failures) = if args.in_process {
         let mut harness = InProcess::new(&setup);
-        let mut metrics = Metrics::new(control_period);
+        let mut metrics = Metrics::new(&setup.robot);
         for tick in 0..ticks {
             let messages = harness.step().map_err(Failure::Runtime)?;
             metrics.record(&messages);

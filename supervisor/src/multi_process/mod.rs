@@ -254,7 +254,7 @@ impl<'a> Supervisor<'a> {
 
     /// Read everything until the last tick is assembled and every child has exited.
     fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(Metrics, ProcessFacts), RunError> {
-        let mut metrics = Metrics::new(self.setup.robot.physics.control_period);
+        let mut metrics = Metrics::new(&self.setup.robot);
         let mut assembler = Assembler::default();
         let mut finish_sent = false;
         while !(self.next == self.ticks && self.children.running.is_empty()) {
