@@ -13,3 +13,4 @@ pub mod speed_limits;
 pub mod metrics;
 pub mod summary;
 pub mod supervision;
+pub mod sweep;

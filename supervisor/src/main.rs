@@ -52,6 +52,8 @@ enum Command {
     /// Inject a fault into a live run: kill or stop one of its agents.
     #[command(subcommand)]
     Fault(commands::fault::FaultCommand),
+    /// Many in-process runs over seeds and speeds (in parallel), summarised per speed.
+    Sweep(commands::sweep::SweepArgs),
     /// Benchmarks of the running system (use a release build).
     #[command(subcommand)]
     Bench(commands::bench::BenchCommand),
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Command::Ps(args) => commands::ps::run(args),
         Command::Fault(command) => commands::fault::run(command),
         Command::Bench(command) => commands::bench::run(command, config),
+        Command::Sweep(args) => commands::sweep::run(args, config),
         Command::Recover { input, output } => commands::kinematics::check_output_path(&output).and_then(|()| {
             let copied = supervisor::record::recover(&input, &output).map_err(Failure::BadInput)?;
             println!("recovered {copied} messages from {} into {}", input.display(), output.display());

@@ -158,3 +158,74 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
     root.present()?;
     Ok(())
 }
+
+/// A sweep's figures from its JSON document: `convergence.png` (a histogram of the
+/// convergence times per speed) and `duty_factor.png` (each run's emergent duty factor
+/// against its speed, with the paper's beta = S / (S + v t_swing) for the stride used).
+pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
+    register_font();
+    let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
+    let speeds: Vec<f64> = sweep["speeds"].as_array().into_iter().flatten().filter_map(|s| s["speed_mps"].as_f64()).collect();
+    let title = format!("{} gait, init {}, {} seeds, {} s runs", sweep["gait"].as_str().unwrap_or("?"), sweep["init"].as_str().unwrap_or("?"), sweep["seeds"], sweep["duration_s"]);
+
+    let convergence_path = dir.join("convergence.png");
+    let root = BitMapBackend::new(&convergence_path, (1500, 900)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(&format!("Convergence time from the start: {title}"), ("sans-serif", 24))?;
+    let cells = root.split_evenly((2, 3));
+    let bin = 0.5;
+    for (speed, cell) in speeds.iter().zip(&cells) {
+        let at: Vec<&serde_json::Value> = runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(*speed)).collect();
+        let times: Vec<f64> = at.iter().filter_map(|r| r["convergence_time_s"].as_f64()).collect();
+        let never = at.len() - times.len();
+        let top = times.iter().copied().fold(4.0, f64::max) + bin;
+        let bins = (top / bin).ceil() as usize;
+        let mut counts = vec![0u32; bins];
+        for t in &times {
+            counts[((t / bin) as usize).min(bins - 1)] += 1;
+        }
+        let highest = counts.iter().copied().max().unwrap_or(0).max(1);
+        let mut chart = ChartBuilder::on(cell)
+            .caption(format!("{speed} m/s: {} of {} converged", times.len(), at.len()), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(45)
+            .build_cartesian_2d(0.0..bins as f64 * bin, 0u32..highest + 1)?;
+        chart.configure_mesh().x_desc("convergence time (s)").y_desc("runs").label_style(("sans-serif", 13)).draw()?;
+        chart.draw_series(counts.iter().enumerate().map(|(i, &n)| {
+            Rectangle::new([(i as f64 * bin, 0), ((i + 1) as f64 * bin, n)], BLUE.mix(0.6).filled())
+        }))?;
+        if never > 0 {
+            chart.draw_series(std::iter::once(Text::new(format!("{never} did not converge"), (0.2, highest), ("sans-serif", 14).into_font().color(&RED))))?;
+        }
+    }
+    root.present()?;
+
+    let duty_path = dir.join("duty_factor.png");
+    let root = BitMapBackend::new(&duty_path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let fastest = speeds.iter().copied().fold(0.0, f64::max) * 1.1 + 1e-3;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("Emergent duty factor against speed: {title}"), ("sans-serif", 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..fastest, 0.3..1.0)?;
+    chart.configure_mesh().x_desc("commanded speed (m/s)").y_desc("duty factor beta").label_style(("sans-serif", 15)).draw()?;
+    let (t_swing, nominal, longest) = (sweep["t_swing_s"].as_f64().unwrap_or(1.0), sweep["stride_nominal_m"].as_f64().unwrap_or(0.1), sweep["stride_max_m"].as_f64().unwrap_or(0.2));
+    let beta = |v: f64| {
+        let stride = (v * t_swing).max(nominal).min(longest);
+        stride / (stride + v * t_swing)
+    };
+    chart
+        .draw_series(LineSeries::new((1..=200).map(|i| fastest * i as f64 / 200.0).map(|v| (v, beta(v))), RED.stroke_width(2)))?
+        .label(format!("paper: beta = S / (S + v t_swing), S = {nominal} m lengthened up to {longest} m"))
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], RED.stroke_width(2)));
+    chart
+        .draw_series(runs.iter().filter_map(|r| Some((r["speed_mps"].as_f64()?, r["duty_factor"].as_f64()?))).map(|p| Circle::new(p, 4, BLUE.mix(0.5).filled())))?
+        .label("one run (after convergence)")
+        .legend(|(x, y)| Circle::new((x + 9, y), 4, BLUE.filled()));
+    chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).label_font(("sans-serif", 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
+    root.present()?;
+    Ok(())
+}

@@ -7,3 +7,4 @@ pub mod gaits;
 pub mod kinematics;
 pub mod ps;
 pub mod run;
+pub mod sweep;

@@ -1,0 +1,186 @@
+//! `hexapod sweep`: many in-process runs over seeds and speeds, in parallel, and the figures
+//! per speed; `hexapod sweep merge` joins shards.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use leg_agent::GaitMode;
+use leg_agent::gaits::PeriodicGait;
+use leg_agent::workspace::load_checked_robot;
+use rayon::prelude::*;
+use serde_json::Value;
+use supervisor::harness::InitialPose;
+use supervisor::speed_limits::check_speeds;
+use supervisor::sweep::{self, Shard, SweepSpec};
+
+use crate::commands::kinematics::check_output_path;
+use crate::commands::run::{GaitChoice, InitChoice};
+use crate::failure::Failure;
+use crate::plot;
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    #[command(flatten)]
+    sweep: Option<SweepRun>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SweepCommand {
+    /// Join shards (`--shard I/N` documents of one sweep) into the figures of the whole.
+    Merge {
+        /// The shards' JSON documents.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[arg(long, value_name = "FILE.json")]
+        json: PathBuf,
+        /// Also draw the sweep's figures into this directory.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct SweepRun {
+    /// How many seeds per speed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    seeds: u64,
+    /// The first seed.
+    #[arg(long, default_value_t = 0)]
+    seed_base: u64,
+    /// Commanded speeds (m/s), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.15,0.2", allow_negative_numbers = true, value_parser = crate::cli_values::finite)]
+    speeds: Vec<f64>,
+    #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
+    gait: GaitChoice,
+    #[arg(long, value_enum, default_value_t = InitChoice::Random)]
+    init: InitChoice,
+    /// Simulated duration of each run (s).
+    #[arg(long, default_value_t = 20.0, value_parser = crate::cli_values::positive)]
+    duration: f64,
+    /// Runs at once [default: the number of CPUs].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    jobs: Option<u64>,
+    /// Write the sweep (per-speed figures and every run's summary) as JSON here.
+    #[arg(long, value_name = "FILE.json")]
+    json: PathBuf,
+    /// Also draw the sweep's figures into this directory.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Run only every N-th case, starting at case I (0 <= I < N), for a cluster's job array.
+    #[arg(long, value_name = "I/N", default_value = "0/1", value_parser = |s: &str| s.parse::<Shard>())]
+    shard: Shard,
+}
+
+pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
+    match (args.merge, args.sweep) {
+        (Some(SweepCommand::Merge { shards, json, plot }), _) => merge(&shards, &json, plot.as_deref()),
+        (None, Some(sweep)) => run_sweep(&sweep, config),
+        (None, None) => Err(Failure::BadInput("hexapod sweep needs --seeds N and --json FILE (or: hexapod sweep merge ...)".into())),
+    }
+}
+
+fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
+    let robot = load_checked_robot(config)?;
+    check_output_path(&args.json)?;
+    let mode = match args.gait {
+        GaitChoice::Free => GaitMode::Free,
+        GaitChoice::Tripod => GaitMode::Periodic(PeriodicGait::Tripod),
+        GaitChoice::Tetrapod => GaitMode::Periodic(PeriodicGait::Tetrapod),
+        GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
+    };
+    for &speed in &args.speeds {
+        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+    }
+    let spec = SweepSpec {
+        robot,
+        mode,
+        gait: format!("{:?}", args.gait).to_lowercase(),
+        init: match args.init {
+            InitChoice::Nominal => InitialPose::Nominal,
+            InitChoice::Random => InitialPose::Random,
+        },
+        init_name: match args.init {
+            InitChoice::Nominal => "nominal",
+            InitChoice::Random => "random",
+        },
+        duration: args.duration,
+        seed_base: args.seed_base,
+        seeds: args.seeds,
+        speeds: args.speeds.clone(),
+        shard: args.shard,
+    };
+    let cases = spec.cases();
+    let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+    eprintln!("sweep: {} runs of {} s ({} seeds x {} speeds, shard {}/{}), {jobs} at once", cases.len(), args.duration, args.seeds, args.speeds.len(), args.shard.index, args.shard.count);
+    let progress = ProgressBar::new(cases.len() as u64);
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        progress.set_style(ProgressStyle::with_template("{spinner} runs [{bar:40}] {pos}/{len} ({eta} left)").expect("a valid template").progress_chars("=> "));
+    } else {
+        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| Failure::Runtime(e.to_string()))?;
+    let failure: Mutex<Option<String>> = Mutex::new(None);
+    let runs: Vec<Value> = pool.install(|| {
+        cases
+            .par_iter()
+            .filter_map(|&(speed, seed)| {
+                let run = spec.run_case(speed, seed).map_err(|e| format!("speed {speed} seed {seed}: {e}"));
+                progress.inc(1);
+                run.map_err(|e| *failure.lock().expect("not poisoned") = Some(e)).ok()
+            })
+            .collect()
+    });
+    progress.finish_and_clear();
+    if let Some(error) = failure.into_inner().expect("not poisoned") {
+        return Err(Failure::Runtime(error));
+    }
+    finish(&spec.document(runs), &args.json, args.plot.as_deref())
+}
+
+fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
+    check_output_path(json)?;
+    let documents = shards
+        .iter()
+        .map(|path| {
+            let text = std::fs::read_to_string(path).map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+            serde_json::from_str::<Value>(&text).map_err(|e| Failure::BadInput(format!("{} is not a sweep's JSON: {e}", path.display())))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = sweep::merge(&documents).map_err(Failure::BadInput)?;
+    finish(&merged, json, plot_dir)
+}
+
+/// Print the per-speed table, write the JSON, draw the figures.
+fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
+    println!("{:>8} {:>5} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns", "speed", "runs", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV");
+    for s in document["speeds"].as_array().into_iter().flatten() {
+        let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
+        let t = &s["convergence_s"];
+        let d = &s["duty_factor"];
+        println!(
+            "{:>8} {:>5} {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
+            f(&s["speed_mps"], 3),
+            s["runs"].as_u64().unwrap_or(0),
+            s["converged_fraction"].as_f64().unwrap_or(0.0) * 100.0,
+            format!("{}/{}/{} s", f(&t["median"], 2), f(&t["p95"], 2), f(&t["max"], 2)),
+            format!("{} [{}, {}]", f(&d["median"], 3), f(&d["min"], 3), f(&d["max"], 3)),
+            f(&s["stride_m"], 3),
+            s["body_ground_contacts"].as_u64().unwrap_or(0),
+            f(&s["speed_cv_median"], 3),
+            s["patterns"],
+        );
+    }
+    std::fs::write(json, serde_json::to_string_pretty(document).expect("serialises") + "\n")
+        .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", json.display())))?;
+    if let Some(dir) = plot_dir {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Runtime(format!("cannot create {}: {e}", dir.display())))?;
+        plot::sweep_figures(dir, document).map_err(|e| Failure::Runtime(format!("cannot draw into {}: {e}", dir.display())))?;
+        eprintln!("wrote {}/convergence.png and {}/duty_factor.png", dir.display(), dir.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,278 @@
+//! `hexapod sweep`: many in-process runs (seeds x speeds), in parallel, summarised per speed.
+//!
+//! Every run's summary goes into the sweep's `runs`, with its seed, speed and the stride its
+//! gait used; the per-speed figures are computed from those entries alone ([`aggregate`]),
+//! so a sweep split into shards (`--shard I/N`: every N-th case) and merged afterwards
+//! ([`merge`]) gives exactly the figures of the unsplit sweep.
+
+use serde_json::{Value, json};
+
+use crate::harness::{InProcess, InitialPose, RunSetup};
+use crate::metrics::Metrics;
+use crate::summary::{RunFacts, Summary};
+use body_agent::command::SpeedProfile;
+use leg_agent::GaitMode;
+use leg_agent::gaits::free_gait_stride;
+use leg_agent::rules::RuleSwitches;
+use schemas::RobotDescription;
+
+use crate::faults::FaultSchedule;
+
+/// Which part of a sweep this invocation runs: the cases whose index is `index` modulo
+/// `count` (`0/1`: all of them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Shard, String> {
+        let (index, count) = text.split_once('/').ok_or_else(|| format!("{text:?}: expected I/N, e.g. 0/4"))?;
+        let (index, count): (u64, u64) = (
+            index.trim().parse().map_err(|_| format!("{text:?}: I is not a whole number"))?,
+            count.trim().parse().map_err(|_| format!("{text:?}: N is not a whole number"))?,
+        );
+        if count == 0 || index >= count {
+            return Err(format!("{text:?}: need N >= 1 and 0 <= I < N (shards are numbered from 0)"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    pub robot: RobotDescription,
+    pub mode: GaitMode,
+    pub gait: String,
+    pub init: InitialPose,
+    pub init_name: &'static str,
+    pub duration: f64,
+    pub seed_base: u64,
+    pub seeds: u64,
+    pub speeds: Vec<f64>,
+    pub shard: Shard,
+}
+
+impl SweepSpec {
+    /// This shard's (speed, seed) cases, speed-major.
+    pub fn cases(&self) -> Vec<(f64, u64)> {
+        let all = self.speeds.iter().flat_map(|&v| (self.seed_base..self.seed_base + self.seeds).map(move |s| (v, s)));
+        all.enumerate().filter(|(i, _)| *i as u64 % self.shard.count == self.shard.index).map(|(_, c)| c).collect()
+    }
+
+    /// The stride the gait walks `speed` with (m).
+    pub fn stride_at(&self, speed: f64) -> f64 {
+        let gait = &self.robot.gait;
+        match self.mode {
+            GaitMode::Free => free_gait_stride(gait.stride, gait.max_stride, speed, gait.t_swing),
+            GaitMode::Periodic(periodic) => speed * periodic.stance_time(gait.t_swing),
+        }
+    }
+
+    /// One run: its summary, with `seed`, `speed_mps` and `stride_m`.
+    pub fn run_case(&self, speed: f64, seed: u64) -> Result<Value, String> {
+        let setup = RunSetup {
+            robot: self.robot.clone(),
+            mode: self.mode,
+            profile: SpeedProfile::Constant(speed),
+            init: self.init,
+            seed,
+            switches: RuleSwitches::ALL_ON,
+            faults: FaultSchedule::none(),
+        };
+        let period = self.robot.physics.control_period;
+        let started = std::time::Instant::now();
+        let mut harness = InProcess::new(&setup);
+        let mut metrics = Metrics::new(&setup.robot);
+        for _ in 0..(self.duration / period).round() as u64 {
+            metrics.record(&harness.step()?);
+        }
+        let facts = RunFacts {
+            mode: "in-process",
+            clock: "lockstep",
+            gait: self.gait.clone(),
+            seed,
+            init: self.init_name,
+            commanded_speed: speed,
+            physics_dt: self.robot.physics.dt,
+            control_period: period,
+            wall_time: started.elapsed().as_secs_f64(),
+            dropped: 0,
+            deadline_misses: 0,
+            ik_failures: harness.ik_failures(),
+            record: None,
+            pids: Default::default(),
+            restarts: Vec::new(),
+        };
+        let mut run = serde_json::to_value(Summary::new(facts, &metrics)).map_err(|e| e.to_string())?;
+        run["speed_mps"] = json!(speed);
+        run["stride_m"] = json!(self.stride_at(speed));
+        Ok(run)
+    }
+
+    /// The sweep's document from its runs.
+    pub fn document(&self, runs: Vec<Value>) -> Value {
+        json!({
+            "gait": self.gait,
+            "init": self.init_name,
+            "duration_s": self.duration,
+            "seeds": self.seeds,
+            "seed_base": self.seed_base,
+            "shard": format!("{}/{}", self.shard.index, self.shard.count),
+            "t_swing_s": self.robot.gait.t_swing,
+            "stride_nominal_m": self.robot.gait.stride,
+            "stride_max_m": self.robot.gait.max_stride,
+            "speeds": aggregate(&self.speeds, &runs),
+            "runs": runs,
+        })
+    }
+}
+
+/// Median, 95th percentile (nearest rank) and maximum; `None` for no values.
+fn spread(mut values: Vec<f64>) -> Option<(f64, f64, f64)> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+    Some((at(0.5), at(0.95), values[values.len() - 1]))
+}
+
+fn numbers<'a>(runs: &'a [&Value], key: &'a str) -> impl Iterator<Item = f64> + 'a {
+    runs.iter().filter_map(move |r| r[key].as_f64())
+}
+
+/// The per-speed figures of `runs`, in the order of `speeds`.
+pub fn aggregate(speeds: &[f64], runs: &[Value]) -> Vec<Value> {
+    speeds
+        .iter()
+        .map(|&speed| {
+            let mut at: Vec<&Value> = runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(speed)).collect();
+            at.sort_by_key(|r| r["seed"].as_u64());
+            let converged: Vec<f64> = numbers(&at, "convergence_time_s").collect();
+            let duty: Vec<f64> = numbers(&at, "duty_factor").collect();
+            let mut patterns = serde_json::Map::new();
+            for run in &at {
+                let name = run["gait_pattern"].as_str().unwrap_or("unknown").to_string();
+                let n = patterns.get(&name).and_then(Value::as_u64).unwrap_or(0);
+                patterns.insert(name, json!(n + 1));
+            }
+            let stability = |key: &str| {
+                let figures: Vec<&Value> = at.iter().map(|r| &r[key]).collect();
+                let least = |field: &str| figures.iter().filter_map(|f| f[field].as_f64()).reduce(f64::min);
+                let mut figure = json!({
+                    "min_margin_m": least("min_margin_m"),
+                    "below_zero_fraction_mean": figures.iter().filter_map(|f| f["below_zero_fraction"].as_f64()).sum::<f64>() / figures.len().max(1) as f64,
+                    "fewer_than_three_feet_ticks": figures.iter().filter_map(|f| f["fewer_than_three_feet_ticks"].as_u64()).sum::<u64>(),
+                });
+                if key == "stability_measured" {
+                    figure["centre_of_pressure_min_margin_m"] = json!(least("centre_of_pressure_min_margin_m"));
+                }
+                figure
+            };
+            let (c, d) = (spread(converged.clone()), spread(duty.clone()));
+            json!({
+                "speed_mps": speed,
+                "runs": at.len(),
+                "converged_fraction": if at.is_empty() { 0.0 } else { converged.len() as f64 / at.len() as f64 },
+                "convergence_s": c.map(|(median, p95, max)| json!({"median": median, "p95": p95, "max": max})),
+                "duty_factor": d.map(|(median, _, _)| json!({
+                    "median": median,
+                    "min": duty.iter().copied().fold(f64::INFINITY, f64::min),
+                    "max": duty.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                })),
+                "patterns": patterns,
+                "stride_m": at.first().and_then(|r| r["stride_m"].as_f64()),
+                "body_ground_contacts": at.iter().filter(|r| r["body_ground_contact"].as_bool() == Some(true)).count(),
+                "speed_cv_median": spread(numbers(&at, "speed_cv").collect()).map(|s| s.0),
+                "stability_planned": stability("stability_planned"),
+                "stability_measured": stability("stability_measured"),
+            })
+        })
+        .collect()
+}
+
+/// Join shard documents into the document of the whole sweep: the same gait, init, duration
+/// and seeds in each; every case exactly once.
+pub fn merge(shards: &[Value]) -> Result<Value, String> {
+    let first = shards.first().ok_or("nothing to merge")?;
+    for key in ["gait", "init", "duration_s", "seeds", "seed_base"] {
+        if let Some(other) = shards.iter().find(|s| s[key] != first[key]) {
+            return Err(format!("the shards differ in {key}: {} and {}", first[key], other[key]));
+        }
+    }
+    let mut runs: Vec<Value> = shards.iter().flat_map(|s| s["runs"].as_array().cloned().unwrap_or_default()).collect();
+    let mut seen = std::collections::BTreeSet::new();
+    for run in &runs {
+        let case = (run["speed_mps"].to_string(), run["seed"].to_string());
+        if !seen.insert(case.clone()) {
+            return Err(format!("speed {} seed {} is in more than one shard", case.0, case.1));
+        }
+    }
+    let mut speeds: Vec<f64> = first["speeds"].as_array().into_iter().flatten().filter_map(|s| s["speed_mps"].as_f64()).collect();
+    speeds.dedup();
+    runs.sort_by(|a, b| {
+        let key = |r: &Value| (speeds.iter().position(|&v| Some(v) == r["speed_mps"].as_f64()), r["seed"].as_u64());
+        key(a).cmp(&key(b))
+    });
+    let mut merged = first.clone();
+    merged["shard"] = json!("0/1");
+    merged["speeds"] = json!(aggregate(&speeds, &runs));
+    merged["runs"] = json!(runs);
+    Ok(merged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_split_the_cases_between_them_once_each() {
+        let spec = |shard| SweepSpec {
+            robot: RobotDescription::default_robot(),
+            mode: GaitMode::Free,
+            gait: "free".into(),
+            init: InitialPose::Random,
+            init_name: "random",
+            duration: 1.0,
+            seed_base: 10,
+            seeds: 3,
+            speeds: vec![0.05, 0.1],
+            shard,
+        };
+        let all = spec(Shard { index: 0, count: 1 }).cases();
+        assert_eq!(all.len(), 6);
+        let mut joined: Vec<_> = (0..4).flat_map(|i| spec(Shard { index: i, count: 4 }).cases()).collect();
+        joined.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        assert_eq!(joined, all);
+    }
+
+    #[test]
+    fn a_shard_is_refused_unless_it_is_one_of_n() {
+        assert_eq!("1/4".parse::<Shard>(), Ok(Shard { index: 1, count: 4 }));
+        for bad in ["4/4", "1/0", "x/2", "3"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn figures_per_speed_count_runs_patterns_and_convergence() {
+        let run = |seed: u64, t: Option<f64>, pattern: &str| {
+            json!({"seed": seed, "speed_mps": 0.1, "stride_m": 0.1, "convergence_time_s": t, "duty_factor": 0.53,
+                   "gait_pattern": pattern, "body_ground_contact": false, "speed_cv": 0.05,
+                   "stability_planned": {"min_margin_m": 0.02, "below_zero_fraction": 0.0, "fewer_than_three_feet_ticks": 0},
+                   "stability_measured": {"min_margin_m": 0.01, "below_zero_fraction": 0.0, "fewer_than_three_feet_ticks": 1,
+                                          "centre_of_pressure_min_margin_m": 0.012}})
+        };
+        let runs = [run(0, Some(3.0), "tripod-like"), run(1, Some(4.0), "tripod-like"), run(2, None, "irregular")];
+        let figures = &aggregate(&[0.1], &runs)[0];
+        assert_eq!(figures["runs"], 3);
+        assert!((figures["converged_fraction"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(figures["convergence_s"]["max"], 4.0);
+        assert_eq!(figures["patterns"]["tripod-like"], 2);
+        assert_eq!(figures["stability_measured"]["fewer_than_three_feet_ticks"], 3);
+    }
+}

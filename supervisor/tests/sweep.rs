@@ -1,0 +1,80 @@
+//! `hexapod sweep` as a user runs it: a small sweep's JSON shape, its figures, and shards
+//! that merge into the figures of the unsharded sweep.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn hexapod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hexapod")).args(args).output().expect("hexapod runs")
+}
+
+fn sweep(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
+    let json = dir.join(name);
+    let mut args = vec!["sweep", "--seeds", "2", "--speeds", "0.05,0.1", "--duration", "2", "--json", json.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let output = hexapod(&args);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+}
+
+#[test]
+fn a_small_sweep_reports_every_speed_and_its_shards_merge_to_the_same_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let plots = dir.path().join("plots");
+    let whole = sweep(dir.path(), "whole.json", &["--plot", plots.to_str().unwrap()]);
+    for key in ["gait", "init", "duration_s", "seeds", "speeds", "runs"] {
+        assert!(!whole[key].is_null(), "{key} missing: {whole}");
+    }
+    assert_eq!(whole["runs"].as_array().unwrap().len(), 4);
+    let speeds = whole["speeds"].as_array().unwrap();
+    assert_eq!(speeds.len(), 2);
+    for figure in speeds {
+        for key in ["speed_mps", "runs", "converged_fraction", "convergence_s", "duty_factor", "patterns", "stride_m", "body_ground_contacts", "speed_cv_median", "stability_planned", "stability_measured"] {
+            assert!(figure.get(key).is_some(), "{key} missing: {figure}");
+        }
+        assert_eq!(figure["runs"], 2);
+        assert!(figure["stability_planned"]["min_margin_m"].as_f64().is_some_and(f64::is_finite), "{figure}");
+    }
+    for png in ["convergence.png", "duty_factor.png"] {
+        let bytes = std::fs::read(plots.join(png)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "{png}: {} bytes", bytes.len());
+    }
+
+    let first = sweep(dir.path(), "shard0.json", &["--shard", "0/3"]);
+    let second = sweep(dir.path(), "shard1.json", &["--shard", "1/3"]);
+    let third = sweep(dir.path(), "shard2.json", &["--shard", "2/3"]);
+    assert_eq!(first["runs"].as_array().unwrap().len() + second["runs"].as_array().unwrap().len() + third["runs"].as_array().unwrap().len(), 4);
+    let merged_path = dir.path().join("merged.json");
+    let shard_paths: Vec<String> = (0..3).map(|i| dir.path().join(format!("shard{i}.json")).display().to_string()).collect();
+    let mut args = vec!["sweep", "merge"];
+    args.extend(shard_paths.iter().map(String::as_str));
+    args.extend(["--json", merged_path.to_str().unwrap()]);
+    let output = hexapod(&args);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let merged: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&merged_path).unwrap()).unwrap();
+    assert_eq!(merged["speeds"], whole["speeds"], "merged shards must give the unsharded figures");
+
+    // The same shard twice is refused.
+    let twice = hexapod(&["sweep", "merge", &shard_paths[0], &shard_paths[0], "--json", merged_path.to_str().unwrap()]);
+    assert_eq!(twice.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("more than one shard"));
+}
+
+#[test]
+fn a_sweep_refuses_bad_input_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    for (args, expected) in [
+        (vec!["sweep", "--seeds", "2", "--speeds", "0.5"], "too fast"),
+        (vec!["sweep", "--seeds", "2", "--speeds", "-0.1"], "backwards"),
+        (vec!["sweep", "--seeds", "0"], "--seeds"),
+        (vec!["sweep", "--seeds", "2", "--shard", "3/3"], "0 <= I < N"),
+    ] {
+        let mut args = args;
+        args.extend(["--json", json.to_str().unwrap()]);
+        let output = hexapod(&args);
+        assert_eq!(output.status.code(), Some(2), "{args:?} accepted");
+        assert!(String::from_utf8_lossy(&output.stderr).contains(expected), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
+        assert!(!json.exists(), "{args:?} wrote its JSON");
+    }
+}
