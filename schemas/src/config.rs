@@ -272,6 +272,9 @@ pub struct GaitSpec {
     /// it the free gait lengthens its stride so that at least three legs stay in stance
     /// (duty factor S / (S + v t_swing) >= 1/2); speeds above S_max / t_swing are refused.
     pub max_stride: f64,
+    /// The fastest commanded speed the free gait accepts (m/s), at most S_max / t_swing: the
+    /// fastest it walks statically stable from random starts (measured with `hexapod sweep`).
+    pub max_speed: f64,
     /// Apex height H of the swing above the stance plane (m).
     pub lift: f64,
     /// Swing duration t_swing, lift-off at PEP to touch-down at AEP (s).
@@ -472,8 +475,9 @@ impl RobotDescription {
         let gait = &self.gait;
         positive("gait.max_stride", gait.max_stride, 2.0)?;
         positive("gait.stride", gait.stride, gait.max_stride)?;
-        positive("gait.lift", gait.lift, 1.0)?;
         positive("gait.t_swing", gait.t_swing, 60.0)?;
+        positive("gait.max_speed", gait.max_speed, gait.max_stride / gait.t_swing)?;
+        positive("gait.lift", gait.lift, 1.0)?;
         positive("gait.standing_height", gait.standing_height, 10.0)?;
         positive("gait.foot_reach", gait.foot_reach, 10.0)?;
         non_negative("gait.stance_height_rate", gait.stance_height_rate, 10.0)?;

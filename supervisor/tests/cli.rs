@@ -174,7 +174,7 @@ fn run_refuses_bad_input_before_starting() {
         (&["run", "--in-process", "--config", "/nonexistent/robot.toml"], "cannot read"),
         (&["run", "--in-process", "--summary", "/nonexistent/dir/s.json"], "does not exist"),
         (&["run", "--in-process", "--gait", "tripod", "--speed", "0.5"], "stroke"),
-        (&["run", "--in-process", "--speed", "0.5"], "allowed speeds are within [0, 0.2000] m/s"),
+        (&["run", "--in-process", "--speed", "0.5"], "allowed speeds are within [0, 0.1500] m/s"),
         (&["run", "--in-process", "--speed", "-0.1"], "backwards"),
         (&["run", "--in-process", "--speed-profile", "0:0.1,5:0.3"], "0.3 m/s is too fast"),
         (&["run", "--in-process", "--stride", "0.3"], "gait.stride = 0.3"),

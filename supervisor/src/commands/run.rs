@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
 use leg_agent::rules::RuleSwitches;
 use leg_agent::gaits::PeriodicGait;
-use supervisor::speed_limits::check_speeds;
+use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -111,7 +111,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing))
         }
     };
-    check_speeds(mode, &profile, &robot).map_err(Failure::BadInput)?;
+    check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput(
             "--clock realtime needs separate processes: the in-process run is lockstep by construction".into(),

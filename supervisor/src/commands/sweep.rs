@@ -12,7 +12,7 @@ use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
 use supervisor::harness::InitialPose;
-use supervisor::speed_limits::check_speeds;
+use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
 use crate::commands::kinematics::check_output_path;
@@ -94,7 +94,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
     };
     for &speed in &args.speeds {
-        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
     }
     let spec = SweepSpec {
         robot,
