@@ -37,12 +37,43 @@ pub enum GaitChoice {
     Pentapod,
 }
 
+impl GaitChoice {
+    pub fn mode(self) -> GaitMode {
+        match self {
+            GaitChoice::Free => GaitMode::Free,
+            GaitChoice::Tripod => GaitMode::Periodic(PeriodicGait::Tripod),
+            GaitChoice::Tetrapod => GaitMode::Periodic(PeriodicGait::Tetrapod),
+            GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
+        }
+    }
+
+    pub fn name(self) -> String {
+        format!("{self:?}").to_lowercase()
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InitChoice {
     /// Periodic gaits: feet where the phase table puts them; free gait: mid-stride.
     Nominal,
     /// Feet at random positions between PEP and AEP (seeded).
     Random,
+}
+
+impl InitChoice {
+    pub fn pose(self) -> InitialPose {
+        match self {
+            InitChoice::Nominal => InitialPose::Nominal,
+            InitChoice::Random => InitialPose::Random,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            InitChoice::Nominal => "nominal",
+            InitChoice::Random => "random",
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -95,12 +126,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         robot.validate()?;
         check_stride_fits(&robot)?;
     }
-    let mode = match args.gait {
-        GaitChoice::Free => GaitMode::Free,
-        GaitChoice::Tripod => GaitMode::Periodic(PeriodicGait::Tripod),
-        GaitChoice::Tetrapod => GaitMode::Periodic(PeriodicGait::Tetrapod),
-        GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
-    };
+    let mode = args.gait.mode();
     let profile = match (&args.speed_profile, args.speed, mode) {
         (Some(text), _, _) => text
             .parse::<SpeedProfile>()
@@ -127,10 +153,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         robot,
         mode,
         profile: profile.clone(),
-        init: match args.init {
-            InitChoice::Nominal => InitialPose::Nominal,
-            InitChoice::Random => InitialPose::Random,
-        },
+        init: args.init.pose(),
         seed: args.seed,
         switches: RuleSwitches::ALL_ON,
         faults,
@@ -195,12 +218,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         RunFacts {
             mode: if args.in_process { "in-process" } else { "multi-process" },
             clock: args.clock.as_str(),
-            gait: format!("{:?}", args.gait).to_lowercase(),
+            gait: args.gait.name(),
             seed: args.seed,
-            init: match args.init {
-                InitChoice::Nominal => "nominal",
-                InitChoice::Random => "random",
-            },
+            init: args.init.name(),
             commanded_speed: profile.speed_at(0.0),
             physics_dt: setup.robot.physics.dt,
             control_period,

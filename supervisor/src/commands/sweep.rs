@@ -6,12 +6,9 @@ use std::sync::Mutex;
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use leg_agent::GaitMode;
-use leg_agent::gaits::PeriodicGait;
 use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
-use supervisor::harness::InitialPose;
 use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
@@ -87,27 +84,16 @@ pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
 fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     let robot = load_checked_robot(config)?;
     check_output_path(&args.json)?;
-    let mode = match args.gait {
-        GaitChoice::Free => GaitMode::Free,
-        GaitChoice::Tripod => GaitMode::Periodic(PeriodicGait::Tripod),
-        GaitChoice::Tetrapod => GaitMode::Periodic(PeriodicGait::Tetrapod),
-        GaitChoice::Pentapod => GaitMode::Periodic(PeriodicGait::Pentapod),
-    };
+    let mode = args.gait.mode();
     for &speed in &args.speeds {
         check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
     }
     let spec = SweepSpec {
         robot,
         mode,
-        gait: format!("{:?}", args.gait).to_lowercase(),
-        init: match args.init {
-            InitChoice::Nominal => InitialPose::Nominal,
-            InitChoice::Random => InitialPose::Random,
-        },
-        init_name: match args.init {
-            InitChoice::Nominal => "nominal",
-            InitChoice::Random => "random",
-        },
+        gait: args.gait.name(),
+        init: args.init.pose(),
+        init_name: args.init.name(),
         duration: args.duration,
         seed_base: args.seed_base,
         seeds: args.seeds,
