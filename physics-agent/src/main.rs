@@ -187,10 +187,8 @@ fn lockstep_commands(
     let started = Instant::now();
     loop {
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
-            let received = bus::drain(subscriber)?;
-            let received_ns = bus::monotonic_ns();
-            if let Some(command) = received.into_iter().find(|c| c.stamp.tick == tick) {
-                latency.record_since(Series::Command, command.stamp.publish_ns, received_ns);
+            if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
+                latency.record_since(Series::Command, command.stamp.publish_ns, bus::monotonic_ns());
                 commands[leg.index()] = Some(command);
                 answered |= AgentId::Leg(leg).bit();
             }

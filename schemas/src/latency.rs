@@ -116,11 +116,15 @@ impl LatencyRecorder {
 
     pub fn merge(&mut self, other: &LatencyRecorder) {
         for (series, histogram) in &other.series {
-            match self.series.get_mut(series) {
-                Some(mine) => mine.add(histogram).expect("auto-resizing histograms add"),
-                None => {
-                    self.series.insert(*series, histogram.clone());
-                }
+            self.add(*series, histogram);
+        }
+    }
+
+    fn add(&mut self, series: Series, histogram: &Histogram<u64>) {
+        match self.series.get_mut(&series) {
+            Some(mine) => mine.add(histogram).expect("histograms with the same bounds add"),
+            None => {
+                self.series.insert(series, histogram.clone());
             }
         }
     }
@@ -153,7 +157,7 @@ impl LatencyRecorder {
             let (mut encoded, after) = after.split_at_checked(len).ok_or_else(corrupt)?;
             let series = std::str::from_utf8(name).ok().and_then(Series::from_name).ok_or_else(corrupt)?;
             let histogram: Histogram<u64> = Deserializer::new().deserialize(&mut encoded).map_err(|_| corrupt())?;
-            recorder.merge(&LatencyRecorder { series: BTreeMap::from([(series, histogram)]) });
+            recorder.add(series, &histogram);
             rest = after;
         }
         Ok(recorder)

@@ -50,7 +50,8 @@ impl Measured {
         format!("{} {} {}{pinned}", self.system, self.transport.name(), self.wait.name())
     }
 
-    fn rows(&self) -> Vec<LatencyRow> {
+    /// One row per hop this configuration recorded.
+    pub fn rows(&self) -> Vec<LatencyRow> {
         Series::HOPS
             .into_iter()
             .filter_map(|hop| {

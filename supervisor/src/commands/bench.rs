@@ -111,7 +111,7 @@ fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
     println!();
     println!("{:<38} {:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9}", "system transport wait", "hop", "count", "p50", "p90", "p99", "p99.9", "max");
     for measured in &result.measured {
-        for row in result.rows().iter().filter(|r| r.system == measured.system && r.transport == measured.transport.name() && r.wait == measured.wait.name() && r.pinned == measured.pinned) {
+        for row in measured.rows() {
             let p = &row.percentiles;
             println!(
                 "{:<38} {:<9} {:>8} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.1}",

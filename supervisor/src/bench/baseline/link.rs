@@ -119,7 +119,7 @@ fn wait_with(
 
 /// Over iceoryx2: a publisher per message stream, a wake-up event per process.
 pub struct IceoryxLink {
-    _node: Node,
+    node: Node,
     sensors_out: Vec<(LegId, Pub<LegSensors>, EventNotifier)>,
     state_out: Option<(LegId, Pub<LegState>, Vec<EventNotifier>)>,
     command_out: Option<(LegId, Pub<LegCommand>, EventNotifier)>,
@@ -159,9 +159,9 @@ impl IceoryxLink {
             states_in: Vec::new(),
             commands_in: Vec::new(),
             wake,
-            _node: node,
+            node,
         };
-        let node = &link._node;
+        let node = &link.node;
         match role {
             Role::Clock => {
                 for leg in LegId::ALL {
