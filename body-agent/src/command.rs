@@ -26,11 +26,7 @@ impl SpeedProfile {
     pub fn speed_at(&self, time: f64) -> f64 {
         match self {
             SpeedProfile::Constant(speed) => *speed,
-            SpeedProfile::Schedule(steps) => steps
-                .iter()
-                .take_while(|(from, _)| *from <= time)
-                .last()
-                .map_or(0.0, |(_, speed)| *speed),
+            SpeedProfile::Schedule(steps) => steps.iter().take_while(|(from, _)| *from <= time).last().map_or(0.0, |(_, speed)| *speed),
         }
     }
 }
@@ -42,9 +38,7 @@ impl FromStr for SpeedProfile {
     fn from_str(text: &str) -> Result<Self, Self::Err> {
         let mut steps = Vec::new();
         for part in text.split(',') {
-            let (time, speed) = part
-                .split_once(':')
-                .ok_or_else(|| format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)"))?;
+            let (time, speed) = part.split_once(':').ok_or_else(|| format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)"))?;
             let number = |s: &str, what: &str| {
                 s.trim()
                     .parse::<f64>()
@@ -82,12 +76,8 @@ impl fmt::Display for SpeedProfile {
 /// mass) against the feet of the legs in stance with contact, in the body frame. Legs without
 /// a state are not standing.
 pub fn support_margin(states: &[Option<LegState>; 6]) -> f64 {
-    let feet: Vec<[f64; 2]> = states
-        .iter()
-        .flatten()
-        .filter(|s| s.phase() == LegPhase::Stance && s.contact)
-        .map(|s| [s.foot[0], s.foot[1]])
-        .collect();
+    let feet: Vec<[f64; 2]> =
+        states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance && s.contact).map(|s| [s.foot[0], s.foot[1]]).collect();
     stability_margin([0.0, 0.0], &feet)
 }
 
@@ -130,12 +120,7 @@ impl BodyController {
     pub fn new(robot: &RobotDescription, profile: SpeedProfile, dt: f64, free_gait: bool) -> BodyController {
         let mut spec = robot.body_control.clone();
         spec.governor &= free_gait;
-        BodyController {
-            profile,
-            spec,
-            height: robot.gait.standing_height,
-            dt,
-        }
+        BodyController { profile, spec, height: robot.gait.standing_height, dt }
     }
 
     /// The command for `tick`, from the legs' states of the previous tick.
@@ -143,11 +128,8 @@ impl BodyController {
         // Tick 0 has no states yet: nothing to judge. Later, a leg without a state of the
         // previous tick is down (dead or restarting) and gives no support: the margin of the
         // other feet decides, so the body slows or pauses while the robot stands on five.
-        let scale = if tick > 0 && self.spec.governor {
-            governor_scale(support_margin(states), held_back_room(states), &self.spec)
-        } else {
-            1.0
-        };
+        let scale =
+            if tick > 0 && self.spec.governor { governor_scale(support_margin(states), held_back_room(states), &self.spec) } else { 1.0 };
         BodyCommand {
             stamp: Stamp { tick, publish_ns: 0 },
             forward_velocity: self.profile.speed_at(tick as f64 * self.dt) * scale,

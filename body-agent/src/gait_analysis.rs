@@ -64,9 +64,7 @@ impl GaitRecorder {
         self.ticks
             .iter()
             .filter(|(_, swinging)| {
-                LegId::ALL.into_iter().any(|a| {
-                    swinging[a.index()] && a.neighbours().into_iter().any(|b| swinging[b.index()])
-                })
+                LegId::ALL.into_iter().any(|a| swinging[a.index()] && a.neighbours().into_iter().any(|b| swinging[b.index()]))
             })
             .count()
     }
@@ -89,9 +87,7 @@ impl GaitRecorder {
     /// Relative phase of a lift-off at `t` in L1's cycle; `None` outside a complete cycle.
     fn relative_phase(&self, t: f64) -> Option<f64> {
         let l1 = &self.lift_offs[LegId::L1.index()];
-        l1.windows(2)
-            .find(|w| w[0] <= t && t < w[1])
-            .map(|w| (t - w[0]) / (w[1] - w[0]))
+        l1.windows(2).find(|w| w[0] <= t && t < w[1]).map(|w| (t - w[0]) / (w[1] - w[0]))
     }
 
     /// Start of the last third of the record, over which steady values are taken.
@@ -103,11 +99,8 @@ impl GaitRecorder {
     /// The steady period P*: the median step period over the last third of the record.
     pub fn steady_period(&self) -> Option<f64> {
         let tail_start = self.tail_start()?;
-        let mut tail_periods: Vec<f64> = self
-            .lift_offs
-            .iter()
-            .flat_map(|t| t.windows(2).filter(|w| w[0] >= tail_start).map(|w| w[1] - w[0]))
-            .collect();
+        let mut tail_periods: Vec<f64> =
+            self.lift_offs.iter().flat_map(|t| t.windows(2).filter(|w| w[0] >= tail_start).map(|w| w[1] - w[0])).collect();
         if tail_periods.is_empty() {
             return None;
         }
@@ -173,16 +166,9 @@ impl GaitRecorder {
 
         let mut converged_at = first;
         for lift_offs in &self.lift_offs {
-            let tail_phases: Vec<f64> = lift_offs
-                .iter()
-                .filter(|&&t| t >= tail_start)
-                .filter_map(|&t| self.relative_phase(t))
-                .collect();
+            let tail_phases: Vec<f64> = lift_offs.iter().filter(|&&t| t >= tail_start).filter_map(|&t| self.relative_phase(t)).collect();
             let steady_phase = circular_mean(&tail_phases)?;
-            let phase_ok = |t: f64| {
-                self.relative_phase(t)
-                    .is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE)
-            };
+            let phase_ok = |t: f64| self.relative_phase(t).is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE);
             // Walk back from the last lift-off while periods and phases stay steady.
             let mut settled = lift_offs.len().checked_sub(1)?;
             if !phase_ok(lift_offs[settled]) {
@@ -203,11 +189,7 @@ impl GaitRecorder {
 
     /// Mean step period (s) of all legs from `since` on.
     pub fn mean_period(&self, since: f64) -> Option<f64> {
-        let periods: Vec<f64> = self
-            .lift_offs
-            .iter()
-            .flat_map(|t| t.windows(2).filter(|w| w[0] >= since).map(|w| w[1] - w[0]))
-            .collect();
+        let periods: Vec<f64> = self.lift_offs.iter().flat_map(|t| t.windows(2).filter(|w| w[0] >= since).map(|w| w[1] - w[0])).collect();
         (!periods.is_empty()).then(|| periods.iter().sum::<f64>() / periods.len() as f64)
     }
 

@@ -46,10 +46,8 @@ fn run(args: &Args) -> Result<(), String> {
     let node = bus::open_node(&run, "body")?;
     let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
-    let legs: Vec<_> = LegId::ALL
-        .into_iter()
-        .map(|leg| bus::subscriber::<LegState>(&node, &namespace.leg_state(leg)))
-        .collect::<Result<_, BusError>>()?;
+    let legs: Vec<_> =
+        LegId::ALL.into_iter().map(|leg| bus::subscriber::<LegState>(&node, &namespace.leg_state(leg))).collect::<Result<_, BusError>>()?;
     let command_out = bus::publisher::<BodyCommand>(&node, &namespace.body_command())?;
     let finish = bus::listener(&node, &bus::finish_service(namespace))?;
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
@@ -65,8 +63,7 @@ fn run(args: &Args) -> Result<(), String> {
             if tick < launch.join_tick {
                 continue;
             }
-            let observed: [Option<LegState>; 6] =
-                std::array::from_fn(|i| launch.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
+            let observed: [Option<LegState>; 6] = std::array::from_fn(|i| launch.clock.select_previous(&states[i], tick, |s| s.stamp.tick));
             let mut command = controller.command(tick, &observed);
             command.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&command_out, command)?;

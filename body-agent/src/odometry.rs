@@ -57,8 +57,14 @@ mod tests {
         for k in 0..100 {
             let x = 0.1 - 0.001 * k as f64;
             // One leg swings (its foot moves forward fast): it must not count.
-            let states = [leg(x, LegPhase::Stance), leg(x, LegPhase::Stance), leg(x, LegPhase::Stance),
-                          leg(x, LegPhase::Stance), leg(-0.1 + 0.003 * k as f64, LegPhase::Swing), leg(x, LegPhase::Stance)];
+            let states = [
+                leg(x, LegPhase::Stance),
+                leg(x, LegPhase::Stance),
+                leg(x, LegPhase::Stance),
+                leg(x, LegPhase::Stance),
+                leg(-0.1 + 0.003 * k as f64, LegPhase::Swing),
+                leg(x, LegPhase::Stance),
+            ];
             odometry.update(&states.map(Some));
         }
         assert!((odometry.position[0] - 0.099).abs() < 1e-12, "{:?}", odometry.position);

@@ -69,13 +69,7 @@ pub struct ControllerConfig {
 
 impl ControllerConfig {
     pub fn new(robot: &schemas::RobotDescription, dt: f64, mode: GaitMode) -> ControllerConfig {
-        ControllerConfig {
-            dt,
-            mode,
-            switches: RuleSwitches::ALL_ON,
-            gait: robot.gait.clone(),
-            rules: robot.rules.clone(),
-        }
+        ControllerConfig { dt, mode, switches: RuleSwitches::ALL_ON, gait: robot.gait.clone(), rules: robot.rules.clone() }
     }
 }
 
@@ -376,9 +370,7 @@ impl LegController {
     fn aep(&self, body: &BodyCommand, axis: &Vector3<f64>, ground_z: f64) -> Vector3<f64> {
         let half_stroke = match self.config.mode {
             GaitMode::Free => self.stride / 2.0,
-            GaitMode::Periodic(gait) => {
-                stance_velocity(body, &self.nominal_foot).norm() * gait.stance_time(self.config.gait.t_swing) / 2.0
-            }
+            GaitMode::Periodic(gait) => stance_velocity(body, &self.nominal_foot).norm() * gait.stance_time(self.config.gait.t_swing) / 2.0,
         };
         let mut aep = self.nominal_foot + axis * half_stroke;
         aep.z = ground_z;
@@ -456,10 +448,8 @@ impl LegController {
             // Out of reach: hold the last target rather than command nonsense.
             Err(_) => self.ik_failures += 1,
         }
-        let joint_velocity = self
-            .kinematics
-            .joint_velocities(&self.joint_reference, &self.foot_velocity)
-            .map_or([0.0; 3], |v| [v.x, v.y, v.z]);
+        let joint_velocity =
+            self.kinematics.joint_velocities(&self.joint_reference, &self.foot_velocity).map_or([0.0; 3], |v| [v.x, v.y, v.z]);
         LegCommand {
             stamp: Stamp { tick, publish_ns: 0 },
             joint_target: self.joint_reference,
@@ -469,13 +459,7 @@ impl LegController {
         }
     }
 
-    fn publish_state(
-        &self,
-        input: &LegInputs<'_>,
-        seen: &Observations,
-        axis: Option<Vector3<f64>>,
-        swing_request: bool,
-    ) -> LegState {
+    fn publish_state(&self, input: &LegInputs<'_>, seen: &Observations, axis: Option<Vector3<f64>>, swing_request: bool) -> LegState {
         let axis_or_x = axis.unwrap_or(Vector3::x());
         let threshold = self.pep_threshold(&axis_or_x);
         // The effective PEP: rule 1 holds it at the rear limit while a neighbour swings (or is down).
@@ -517,5 +501,7 @@ enum LiftOff {
     Stay,
     /// Past the PEP: ask the neighbours (rule 1's handshake), lift off next tick.
     Request,
-    Now { duration: f64 },
+    Now {
+        duration: f64,
+    },
 }

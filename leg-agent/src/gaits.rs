@@ -149,7 +149,11 @@ mod tests {
 
     #[test]
     fn table_2_of_the_paper() {
-        let expected = [(PeriodicGait::Tripod, 0.5, 3.0, 0.100), (PeriodicGait::Tetrapod, 2.0 / 3.0, 4.0, 0.050), (PeriodicGait::Pentapod, 5.0 / 6.0, 5.0, 0.020)];
+        let expected = [
+            (PeriodicGait::Tripod, 0.5, 3.0, 0.100),
+            (PeriodicGait::Tetrapod, 2.0 / 3.0, 4.0, 0.050),
+            (PeriodicGait::Pentapod, 5.0 / 6.0, 5.0, 0.020),
+        ];
         for (gait, beta, delta, velocity) in expected {
             assert!((gait.duty_factor() - beta).abs() < 1e-12);
             assert!((gait.support_legs() - delta).abs() < 1e-12);
@@ -176,10 +180,8 @@ mod tests {
             let swing_fraction = gait.swing_fraction();
             for step in 0..600 {
                 let phase = (step as f64 + 0.5) / 600.0;
-                let swinging: Vec<LegId> = LegId::ALL
-                    .into_iter()
-                    .filter(|&leg| gait.swings_at((phase - gait.phase_offset(leg)).rem_euclid(1.0)))
-                    .collect();
+                let swinging: Vec<LegId> =
+                    LegId::ALL.into_iter().filter(|&leg| gait.swings_at((phase - gait.phase_offset(leg)).rem_euclid(1.0))).collect();
                 assert!((swinging.len() as f64 - 6.0 * swing_fraction).abs() < 1e-9, "{gait} at {phase}: {swinging:?}");
                 for &a in &swinging {
                     for b in a.neighbours() {

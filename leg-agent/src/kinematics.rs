@@ -49,14 +49,12 @@ pub struct JointLimits {
 impl JointLimits {
     /// The first joint outside its range, if any.
     pub fn violation(&self, q: &JointAngles) -> Option<LimitViolation> {
-        (0..3)
-            .find(|&i| !(self.min[i]..=self.max[i]).contains(&q[i]))
-            .map(|joint| LimitViolation {
-                joint,
-                angle: q[joint],
-                min: self.min[joint],
-                max: self.max[joint],
-            })
+        (0..3).find(|&i| !(self.min[i]..=self.max[i]).contains(&q[i])).map(|joint| LimitViolation {
+            joint,
+            angle: q[joint],
+            min: self.min[joint],
+            max: self.max[joint],
+        })
     }
 }
 
@@ -71,15 +69,7 @@ pub struct LimitViolation {
 
 impl fmt::Display for LimitViolation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} joint theta{} = {:.4} rad outside [{}, {}]",
-            JOINT_NAMES[self.joint],
-            self.joint + 1,
-            self.angle,
-            self.min,
-            self.max
-        )
+        write!(f, "{} joint theta{} = {:.4} rad outside [{}, {}]", JOINT_NAMES[self.joint], self.joint + 1, self.angle, self.min, self.max)
     }
 }
 
@@ -92,22 +82,12 @@ pub enum IkError {
         "foot position {foot:?} is unreachable: it is {distance:.4} m from the coxa-femur joint, \
          the femur and tibia reach {min:.4} to {max:.4} m"
     )]
-    Unreachable {
-        foot: [f64; 3],
-        distance: f64,
-        min: f64,
-        max: f64,
-    },
-    #[error(
-        "foot position {0:?} lies on the body-coxa axis: the coxa angle is undefined there"
-    )]
+    Unreachable { foot: [f64; 3], distance: f64, min: f64, max: f64 },
+    #[error("foot position {0:?} lies on the body-coxa axis: the coxa angle is undefined there")]
     OnCoxaAxis([f64; 3]),
     #[error("foot position {foot:?} is reachable only outside the joint limits: {}",
         violations.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
-    JointLimits {
-        foot: [f64; 3],
-        violations: Vec<LimitViolation>,
-    },
+    JointLimits { foot: [f64; 3], violations: Vec<LimitViolation> },
 }
 
 /// Kinematics of one leg of a robot.
@@ -265,29 +245,18 @@ impl LegKinematics {
             }
             let magnitude3 = cos3.clamp(-1.0, 1.0).acos();
             for theta3 in [magnitude3, -magnitude3] {
-                let theta2 = drop.atan2(u)
-                    - (g.l3 * theta3.sin()).atan2(g.l2 + g.l3 * theta3.cos());
+                let theta2 = drop.atan2(u) - (g.l3 * theta3.sin()).atan2(g.l2 + g.l3 * theta3.cos());
                 candidates.push([wrap(theta1), wrap(theta2), wrap(theta3)]);
             }
         }
         if candidates.is_empty() {
-            return Err(IkError::Unreachable {
-                foot: foot_array,
-                distance: facing_distance,
-                min: min_reach,
-                max: max_reach,
-            });
+            return Err(IkError::Unreachable { foot: foot_array, distance: facing_distance, min: min_reach, max: max_reach });
         }
         candidates.dedup_by(|a, b| a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
-        let (valid, violations): (Vec<_>, Vec<_>) = candidates
-            .into_iter()
-            .map(|q| (q, self.limits.violation(&q)))
-            .partition(|(_, violation)| violation.is_none());
+        let (valid, violations): (Vec<_>, Vec<_>) =
+            candidates.into_iter().map(|q| (q, self.limits.violation(&q))).partition(|(_, violation)| violation.is_none());
         if valid.is_empty() {
-            return Err(IkError::JointLimits {
-                foot: foot_array,
-                violations: violations.into_iter().filter_map(|(_, v)| v).collect(),
-            });
+            return Err(IkError::JointLimits { foot: foot_array, violations: violations.into_iter().filter_map(|(_, v)| v).collect() });
         }
         Ok(valid.into_iter().map(|(q, _)| q).collect())
     }
@@ -295,13 +264,8 @@ impl LegKinematics {
     /// The solution closest (in joint space) to `reference`, e.g. the current joint angles.
     pub fn inverse_nearest(&self, foot: &Vector3<f64>, reference: &JointAngles) -> Result<JointAngles, IkError> {
         let solutions = self.inverse(foot)?;
-        let distance = |q: &JointAngles| -> f64 {
-            q.iter().zip(reference).map(|(a, b)| wrap(a - b).powi(2)).sum()
-        };
-        Ok(solutions
-            .into_iter()
-            .min_by(|a, b| distance(a).total_cmp(&distance(b)))
-            .expect("inverse returns at least one solution"))
+        let distance = |q: &JointAngles| -> f64 { q.iter().zip(reference).map(|(a, b)| wrap(a - b).powi(2)).sum() };
+        Ok(solutions.into_iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("inverse returns at least one solution"))
     }
 
     /// Whether a foot position (body frame) has a joint solution within the limits.
@@ -319,10 +283,22 @@ fn dh_transform(theta: f64, alpha: f64, a: f64, d: f64) -> Matrix4<f64> {
     let (st, ct) = theta.sin_cos();
     let (sa, ca) = alpha.sin_cos();
     Matrix4::new(
-        ct, -st * ca, st * sa, a * ct, //
-        st, ct * ca, -ct * sa, a * st, //
-        0.0, sa, ca, d, //
-        0.0, 0.0, 0.0, 1.0,
+        ct,
+        -st * ca,
+        st * sa,
+        a * ct, //
+        st,
+        ct * ca,
+        -ct * sa,
+        a * st, //
+        0.0,
+        sa,
+        ca,
+        d, //
+        0.0,
+        0.0,
+        0.0,
+        1.0,
     )
 }
 
@@ -403,9 +379,7 @@ mod tests {
                 assert!(error < 1e-9, "FK(IK(p)) misses p by {error} m");
                 assert!(leg.limits.violation(solution).is_none());
             }
-            let contains_q = solutions
-                .iter()
-                .any(|s| s.iter().zip(&q).all(|(a, b)| wrap(a - b).abs() < 1e-6));
+            let contains_q = solutions.iter().any(|s| s.iter().zip(&q).all(|(a, b)| wrap(a - b).abs() < 1e-6));
             assert!(contains_q, "IK(FK({q:?})) = {solutions:?} lacks q");
         }
     }

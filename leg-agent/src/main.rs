@@ -95,14 +95,9 @@ fn run(args: &Args) -> Result<(), String> {
             // The newest from before this tick: of tick k-1 while the body agent is alive
             // (lockstep guarantees it is in), the last one it sent while it is down.
             let command = bus::newest_before(&commands, tick, |c| c.stamp.tick).unwrap_or_default();
-            let controller = controller
-                .get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), launch.incarnation, &reading));
-            let mut output = controller.step(&LegInputs {
-                tick,
-                sensors: &reading,
-                body: &command,
-                observed: &observed_states,
-            });
+            let controller =
+                controller.get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), launch.incarnation, &reading));
+            let mut output = controller.step(&LegInputs { tick, sensors: &reading, body: &command, observed: &observed_states });
             output.state.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&state_out, output.state)?;
             output.command.stamp.publish_ns = bus::monotonic_ns();

@@ -51,12 +51,8 @@ pub struct RuleSwitches {
 }
 
 impl RuleSwitches {
-    pub const ALL_ON: RuleSwitches = RuleSwitches {
-        inhibition: true,
-        lift_off_promotion: true,
-        touch_down_promotion: true,
-        velocity_matching: true,
-    };
+    pub const ALL_ON: RuleSwitches =
+        RuleSwitches { inhibition: true, lift_off_promotion: true, touch_down_promotion: true, velocity_matching: true };
 }
 
 /// What one leg knows about the others on this tick.
@@ -70,10 +66,7 @@ pub struct Observations {
 
 impl Observations {
     pub fn none() -> Observations {
-        Observations {
-            latest: [None; 6],
-            before: [LegPhase::Unknown; 6],
-        }
+        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6] }
     }
 
     pub fn phase(&self, leg: LegId) -> LegPhase {
@@ -91,9 +84,7 @@ impl Observations {
 
 /// Rule 1: is an adjacent leg not supporting the body: swinging, or missing (dead)?
 pub fn neighbour_not_supporting(me: LegId, seen: &Observations) -> bool {
-    me.neighbours()
-        .into_iter()
-        .any(|n| seen.phase(n).is_swing() || seen.phase(n) == LegPhase::Unknown)
+    me.neighbours().into_iter().any(|n| seen.phase(n).is_swing() || seen.phase(n) == LegPhase::Unknown)
 }
 
 /// Rule 1's stability guard: the signed distance (m) from the centre of mass (body origin)
@@ -107,11 +98,7 @@ pub fn neighbour_not_supporting(me: LegId, seen: &Observations) -> bool {
 /// limit, which is worse; the body agent's speed governor covers the drift instead.
 pub fn support_margin_without(me: LegId, my_foot: [f64; 3], seen: &Observations) -> Option<f64> {
     let [a, b] = hull_neighbours(me);
-    let foot_of = |leg: LegId| {
-        seen.latest[leg.index()]
-            .filter(|s| s.phase() == LegPhase::Stance)
-            .map(|s| [s.foot[0], s.foot[1]])
-    };
+    let foot_of = |leg: LegId| seen.latest[leg.index()].filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]);
     let (a, b) = (foot_of(a)?, foot_of(b)?);
     let me = [my_foot[0], my_foot[1]];
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -124,11 +111,7 @@ pub fn support_margin_without(me: LegId, my_foot: [f64; 3], seen: &Observations)
     let (origin, mine) = (side([0.0, 0.0]), side(me));
     // The lost triangle (a, me, b) lies on my side of the line: the centre of mass is safe
     // when it is on the other side, or my foot is (nearly) on the line itself.
-    if origin * mine < 0.0 || mine.abs() < 1e-3 {
-        Some(origin.abs())
-    } else {
-        Some(-origin.abs())
-    }
+    if origin * mine < 0.0 || mine.abs() < 1e-3 { Some(origin.abs()) } else { Some(-origin.abs()) }
 }
 
 /// The two legs whose feet border mine on the support polygon of a standing hexapod.
@@ -144,9 +127,7 @@ fn hull_neighbours(me: LegId) -> [LegId; 2] {
 /// over me? `mine` is my own state of the previous tick.
 pub fn must_yield(me: LegId, mine: &LegState, seen: &Observations) -> bool {
     me.neighbours().into_iter().any(|n| match seen.latest[n.index()] {
-        Some(other) if other.swing_request && other.phase() == LegPhase::Stance => {
-            priority_key(n, &other) > priority_key(me, mine)
-        }
+        Some(other) if other.swing_request && other.phase() == LegPhase::Stance => priority_key(n, &other) > priority_key(me, mine),
         _ => false,
     })
 }
@@ -176,11 +157,7 @@ pub fn promotion(me: LegId, seen: &Observations, switches: RuleSwitches, lift_of
 /// Whether `promoter`'s promotion goes to me: every target ranked above me is not in stance
 /// (swinging, or missing). I count myself as in stance (only stance legs are promoted).
 fn chosen_target(promoter: LegId, seen: &Observations, my_priority: usize) -> bool {
-    promoter
-        .promotion_targets()
-        .into_iter()
-        .take(my_priority)
-        .all(|higher| seen.phase(higher) != LegPhase::Stance)
+    promoter.promotion_targets().into_iter().take(my_priority).all(|higher| seen.phase(higher) != LegPhase::Stance)
 }
 
 #[cfg(test)]
@@ -189,11 +166,7 @@ mod tests {
     use LegId::*;
 
     fn state(leg: LegId, phase: LegPhase) -> LegState {
-        LegState {
-            leg: leg as u8,
-            phase: phase as u8,
-            ..LegState::default()
-        }
+        LegState { leg: leg as u8, phase: phase as u8, ..LegState::default() }
     }
 
     fn seen(latest: &[(LegId, LegPhase)], before: &[(LegId, LegPhase)]) -> Observations {
@@ -209,7 +182,8 @@ mod tests {
 
     #[test]
     fn rule_1_sees_only_adjacent_swings() {
-        let all_standing = [(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)];
+        let all_standing =
+            [(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)];
         let mut latest = all_standing.to_vec();
         latest.push((R2, LegPhase::Swing));
         let o = seen(&latest, &[]);
@@ -222,7 +196,10 @@ mod tests {
     #[test]
     fn a_dead_neighbour_inhibits_like_a_swinging_one() {
         // R2 is dead: no state. Its neighbours R1, R3 and L2 wait; the others do not.
-        let o = seen(&[(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)], &[]);
+        let o = seen(
+            &[(L1, LegPhase::Stance), (L2, LegPhase::Stance), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R3, LegPhase::Stance)],
+            &[],
+        );
         for leg in [R1, R3, L2] {
             assert!(neighbour_not_supporting(leg, &o), "{leg}");
         }
@@ -261,10 +238,7 @@ mod tests {
     }
 
     fn standing(leg: LegId, x: f64, y: f64) -> LegState {
-        LegState {
-            foot: [x, y, -0.14],
-            ..state(leg, LegPhase::Stance)
-        }
+        LegState { foot: [x, y, -0.14], ..state(leg, LegPhase::Stance) }
     }
 
     #[test]

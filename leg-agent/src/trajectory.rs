@@ -25,11 +25,7 @@ use schemas::{BodyCommand, LegPhase};
 /// the body moves as `command` says: `-(v + omega x p)`, horizontal.
 pub fn stance_velocity(command: &BodyCommand, foot: &Vector3<f64>) -> Vector3<f64> {
     let omega = command.yaw_rate;
-    Vector3::new(
-        -(command.forward_velocity - omega * foot.y),
-        -(command.lateral_velocity + omega * foot.x),
-        0.0,
-    )
+    Vector3::new(-(command.forward_velocity - omega * foot.y), -(command.lateral_velocity + omega * foot.x), 0.0)
 }
 
 /// Advance a stance foot by `dt` (midpoint rule: exact for pure translation).
@@ -91,9 +87,7 @@ impl SwingTrajectory {
         let x = t / self.duration;
         let mut p = self.start + self.stance_displacement(t) + self.cruise_velocity * self.shape_integral(t);
         let blend = (1.0 - (PI * x).cos()) / 2.0;
-        p.z = self.start.z
-            + (self.target.z - self.start.z) * blend
-            + self.lift * (1.0 - (2.0 * PI * x).cos()) / 2.0;
+        p.z = self.start.z + (self.target.z - self.start.z) * blend + self.lift * (1.0 - (2.0 * PI * x).cos()) / 2.0;
         p
     }
 
@@ -172,25 +166,13 @@ mod tests {
     const DT: f64 = 0.001;
 
     fn walking(v: f64) -> BodyCommand {
-        BodyCommand {
-            forward_velocity: v,
-            height: 0.14,
-            ..BodyCommand::default()
-        }
+        BodyCommand { forward_velocity: v, height: 0.14, ..BodyCommand::default() }
     }
 
     fn swing(command: &BodyCommand, buffers: (f64, f64)) -> SwingTrajectory {
         let start = Vector3::new(-0.1, 0.32, -0.14);
         let target = Vector3::new(0.1, 0.32, -0.14);
-        SwingTrajectory::new(
-            start,
-            target,
-            stance_velocity(command, &start),
-            stance_velocity(command, &target),
-            1.0,
-            buffers,
-            0.05,
-        )
+        SwingTrajectory::new(start, target, stance_velocity(command, &start), stance_velocity(command, &target), 1.0, buffers, 0.05)
     }
 
     #[test]

@@ -33,31 +33,14 @@ impl SagittalSection {
         let extent = g.l1 + g.l2 + g.l3 + resolution;
         let xs = grid(g.x0 - extent, g.x0 + extent, resolution);
         let zs = grid(g.z0 - extent, g.z0 + extent, resolution);
-        let reachable = zs
-            .iter()
-            .map(|&z| {
-                xs.iter()
-                    .map(|&x| kinematics.reachable(&Vector3::new(x, plane_y, z)))
-                    .collect()
-            })
-            .collect();
-        SagittalSection {
-            plane_y,
-            resolution,
-            xs,
-            zs,
-            reachable,
-        }
+        let reachable = zs.iter().map(|&z| xs.iter().map(|&x| kinematics.reachable(&Vector3::new(x, plane_y, z))).collect()).collect();
+        SagittalSection { plane_y, resolution, xs, zs, reachable }
     }
 
     /// Fraction of the sampled window that is reachable.
     pub fn reachable_fraction(&self) -> f64 {
         let total = self.xs.len() * self.zs.len();
-        let reachable: usize = self
-            .reachable
-            .iter()
-            .map(|row| row.iter().filter(|&&r| r).count())
-            .sum();
+        let reachable: usize = self.reachable.iter().map(|row| row.iter().filter(|&&r| r).count()).sum();
         reachable as f64 / total as f64
     }
 }
@@ -110,10 +93,7 @@ pub fn largest_stride_rectangle(
     let extent = g.l1 + g.l2 + g.l3 + resolution;
     let xs = grid(g.x0 - extent, g.x0 + extent, resolution);
     let zs = grid(height, height + lift, resolution);
-    let column_reachable = |x: f64| {
-        zs.iter()
-            .all(|&z| kinematics.reachable(&Vector3::new(x, plane_y, z)))
-    };
+    let column_reachable = |x: f64| zs.iter().all(|&z| kinematics.reachable(&Vector3::new(x, plane_y, z)));
     let mut best: Option<(usize, usize)> = None;
     let mut run_start = None;
     for (i, &x) in xs.iter().enumerate() {
@@ -129,13 +109,7 @@ pub fn largest_stride_rectangle(
     if let Some(start) = run_start {
         best = longer(best, (start, xs.len() - 1));
     }
-    best.map(|(first, last)| StrideRectangle {
-        plane_y,
-        x_min: xs[first],
-        x_max: xs[last],
-        z_min: height,
-        z_max: height + lift,
-    })
+    best.map(|(first, last)| StrideRectangle { plane_y, x_min: xs[first], x_max: xs[last], z_min: height, z_max: height + lift })
 }
 
 fn longer(best: Option<(usize, usize)>, run: (usize, usize)) -> Option<(usize, usize)> {
@@ -151,13 +125,7 @@ fn longer(best: Option<(usize, usize)>, run: (usize, usize)) -> Option<(usize, u
 pub fn planned_rectangle(robot: &RobotDescription, leg: LegId) -> StrideRectangle {
     let [x, y, z] = robot.nominal_foot(leg);
     let half = robot.gait.max_stride / 2.0;
-    StrideRectangle {
-        plane_y: y,
-        x_min: x - half - robot.rules.inhibition_shift,
-        x_max: x + half,
-        z_min: z,
-        z_max: z + robot.gait.lift,
-    }
+    StrideRectangle { plane_y: y, x_min: x - half - robot.rules.inhibition_shift, x_max: x + half, z_min: z, z_max: z + robot.gait.lift }
 }
 
 /// Check that every leg's planned stride rectangle lies inside its workspace.
@@ -165,14 +133,8 @@ pub fn check_stride_fits(robot: &RobotDescription) -> Result<(), ConfigError> {
     for kinematics in LegKinematics::all(robot) {
         let rectangle = planned_rectangle(robot, kinematics.leg);
         if let Some(point) = rectangle.first_unreachable(&kinematics, DEFAULT_RESOLUTION) {
-            let largest = largest_stride_rectangle(
-                &kinematics,
-                rectangle.plane_y,
-                rectangle.z_min,
-                rectangle.lift(),
-                DEFAULT_RESOLUTION,
-            )
-            .map_or("none".to_string(), |r| format!("{:.3} m", r.stride()));
+            let largest = largest_stride_rectangle(&kinematics, rectangle.plane_y, rectangle.z_min, rectangle.lift(), DEFAULT_RESOLUTION)
+                .map_or("none".to_string(), |r| format!("{:.3} m", r.stride()));
             return Err(ConfigError::invalid(
                 "gait.max_stride",
                 robot.gait.max_stride,
@@ -209,9 +171,7 @@ pub fn load_checked_robot(path: Option<&std::path::Path>) -> Result<RobotDescrip
 /// `n` evenly spaced samples from `start` to `end` inclusive, about `step` apart.
 fn grid(start: f64, end: f64, step: f64) -> Vec<f64> {
     let intervals = ((end - start) / step).round().max(1.0) as usize;
-    (0..=intervals)
-        .map(|i| start + (end - start) * i as f64 / intervals as f64)
-        .collect()
+    (0..=intervals).map(|i| start + (end - start) * i as f64 / intervals as f64).collect()
 }
 
 #[cfg(test)]
@@ -225,14 +185,8 @@ mod tests {
         for kinematics in LegKinematics::all(&robot) {
             let planned = planned_rectangle(&robot, kinematics.leg);
             assert!(planned.first_unreachable(&kinematics, 0.0005).is_none());
-            let largest = largest_stride_rectangle(
-                &kinematics,
-                planned.plane_y,
-                planned.z_min,
-                planned.lift(),
-                DEFAULT_RESOLUTION,
-            )
-            .unwrap();
+            let largest =
+                largest_stride_rectangle(&kinematics, planned.plane_y, planned.z_min, planned.lift(), DEFAULT_RESOLUTION).unwrap();
             assert!(largest.stride() >= planned.stride(), "{largest:?}");
             assert!(planned.stride() >= 0.2 && planned.lift() >= 0.05);
             assert!(largest.x_min <= planned.x_min && largest.x_max >= planned.x_max);

@@ -123,9 +123,8 @@ fn rules_2_and_3_propagate_a_rear_to_front_wave() {
 
 /// Median and 95th percentile of the convergence time over `seeds`, at the longest stride.
 fn convergence(switches: RuleSwitches, seeds: u64) -> (f64, f64) {
-    let times: Vec<f64> = (0..seeds)
-        .map(|seed| run_at_max_stride(seed, switches, 60.0).recorder.convergence_time().unwrap_or(60.0))
-        .collect();
+    let times: Vec<f64> =
+        (0..seeds).map(|seed| run_at_max_stride(seed, switches, 60.0).recorder.convergence_time().unwrap_or(60.0)).collect();
     let (median, p95, _) = distribution(times);
     (median, p95)
 }

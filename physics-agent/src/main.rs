@@ -197,10 +197,7 @@ fn lockstep_commands(
             answered |= AgentId::Body.bit();
         }
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
-        let expected = AgentId::ALL
-            .into_iter()
-            .filter(|&a| clock.liveness.is_up(a, tick))
-            .fold(0u8, |mask, a| mask | a.bit());
+        let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
         let missing = expected & !answered;
         if missing == 0 {
             break;

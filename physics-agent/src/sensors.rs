@@ -111,10 +111,7 @@ impl HexapodWorld {
     }
 
     fn body_touches_ground(&self) -> bool {
-        self.world
-            .narrow_phase
-            .contact_pair(self.body_collider, self.ground)
-            .is_some_and(|pair| pair.has_any_active_contact())
+        self.world.narrow_phase.contact_pair(self.body_collider, self.ground).is_some_and(|pair| pair.has_any_active_contact())
     }
 
     /// World poses of the body and of every link (for the recorder and viewers):

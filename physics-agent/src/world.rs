@@ -106,9 +106,7 @@ impl HexapodWorld {
         let robot_groups = InteractionGroups::new(ROBOT, GROUND, InteractionTestMode::And);
         let (_, ground) = world.insert(
             RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
-            ColliderBuilder::cuboid(50.0, 50.0, 0.5)
-                .friction(spec.friction as f32)
-                .collision_groups(ground_groups),
+            ColliderBuilder::cuboid(50.0, 50.0, 0.5).friction(spec.friction as f32).collision_groups(ground_groups),
         );
 
         let b = &robot.body;
@@ -128,8 +126,7 @@ impl HexapodWorld {
             let mount = robot.mount(leg);
             let shoulder = Pose::from_parts(
                 vec3([mount.x0, mount.y0, mount.z0]),
-                Rotation::from_axis_angle(Vector::Z, mount.beta1 as f32)
-                    * Rotation::from_axis_angle(Vector::Y, mount.beta2 as f32),
+                Rotation::from_axis_angle(Vector::Z, mount.beta1 as f32) * Rotation::from_axis_angle(Vector::Y, mount.beta2 as f32),
             );
             let frames = [
                 shoulder,
@@ -172,11 +169,7 @@ impl HexapodWorld {
                     .collision_groups(robot_groups),
                 Some(links[2]),
             );
-            LegHandles {
-                links,
-                joints: [joints[0], joints[1], joints[2]],
-                foot,
-            }
+            LegHandles { links, joints: [joints[0], joints[1], joints[2]], foot }
         });
 
         let targets = joint_angles.map(|leg| leg.map(|angle| JointTarget { angle, velocity: 0.0 }));

@@ -173,11 +173,7 @@ pub fn open_node(run: &RunPaths, name: &str) -> Result<Node, BusError> {
     set_log_level(LogLevel::Error);
     let config = run_config(run)?;
     let node_name = NodeName::new(name).map_err(|e| bus_error("node name", e))?;
-    NodeBuilder::new()
-        .name(&node_name)
-        .config(&config)
-        .create::<ipc::Service>()
-        .map_err(|e| bus_error(&format!("create node {name}"), e))
+    NodeBuilder::new().name(&node_name).config(&config).create::<ipc::Service>().map_err(|e| bus_error(&format!("create node {name}"), e))
 }
 
 fn service_name(name: &str) -> Result<ServiceName, BusError> {
@@ -213,34 +209,22 @@ fn event(node: &Node, name: &str) -> Result<iceoryx2::service::port_factory::eve
 }
 
 pub fn publisher<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Publisher<ipc::Service, T, ()>, BusError> {
-    pubsub::<T>(node, name)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| bus_error(&format!("publisher {name}"), e))
+    pubsub::<T>(node, name)?.publisher_builder().create().map_err(|e| bus_error(&format!("publisher {name}"), e))
 }
 
 pub fn subscriber<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Subscriber<ipc::Service, T, ()>, BusError> {
-    pubsub::<T>(node, name)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| bus_error(&format!("subscriber {name}"), e))
+    pubsub::<T>(node, name)?.subscriber_builder().create().map_err(|e| bus_error(&format!("subscriber {name}"), e))
 }
 
 /// A notifier of the event service `name` (e.g. `Namespace::event_of(pubsub)`, the
 /// companion event of a pub-sub service).
 pub fn notifier(node: &Node, name: &str) -> Result<Notifier<ipc::Service>, BusError> {
-    event(node, name)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| bus_error(&format!("notifier {name}"), e))
+    event(node, name)?.notifier_builder().create().map_err(|e| bus_error(&format!("notifier {name}"), e))
 }
 
 /// A listener of the event service `name`.
 pub fn listener(node: &Node, name: &str) -> Result<Listener<ipc::Service>, BusError> {
-    event(node, name)?
-        .listener_builder()
-        .create()
-        .map_err(|e| bus_error(&format!("listener {name}"), e))
+    event(node, name)?.listener_builder().create().map_err(|e| bus_error(&format!("listener {name}"), e))
 }
 
 /// `CLOCK_MONOTONIC` in nanoseconds: the publish time stamped on every message.
@@ -283,10 +267,7 @@ pub fn send<T: ZeroCopySend + Debug + Copy + 'static>(publisher: &Publisher<ipc:
 
 /// Wake the listeners of an event service, with an event id.
 pub fn notify(notifier: &Notifier<ipc::Service>, id: usize) -> Result<(), BusError> {
-    notifier
-        .notify_with_custom_event_id(EventId::new(id))
-        .map(|_| ())
-        .map_err(|e| bus_error("notify", e))
+    notifier.notify_with_custom_event_id(EventId::new(id)).map(|_| ()).map_err(|e| bus_error("notify", e))
 }
 
 /// Every sample waiting in a subscriber's queue, oldest first.
@@ -338,9 +319,7 @@ pub fn keep_newest<T>(history: &mut Vec<T>, fresh: Vec<T>) {
 /// Consume a listener's pending events; returns their ids.
 pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusError> {
     let mut ids = Vec::new();
-    listener
-        .try_wait(|activation| ids.push(activation.id.as_value()))
-        .map_err(|e| bus_error("listen", e))?;
+    listener.try_wait(|activation| ids.push(activation.id.as_value())).map_err(|e| bus_error("listen", e))?;
     Ok(ids)
 }
 

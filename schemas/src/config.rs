@@ -40,11 +40,7 @@ pub enum ConfigError {
 
 impl ConfigError {
     pub fn invalid(field: impl Into<String>, value: impl Display, allowed: impl Into<String>) -> Self {
-        ConfigError::Invalid {
-            field: field.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
-        }
+        ConfigError::Invalid { field: field.into(), value: value.to_string(), allowed: allowed.into() }
     }
 }
 
@@ -103,13 +99,7 @@ impl SupervisionSpec {
 
 impl Default for SupervisionSpec {
     fn default() -> Self {
-        SupervisionSpec {
-            restart_delay: 0.25,
-            hang_deadline: 0.05,
-            hang_periods: 10,
-            max_restarts: 5,
-            restart_window: 10.0,
-        }
+        SupervisionSpec { restart_delay: 0.25, hang_deadline: 0.05, hang_periods: 10, max_restarts: 5, restart_window: 10.0 }
     }
 }
 
@@ -190,12 +180,7 @@ pub struct BodyControlSpec {
 
 impl Default for BodyControlSpec {
     fn default() -> Self {
-        BodyControlSpec {
-            governor: true,
-            full_speed_margin: 0.05,
-            stop_margin: 0.01,
-            full_speed_room: 0.05,
-        }
+        BodyControlSpec { governor: true, full_speed_margin: 0.05, stop_margin: 0.01, full_speed_room: 0.05 }
     }
 }
 
@@ -337,26 +322,20 @@ impl Default for RuleSpec {
 impl RobotDescription {
     /// The built-in robot.
     pub fn default_robot() -> RobotDescription {
-        RobotDescription::from_toml_str(DEFAULT_ROBOT_TOML, "built-in config/robot.toml")
-            .expect("the built-in robot description is valid")
+        RobotDescription::from_toml_str(DEFAULT_ROBOT_TOML, "built-in config/robot.toml").expect("the built-in robot description is valid")
     }
 
     /// Parse and validate a description; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<RobotDescription, ConfigError> {
-        let robot: RobotDescription = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+        let robot: RobotDescription =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { origin: origin.to_string(), message: e.to_string() })?;
         robot.validate()?;
         Ok(robot)
     }
 
     /// Read, parse and validate a description file.
     pub fn load(path: &Path) -> Result<RobotDescription, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.display().to_string(), source })?;
         RobotDescription::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -387,11 +366,7 @@ impl RobotDescription {
     /// on it.
     pub fn nominal_foot(&self, leg: LegId) -> [f64; 3] {
         let mount = self.mount(leg);
-        [
-            mount.x0,
-            mount.y0 + leg.side().sign() * self.gait.foot_reach,
-            -self.gait.standing_height,
-        ]
+        [mount.x0, mount.y0 + leg.side().sign() * self.gait.foot_reach, -self.gait.standing_height]
     }
 
     /// Height of the body origin above the ground when standing: the standing height is that
@@ -414,11 +389,7 @@ impl RobotDescription {
         positive("body.mass", body.mass, 1.0e4)?;
         inertia("body.inertia", body.inertia)?;
 
-        for (name, link) in [
-            ("coxa", &self.leg.coxa),
-            ("femur", &self.leg.femur),
-            ("tibia", &self.leg.tibia),
-        ] {
+        for (name, link) in [("coxa", &self.leg.coxa), ("femur", &self.leg.femur), ("tibia", &self.leg.tibia)] {
             let field = |f: &str| format!("leg.{name}.{f}");
             positive(&field("length"), link.length, 10.0)?;
             positive(&field("mass"), link.mass, 1.0e3)?;
@@ -438,11 +409,7 @@ impl RobotDescription {
 
         for key in self.legs.keys() {
             if LegId::ALL.iter().all(|leg| leg.as_str() != key) {
-                return Err(ConfigError::invalid(
-                    format!("legs.{key}"),
-                    "(a mount)",
-                    "unknown leg id: allowed are L1, L2, L3, R1, R2, R3",
-                ));
+                return Err(ConfigError::invalid(format!("legs.{key}"), "(a mount)", "unknown leg id: allowed are L1, L2, L3, R1, R2, R3"));
             }
         }
         for leg in LegId::ALL {
@@ -464,11 +431,7 @@ impl RobotDescription {
                 Side::Right => mount.y0 < 0.0,
             };
             if !on_its_side {
-                return Err(ConfigError::invalid(
-                    field("y0"),
-                    mount.y0,
-                    "left legs (L*) are mounted at y0 > 0, right legs (R*) at y0 < 0",
-                ));
+                return Err(ConfigError::invalid(field("y0"), mount.y0, "left legs (L*) are mounted at y0 > 0, right legs (R*) at y0 < 0"));
             }
         }
 
@@ -539,7 +502,10 @@ impl RobotDescription {
             return Err(ConfigError::invalid(
                 "supervision.restart_delay",
                 supervision.restart_delay,
-                format!("must be within [{}, 60] s: at least two control periods (the new incarnation connects a tick before it joins)", 2.0 * period),
+                format!(
+                    "must be within [{}, 60] s: at least two control periods (the new incarnation connects a tick before it joins)",
+                    2.0 * period
+                ),
             ));
         }
         positive("supervision.hang_deadline", supervision.hang_deadline, 60.0)?;
@@ -558,11 +524,7 @@ fn finite(field: &str, value: f64, max_abs: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value.abs() <= max_abs {
         Ok(())
     } else {
-        Err(ConfigError::invalid(
-            field,
-            value,
-            format!("must be a finite number in [-{max_abs}, {max_abs}]"),
-        ))
+        Err(ConfigError::invalid(field, value, format!("must be a finite number in [-{max_abs}, {max_abs}]")))
     }
 }
 
@@ -570,11 +532,7 @@ fn positive(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value > 0.0 && value <= max {
         Ok(())
     } else {
-        Err(ConfigError::invalid(
-            field,
-            value,
-            format!("must be greater than 0 and at most {max} (SI units)"),
-        ))
+        Err(ConfigError::invalid(field, value, format!("must be greater than 0 and at most {max} (SI units)")))
     }
 }
 
@@ -590,11 +548,7 @@ fn non_negative(field: &str, value: f64, max: f64) -> Result<(), ConfigError> {
     if value.is_finite() && (0.0..=max).contains(&value) {
         Ok(())
     } else {
-        Err(ConfigError::invalid(
-            field,
-            value,
-            format!("must be within [0, {max}] (SI units)"),
-        ))
+        Err(ConfigError::invalid(field, value, format!("must be within [0, {max}] (SI units)")))
     }
 }
 
@@ -602,22 +556,14 @@ fn angle(field: &str, value: f64) -> Result<(), ConfigError> {
     if value.is_finite() && (-PI..=PI).contains(&value) {
         Ok(())
     } else {
-        Err(ConfigError::invalid(
-            field,
-            value,
-            "must be an angle in radians within [-pi, pi]",
-        ))
+        Err(ConfigError::invalid(field, value, "must be an angle in radians within [-pi, pi]"))
     }
 }
 
 fn inertia(field: &str, moments: [f64; 3]) -> Result<(), ConfigError> {
     let shown = format!("{moments:?}");
     if moments.iter().any(|m| !m.is_finite() || *m <= 0.0) {
-        return Err(ConfigError::invalid(
-            field,
-            shown,
-            "principal moments must all be greater than 0 (kg m^2)",
-        ));
+        return Err(ConfigError::invalid(field, shown, "principal moments must all be greater than 0 (kg m^2)"));
     }
     let [a, b, c] = moments;
     // A physical body's principal moments satisfy the triangle inequality.
@@ -651,9 +597,7 @@ mod tests {
 
     fn expect_invalid(from: &str, to: &str, field: &str, allowed_contains: &str) {
         match with_edit(from, to) {
-            Err(ConfigError::Invalid {
-                field: f, allowed, ..
-            }) => {
+            Err(ConfigError::Invalid { field: f, allowed, .. }) => {
                 assert_eq!(f, field);
                 assert!(allowed.contains(allowed_contains), "{allowed}");
             }
@@ -668,12 +612,7 @@ mod tests {
         expect_invalid("beta1 = 1.5707963267948966", "beta1 = 4.0", "legs.L1.beta1", "[-pi, pi]");
         expect_invalid("t_swing = 1.0", "t_swing = nan", "gait.t_swing", "greater than 0");
         expect_invalid("[legs.L1]", "[legs.L7]", "legs.L7", "unknown leg id");
-        expect_invalid(
-            "inertia = [0.0232, 0.1600, 0.1768]",
-            "inertia = [0.01, 0.01, 0.5]",
-            "body.inertia",
-            "triangle",
-        );
+        expect_invalid("inertia = [0.0232, 0.1600, 0.1768]", "inertia = [0.01, 0.01, 0.5]", "body.inertia", "triangle");
     }
 
     #[test]

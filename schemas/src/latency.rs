@@ -109,9 +109,7 @@ impl LatencyRecorder {
     /// value bucket.
     pub fn cdf(&self, series: Series) -> Vec<(f64, f64)> {
         let Some(h) = self.series.get(&series).filter(|h| !h.is_empty()) else { return Vec::new() };
-        h.iter_recorded()
-            .map(|v| (h.highest_equivalent(v.value_iterated_to()) as f64 / 1e3, v.quantile_iterated_to()))
-            .collect()
+        h.iter_recorded().map(|v| (h.highest_equivalent(v.value_iterated_to()) as f64 / 1e3, v.quantile_iterated_to())).collect()
     }
 
     pub fn merge(&mut self, other: &LatencyRecorder) {

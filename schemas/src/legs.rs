@@ -53,14 +53,7 @@ pub enum LegId {
 }
 
 impl LegId {
-    pub const ALL: [LegId; 6] = [
-        LegId::L1,
-        LegId::L2,
-        LegId::L3,
-        LegId::R1,
-        LegId::R2,
-        LegId::R3,
-    ];
+    pub const ALL: [LegId; 6] = [LegId::L1, LegId::L2, LegId::L3, LegId::R1, LegId::R2, LegId::R3];
 
     pub const COUNT: usize = 6;
 
@@ -136,14 +129,7 @@ impl LegId {
     /// Adjacent legs in the paper's sense (rule 1): the ipsilateral front and rear legs and
     /// the contralateral leg of the same segment. A middle leg has three, the others two.
     pub fn neighbours(self) -> Vec<LegId> {
-        [
-            self.ipsilateral_front(),
-            self.ipsilateral_rear(),
-            Some(self.contralateral()),
-        ]
-        .into_iter()
-        .flatten()
-        .collect()
+        [self.ipsilateral_front(), self.ipsilateral_rear(), Some(self.contralateral())].into_iter().flatten().collect()
     }
 
     /// The legs this leg promotes (rules 2 and 3), in priority order.
@@ -166,13 +152,7 @@ impl LegId {
     pub fn promoters(self) -> Vec<(LegId, usize)> {
         LegId::ALL
             .into_iter()
-            .filter_map(|source| {
-                source
-                    .promotion_targets()
-                    .iter()
-                    .position(|&target| target == self)
-                    .map(|priority| (source, priority))
-            })
+            .filter_map(|source| source.promotion_targets().iter().position(|&target| target == self).map(|priority| (source, priority)))
             .collect()
     }
 
@@ -207,10 +187,7 @@ impl FromStr for LegId {
     type Err = UnknownLegId;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        LegId::ALL
-            .into_iter()
-            .find(|leg| leg.as_str().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| UnknownLegId(s.to_string()))
+        LegId::ALL.into_iter().find(|leg| leg.as_str().eq_ignore_ascii_case(s.trim())).ok_or_else(|| UnknownLegId(s.to_string()))
     }
 }
 

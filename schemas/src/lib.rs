@@ -20,12 +20,11 @@ pub mod liveness;
 pub mod messages;
 pub mod services;
 
-pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec};
 pub use agents::AgentId;
+pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec};
 pub use legs::{LegId, Segment, Side};
 pub use liveness::{DownWindow, Liveness};
 pub use messages::{
-    AgentStatus, BodyCommand, BodyState, DownCause, Health, LegCommand, LegPhase, LegSensors, LegState, NoteKind, Stamp,
-    SupervisionNote,
+    AgentStatus, BodyCommand, BodyState, DownCause, Health, LegCommand, LegPhase, LegSensors, LegState, NoteKind, Stamp, SupervisionNote,
 };
 pub use services::Namespace;

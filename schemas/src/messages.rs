@@ -50,10 +50,7 @@ pub enum LegPhase {
 impl LegPhase {
     /// Whether the foot is (meant to be) off the ground: the paper's SWING state.
     pub fn is_swing(self) -> bool {
-        matches!(
-            self,
-            LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown | LegPhase::Search
-        )
+        matches!(self, LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown | LegPhase::Search)
     }
 
     pub fn as_str(self) -> &'static str {

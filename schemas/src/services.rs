@@ -11,23 +11,13 @@ pub struct Namespace(String);
 
 /// Error for a run id that cannot be part of a service name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "invalid run namespace {0:?}: use 1 to 64 characters from a-z, A-Z, 0-9, '-' and '_'"
-)]
+#[error("invalid run namespace {0:?}: use 1 to 64 characters from a-z, A-Z, 0-9, '-' and '_'")]
 pub struct InvalidNamespace(pub String);
 
 impl Namespace {
     pub fn new(run_id: &str) -> Result<Namespace, InvalidNamespace> {
-        let valid = !run_id.is_empty()
-            && run_id.len() <= 64
-            && run_id
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-        if valid {
-            Ok(Namespace(run_id.to_string()))
-        } else {
-            Err(InvalidNamespace(run_id.to_string()))
-        }
+        let valid = !run_id.is_empty() && run_id.len() <= 64 && run_id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if valid { Ok(Namespace(run_id.to_string())) } else { Err(InvalidNamespace(run_id.to_string())) }
     }
 
     pub fn as_str(&self) -> &str {
@@ -110,10 +100,7 @@ mod tests {
         let ns = Namespace::new("run-42").unwrap();
         assert_eq!(ns.leg_state(LegId::L2), "hexapod/run-42/leg/L2/state");
         assert_eq!(ns.body_command(), "hexapod/run-42/body/command");
-        assert_eq!(
-            Namespace::event_of(&ns.health()),
-            "hexapod/run-42/system/health/event"
-        );
+        assert_eq!(Namespace::event_of(&ns.health()), "hexapod/run-42/system/health/event");
         let other = Namespace::new("run-43").unwrap();
         assert_ne!(ns.leg_sensors(LegId::R3), other.leg_sensors(LegId::R3));
     }

@@ -5,12 +5,8 @@ pub fn triple(text: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let numbers: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
     match numbers {
-        Ok(values) if values.len() == 3 && values.iter().all(|v| v.is_finite()) => {
-            Ok([values[0], values[1], values[2]])
-        }
-        _ => Err(format!(
-            "{text:?} is not three comma-separated finite numbers (for example 0.1,0.4,-1.2)"
-        )),
+        Ok(values) if values.len() == 3 && values.iter().all(|v| v.is_finite()) => Ok([values[0], values[1], values[2]]),
+        _ => Err(format!("{text:?} is not three comma-separated finite numbers (for example 0.1,0.4,-1.2)")),
     }
 }
 

@@ -96,9 +96,7 @@ pub fn ask(socket: &Path, request: Request, timeout: Duration) -> Result<serde_j
     stream.set_read_timeout(Some(timeout)).map_err(|e| e.to_string())?;
     writeln!(stream, "{}", request.to_line()).map_err(|e| e.to_string())?;
     let mut line = String::new();
-    BufReader::new(&stream)
-        .read_line(&mut line)
-        .map_err(|e| format!("no reply from the run within {} s: {e}", timeout.as_secs_f64()))?;
+    BufReader::new(&stream).read_line(&mut line).map_err(|e| format!("no reply from the run within {} s: {e}", timeout.as_secs_f64()))?;
     serde_json::from_str(&line).map_err(|e| format!("bad reply {line:?}: {e}"))
 }
 

@@ -73,18 +73,13 @@ impl FromStr for Fault {
         let (target, time) = rest.split_once('@').ok_or_else(|| bad("missing @T (simulation time, s)".into()))?;
         let target: AgentId = target.parse().map_err(bad)?;
         let number = |text: &str, what: &str| {
-            text.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(format!("{what} {text:?} is not a finite number")))
+            text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| bad(format!("{what} {text:?} is not a finite number")))
         };
         match kind {
             "kill" => Ok(Fault { kind: FaultKind::Kill, target, at: number(time, "time")? }),
             "stop" => {
-                let (at, seconds) = time
-                    .split_once('+')
-                    .ok_or_else(|| bad("a stop needs its wall-clock duration: stop:AGENT@T+D".into()))?;
+                let (at, seconds) =
+                    time.split_once('+').ok_or_else(|| bad("a stop needs its wall-clock duration: stop:AGENT@T+D".into()))?;
                 let seconds = number(seconds, "duration")?;
                 if seconds <= 0.0 {
                     return Err(bad(format!("duration {seconds} s must be positive")));

@@ -99,14 +99,8 @@ impl RunSetup {
     }
 
     pub fn body_controller(&self) -> BodyController {
-        BodyController::new(
-            &self.robot,
-            self.profile.clone(),
-            self.robot.physics.control_period,
-            self.mode == GaitMode::Free,
-        )
+        BodyController::new(&self.robot, self.profile.clone(), self.robot.physics.control_period, self.mode == GaitMode::Free)
     }
-
 }
 
 /// Every message of one control tick, as the bus would carry it. An agent that is down in
@@ -228,18 +222,13 @@ impl InProcess {
                     Some(LegController::new(leg, &self.robot, self.config.clone(), incarnation, &observation.legs[leg.index()]));
             }
         }
-        let body_command =
-            self.liveness.is_up(AgentId::Body, tick).then(|| self.body.command(tick, &self.states));
+        let body_command = self.liveness.is_up(AgentId::Body, tick).then(|| self.body.command(tick, &self.states));
         let mut leg_states = [None; 6];
         let mut leg_commands = [None; 6];
         for (i, controller) in self.legs.iter_mut().enumerate() {
             if let Some(controller) = controller {
-                let output = controller.step(&LegInputs {
-                    tick,
-                    sensors: &observation.legs[i],
-                    body: &self.body_command,
-                    observed: &self.states,
-                });
+                let output =
+                    controller.step(&LegInputs { tick, sensors: &observation.legs[i], body: &self.body_command, observed: &self.states });
                 leg_states[i] = Some(output.state);
                 leg_commands[i] = Some(output.command);
             }
@@ -253,14 +242,7 @@ impl InProcess {
         if let Some(command) = body_command {
             self.body_command = command;
         }
-        Ok(TickMessages {
-            tick,
-            sensors: observation.legs,
-            body_state: observation.body,
-            body_command,
-            leg_states,
-            leg_commands,
-        })
+        Ok(TickMessages { tick, sensors: observation.legs, body_state: observation.body, body_command, leg_states, leg_commands })
     }
 
     /// The supervisor's health message of a tick this harness ran.

@@ -2,13 +2,13 @@
 //! pattern, stability, body height, joint smoothness. The same for in-process and
 //! multi-process runs, since both produce the same messages.
 
+use crate::digest::Digest;
+use crate::harness::TickMessages;
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
 use body_agent::odometry::Odometry;
 use body_agent::stability::{StabilityRecord, centre_of_pressure, polygon_margin};
 use leg_agent::kinematics::LegKinematics;
 use schemas::{LegPhase, RobotDescription};
-use crate::digest::Digest;
-use crate::harness::TickMessages;
 
 /// Speed statistics start after this warm-up (s): the robot starts from rest.
 pub const WARM_UP: f64 = 3.0;
@@ -297,4 +297,3 @@ mod tests {
         assert_eq!(metrics.measured_stability().0.fewer_than_three_feet, 2);
     }
 }
-

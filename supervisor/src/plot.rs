@@ -33,55 +33,35 @@ pub fn workspace_figure(
     register_font();
     let root = BitMapBackend::new(path, (900, 900)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (x_range, z_range) = (
-        section.xs[0]..section.xs[section.xs.len() - 1],
-        section.zs[0]..section.zs[section.zs.len() - 1],
-    );
+    let (x_range, z_range) = (section.xs[0]..section.xs[section.xs.len() - 1], section.zs[0]..section.zs[section.zs.len() - 1]);
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("Leg {leg}: reachable set in the plane y = {:.3} m", section.plane_y),
-            ("sans-serif", 24),
-        )
+        .caption(format!("Leg {leg}: reachable set in the plane y = {:.3} m", section.plane_y), ("sans-serif", 24))
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(x_range, z_range)?;
-    chart
-        .configure_mesh()
-        .x_desc("body x (m)")
-        .y_desc("body z (m)")
-        .label_style(("sans-serif", 16))
-        .draw()?;
+    chart.configure_mesh().x_desc("body x (m)").y_desc("body z (m)").label_style(("sans-serif", 16)).draw()?;
 
     let half = section.resolution / 2.0;
     let reachable_colour = RGBColor(170, 200, 235).filled();
-    chart.draw_series(section.zs.iter().enumerate().flat_map(|(iz, &z)| {
-        section
-            .xs
-            .iter()
-            .enumerate()
-            .filter(move |&(ix, _)| section.reachable[iz][ix])
-            .map(move |(_, &x)| Rectangle::new([(x - half, z - half), (x + half, z + half)], reachable_colour))
-    }))?
-    .label("reachable")
-    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], reachable_colour));
+    chart
+        .draw_series(section.zs.iter().enumerate().flat_map(|(iz, &z)| {
+            section
+                .xs
+                .iter()
+                .enumerate()
+                .filter(move |&(ix, _)| section.reachable[iz][ix])
+                .map(move |(_, &x)| Rectangle::new([(x - half, z - half), (x + half, z + half)], reachable_colour))
+        }))?
+        .label("reachable")
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], reachable_colour));
 
     if let Some(largest) = largest {
         draw_rectangle(&mut chart, largest, BLUE, format!("largest: stride {:.3} m", largest.stride()))?;
     }
     let verdict = if planned_fits { "fits" } else { "does NOT fit" };
-    draw_rectangle(
-        &mut chart,
-        planned,
-        RED,
-        format!("planned: {:.3} x {:.3} m, {verdict}", planned.stride(), planned.lift()),
-    )?;
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 16))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
+    draw_rectangle(&mut chart, planned, RED, format!("planned: {:.3} x {:.3} m, {verdict}", planned.stride(), planned.lift()))?;
+    chart.configure_series_labels().label_font(("sans-serif", 16)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
     root.present()?;
     Ok(())
 }
@@ -134,12 +114,7 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
             .x_label_area_size(40)
             .y_label_area_size(50)
             .build_cartesian_2d(range.log_scale(), 0.0..1.0)?;
-        chart
-            .configure_mesh()
-            .x_desc("latency (us, log scale)")
-            .y_desc("fraction of messages")
-            .label_style(("sans-serif", 13))
-            .draw()?;
+        chart.configure_mesh().x_desc("latency (us, log scale)").y_desc("fraction of messages").label_style(("sans-serif", 13)).draw()?;
         for ((label, points), colour) in curves.iter().zip(colours.iter().cycle()) {
             let colour = *colour;
             chart
@@ -166,7 +141,13 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
     register_font();
     let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
     let speeds: Vec<f64> = sweep["speeds"].as_array().into_iter().flatten().filter_map(|s| s["speed_mps"].as_f64()).collect();
-    let title = format!("{} gait, init {}, {} seeds, {} s runs", sweep["gait"].as_str().unwrap_or("?"), sweep["init"].as_str().unwrap_or("?"), sweep["seeds"], sweep["duration_s"]);
+    let title = format!(
+        "{} gait, init {}, {} seeds, {} s runs",
+        sweep["gait"].as_str().unwrap_or("?"),
+        sweep["init"].as_str().unwrap_or("?"),
+        sweep["seeds"],
+        sweep["duration_s"]
+    );
 
     let convergence_path = dir.join("convergence.png");
     let root = BitMapBackend::new(&convergence_path, (1500, 900)).into_drawing_area();
@@ -192,11 +173,18 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
             .y_label_area_size(45)
             .build_cartesian_2d(0.0..bins as f64 * bin, 0u32..highest + 1)?;
         chart.configure_mesh().x_desc("convergence time (s)").y_desc("runs").label_style(("sans-serif", 13)).draw()?;
-        chart.draw_series(counts.iter().enumerate().map(|(i, &n)| {
-            Rectangle::new([(i as f64 * bin, 0), ((i + 1) as f64 * bin, n)], BLUE.mix(0.6).filled())
-        }))?;
+        chart.draw_series(
+            counts
+                .iter()
+                .enumerate()
+                .map(|(i, &n)| Rectangle::new([(i as f64 * bin, 0), ((i + 1) as f64 * bin, n)], BLUE.mix(0.6).filled())),
+        )?;
         if never > 0 {
-            chart.draw_series(std::iter::once(Text::new(format!("{never} did not converge"), (0.2, highest), ("sans-serif", 14).into_font().color(&RED))))?;
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{never} did not converge"),
+                (0.2, highest),
+                ("sans-serif", 14).into_font().color(&RED),
+            )))?;
         }
     }
     root.present()?;
@@ -212,7 +200,11 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..fastest, 0.3..1.0)?;
     chart.configure_mesh().x_desc("commanded speed (m/s)").y_desc("duty factor beta").label_style(("sans-serif", 15)).draw()?;
-    let (t_swing, nominal, longest) = (sweep["t_swing_s"].as_f64().unwrap_or(1.0), sweep["stride_nominal_m"].as_f64().unwrap_or(0.1), sweep["stride_max_m"].as_f64().unwrap_or(0.2));
+    let (t_swing, nominal, longest) = (
+        sweep["t_swing_s"].as_f64().unwrap_or(1.0),
+        sweep["stride_nominal_m"].as_f64().unwrap_or(0.1),
+        sweep["stride_max_m"].as_f64().unwrap_or(0.2),
+    );
     let beta = |v: f64| {
         let stride = (v * t_swing).max(nominal).min(longest);
         stride / (stride + v * t_swing)
@@ -222,10 +214,20 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
         .label(format!("paper: beta = S / (S + v t_swing), S = {nominal} m lengthened up to {longest} m"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], RED.stroke_width(2)));
     chart
-        .draw_series(runs.iter().filter_map(|r| Some((r["speed_mps"].as_f64()?, r["duty_factor"].as_f64()?))).map(|p| Circle::new(p, 4, BLUE.mix(0.5).filled())))?
+        .draw_series(
+            runs.iter()
+                .filter_map(|r| Some((r["speed_mps"].as_f64()?, r["duty_factor"].as_f64()?)))
+                .map(|p| Circle::new(p, 4, BLUE.mix(0.5).filled())),
+        )?
         .label("one run (after convergence)")
         .legend(|(x, y)| Circle::new((x + 9, y), 4, BLUE.filled()));
-    chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).label_font(("sans-serif", 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }

@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 
 use foxglove::Encode;
 use foxglove::messages::{
-    Color, CubePrimitive, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity, SceneUpdate,
-    SpherePrimitive, Timestamp, Vector3 as FoxVector3,
+    Color, CubePrimitive, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
+    Vector3 as FoxVector3,
 };
 use leg_agent::kinematics::LegKinematics;
 use mcap::records::MessageHeader;
@@ -63,9 +63,8 @@ impl Recorder {
             .chunk_size(Some(1 << 20))
             .disable_seeking(true)
             .library(format!("hexapod {}", env!("CARGO_PKG_VERSION")));
-        let writer = options
-            .create(NoSeek::new(BufWriter::new(file)))
-            .map_err(|e| format!("cannot start the recording {}: {e}", path.display()))?;
+        let writer =
+            options.create(NoSeek::new(BufWriter::new(file))).map_err(|e| format!("cannot start the recording {}: {e}", path.display()))?;
         let mut recorder = Recorder {
             writer,
             channels: BTreeMap::new(),
@@ -84,14 +83,8 @@ impl Recorder {
             return Ok(id);
         }
         let schema = T::get_schema().ok_or_else(|| format!("no schema for {topic}"))?;
-        let schema_id = self
-            .writer
-            .add_schema(&schema.name, &schema.encoding, &schema.data)
-            .map_err(|e| e.to_string())?;
-        let id = self
-            .writer
-            .add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new())
-            .map_err(|e| e.to_string())?;
+        let schema_id = self.writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
+        let id = self.writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())?;
         self.channels.insert(topic.to_string(), id);
         Ok(id)
     }
@@ -223,19 +216,13 @@ fn frame_name(leg: LegId, frame: usize) -> String {
 }
 
 fn identity() -> Pose {
-    Pose {
-        position: Some(FoxVector3 { x: 0.0, y: 0.0, z: 0.0 }),
-        orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
-    }
+    Pose { position: Some(FoxVector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }
 }
 
 fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {
     let rotation = Rotation3::from_matrix_unchecked(frame.fixed_view::<3, 3>(0, 0).into_owned());
     let q = UnitQuaternion::from_rotation_matrix(&rotation);
-    (
-        FoxVector3 { x: frame[(0, 3)], y: frame[(1, 3)], z: frame[(2, 3)] },
-        Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
-    )
+    (FoxVector3 { x: frame[(0, 3)], y: frame[(1, 3)], z: frame[(2, 3)] }, Quaternion { x: q.i, y: q.j, z: q.k, w: q.w })
 }
 
 /// Rebuild a readable, indexed file from an unfinished recording: copy every message that
@@ -243,10 +230,8 @@ fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {
 pub fn recover(input: &Path, output: &Path) -> Result<u64, String> {
     let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
     let file = File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
-    let mut writer = WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .create(std::io::BufWriter::new(file))
-        .map_err(|e| e.to_string())?;
+    let mut writer =
+        WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(std::io::BufWriter::new(file)).map_err(|e| e.to_string())?;
     let mut copied = 0;
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
     for message in stream {

@@ -71,11 +71,8 @@ fn read_run(dir: &Path) -> Option<FoundRun> {
 /// without a readable `run.json` are left alone: they may be a run that is just starting.
 pub fn find_runs() -> Vec<FoundRun> {
     let Ok(entries) = std::fs::read_dir(RUNS_DIR) else { return Vec::new() };
-    let mut dirs: Vec<PathBuf> = entries
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(PREFIX))
-        .map(|e| e.path())
-        .collect();
+    let mut dirs: Vec<PathBuf> =
+        entries.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(PREFIX)).map(|e| e.path()).collect();
     dirs.sort();
     dirs.iter().filter_map(|dir| read_run(dir)).collect()
 }

@@ -44,7 +44,10 @@ pub fn check_speeds(mode: GaitMode, profile: &SpeedProfile, robot: &RobotDescrip
         ),
         GaitMode::Periodic(periodic) => {
             let t_stance = periodic.stance_time(gait.t_swing);
-            (gait.max_stride / t_stance, format!("the {periodic} gait's stroke v x {t_stance:.3} s must fit in gait.max_stride = {} m", gait.max_stride))
+            (
+                gait.max_stride / t_stance,
+                format!("the {periodic} gait's stroke v x {t_stance:.3} s must fit in gait.max_stride = {} m", gait.max_stride),
+            )
         }
     };
     for &v in &speeds {
@@ -89,7 +92,12 @@ mod tests {
     fn a_periodic_gait_is_bounded_by_its_stroke() {
         let robot = RobotDescription::default_robot();
         // Tetrapod: t_stance = 2 t_swing = 2 s, so 0.2 m / 2 s = 0.1 m/s.
-        assert!(check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.1), &robot, FreeGaitBound::Measured).is_ok());
-        assert!(check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.11), &robot, FreeGaitBound::Measured).is_err());
+        assert!(
+            check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.1), &robot, FreeGaitBound::Measured).is_ok()
+        );
+        assert!(
+            check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.11), &robot, FreeGaitBound::Measured)
+                .is_err()
+        );
     }
 }

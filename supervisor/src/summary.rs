@@ -189,9 +189,7 @@ impl Summary {
             restarts: facts.restarts,
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             message_digest: metrics.digest(),
-            leg_reaction_time: metrics
-                .reaction_time_us()
-                .map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
+            leg_reaction_time: metrics.reaction_time_us().map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
             pids: facts.pids,
             deadline_misses: facts.deadline_misses,
             ik_failures: facts.ik_failures,
@@ -212,7 +210,10 @@ impl Summary {
             ("commanded speed", format!("{:.3} m/s", self.commanded_speed_mps)),
             ("simulated", format!("{:.2} s in {:.2} s wall (x{:.2} real time)", self.sim_time_s, self.wall_time_s, self.real_time_factor)),
             ("steps", format!("physics {} ms, control {} ms", self.physics_dt_s * 1e3, self.control_period_s * 1e3)),
-            ("distance", format!("{:.3} m forward, {:.3} m sideways, {:.2} deg yaw", self.distance_m, self.lateral_drift_m, self.yaw_change_deg)),
+            (
+                "distance",
+                format!("{:.3} m forward, {:.3} m sideways, {:.2} deg yaw", self.distance_m, self.lateral_drift_m, self.yaw_change_deg),
+            ),
             ("odometry", format!("{:.3} m forward from the stance legs", self.odometry_distance_m)),
             ("mean speed (after 3 s)", opt(self.mean_speed_mps, "m/s", 4)),
             ("speed CV (after convergence)", opt(self.speed_cv, "", 3)),
@@ -220,16 +221,31 @@ impl Summary {
             ("gait pattern", format!("{} (duty factor {})", self.gait_pattern, opt(self.duty_factor, "", 3))),
             ("stability (stance phases)", self.stability_planned.describe("legs in stance")),
             ("stability (loaded feet)", self.stability_measured.support.describe("loaded feet")),
-            ("centre of pressure", format!("min margin {} in the loaded feet's polygon", self.stability_measured.centre_of_pressure_min_margin_m.map_or("n/a".into(), |m| format!("{m:.3} m")))),
-            ("min body height", format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" })),
-            ("joints", format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2)),
+            (
+                "centre of pressure",
+                format!(
+                    "min margin {} in the loaded feet's polygon",
+                    self.stability_measured.centre_of_pressure_min_margin_m.map_or("n/a".into(), |m| format!("{m:.3} m"))
+                ),
+            ),
+            (
+                "min body height",
+                format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" }),
+            ),
+            (
+                "joints",
+                format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2),
+            ),
             (
                 "leg reaction time",
                 self.leg_reaction_time.as_ref().map_or("n/a (in-process)".to_string(), |r| {
                     format!("sensors -> command median {:.0} us, p99 {:.0} us, max {:.0} us", r.p50_us, r.p99_us, r.max_us)
                 }),
             ),
-            ("messages", format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses)),
+            (
+                "messages",
+                format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses),
+            ),
             ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
         ];
         let mut rows = rows;

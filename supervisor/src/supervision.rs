@@ -138,12 +138,7 @@ impl FaultLog {
 
     /// Realtime: the open window of `agent` closed at `join`.
     pub fn joined(&mut self, agent: AgentId, join: u64) {
-        if let Some(window) = self
-            .records
-            .iter_mut()
-            .rev()
-            .filter_map(|r| r.window.as_mut())
-            .find(|w| w.agent == agent && w.join.is_none())
+        if let Some(window) = self.records.iter_mut().rev().filter_map(|r| r.window.as_mut()).find(|w| w.agent == agent && w.join.is_none())
         {
             window.join = Some(join);
         }

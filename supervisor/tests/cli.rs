@@ -3,10 +3,7 @@
 use std::process::{Command, Output};
 
 fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .args(args)
-        .output()
-        .expect("hexapod runs")
+    Command::new(env!("CARGO_BIN_EXE_hexapod")).args(args).output().expect("hexapod runs")
 }
 
 fn stdout_json(output: &Output) -> serde_json::Value {
@@ -34,10 +31,7 @@ fn fk_then_ik_round_trips_through_the_cli() {
     let foot_arg = format!("{},{},{}", foot[0], foot[1], foot[2]);
     let ik = stdout_json(&hexapod(&["kinematics", "ik", "--leg", "L1", "--foot", &foot_arg, "--json"]));
     let solutions: Vec<[f64; 3]> = serde_json::from_value(ik["solutions"].clone()).unwrap();
-    assert!(
-        solutions.iter().any(|q| (q[0] - 0.1).abs() < 1e-9 && (q[1] + 0.3).abs() < 1e-9 && (q[2] - 1.9).abs() < 1e-9),
-        "{solutions:?}"
-    );
+    assert!(solutions.iter().any(|q| (q[0] - 0.1).abs() < 1e-9 && (q[1] + 0.3).abs() < 1e-9 && (q[2] - 1.9).abs() < 1e-9), "{solutions:?}");
 }
 
 #[test]
@@ -61,9 +55,7 @@ fn unknown_leg_and_malformed_values_exit_2() {
 fn workspace_reports_the_rectangle_and_draws_it() {
     let dir = scratch();
     let png = dir.path().join("workspace.png");
-    let output = hexapod(&[
-        "kinematics", "workspace", "--leg", "L2", "--height", "-0.14", "--png", png.to_str().unwrap(), "--json",
-    ]);
+    let output = hexapod(&["kinematics", "workspace", "--leg", "L2", "--height", "-0.14", "--png", png.to_str().unwrap(), "--json"]);
     let value = stdout_json(&output);
     assert!(value["largest"]["stride"].as_f64().unwrap() >= 0.2);
     assert_eq!(value["planned"]["fits"], true);
@@ -145,17 +137,48 @@ fn run_in_process_writes_a_complete_summary() {
     let dir = scratch();
     let summary = dir.path().join("summary.json");
     let output = hexapod(&[
-        "run", "--in-process", "--gait", "free", "--init", "random", "--duration", "2", "--seed", "3",
-        "--summary", summary.to_str().unwrap(),
+        "run",
+        "--in-process",
+        "--gait",
+        "free",
+        "--init",
+        "random",
+        "--duration",
+        "2",
+        "--seed",
+        "3",
+        "--summary",
+        summary.to_str().unwrap(),
     ]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(String::from_utf8_lossy(&output.stdout).contains("mean speed"));
     let value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     for key in [
-        "mode", "clock", "gait", "seed", "commanded_speed_mps", "sim_time_s", "wall_time_s", "real_time_factor",
-        "physics_dt_s", "control_period_s", "distance_m", "mean_speed_mps", "speed_cv", "convergence_time_s",
-        "gait_pattern", "duty_factor", "stability_planned", "stability_measured", "min_body_height_m", "body_ground_contact",
-        "final_body_pose", "restarts", "messages", "deadline_misses", "record",
+        "mode",
+        "clock",
+        "gait",
+        "seed",
+        "commanded_speed_mps",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "physics_dt_s",
+        "control_period_s",
+        "distance_m",
+        "mean_speed_mps",
+        "speed_cv",
+        "convergence_time_s",
+        "gait_pattern",
+        "duty_factor",
+        "stability_planned",
+        "stability_measured",
+        "min_body_height_m",
+        "body_ground_contact",
+        "final_body_pose",
+        "restarts",
+        "messages",
+        "deadline_misses",
+        "record",
     ] {
         assert!(value.get(key).is_some(), "summary lacks {key}: {value}");
     }

@@ -29,7 +29,19 @@ fn a_small_sweep_reports_every_speed_and_its_shards_merge_to_the_same_figures() 
     let speeds = whole["speeds"].as_array().unwrap();
     assert_eq!(speeds.len(), 2);
     for figure in speeds {
-        for key in ["speed_mps", "runs", "converged_fraction", "convergence_s", "duty_factor", "patterns", "stride_m", "body_ground_contacts", "speed_cv_median", "stability_planned", "stability_measured"] {
+        for key in [
+            "speed_mps",
+            "runs",
+            "converged_fraction",
+            "convergence_s",
+            "duty_factor",
+            "patterns",
+            "stride_m",
+            "body_ground_contacts",
+            "speed_cv_median",
+            "stability_planned",
+            "stability_measured",
+        ] {
             assert!(figure.get(key).is_some(), "{key} missing: {figure}");
         }
         assert_eq!(figure["runs"], 2);
@@ -43,7 +55,10 @@ fn a_small_sweep_reports_every_speed_and_its_shards_merge_to_the_same_figures() 
     let first = sweep(dir.path(), "shard0.json", &["--shard", "0/3"]);
     let second = sweep(dir.path(), "shard1.json", &["--shard", "1/3"]);
     let third = sweep(dir.path(), "shard2.json", &["--shard", "2/3"]);
-    assert_eq!(first["runs"].as_array().unwrap().len() + second["runs"].as_array().unwrap().len() + third["runs"].as_array().unwrap().len(), 4);
+    assert_eq!(
+        first["runs"].as_array().unwrap().len() + second["runs"].as_array().unwrap().len() + third["runs"].as_array().unwrap().len(),
+        4
+    );
     let merged_path = dir.path().join("merged.json");
     let shard_paths: Vec<String> = (0..3).map(|i| dir.path().join(format!("shard{i}.json")).display().to_string()).collect();
     let mut args = vec!["sweep", "merge"];

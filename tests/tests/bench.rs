@@ -32,7 +32,8 @@ fn bench_realtime_reports_misses_per_10k_leg_ticks_and_tick_jitter() {
     let path = dir.path().join("realtime.json");
     // Patient hang deadlines: a busy debug build must not restart agents mid-benchmark.
     let config = patient_config(&dir);
-    let output = hexapod().args(["bench", "realtime", "--duration", "1", "--config"]).arg(&config).arg("--json").arg(&path).output().unwrap();
+    let output =
+        hexapod().args(["bench", "realtime", "--duration", "1", "--config"]).arg(&config).arg("--json").arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     assert!(String::from_utf8_lossy(&output.stdout).contains("per 10,000"));
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
@@ -74,7 +75,8 @@ fn bench_latency_reports_every_hop_of_the_robot_and_of_both_baseline_transports(
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = document["latency"].as_array().unwrap();
     let has = |system: &str, transport: &str, wait: &str, hop: &str| {
-        rows.iter().any(|r| r["system"] == system && r["transport"] == transport && r["wait"] == wait && r["hop"] == hop && r["pinned"] == false)
+        rows.iter()
+            .any(|r| r["system"] == system && r["transport"] == transport && r["wait"] == wait && r["hop"] == hop && r["pinned"] == false)
     };
     for hop in ["sensors", "state", "command", "reaction", "tick"] {
         assert!(has("hexapod", "iceoryx2", "block", hop), "hexapod {hop}: {document}");
@@ -89,7 +91,14 @@ fn bench_latency_reports_every_hop_of_the_robot_and_of_both_baseline_transports(
         let expected = if row["hop"] == "tick" { 100 } else { 600 };
         assert!(row["count"].as_u64().unwrap() >= expected, "{row}");
         let p = |key: &str| row[key].as_f64().unwrap();
-        assert!(p("p50_us") > 0.0 && p("p50_us") <= p("p90_us") && p("p90_us") <= p("p99_us") && p("p99_us") <= p("p999_us") && p("p999_us") <= p("max_us"), "{row}");
+        assert!(
+            p("p50_us") > 0.0
+                && p("p50_us") <= p("p90_us")
+                && p("p90_us") <= p("p99_us")
+                && p("p99_us") <= p("p999_us")
+                && p("p999_us") <= p("max_us"),
+            "{row}"
+        );
     }
     let png = std::fs::read(&plot).unwrap();
     assert!(png.starts_with(b"\x89PNG") && png.len() > 50_000, "{} bytes", png.len());

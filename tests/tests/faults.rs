@@ -36,7 +36,21 @@ fn restarts(summary: &serde_json::Value) -> Vec<serde_json::Value> {
 fn killing_each_leg_once_the_robot_walks_on_and_heals() {
     let dir = scratch();
     let config = patient_config(&dir);
-    let walk = ["run", "--gait", "free", "--init", "random", "--seed", "3", "--stride", "0.1", "--duration", "30", "--config", config.to_str().unwrap()];
+    let walk = [
+        "run",
+        "--gait",
+        "free",
+        "--init",
+        "random",
+        "--seed",
+        "3",
+        "--stride",
+        "0.1",
+        "--duration",
+        "30",
+        "--config",
+        config.to_str().unwrap(),
+    ];
     let kills = ["kill:L1@3", "kill:R2@7.5", "kill:L3@12", "kill:R1@16.5", "kill:L2@21", "kill:R3@25.5"];
     let mut faulted_args = walk.to_vec();
     for kill in &kills {
@@ -98,8 +112,21 @@ fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
     let dir = scratch();
     let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);
     let args = [
-        "run", "--init", "random", "--seed", "7", "--duration", "4", "--config", config.to_str().unwrap(),
-        "--fault", "kill:L2@1", "--fault", "kill:body@1.8", "--fault", "stop:R3@2.5+1.5",
+        "run",
+        "--init",
+        "random",
+        "--seed",
+        "7",
+        "--duration",
+        "4",
+        "--config",
+        config.to_str().unwrap(),
+        "--fault",
+        "kill:L2@1",
+        "--fault",
+        "kill:body@1.8",
+        "--fault",
+        "stop:R3@2.5+1.5",
     ];
     let (_, first) = run_summary(&args, &dir, "first.json");
     let (_, second) = run_summary(&args, &dir, "second.json");
@@ -118,7 +145,19 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
     // Hung after 40 silent periods (0.2 s): a busy debug build is often late, not silent.
     let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
     let (_, summary) = run_summary(
-        &["run", "--clock", "realtime", "--duration", "4", "--config", config.to_str().unwrap(), "--fault", "kill:L2@1", "--fault", "stop:R1@2+1.0"],
+        &[
+            "run",
+            "--clock",
+            "realtime",
+            "--duration",
+            "4",
+            "--config",
+            config.to_str().unwrap(),
+            "--fault",
+            "kill:L2@1",
+            "--fault",
+            "stop:R1@2+1.0",
+        ],
         &dir,
         "realtime.json",
     );
@@ -178,19 +217,14 @@ fn holdings(supervisor: u32) -> Option<Holdings> {
 }
 
 fn walk_count(dir: &std::path::Path) -> usize {
-    std::fs::read_dir(dir).map_or(0, |entries| {
-        entries.flatten().map(|e| if e.path().is_dir() { walk_count(&e.path()) } else { 1 }).sum()
-    })
+    std::fs::read_dir(dir).map_or(0, |entries| entries.flatten().map(|e| if e.path().is_dir() { walk_count(&e.path()) } else { 1 }).sum())
 }
 
 #[test]
 fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     let dir = scratch();
-    let config = robot_config(
-        &dir,
-        "soak.toml",
-        &[("max_restarts = 5", "max_restarts = 1000"), ("hang_deadline = 0.05", "hang_deadline = 2.0")],
-    );
+    let config =
+        robot_config(&dir, "soak.toml", &[("max_restarts = 5", "max_restarts = 1000"), ("hang_deadline = 0.05", "hang_deadline = 2.0")]);
     // Every 0.3 s another agent (six legs and the body in turn): 100 kills in 30.5 s.
     let agents = ["L1", "L2", "L3", "R1", "R2", "R3", "body"];
     let faults: Vec<String> = (0..100).map(|i| format!("kill:{}@{:.2}", agents[i % 7], 0.5 + 0.3 * i as f64)).collect();
@@ -223,7 +257,9 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     let quarter = samples.len() / 4;
     let early = |f: fn(&Holdings) -> usize| samples[..quarter].iter().map(f).max().unwrap();
     let late = |f: fn(&Holdings) -> usize| samples[samples.len() - quarter..].iter().map(f).max().unwrap();
-    for (what, f) in [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)] {
+    for (what, f) in
+        [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
+    {
         assert!(late(f) <= early(f) + 2, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
     }
     // And after it: nothing.

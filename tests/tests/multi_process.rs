@@ -56,9 +56,8 @@ fn two_runs_at_once_do_not_interfere() {
     let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
     assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
     assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
-    let read = |name: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
-    };
+    let read =
+        |name: &str| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap() };
     let (a, b) = (read("a.json"), read("b.json"));
     // Each equals its own in-process reference: nothing crossed over.
     for (summary, seed) in [(&a, "1"), (&b, "2")] {
@@ -92,7 +91,8 @@ fn ctrl_c_stops_every_process_and_cleans_up() {
 fn the_realtime_clock_walks_and_counts_late_commands() {
     let dir = scratch();
     let config = patient_config(&dir);
-    let (_, summary) = run_summary(&["run", "--clock", "realtime", "--duration", "3", "--config", config.to_str().unwrap()], &dir, "rt.json");
+    let (_, summary) =
+        run_summary(&["run", "--clock", "realtime", "--duration", "3", "--config", config.to_str().unwrap()], &dir, "rt.json");
     assert_eq!(summary["clock"], "realtime");
     let misses = summary["deadline_misses"].as_u64().unwrap();
     // 600 ticks x 6 legs; on a busy 2-core machine some commands are late, not most.

@@ -18,12 +18,7 @@ fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
         command.arg("--no-index");
     }
     let output = command.output().expect("python3 runs");
-    assert!(
-        output.status.success(),
-        "the mcap reader refused {}: {}",
-        path.display(),
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert!(output.status.success(), "the mcap reader refused {}: {}", path.display(), String::from_utf8_lossy(&output.stderr));
     serde_json::from_slice(&output.stdout).unwrap()
 }
 
@@ -46,11 +41,7 @@ fn assert_complete(found: &serde_json::Value, ticks: u64) {
 fn multi_process_recording_is_complete_and_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("walk.mcap");
-    let output = hexapod()
-        .args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--record"])
-        .arg(&path)
-        .output()
-        .unwrap();
+    let output = hexapod().args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--record"]).arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     assert!(String::from_utf8_lossy(&output.stdout).contains("0 dropped"));
     assert_complete(&read_with_python(&path, true), 400);
@@ -60,11 +51,7 @@ fn multi_process_recording_is_complete_and_readable() {
 fn in_process_recording_is_the_same_file_content() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("walk.mcap");
-    let output = hexapod()
-        .args(["run", "--in-process", "--gait", "tripod", "--duration", "1", "--record"])
-        .arg(&path)
-        .output()
-        .unwrap();
+    let output = hexapod().args(["run", "--in-process", "--gait", "tripod", "--duration", "1", "--record"]).arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     assert_complete(&read_with_python(&path, true), 200);
 }
@@ -73,13 +60,8 @@ fn in_process_recording_is_the_same_file_content() {
 fn a_killed_supervisor_leaves_a_recoverable_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cut.mcap");
-    let mut child = hexapod()
-        .args(["run", "--duration", "60", "--record"])
-        .arg(&path)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child =
+        hexapod().args(["run", "--duration", "60", "--record"]).arg(&path).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
     let supervisor = child.id();
     // Wait for a few flushes (one per second of wall time).
     let started = Instant::now();

@@ -67,12 +67,7 @@ impl IdealGround {
         let controllers = LegId::ALL
             .into_iter()
             .map(|leg| {
-                let sensors = LegSensors {
-                    joint_angle: joint_angles[leg.index()],
-                    contact: true,
-                    leg: leg as u8,
-                    ..LegSensors::default()
-                };
+                let sensors = LegSensors { joint_angle: joint_angles[leg.index()], contact: true, leg: leg as u8, ..LegSensors::default() };
                 LegController::new(leg, &robot, config.clone(), 1, &sensors)
             })
             .collect();
@@ -128,18 +123,9 @@ impl IdealGround {
         let contact: [bool; 6] = std::array::from_fn(|i| self.to_world(&self.foot_body(i)).z <= CONTACT_TOLERANCE);
         let previous_states = self.states;
         for (i, controller) in self.controllers.iter_mut().enumerate() {
-            let sensors = LegSensors {
-                joint_angle: self.joint_angles[i],
-                contact: contact[i],
-                leg: i as u8,
-                ..LegSensors::default()
-            };
-            let output = controller.step(&LegInputs {
-                tick: self.tick,
-                sensors: &sensors,
-                body: &self.command,
-                observed: &previous_states,
-            });
+            let sensors = LegSensors { joint_angle: self.joint_angles[i], contact: contact[i], leg: i as u8, ..LegSensors::default() };
+            let output =
+                controller.step(&LegInputs { tick: self.tick, sensors: &sensors, body: &self.command, observed: &previous_states });
             self.joint_angles[i] = output.command.joint_target;
             self.states[i] = Some(output.state);
         }
@@ -153,10 +139,7 @@ impl IdealGround {
         let phases: [LegPhase; 6] = std::array::from_fn(|i| self.controllers[i].phase());
         let feet: [Vector3<f64>; 6] = std::array::from_fn(|i| self.foot_body(i));
         let world: [Vector3<f64>; 6] = std::array::from_fn(|i| self.to_world(&feet[i]));
-        let support: Vec<[f64; 2]> = (0..6)
-            .filter(|&i| world[i].z <= CONTACT_TOLERANCE)
-            .map(|i| [world[i].x, world[i].y])
-            .collect();
+        let support: Vec<[f64; 2]> = (0..6).filter(|&i| world[i].z <= CONTACT_TOLERANCE).map(|i| [world[i].x, world[i].y]).collect();
         let margin = stability_margin([self.body[0], self.body[1]], &support);
         self.min_margin = self.min_margin.min(margin);
         if self.time() >= self.settled_after {

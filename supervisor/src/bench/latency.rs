@@ -109,7 +109,8 @@ pub fn measure(
     .map_err(|e| e.to_string())?;
     let ticked_for = last_tick.duration_since(first_tick.ok_or("the robot ran no tick")?).as_secs_f64();
     let rate_hz = ticks.saturating_sub(1).max(1) as f64 / ticked_for.max(1e-6);
-    let mut measured = vec![Measured { system: "hexapod", transport: Transport::Iceoryx2, wait: Wait::Block, pinned: false, latency: facts.latency }];
+    let mut measured =
+        vec![Measured { system: "hexapod", transport: Transport::Iceoryx2, wait: Wait::Block, pinned: false, latency: facts.latency }];
     let placements: &[bool] = if options.pin { &[false, true] } else { &[false] };
     for &pinned in placements {
         for transport in [Transport::Iceoryx2, Transport::Uds] {

@@ -6,13 +6,13 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use crate::plot::{CdfCurve, latency_cdf_figure};
 use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
+use schemas::latency::Series;
 use serde_json::json;
 use supervisor::bench::machine::Machine;
-use schemas::latency::Series;
 use supervisor::bench::{latency, realtime, throughput};
-use crate::plot::{CdfCurve, latency_cdf_figure};
 use supervisor::harness::RunSetup;
 
 use crate::cli_values;
@@ -85,11 +85,31 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
             let result = realtime::measure(&setup, ticks, &stop).map_err(Failure::Runtime)?;
             let rows = vec![
                 ("run", format!("free gait from a random start (seed {}), {} s, realtime clock", args.seed, args.duration)),
-                ("deadline misses", format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k)),
+                (
+                    "deadline misses",
+                    format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k),
+                ),
                 ("body misses", format!("{} of {} ticks", result.body_deadline_misses, result.leg_ticks / 6)),
-                ("tick start", format!("late by p50 {:.0} us, p99 {:.0} us, max {:.0} us (after the previous tick's step; measured by physics)", result.tick_start_p50_us, result.tick_jitter_p99_us, result.tick_jitter_max_us)),
-                ("clock slips", format!("{} (physics not run for over half a period; {:.1} ms lost in all)", result.clock_slips, result.clock_slipped_ms)),
-                ("VM steal", result.vm_steal_ms.map_or("not reported by the kernel".into(), |ms| format!("{ms:.0} ms of CPU taken by the hypervisor during the run"))),
+                (
+                    "tick start",
+                    format!(
+                        "late by p50 {:.0} us, p99 {:.0} us, max {:.0} us (after the previous tick's step; measured by physics)",
+                        result.tick_start_p50_us, result.tick_jitter_p99_us, result.tick_jitter_max_us
+                    ),
+                ),
+                (
+                    "clock slips",
+                    format!(
+                        "{} (physics not run for over half a period; {:.1} ms lost in all)",
+                        result.clock_slips, result.clock_slipped_ms
+                    ),
+                ),
+                (
+                    "VM steal",
+                    result.vm_steal_ms.map_or("not reported by the kernel".into(), |ms| {
+                        format!("{ms:.0} ms of CPU taken by the hypervisor during the run")
+                    }),
+                ),
                 ("restarts", format!("{} (agents silent for supervision.hang_periods ticks)", result.restarts)),
             ];
             report(&args, "realtime", rows, &result)
@@ -107,29 +127,44 @@ fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
         "runs     {} ticks each at {:.0} ticks/s (the robot's lockstep rate); spin budget {} us; times in us",
         result.ticks, result.rate_hz, args.spin_us
     );
-    println!("note     the robot's state hop is read at the neighbour's next tick (lockstep reads tick k-1): it includes the rest of the tick");
+    println!(
+        "note     the robot's state hop is read at the neighbour's next tick (lockstep reads tick k-1): it includes the rest of the tick"
+    );
     println!();
-    println!("{:<38} {:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9}", "system transport wait", "hop", "count", "p50", "p90", "p99", "p99.9", "max");
+    println!(
+        "{:<38} {:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9}",
+        "system transport wait", "hop", "count", "p50", "p90", "p99", "p99.9", "max"
+    );
     for measured in &result.measured {
         for row in measured.rows() {
             let p = &row.percentiles;
             println!(
                 "{:<38} {:<9} {:>8} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.1}",
-                measured.label(), row.hop, p.count, p.p50_us, p.p90_us, p.p99_us, p.p999_us, p.max_us
+                measured.label(),
+                row.hop,
+                p.count,
+                p.p50_us,
+                p.p90_us,
+                p.p99_us,
+                p.p999_us,
+                p.max_us
             );
         }
     }
     if let Some(path) = &args.plot {
         let panels: Vec<(&str, Vec<CdfCurve>)> = Series::HOPS
             .into_iter()
-            .map(|hop| (hop.name(), result.measured.iter().map(|m| (m.label(), m.latency.cdf(hop))).filter(|(_, c)| !c.is_empty()).collect()))
+            .map(|hop| {
+                (hop.name(), result.measured.iter().map(|m| (m.label(), m.latency.cdf(hop))).filter(|(_, c)| !c.is_empty()).collect())
+            })
             .collect();
         let title = format!("Hop latency CDFs: {} ticks at {:.0} ticks/s, {}", result.ticks, result.rate_hz, machine.describe());
         latency_cdf_figure(path, &title, &panels).map_err(|e| Failure::Runtime(format!("cannot draw {}: {e}", path.display())))?;
         eprintln!("wrote {}", path.display());
     }
     if let Some(path) = &args.json {
-        let document = json!({"machine": machine, "latency": result.rows(), "latency_rate_hz": result.rate_hz, "latency_spin_us": args.spin_us});
+        let document =
+            json!({"machine": machine, "latency": result.rows(), "latency_rate_hz": result.rate_hz, "latency_spin_us": args.spin_us});
         write_json(path, &document)?;
     }
     Ok(())
@@ -141,7 +176,12 @@ fn write_json(path: &Path, document: &serde_json::Value) -> Result<(), Failure> 
 }
 
 /// Check the arguments before anything runs; the setup, its ticks and the stop flag.
-fn prepare(duration: f64, seed: u64, outputs: &[&Option<PathBuf>], config: Option<&Path>) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
+fn prepare(
+    duration: f64,
+    seed: u64,
+    outputs: &[&Option<PathBuf>],
+    config: Option<&Path>,
+) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
     let robot = load_checked_robot(config)?;
     for path in outputs.iter().copied().flatten() {
         check_output_path(path)?;
@@ -172,10 +212,23 @@ fn report(args: &BenchArgs, key: &str, rows: Vec<(&str, String)>, result: &impl 
 fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Throughput) -> Vec<(&'static str, String)> {
     vec![
         ("run", format!("free gait from a random start (seed {}), {:.1} s simulated, lockstep", args.seed, result.sim_time_s)),
-        ("multi-process", format!("{:.2} s wall: x{:.2} real time (9 processes, start-up included)", result.multi_process_wall_s, result.multi_process_rtf)),
+        (
+            "multi-process",
+            format!(
+                "{:.2} s wall: x{:.2} real time (9 processes, start-up included)",
+                result.multi_process_wall_s, result.multi_process_rtf
+            ),
+        ),
         ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
         ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
         ("physics step", format!("{:.0} us per {} ms step (in-process)", result.physics_step_us, setup.robot.physics.dt * 1e3)),
-        ("control tick", format!("{:.0} us per {} ms tick, six legs + body (in-process)", result.control_tick_us, setup.robot.physics.control_period * 1e3)),
+        (
+            "control tick",
+            format!(
+                "{:.0} us per {} ms tick, six legs + body (in-process)",
+                result.control_tick_us,
+                setup.robot.physics.control_period * 1e3
+            ),
+        ),
     ]
 }

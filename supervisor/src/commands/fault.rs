@@ -45,11 +45,7 @@ pub fn run(command: FaultCommand) -> Result<(), Failure> {
     let request = Request::Fault { kind, target: target.agent };
     let reply = control::ask(&found.paths.control_socket(), request, Duration::from_secs(10)).map_err(Failure::Runtime)?;
     if reply["ok"] != true {
-        return Err(Failure::Runtime(format!(
-            "run {}: {}",
-            found.info.namespace,
-            reply["error"].as_str().unwrap_or("refused")
-        )));
+        return Err(Failure::Runtime(format!("run {}: {}", found.info.namespace, reply["error"].as_str().unwrap_or("refused"))));
     }
     println!(
         "{} {} (pid {}) of run {} at t = {:.2} s; its supervisor restarts it",

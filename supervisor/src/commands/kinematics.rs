@@ -5,8 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Subcommand};
 use leg_agent::kinematics::LegKinematics;
 use leg_agent::workspace::{
-    DEFAULT_RESOLUTION, SagittalSection, StrideRectangle, largest_stride_rectangle, load_checked_robot,
-    planned_rectangle,
+    DEFAULT_RESOLUTION, SagittalSection, StrideRectangle, largest_stride_rectangle, load_checked_robot, planned_rectangle,
 };
 use nalgebra::Vector3;
 use schemas::LegId;
@@ -100,14 +99,9 @@ pub fn run(command: KinematicsCommand, config: Option<&Path>) -> Result<(), Fail
         }
         KinematicsCommand::Ik { leg, foot, json } => {
             let kinematics = LegKinematics::new(&robot, leg.leg);
-            let solutions = kinematics
-                .inverse(&Vector3::from(foot))
-                .map_err(|e| Failure::BadInput(format!("leg {}: {e}", leg.leg)))?;
+            let solutions = kinematics.inverse(&Vector3::from(foot)).map_err(|e| Failure::BadInput(format!("leg {}: {e}", leg.leg)))?;
             if json {
-                println!(
-                    "{}",
-                    json!({"leg": leg.leg.as_str(), "foot": foot, "solutions": solutions})
-                );
+                println!("{}", json!({"leg": leg.leg.as_str(), "foot": foot, "solutions": solutions}));
             } else {
                 print_geometry(&kinematics);
                 println!("foot     {} m (body frame)", fmt_triple(&foot, 4));
@@ -116,24 +110,12 @@ pub fn run(command: KinematicsCommand, config: Option<&Path>) -> Result<(), Fail
                 }
             }
         }
-        KinematicsCommand::Workspace {
-            leg,
-            height,
-            lift,
-            plane_y,
-            png,
-            json,
-        } => {
+        KinematicsCommand::Workspace { leg, height, lift, plane_y, png, json } => {
             let kinematics = LegKinematics::new(&robot, leg.leg);
             let lift = lift.unwrap_or(robot.gait.lift);
             let plane_y = plane_y.unwrap_or(robot.nominal_foot(leg.leg)[1]);
             let largest = largest_stride_rectangle(&kinematics, plane_y, height, lift, DEFAULT_RESOLUTION);
-            let planned = StrideRectangle {
-                plane_y,
-                z_min: height,
-                z_max: height + lift,
-                ..planned_rectangle(&robot, leg.leg)
-            };
+            let planned = StrideRectangle { plane_y, z_min: height, z_max: height + lift, ..planned_rectangle(&robot, leg.leg) };
             let planned_fits = planned.first_unreachable(&kinematics, DEFAULT_RESOLUTION).is_none();
             if let Some(path) = &png {
                 check_output_path(path)?;
@@ -165,7 +147,11 @@ pub fn run(command: KinematicsCommand, config: Option<&Path>) -> Result<(), Fail
                 match &largest {
                     Some(r) => println!(
                         "largest rectangle  x {:.3} .. {:.3} m (stride {:.3} m), z {:.3} .. {:.3} m",
-                        r.x_min, r.x_max, r.stride(), r.z_min, r.z_max
+                        r.x_min,
+                        r.x_max,
+                        r.stride(),
+                        r.z_min,
+                        r.z_max
                     ),
                     None => println!("largest rectangle  none: no column of this lift is reachable at this height"),
                 }
@@ -194,11 +180,7 @@ pub fn check_output_path(path: &Path) -> Result<(), Failure> {
     if directory.is_dir() {
         Ok(())
     } else {
-        Err(Failure::BadInput(format!(
-            "cannot write {}: directory {} does not exist",
-            path.display(),
-            directory.display()
-        )))
+        Err(Failure::BadInput(format!("cannot write {}: directory {} does not exist", path.display(), directory.display())))
     }
 }
 
@@ -226,9 +208,5 @@ fn print_geometry(kinematics: &LegKinematics) {
 }
 
 fn fmt_triple(values: &[f64; 3], decimals: usize) -> String {
-    values
-        .iter()
-        .map(|v| format!("{v:.decimals$}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+    values.iter().map(|v| format!("{v:.decimals$}")).collect::<Vec<_>>().join(", ")
 }

@@ -8,20 +8,20 @@ use body_agent::command::SpeedProfile;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
-use leg_agent::rules::RuleSwitches;
 use leg_agent::gaits::PeriodicGait;
-use supervisor::speed_limits::{FreeGaitBound, check_speeds};
+use leg_agent::rules::RuleSwitches;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 
-use supervisor::faults::{Fault, FaultSchedule};
-use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
-use supervisor::multi_process::{self, ProcessFacts};
-use supervisor::record::Recorder;
 use schemas::Health;
 use schemas::bus::Clock;
+use supervisor::faults::{Fault, FaultSchedule};
+use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::metrics::Metrics;
+use supervisor::multi_process::{self, ProcessFacts};
+use supervisor::record::Recorder;
 use supervisor::summary::{RunFacts, Summary};
 
 use crate::cli_values;
@@ -128,20 +128,14 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     }
     let mode = args.gait.mode();
     let profile = match (&args.speed_profile, args.speed, mode) {
-        (Some(text), _, _) => text
-            .parse::<SpeedProfile>()
-            .map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?,
+        (Some(text), _, _) => text.parse::<SpeedProfile>().map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?,
         (None, Some(speed), _) => SpeedProfile::Constant(speed),
         (None, None, GaitMode::Free) => SpeedProfile::Constant(0.1),
-        (None, None, GaitMode::Periodic(gait)) => {
-            SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing))
-        }
+        (None, None, GaitMode::Periodic(gait)) => SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing)),
     };
     check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
     if args.in_process && args.clock == Clock::Realtime {
-        return Err(Failure::BadInput(
-            "--clock realtime needs separate processes: the in-process run is lockstep by construction".into(),
-        ));
+        return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
@@ -149,15 +143,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let control_period = robot.physics.control_period;
     let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
 
-    let setup = RunSetup {
-        robot,
-        mode,
-        profile: profile.clone(),
-        init: args.init.pose(),
-        seed: args.seed,
-        switches: RuleSwitches::ALL_ON,
-        faults,
-    };
+    let setup =
+        RunSetup { robot, mode, profile: profile.clone(), init: args.init.pose(), seed: args.seed, switches: RuleSwitches::ALL_ON, faults };
     let ticks = (args.duration / control_period).round() as u64;
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot).map_err(Failure::Runtime)?),
@@ -189,8 +176,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     } else {
         let stop = Arc::new(AtomicBool::new(false));
         for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(signal, Arc::clone(&stop))
-                .map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+            signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
         }
         let on_tick = |tick: &TickMessages, health: &Health| {
             record(tick, health);
@@ -198,8 +184,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
                 progress.set_position(tick.tick);
             }
         };
-        let (metrics, facts) = multi_process::run(&setup, args.clock, ticks, &stop, on_tick)
-            .map_err(|e| Failure::Runtime(e.to_string()))?;
+        let (metrics, facts) =
+            multi_process::run(&setup, args.clock, ticks, &stop, on_tick).map_err(|e| Failure::Runtime(e.to_string()))?;
         (metrics, facts, 0)
     };
     progress.finish_and_clear();
@@ -236,8 +222,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     );
     print!("{}", summary.table());
     if let Some(path) = &args.summary {
-        std::fs::write(path, summary.to_json() + "\n")
-            .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+        std::fs::write(path, summary.to_json() + "\n").map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(())
 }

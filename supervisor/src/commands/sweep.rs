@@ -86,7 +86,8 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     check_output_path(&args.json)?;
     let mode = args.gait.mode();
     for &speed in &args.speeds {
-        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot, FreeGaitBound::Theoretical)
+            .map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
     }
     let spec = SweepSpec {
         robot,
@@ -102,10 +103,22 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-    eprintln!("sweep: {} runs of {} s ({} seeds x {} speeds, shard {}/{}), {jobs} at once", cases.len(), args.duration, args.seeds, args.speeds.len(), args.shard.index, args.shard.count);
+    eprintln!(
+        "sweep: {} runs of {} s ({} seeds x {} speeds, shard {}/{}), {jobs} at once",
+        cases.len(),
+        args.duration,
+        args.seeds,
+        args.speeds.len(),
+        args.shard.index,
+        args.shard.count
+    );
     let progress = ProgressBar::new(cases.len() as u64);
     if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        progress.set_style(ProgressStyle::with_template("{spinner} runs [{bar:40}] {pos}/{len} ({eta} left)").expect("a valid template").progress_chars("=> "));
+        progress.set_style(
+            ProgressStyle::with_template("{spinner} runs [{bar:40}] {pos}/{len} ({eta} left)")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
     } else {
         progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
@@ -143,7 +156,10 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 
 /// Print the per-speed table, write the JSON, draw the figures.
 fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
-    println!("{:>8} {:>5} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns", "speed", "runs", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV");
+    println!(
+        "{:>8} {:>5} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
+        "speed", "runs", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
+    );
     for s in document["speeds"].as_array().into_iter().flatten() {
         let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
         let t = &s["convergence_s"];

@@ -52,7 +52,10 @@ impl Subscriptions {
     }
 }
 
-fn each_leg<T: iceoryx2::prelude::ZeroCopySend + std::fmt::Debug + 'static>(node: &Node, name: impl Fn(LegId) -> String) -> Result<Vec<Sub<T>>, BusError> {
+fn each_leg<T: iceoryx2::prelude::ZeroCopySend + std::fmt::Debug + 'static>(
+    node: &Node,
+    name: impl Fn(LegId) -> String,
+) -> Result<Vec<Sub<T>>, BusError> {
     LegId::ALL.iter().map(|&leg| bus::subscriber(node, &name(leg))).collect()
 }
 

@@ -92,9 +92,7 @@ impl From<String> for RunError {
 
 /// A fresh namespace for one run: process id and time, so parallel runs never collide.
 pub fn unique_namespace() -> Namespace {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.subsec_nanos());
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
     Namespace::new(&format!("r{}-{nanos:09}", std::process::id())).expect("a valid namespace")
 }
 
@@ -103,15 +101,12 @@ pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
     let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
     let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
     // Test binaries live one level deeper (target/debug/deps).
-    [directory.join(name), directory.join("..").join(name)]
-        .into_iter()
-        .find(|p| p.is_file())
-        .ok_or_else(|| {
-            RunError::Setup(format!(
-                "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
-                exe.display()
-            ))
-        })
+    [directory.join(name), directory.join("..").join(name)].into_iter().find(|p| p.is_file()).ok_or_else(|| {
+        RunError::Setup(format!(
+            "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
+            exe.display()
+        ))
+    })
 }
 
 /// Run `ticks` control ticks of `setup` as separate processes; `on_tick` sees every tick's
@@ -128,8 +123,8 @@ pub fn run(
     let namespace = unique_namespace();
     let paths = runs::create(&namespace).map_err(RunError::Setup)?;
     let mut children = Children::new();
-    let result = Supervisor::start(setup, clock, ticks, &paths, &mut children)
-        .and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
+    let result =
+        Supervisor::start(setup, clock, ticks, &paths, &mut children).and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
     children.stop_all();
     // Every process has ended: its latency histograms are complete.
     let latency = LatencyRecorder::load_dir(&paths.latency_dir());
@@ -253,7 +248,11 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Read everything until the last tick is assembled and every child has exited.
-    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(Metrics, ProcessFacts), RunError> {
+    fn supervise(
+        &mut self,
+        stop: &Arc<AtomicBool>,
+        on_tick: &mut dyn FnMut(&TickMessages, &Health),
+    ) -> Result<(Metrics, ProcessFacts), RunError> {
         let mut metrics = Metrics::new(&self.setup.robot);
         let mut assembler = Assembler::default();
         let mut finish_sent = false;
@@ -294,7 +293,12 @@ impl<'a> Supervisor<'a> {
         7 + 2 * up_legs + u64::from(self.liveness.is_up(AgentId::Body, tick))
     }
 
-    fn assembled(&mut self, tick: &TickMessages, metrics: &mut Metrics, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(), BusError> {
+    fn assembled(
+        &mut self,
+        tick: &TickMessages,
+        metrics: &mut Metrics,
+        on_tick: &mut dyn FnMut(&TickMessages, &Health),
+    ) -> Result<(), BusError> {
         // A new incarnation's first command ends its restart's accounting.
         for agent in AgentId::in_mask(self.liveness.joining_at(tick.tick)) {
             let command = match agent {
@@ -373,17 +377,14 @@ impl<'a> Supervisor<'a> {
                         self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
                         Ok(())
                     }
-                    (_, Ok(status)) if status.success() => Err(RunError::Child {
-                        name,
-                        pid,
-                        what: format!("exited early, at tick {} of {}", self.next, self.ticks),
-                    }),
+                    (_, Ok(status)) if status.success() => {
+                        Err(RunError::Child { name, pid, what: format!("exited early, at tick {} of {}", self.next, self.ticks) })
+                    }
                     (_, status) => Err(RunError::Child { name, pid, what: describe(&status) }),
                 }
             }
         }
     }
-
 }
 
 /// The speed profile as the body agent takes it on its command line.
@@ -396,14 +397,7 @@ fn speed_argument(profile: &SpeedProfile) -> String {
 
 /// The launch arguments of an agent of this run.
 fn launch(paths: &RunPaths, ticks: u64, clock: bus::Clock, incarnation: u32, join_tick: u64) -> AgentLaunch {
-    AgentLaunch {
-        namespace: paths.namespace.to_string(),
-        run_dir: paths.dir.clone(),
-        ticks,
-        clock,
-        incarnation,
-        join_tick,
-    }
+    AgentLaunch { namespace: paths.namespace.to_string(), run_dir: paths.dir.clone(), ticks, clock, incarnation, join_tick }
 }
 
 fn describe(status: &std::io::Result<ExitStatus>) -> String {

@@ -20,7 +20,11 @@ pub fn profile_dir() -> PathBuf {
 /// The `hexapod` binary of this build.
 pub fn hexapod() -> Command {
     let path = profile_dir().join("hexapod");
-    assert!(path.is_file(), "{} is missing: build the workspace first (cargo build --workspace, or cargo test --workspace)", path.display());
+    assert!(
+        path.is_file(),
+        "{} is missing: build the workspace first (cargo build --workspace, or cargo test --workspace)",
+        path.display()
+    );
     Command::new(path)
 }
 

@@ -175,16 +175,11 @@ impl IceoryxLink {
                 for other in leg.observed_legs() {
                     link.states_in.push((other, bus::subscriber(node, &ns.leg_state(other))?));
                 }
-                let observers = observers(leg)
-                    .into_iter()
-                    .map(|o| bus::notifier(node, &wake_service(ns, Role::Leg(o))))
-                    .collect::<Result<_, _>>()?;
+                let observers =
+                    observers(leg).into_iter().map(|o| bus::notifier(node, &wake_service(ns, Role::Leg(o)))).collect::<Result<_, _>>()?;
                 link.state_out = Some((leg, bus::publisher(node, &ns.leg_state(leg))?, observers));
-                link.command_out = Some((
-                    leg,
-                    bus::publisher(node, &ns.leg_command(leg))?,
-                    bus::notifier(node, &wake_service(ns, Role::Clock))?,
-                ));
+                link.command_out =
+                    Some((leg, bus::publisher(node, &ns.leg_command(leg))?, bus::notifier(node, &wake_service(ns, Role::Clock))?));
             }
         }
         Ok(link)
@@ -237,7 +232,12 @@ impl Link for IceoryxLink {
 
     fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), String> {
         let this = &*self;
-        wait_with(wait, into, |into| this.try_receive(into), |timeout| bus::wait_events(&this.wake, timeout).map(|_| ()).map_err(|e| e.to_string()))
+        wait_with(
+            wait,
+            into,
+            |into| this.try_receive(into),
+            |timeout| bus::wait_events(&this.wake, timeout).map(|_| ()).map_err(|e| e.to_string()),
+        )
     }
 }
 
@@ -309,7 +309,6 @@ impl UdsLink {
             }
         }
     }
-
 }
 
 fn try_receive_datagrams(socket: &UnixDatagram, buffer: &mut [u8], into: &mut Vec<Received>) -> Result<(), String> {
@@ -339,14 +338,19 @@ impl Link for UdsLink {
 
     fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), String> {
         let (socket, buffer) = (&self.socket, &mut self.buffer);
-        wait_with(wait, into, |into| try_receive_datagrams(socket, buffer, into), |timeout| {
-            let mut fds = [nix::poll::PollFd::new(socket.as_fd(), nix::poll::PollFlags::POLLIN)];
-            let millis = u16::try_from(timeout.as_millis()).unwrap_or(u16::MAX);
-            match nix::poll::poll(&mut fds, nix::poll::PollTimeout::from(millis)) {
-                Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
-                Err(e) => Err(format!("cannot poll: {e}")),
-            }
-        })
+        wait_with(
+            wait,
+            into,
+            |into| try_receive_datagrams(socket, buffer, into),
+            |timeout| {
+                let mut fds = [nix::poll::PollFd::new(socket.as_fd(), nix::poll::PollFlags::POLLIN)];
+                let millis = u16::try_from(timeout.as_millis()).unwrap_or(u16::MAX);
+                match nix::poll::poll(&mut fds, nix::poll::PollTimeout::from(millis)) {
+                    Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
+                    Err(e) => Err(format!("cannot poll: {e}")),
+                }
+            },
+        )
     }
 }
 

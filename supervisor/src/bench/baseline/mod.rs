@@ -10,9 +10,9 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use schemas::LegId;
 use schemas::bus::{self, RunPaths};
 use schemas::latency::LatencyRecorder;
-use schemas::LegId;
 
 use self::link::{Role, Transport, Wait};
 use crate::multi_process::{sibling, unique_namespace};
@@ -107,5 +107,6 @@ fn pin(pid: u32, cpu: usize) -> Result<(), String> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut set = nix::sched::CpuSet::new();
     set.set(cpu.min(cores - 1)).map_err(|e| e.to_string())?;
-    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set).map_err(|e| format!("cannot pin pid {pid} to CPU {cpu}: {e}"))
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set)
+        .map_err(|e| format!("cannot pin pid {pid} to CPU {cpu}: {e}"))
 }
