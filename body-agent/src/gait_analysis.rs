@@ -90,6 +90,12 @@ impl GaitRecorder {
         l1.windows(2).find(|w| w[0] <= t && t < w[1]).map(|w| (t - w[0]) / (w[1] - w[0]))
     }
 
+    /// Each lift-off of `leg` inside a complete L1 cycle, with its relative phase there:
+    /// (time, phase 0..1), what the convergence metric compares.
+    pub fn relative_phases(&self, leg: LegId) -> Vec<(f64, f64)> {
+        self.lift_offs[leg.index()].iter().filter_map(|&t| self.relative_phase(t).map(|phase| (t, phase))).collect()
+    }
+
     /// Start of the last third of the record, over which steady values are taken.
     fn tail_start(&self) -> Option<f64> {
         let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);

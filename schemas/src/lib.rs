@@ -8,7 +8,8 @@
 //! - [`messages`]: the fixed-size shared-memory payloads;
 //! - [`services`]: service names within a run namespace;
 //! - [`config`]: the robot description and gait parameters, with validation;
-//! - [`bus`]: opening a run's iceoryx2 node and services, with the same limits everywhere.
+//! - [`bus`]: opening a run's iceoryx2 node and services, with the same limits everywhere;
+//! - [`wire`]: the messages as protobuf outside shared memory (schemas named `hexapod.*`, decoding).
 
 pub mod agents;
 pub mod bus;
@@ -19,6 +20,7 @@ pub mod legs;
 pub mod liveness;
 pub mod messages;
 pub mod services;
+pub mod wire;
 
 pub use agents::AgentId;
 pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec};

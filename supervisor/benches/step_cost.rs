@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 use schemas::{LegId, RobotDescription};
 use supervisor::harness::{InProcess, RunSetup};
 use supervisor::record::Recorder;
+use supervisor::summary::RunIdentity;
 
 fn setup() -> RunSetup {
     RunSetup::paper_experiment(RobotDescription::default_robot(), 1)
@@ -50,7 +51,8 @@ fn step_cost(c: &mut Criterion) {
     c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
 
     let directory = tempfile::tempdir().unwrap();
-    let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot).unwrap();
+    let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot);
+    let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot, &identity).unwrap();
     let health = harness.health(tick.tick);
     c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick, &health).unwrap()));
 }

@@ -3,7 +3,6 @@
 mod cli_values;
 mod commands;
 mod failure;
-mod plot;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,6 +43,8 @@ enum Command {
         /// Where to write the repaired copy.
         output: PathBuf,
     },
+    /// Figures (PNG), summary.json and index.html from a recording.
+    Report(commands::report::ReportArgs),
     /// Show or check a robot description.
     #[command(subcommand)]
     Config(commands::config::ConfigCommand),
@@ -71,6 +72,7 @@ fn main() -> ExitCode {
         Command::Fault(command) => commands::fault::run(command),
         Command::Bench(command) => commands::bench::run(command, config),
         Command::Sweep(args) => commands::sweep::run(args, config),
+        Command::Report(args) => commands::report::run(args),
         Command::Recover { input, output } => commands::kinematics::check_output_path(&output).and_then(|()| {
             let copied = supervisor::record::recover(&input, &output).map_err(Failure::BadInput)?;
             println!("recovered {copied} messages from {} into {}", input.display(), output.display());

@@ -13,6 +13,49 @@ use schemas::{LegPhase, RobotDescription};
 /// Speed statistics start after this warm-up (s): the robot starts from rest.
 pub const WARM_UP: f64 = 3.0;
 
+/// The stability margins of one tick (m; `None` where there is no polygon of three feet).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickStability {
+    /// The centre of mass (body origin) against the feet of the legs whose controllers say
+    /// they are in stance: the stability the rules control.
+    pub planned: Option<f64>,
+    /// The same against the feet that carry load (sensed contact, `physics.contact_threshold`)
+    /// where the joints put them.
+    pub measured: Option<f64>,
+    /// The centre of pressure of the measured ground forces in the loaded feet's polygon.
+    pub centre_of_pressure: Option<f64>,
+}
+
+impl TickStability {
+    pub fn of(tick: &TickMessages, kinematics: &[LegKinematics; 6]) -> TickStability {
+        const COM: [f64; 2] = [0.0, 0.0];
+        let standing: Vec<[f64; 2]> =
+            tick.leg_states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]).collect();
+        let loaded: Vec<([f64; 2], f64)> = tick
+            .sensors
+            .iter()
+            .zip(kinematics)
+            .filter(|(s, _)| s.contact)
+            .map(|(s, k)| {
+                let foot = k.forward(&s.joint_angle);
+                ([foot.x, foot.y], s.foot_force[2])
+            })
+            .collect();
+        let feet: Vec<[f64; 2]> = loaded.iter().map(|(p, _)| *p).collect();
+        TickStability {
+            planned: polygon_margin(COM, &standing),
+            measured: polygon_margin(COM, &feet),
+            centre_of_pressure: centre_of_pressure(&loaded).and_then(|cop| polygon_margin(cop, &feet)),
+        }
+    }
+}
+
+/// The body's velocity along its own heading (m/s).
+pub fn forward_speed(body: &schemas::BodyState) -> f64 {
+    let yaw = yaw_of(body.orientation);
+    body.linear_velocity[0] * yaw.cos() + body.linear_velocity[1] * yaw.sin()
+}
+
 /// Accumulates per-tick measurements.
 #[derive(Debug, Clone)]
 pub struct Metrics {
@@ -23,11 +66,8 @@ pub struct Metrics {
     /// (time, forward position along the start heading, forward speed).
     track: Vec<(f64, f64, f64)>,
     last_state: Option<schemas::BodyState>,
-    /// The centre of mass (body origin) against the feet of the legs whose controllers say
-    /// they are in stance: the stability the rules control.
+    /// Over the run, each figure of [`TickStability`].
     planned: StabilityRecord,
-    /// The same against the feet that carry load (sensed contact, `physics.contact_threshold`)
-    /// where the joints put them, and the centre of pressure of their forces in that polygon.
     measured: StabilityRecord,
     centre_of_pressure: StabilityRecord,
     kinematics: [LegKinematics; 6],
@@ -79,8 +119,7 @@ impl Metrics {
         }
         let heading = [self.start_yaw.cos(), self.start_yaw.sin()];
         let forward = (body.position[0] - start[0]) * heading[0] + (body.position[1] - start[1]) * heading[1];
-        let speed = body.linear_velocity[0] * yaw.cos() + body.linear_velocity[1] * yaw.sin();
-        self.track.push((time, forward, speed));
+        self.track.push((time, forward, forward_speed(body)));
         self.min_body_height = self.min_body_height.min(body.position[2]);
         self.body_ground_contact |= body.body_ground_contact;
         self.record_stability(tick);
@@ -107,23 +146,10 @@ impl Metrics {
     }
 
     fn record_stability(&mut self, tick: &TickMessages) {
-        const COM: [f64; 2] = [0.0, 0.0];
-        let standing: Vec<[f64; 2]> =
-            tick.leg_states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]).collect();
-        self.planned.record(polygon_margin(COM, &standing));
-        let loaded: Vec<([f64; 2], f64)> = tick
-            .sensors
-            .iter()
-            .zip(&self.kinematics)
-            .filter(|(s, _)| s.contact)
-            .map(|(s, k)| {
-                let foot = k.forward(&s.joint_angle);
-                ([foot.x, foot.y], s.foot_force[2])
-            })
-            .collect();
-        let feet: Vec<[f64; 2]> = loaded.iter().map(|(p, _)| *p).collect();
-        self.measured.record(polygon_margin(COM, &feet));
-        self.centre_of_pressure.record(centre_of_pressure(&loaded).and_then(|cop| polygon_margin(cop, &feet)));
+        let margins = TickStability::of(tick, &self.kinematics);
+        self.planned.record(margins.planned);
+        self.measured.record(margins.measured);
+        self.centre_of_pressure.record(margins.centre_of_pressure);
     }
 
     /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its

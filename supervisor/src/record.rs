@@ -1,7 +1,10 @@
 //! MCAP recording: every message of every tick, protobuf-encoded (the schemas types derive
 //! `foxglove::Encode`), with simulation time as log time and the publish time as publish
 //! time; plus `foxglove.FrameTransforms` for every link and a `foxglove.SceneUpdate` robot
-//! model, so Foxglove's 3D panel shows the robot walking.
+//! model, so Foxglove's 3D panel shows the robot walking. Our types' schemas are named in
+//! the `hexapod` package (`schemas::wire`). A metadata record `hexapod` holds what the
+//! recording alone cannot tell: the run's identity (`run`, JSON) and the robot description
+//! (`robot`, TOML), so `hexapod report` can recompute the run's summary from the file.
 //!
 //! The file is written without seeking, zstd-compressed in chunks, and flushed (chunk
 //! closed, buffer written) at least once a second: a killed recorder leaves a file whose
@@ -13,18 +16,30 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use foxglove::Encode;
 use foxglove::messages::{
     Color, CubePrimitive, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
     Vector3 as FoxVector3,
 };
+use foxglove::{Encode, Schema};
 use leg_agent::kinematics::LegKinematics;
 use mcap::records::MessageHeader;
 use mcap::write::{NoSeek, WriteOptions};
 use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
+use schemas::wire::WireMessage;
 use schemas::{Health, LegId, RobotDescription};
 
 use crate::harness::TickMessages;
+use crate::summary::RunIdentity;
+
+/// The metadata record holding the run's identity and robot description, and its keys.
+pub const METADATA_NAME: &str = "hexapod";
+pub const METADATA_RUN: &str = "run";
+pub const METADATA_ROBOT: &str = "robot";
+pub const TF_TOPIC: &str = "/tf";
+pub const ROBOT_TOPIC: &str = "/robot";
+pub const BODY_STATE_TOPIC: &str = "/body/state";
+pub const BODY_COMMAND_TOPIC: &str = "/body/command";
+pub const HEALTH_TOPIC: &str = "/system/health";
 
 type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
 
@@ -51,12 +66,12 @@ impl std::fmt::Debug for Recorder {
 /// Per-topic message counts of a finished recording.
 pub type TopicCounts = BTreeMap<String, u64>;
 
-fn topic_leg(leg: LegId, what: &str) -> String {
+pub fn topic_leg(leg: LegId, what: &str) -> String {
     format!("/leg/{leg}/{what}")
 }
 
 impl Recorder {
-    pub fn create(path: &Path, robot: &RobotDescription) -> Result<Recorder, String> {
+    pub fn create(path: &Path, robot: &RobotDescription, run: &RunIdentity) -> Result<Recorder, String> {
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -74,23 +89,42 @@ impl Recorder {
             last_flush: Instant::now(),
             sequence: 0,
         };
-        recorder.write(0, 0, "/robot", &recorder.robot_model())?;
+        let metadata = mcap::records::Metadata {
+            name: METADATA_NAME.into(),
+            metadata: BTreeMap::from([
+                (METADATA_RUN.to_string(), serde_json::to_string(run).map_err(|e| e.to_string())?),
+                (METADATA_ROBOT.to_string(), robot.to_toml_string()),
+            ]),
+        };
+        recorder.writer.write_metadata(&metadata).map_err(|e| format!("write the run's metadata: {e}"))?;
+        recorder.write_foxglove(0, 0, ROBOT_TOPIC, &recorder.robot_model())?;
         Ok(recorder)
     }
 
-    fn channel<T: Encode>(&mut self, topic: &str) -> Result<u16, String> {
+    fn channel<T: Encode>(&mut self, topic: &str, schema: impl FnOnce() -> Option<Schema>) -> Result<u16, String> {
         if let Some(&id) = self.channels.get(topic) {
             return Ok(id);
         }
-        let schema = T::get_schema().ok_or_else(|| format!("no schema for {topic}"))?;
+        let schema = schema().ok_or_else(|| format!("no schema for {topic}"))?;
         let schema_id = self.writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
         let id = self.writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())?;
         self.channels.insert(topic.to_string(), id);
         Ok(id)
     }
 
-    fn write<T: Encode>(&mut self, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
-        let channel_id = self.channel::<T>(topic)?;
+    /// One of our messages (schema in the `hexapod` package).
+    fn write<T: WireMessage>(&mut self, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
+        let channel_id = self.channel::<T>(topic, || Some(T::schema()))?;
+        self.write_to(channel_id, log_time, publish_time, topic, message)
+    }
+
+    /// One of foxglove's well-known messages.
+    fn write_foxglove<T: Encode>(&mut self, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
+        let channel_id = self.channel::<T>(topic, T::get_schema)?;
+        self.write_to(channel_id, log_time, publish_time, topic, message)
+    }
+
+    fn write_to<T: Encode>(&mut self, channel_id: u16, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
         let mut data = Vec::with_capacity(message.encoded_len().unwrap_or(256));
         message.encode(&mut data).map_err(|e| format!("encode {topic}: {e}"))?;
         self.sequence = self.sequence.wrapping_add(1);
@@ -112,13 +146,13 @@ impl Recorder {
                 self.write(log_time, command.stamp.publish_ns, &topic_leg(leg, "command"), command)?;
             }
         }
-        self.write(log_time, tick.body_state.stamp.publish_ns, "/body/state", &tick.body_state)?;
+        self.write(log_time, tick.body_state.stamp.publish_ns, BODY_STATE_TOPIC, &tick.body_state)?;
         if let Some(command) = &tick.body_command {
-            self.write(log_time, command.stamp.publish_ns, "/body/command", command)?;
+            self.write(log_time, command.stamp.publish_ns, BODY_COMMAND_TOPIC, command)?;
         }
-        self.write(log_time, health.stamp.publish_ns, "/system/health", health)?;
+        self.write(log_time, health.stamp.publish_ns, HEALTH_TOPIC, health)?;
         let transforms = self.frame_transforms(tick, log_time);
-        self.write(log_time, tick.body_state.stamp.publish_ns, "/tf", &transforms)?;
+        self.write_foxglove(log_time, tick.body_state.stamp.publish_ns, TF_TOPIC, &transforms)?;
         if self.last_flush.elapsed() >= FLUSH_EVERY {
             self.writer.flush().map_err(|e| format!("flush: {e}"))?;
             self.last_flush = Instant::now();
@@ -174,6 +208,8 @@ impl Recorder {
         let mut entities = vec![SceneEntity {
             frame_id: "body".into(),
             id: "body".into(),
+            // Follow the frame as it moves (the default pins the entity where the frame was).
+            frame_locked: true,
             cubes: vec![CubePrimitive {
                 pose: Some(identity()),
                 size: Some(FoxVector3 { x: body.length, y: body.width, z: body.height }),
@@ -189,6 +225,7 @@ impl Recorder {
                 let mut entity = SceneEntity {
                     frame_id: frame_name(leg, j + 1),
                     id: format!("{leg}/link{}", j + 1),
+                    frame_locked: true,
                     cubes: vec![CubePrimitive {
                         pose: Some(pose),
                         size: Some(FoxVector3 { x: link.length, y: 0.025, z: 0.025 }),
@@ -225,13 +262,21 @@ fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {
     (FoxVector3 { x: frame[(0, 3)], y: frame[(1, 3)], z: frame[(2, 3)] }, Quaternion { x: q.i, y: q.j, z: q.k, w: q.w })
 }
 
-/// Rebuild a readable, indexed file from an unfinished recording: copy every message that
-/// reads back (up to where the file was cut) into a new file. Returns the number copied.
+/// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata
+/// and every message that reads back (up to where the file was cut) into a new file.
+/// Returns the number of messages copied.
 pub fn recover(input: &Path, output: &Path) -> Result<u64, String> {
     let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
     let file = File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
     let mut writer =
         WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(std::io::BufWriter::new(file)).map_err(|e| e.to_string())?;
+    // The run's metadata record is outside the chunks, ahead of the messages.
+    let records = mcap::read::LinearReader::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
+    for record in records.map_while(Result::ok) {
+        if let mcap::records::Record::Metadata(metadata) = record {
+            writer.write_metadata(&metadata).map_err(|e| e.to_string())?;
+        }
+    }
     let mut copied = 0;
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
     for message in stream {

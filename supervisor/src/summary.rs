@@ -1,6 +1,6 @@
 //! The run summary: one JSON object (SI units) and a readable table.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use body_agent::stability::StabilityRecord;
 
@@ -13,19 +13,41 @@ pub struct MessageCounts {
     pub dropped: u64,
 }
 
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    pub mode: &'static str,
-    pub clock: &'static str,
+/// What identifies a run: known before it starts, and recorded with it (so a recording's
+/// report names the same run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunIdentity {
+    pub mode: String,
+    pub clock: String,
     pub gait: String,
     pub seed: u64,
-    pub init: &'static str,
+    pub init: String,
     pub commanded_speed_mps: f64,
-    pub sim_time_s: f64,
-    pub wall_time_s: f64,
-    pub real_time_factor: f64,
     pub physics_dt_s: f64,
     pub control_period_s: f64,
+}
+
+impl RunIdentity {
+    /// An in-process run (lockstep by construction).
+    pub fn in_process(gait: String, init: &str, seed: u64, speed: f64, robot: &schemas::RobotDescription) -> RunIdentity {
+        RunIdentity {
+            mode: "in-process".into(),
+            clock: "lockstep".into(),
+            gait,
+            seed,
+            init: init.into(),
+            commanded_speed_mps: speed,
+            physics_dt_s: robot.physics.dt,
+            control_period_s: robot.physics.control_period,
+        }
+    }
+}
+
+/// What a run's messages show: computed by [`Metrics`] from the messages of every tick, so
+/// a live run and its recording (`hexapod report`) give the same values.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measured {
+    pub sim_time_s: f64,
     pub distance_m: f64,
     /// The same distance estimated by kinematic odometry from the stance legs.
     pub odometry_distance_m: f64,
@@ -45,12 +67,49 @@ pub struct Summary {
     pub max_joint_speed_radps: f64,
     pub max_joint_acceleration_radps2: f64,
     pub final_body_pose: [f64; 7],
-    /// Every fault and how it healed.
-    pub restarts: Vec<RestartEntry>,
-    pub messages: MessageCounts,
     /// Digest of every message's content (publish times left out): equal digests, equal runs.
     pub message_digest: String,
     pub leg_reaction_time: Option<ReactionTime>,
+}
+
+impl Measured {
+    pub fn new(metrics: &Metrics) -> Measured {
+        let (lateral, yaw) = metrics.lateral_and_yaw();
+        Measured {
+            sim_time_s: metrics.sim_time(),
+            distance_m: metrics.distance(),
+            odometry_distance_m: metrics.odometry_distance(),
+            lateral_drift_m: lateral,
+            yaw_change_deg: yaw,
+            mean_speed_mps: metrics.mean_speed(),
+            speed_cv: metrics.speed_cv(),
+            convergence_time_s: metrics.convergence_time(),
+            gait_pattern: metrics.pattern().as_str(),
+            duty_factor: metrics.duty_factor(),
+            stability_planned: StabilityFigure::from(metrics.planned_stability()),
+            stability_measured: MeasuredStability::from(metrics.measured_stability()),
+            min_body_height_m: metrics.min_body_height(),
+            body_ground_contact: metrics.body_ground_contact(),
+            max_joint_speed_radps: metrics.max_joint_speed(),
+            max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
+            final_body_pose: metrics.final_pose(),
+            message_digest: metrics.digest(),
+            leg_reaction_time: metrics.reaction_time_us().map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    #[serde(flatten)]
+    pub run: RunIdentity,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    #[serde(flatten)]
+    pub measured: Measured,
+    /// Every fault and how it healed.
+    pub restarts: Vec<RestartEntry>,
+    pub messages: MessageCounts,
     /// Process ids of the agents (multi-process runs).
     pub pids: std::collections::BTreeMap<String, u32>,
     pub deadline_misses: u64,
@@ -104,17 +163,10 @@ impl From<(StabilityRecord, StabilityRecord)> for MeasuredStability {
     }
 }
 
-/// How the run was set up, for the summary.
+/// How the run was set up and what only the live run knows, for the summary.
 #[derive(Debug, Clone)]
 pub struct RunFacts {
-    pub mode: &'static str,
-    pub clock: &'static str,
-    pub gait: String,
-    pub seed: u64,
-    pub init: &'static str,
-    pub commanded_speed: f64,
-    pub physics_dt: f64,
-    pub control_period: f64,
+    pub run: RunIdentity,
     pub wall_time: f64,
     pub dropped: u64,
     pub deadline_misses: u64,
@@ -157,39 +209,13 @@ fn restart_row(r: &RestartEntry) -> String {
 impl Summary {
     pub fn new(facts: RunFacts, metrics: &Metrics) -> Summary {
         let sim_time = metrics.sim_time();
-        let (lateral, yaw) = metrics.lateral_and_yaw();
         Summary {
-            mode: facts.mode,
-            clock: facts.clock,
-            gait: facts.gait,
-            seed: facts.seed,
-            init: facts.init,
-            commanded_speed_mps: facts.commanded_speed,
-            sim_time_s: sim_time,
+            run: facts.run,
             wall_time_s: facts.wall_time,
             real_time_factor: if facts.wall_time > 0.0 { sim_time / facts.wall_time } else { 0.0 },
-            physics_dt_s: facts.physics_dt,
-            control_period_s: facts.control_period,
-            distance_m: metrics.distance(),
-            odometry_distance_m: metrics.odometry_distance(),
-            lateral_drift_m: lateral,
-            yaw_change_deg: yaw,
-            mean_speed_mps: metrics.mean_speed(),
-            speed_cv: metrics.speed_cv(),
-            convergence_time_s: metrics.convergence_time(),
-            gait_pattern: metrics.pattern().as_str(),
-            duty_factor: metrics.duty_factor(),
-            stability_planned: StabilityFigure::from(metrics.planned_stability()),
-            stability_measured: MeasuredStability::from(metrics.measured_stability()),
-            min_body_height_m: metrics.min_body_height(),
-            body_ground_contact: metrics.body_ground_contact(),
-            max_joint_speed_radps: metrics.max_joint_speed(),
-            max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
-            final_body_pose: metrics.final_pose(),
+            measured: Measured::new(metrics),
             restarts: facts.restarts,
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
-            message_digest: metrics.digest(),
-            leg_reaction_time: metrics.reaction_time_us().map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
             pids: facts.pids,
             deadline_misses: facts.deadline_misses,
             ik_failures: facts.ik_failures,
@@ -205,40 +231,53 @@ impl Summary {
     pub fn table(&self) -> String {
         let opt = |v: Option<f64>, unit: &str, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$} {unit}"));
         let rows: Vec<(&str, String)> = vec![
-            ("mode", format!("{} ({} clock)", self.mode, self.clock)),
-            ("gait", format!("{} (seed {}, init {})", self.gait, self.seed, self.init)),
-            ("commanded speed", format!("{:.3} m/s", self.commanded_speed_mps)),
-            ("simulated", format!("{:.2} s in {:.2} s wall (x{:.2} real time)", self.sim_time_s, self.wall_time_s, self.real_time_factor)),
-            ("steps", format!("physics {} ms, control {} ms", self.physics_dt_s * 1e3, self.control_period_s * 1e3)),
+            ("mode", format!("{} ({} clock)", self.run.mode, self.run.clock)),
+            ("gait", format!("{} (seed {}, init {})", self.run.gait, self.run.seed, self.run.init)),
+            ("commanded speed", format!("{:.3} m/s", self.run.commanded_speed_mps)),
+            (
+                "simulated",
+                format!("{:.2} s in {:.2} s wall (x{:.2} real time)", self.measured.sim_time_s, self.wall_time_s, self.real_time_factor),
+            ),
+            ("steps", format!("physics {} ms, control {} ms", self.run.physics_dt_s * 1e3, self.run.control_period_s * 1e3)),
             (
                 "distance",
-                format!("{:.3} m forward, {:.3} m sideways, {:.2} deg yaw", self.distance_m, self.lateral_drift_m, self.yaw_change_deg),
+                format!(
+                    "{:.3} m forward, {:.3} m sideways, {:.2} deg yaw",
+                    self.measured.distance_m, self.measured.lateral_drift_m, self.measured.yaw_change_deg
+                ),
             ),
-            ("odometry", format!("{:.3} m forward from the stance legs", self.odometry_distance_m)),
-            ("mean speed (after 3 s)", opt(self.mean_speed_mps, "m/s", 4)),
-            ("speed CV (after convergence)", opt(self.speed_cv, "", 3)),
-            ("convergence time", opt(self.convergence_time_s, "s", 2)),
-            ("gait pattern", format!("{} (duty factor {})", self.gait_pattern, opt(self.duty_factor, "", 3))),
-            ("stability (stance phases)", self.stability_planned.describe("legs in stance")),
-            ("stability (loaded feet)", self.stability_measured.support.describe("loaded feet")),
+            ("odometry", format!("{:.3} m forward from the stance legs", self.measured.odometry_distance_m)),
+            ("mean speed (after 3 s)", opt(self.measured.mean_speed_mps, "m/s", 4)),
+            ("speed CV (after convergence)", opt(self.measured.speed_cv, "", 3)),
+            ("convergence time", opt(self.measured.convergence_time_s, "s", 2)),
+            ("gait pattern", format!("{} (duty factor {})", self.measured.gait_pattern, opt(self.measured.duty_factor, "", 3))),
+            ("stability (stance phases)", self.measured.stability_planned.describe("legs in stance")),
+            ("stability (loaded feet)", self.measured.stability_measured.support.describe("loaded feet")),
             (
                 "centre of pressure",
                 format!(
                     "min margin {} in the loaded feet's polygon",
-                    self.stability_measured.centre_of_pressure_min_margin_m.map_or("n/a".into(), |m| format!("{m:.3} m"))
+                    self.measured.stability_measured.centre_of_pressure_min_margin_m.map_or("n/a".into(), |m| format!("{m:.3} m"))
                 ),
             ),
             (
                 "min body height",
-                format!("{:.3} m{}", self.min_body_height_m, if self.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" }),
+                format!(
+                    "{:.3} m{}",
+                    self.measured.min_body_height_m,
+                    if self.measured.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" }
+                ),
             ),
             (
                 "joints",
-                format!("max {:.2} rad/s, max {:.1} rad/s^2 after 3 s", self.max_joint_speed_radps, self.max_joint_acceleration_radps2),
+                format!(
+                    "max {:.2} rad/s, max {:.1} rad/s^2 after 3 s",
+                    self.measured.max_joint_speed_radps, self.measured.max_joint_acceleration_radps2
+                ),
             ),
             (
                 "leg reaction time",
-                self.leg_reaction_time.as_ref().map_or("n/a (in-process)".to_string(), |r| {
+                self.measured.leg_reaction_time.as_ref().map_or("n/a (in-process)".to_string(), |r| {
                     format!("sensors -> command median {:.0} us, p99 {:.0} us, max {:.0} us", r.p50_us, r.p99_us, r.max_us)
                 }),
             ),

@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 
 use crate::harness::{InProcess, InitialPose, RunSetup};
 use crate::metrics::Metrics;
-use crate::summary::{RunFacts, Summary};
+use crate::summary::{RunFacts, RunIdentity, Summary};
 use body_agent::command::SpeedProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::free_gait_stride;
@@ -91,14 +91,7 @@ impl SweepSpec {
             metrics.record(&harness.step()?);
         }
         let facts = RunFacts {
-            mode: "in-process",
-            clock: "lockstep",
-            gait: self.gait.clone(),
-            seed,
-            init: self.init_name,
-            commanded_speed: speed,
-            physics_dt: self.robot.physics.dt,
-            control_period: period,
+            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot),
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
             deadline_misses: 0,

@@ -35,6 +35,11 @@ fn assert_complete(found: &serde_json::Value, ticks: u64) {
     assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
     assert_eq!(found["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(found["schemas"]["/robot"], "foxglove.SceneUpdate");
+    // Our own types are named in one package of ours.
+    assert_eq!(found["schemas"]["/leg/L2/state"], "hexapod.LegState");
+    assert_eq!(found["schemas"]["/leg/R3/sensors"], "hexapod.LegSensors");
+    assert_eq!(found["schemas"]["/system/health"], "hexapod.Health");
+    assert_eq!(found["schemas"]["/body/command"], "hexapod.BodyCommand");
 }
 
 #[test]
@@ -98,4 +103,12 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
         let count = count.as_u64().unwrap();
         assert!(topic == "/robot" || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
     }
+    // The repaired file keeps the run's identity and robot: its report names the run.
+    let report = dir.path().join("report");
+    let output = hexapod().arg("report").arg(&fixed).arg("--out").arg(&report).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(!String::from_utf8_lossy(&output.stderr).contains("no robot description"));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["gait"], "free");
+    assert_eq!(summary["mode"], "multi-process");
 }

@@ -6,7 +6,6 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use crate::plot::{CdfCurve, latency_cdf_figure};
 use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
 use schemas::latency::Series;
@@ -14,6 +13,7 @@ use serde_json::json;
 use supervisor::bench::machine::Machine;
 use supervisor::bench::{latency, realtime, throughput};
 use supervisor::harness::RunSetup;
+use supervisor::plot::{CdfCurve, latency_cdf_figure};
 
 use crate::cli_values;
 use crate::commands::kinematics::check_output_path;

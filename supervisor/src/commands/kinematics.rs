@@ -13,7 +13,7 @@ use serde_json::{Value, json};
 
 use crate::cli_values;
 use crate::failure::Failure;
-use crate::plot;
+use supervisor::plot;
 
 #[derive(Debug, Subcommand)]
 pub enum KinematicsCommand {

@@ -6,5 +6,6 @@ pub mod fault;
 pub mod gaits;
 pub mod kinematics;
 pub mod ps;
+pub mod report;
 pub mod run;
 pub mod sweep;

@@ -22,7 +22,7 @@ use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::metrics::Metrics;
 use supervisor::multi_process::{self, ProcessFacts};
 use supervisor::record::Recorder;
-use supervisor::summary::{RunFacts, Summary};
+use supervisor::summary::{RunFacts, RunIdentity, Summary};
 
 use crate::cli_values;
 use crate::commands::kinematics::check_output_path;
@@ -146,8 +146,18 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let setup =
         RunSetup { robot, mode, profile: profile.clone(), init: args.init.pose(), seed: args.seed, switches: RuleSwitches::ALL_ON, faults };
     let ticks = (args.duration / control_period).round() as u64;
+    let identity = RunIdentity {
+        mode: if args.in_process { "in-process" } else { "multi-process" }.into(),
+        clock: args.clock.as_str().into(),
+        gait: args.gait.name(),
+        seed: args.seed,
+        init: args.init.name().into(),
+        commanded_speed_mps: profile.speed_at(0.0),
+        physics_dt_s: setup.robot.physics.dt,
+        control_period_s: control_period,
+    };
     let mut recorder = match &args.record {
-        Some(path) => Some(Recorder::create(path, &setup.robot).map_err(Failure::Runtime)?),
+        Some(path) => Some(Recorder::create(path, &setup.robot, &identity).map_err(Failure::Runtime)?),
         None => None,
     };
     let mut record_error = None;
@@ -202,14 +212,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     }
     let summary = Summary::new(
         RunFacts {
-            mode: if args.in_process { "in-process" } else { "multi-process" },
-            clock: args.clock.as_str(),
-            gait: args.gait.name(),
-            seed: args.seed,
-            init: args.init.name(),
-            commanded_speed: profile.speed_at(0.0),
-            physics_dt: setup.robot.physics.dt,
-            control_period,
+            run: identity,
             wall_time: started.elapsed().as_secs_f64(),
             dropped: facts.dropped,
             deadline_misses: facts.deadline_misses,

@@ -15,7 +15,7 @@ use supervisor::sweep::{self, Shard, SweepSpec};
 use crate::commands::kinematics::check_output_path;
 use crate::commands::run::{GaitChoice, InitChoice};
 use crate::failure::Failure;
-use crate::plot;
+use supervisor::plot;
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
