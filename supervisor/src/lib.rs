@@ -2,6 +2,7 @@
 //! summarised. The `hexapod` binary is its command-line front end.
 
 pub mod bench;
+pub mod channels;
 pub mod control;
 pub mod digest;
 pub mod faults;

@@ -1,10 +1,9 @@
-//! MCAP recording: every message of every tick, protobuf-encoded (the schemas types derive
-//! `foxglove::Encode`), with simulation time as log time and the publish time as publish
-//! time; plus `foxglove.FrameTransforms` for every link and a `foxglove.SceneUpdate` robot
-//! model, so Foxglove's 3D panel shows the robot walking. Our types' schemas are named in
-//! the `hexapod` package (`schemas::wire`). A metadata record `hexapod` holds what the
-//! recording alone cannot tell: the run's identity (`run`, JSON) and the robot description
-//! (`robot`, TOML), so `hexapod report` can recompute the run's summary from the file.
+//! MCAP recording: every channel of `channels` (every message of every tick, the robot's
+//! frames, the robot model once), protobuf-encoded, with simulation time as log time and the
+//! publish time as publish time, so Foxglove's 3D panel shows the robot walking. A metadata
+//! record `hexapod` holds what the messages cannot tell: the run's identity (`run`, JSON)
+//! and the robot description (`robot`, TOML), so `hexapod report` can recompute the run's
+//! summary from the file alone.
 //!
 //! The file is written without seeking, zstd-compressed in chunks, and flushed (chunk
 //! closed, buffer written) at least once a second: a killed recorder leaves a file whose
@@ -16,18 +15,11 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use foxglove::messages::{
-    Color, CubePrimitive, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
-    Vector3 as FoxVector3,
-};
-use foxglove::{Encode, Schema};
-use leg_agent::kinematics::LegKinematics;
 use mcap::records::MessageHeader;
 use mcap::write::{NoSeek, WriteOptions};
-use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
-use schemas::wire::WireMessage;
-use schemas::{Health, LegId, RobotDescription};
+use schemas::{Health, RobotDescription};
 
+use crate::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
 use crate::harness::TickMessages;
 use crate::summary::RunIdentity;
 
@@ -35,11 +27,6 @@ use crate::summary::RunIdentity;
 pub const METADATA_NAME: &str = "hexapod";
 pub const METADATA_RUN: &str = "run";
 pub const METADATA_ROBOT: &str = "robot";
-pub const TF_TOPIC: &str = "/tf";
-pub const ROBOT_TOPIC: &str = "/robot";
-pub const BODY_STATE_TOPIC: &str = "/body/state";
-pub const BODY_COMMAND_TOPIC: &str = "/body/command";
-pub const HEALTH_TOPIC: &str = "/system/health";
 
 type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
 
@@ -49,10 +36,9 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// Writes a run to an MCAP file.
 pub struct Recorder {
     writer: McapWriter,
+    /// Channel id by topic.
     channels: BTreeMap<String, u16>,
-    kinematics: [LegKinematics; 6],
-    robot: RobotDescription,
-    control_period: f64,
+    encoder: TickEncoder,
     last_flush: Instant,
     sequence: u32,
 }
@@ -66,10 +52,6 @@ impl std::fmt::Debug for Recorder {
 /// Per-topic message counts of a finished recording.
 pub type TopicCounts = BTreeMap<String, u64>;
 
-pub fn topic_leg(leg: LegId, what: &str) -> String {
-    format!("/leg/{leg}/{what}")
-}
-
 impl Recorder {
     pub fn create(path: &Path, robot: &RobotDescription, run: &RunIdentity) -> Result<Recorder, String> {
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
@@ -78,17 +60,16 @@ impl Recorder {
             .chunk_size(Some(1 << 20))
             .disable_seeking(true)
             .library(format!("hexapod {}", env!("CARGO_PKG_VERSION")));
-        let writer =
+        let mut writer =
             options.create(NoSeek::new(BufWriter::new(file))).map_err(|e| format!("cannot start the recording {}: {e}", path.display()))?;
-        let mut recorder = Recorder {
-            writer,
-            channels: BTreeMap::new(),
-            kinematics: LegKinematics::all(robot),
-            robot: robot.clone(),
-            control_period: robot.physics.control_period,
-            last_flush: Instant::now(),
-            sequence: 0,
-        };
+        let mut channels = BTreeMap::new();
+        for channel in all_channels() {
+            let schema = &channel.schema;
+            let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
+            let id = writer.add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(|e| e.to_string())?;
+            channels.insert(channel.topic, id);
+        }
+        let mut recorder = Recorder { writer, channels, encoder: TickEncoder::new(robot), last_flush: Instant::now(), sequence: 0 };
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: BTreeMap::from([
@@ -97,62 +78,24 @@ impl Recorder {
             ]),
         };
         recorder.writer.write_metadata(&metadata).map_err(|e| format!("write the run's metadata: {e}"))?;
-        recorder.write_foxglove(0, 0, ROBOT_TOPIC, &recorder.robot_model())?;
+        let model = recorder.encoder.model(0);
+        recorder.write(&model)?;
         Ok(recorder)
     }
 
-    fn channel<T: Encode>(&mut self, topic: &str, schema: impl FnOnce() -> Option<Schema>) -> Result<u16, String> {
-        if let Some(&id) = self.channels.get(topic) {
-            return Ok(id);
-        }
-        let schema = schema().ok_or_else(|| format!("no schema for {topic}"))?;
-        let schema_id = self.writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
-        let id = self.writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())?;
-        self.channels.insert(topic.to_string(), id);
-        Ok(id)
-    }
-
-    /// One of our messages (schema in the `hexapod` package).
-    fn write<T: WireMessage>(&mut self, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
-        let channel_id = self.channel::<T>(topic, || Some(T::schema()))?;
-        self.write_to(channel_id, log_time, publish_time, topic, message)
-    }
-
-    /// One of foxglove's well-known messages.
-    fn write_foxglove<T: Encode>(&mut self, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
-        let channel_id = self.channel::<T>(topic, T::get_schema)?;
-        self.write_to(channel_id, log_time, publish_time, topic, message)
-    }
-
-    fn write_to<T: Encode>(&mut self, channel_id: u16, log_time: u64, publish_time: u64, topic: &str, message: &T) -> Result<(), String> {
-        let mut data = Vec::with_capacity(message.encoded_len().unwrap_or(256));
-        message.encode(&mut data).map_err(|e| format!("encode {topic}: {e}"))?;
+    fn write(&mut self, message: &Outgoing) -> Result<(), String> {
+        let channel_id = self.channels[&message.topic];
         self.sequence = self.sequence.wrapping_add(1);
-        let header = MessageHeader { channel_id, sequence: self.sequence, log_time, publish_time };
-        self.writer.write_to_known_channel(&header, &data).map_err(|e| format!("write {topic}: {e}"))
+        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: message.log_time, publish_time: message.publish_time };
+        self.writer.write_to_known_channel(&header, &message.data).map_err(|e| format!("write {}: {e}", message.topic))
     }
 
     /// Record every message of one tick, the supervisor's health message of that tick, and
     /// the robot's link frames.
     pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), String> {
-        let log_time = (tick.tick as f64 * self.control_period * 1e9).round() as u64;
-        for leg in LegId::ALL {
-            let i = leg.index();
-            self.write(log_time, tick.sensors[i].stamp.publish_ns, &topic_leg(leg, "sensors"), &tick.sensors[i])?;
-            if let Some(state) = &tick.leg_states[i] {
-                self.write(log_time, state.stamp.publish_ns, &topic_leg(leg, "state"), state)?;
-            }
-            if let Some(command) = &tick.leg_commands[i] {
-                self.write(log_time, command.stamp.publish_ns, &topic_leg(leg, "command"), command)?;
-            }
+        for message in self.encoder.tick(tick, health) {
+            self.write(&message)?;
         }
-        self.write(log_time, tick.body_state.stamp.publish_ns, BODY_STATE_TOPIC, &tick.body_state)?;
-        if let Some(command) = &tick.body_command {
-            self.write(log_time, command.stamp.publish_ns, BODY_COMMAND_TOPIC, command)?;
-        }
-        self.write(log_time, health.stamp.publish_ns, HEALTH_TOPIC, health)?;
-        let transforms = self.frame_transforms(tick, log_time);
-        self.write_foxglove(log_time, tick.body_state.stamp.publish_ns, TF_TOPIC, &transforms)?;
         if self.last_flush.elapsed() >= FLUSH_EVERY {
             self.writer.flush().map_err(|e| format!("flush: {e}"))?;
             self.last_flush = Instant::now();
@@ -171,95 +114,6 @@ impl Recorder {
         }
         Ok(counts)
     }
-
-    /// world -> body from the ground truth; body -> each D-H frame of each leg from the
-    /// sensed joint angles (the kinematics of the paper).
-    fn frame_transforms(&self, tick: &TickMessages, log_time: u64) -> FrameTransforms {
-        let timestamp = Some(Timestamp::new((log_time / 1_000_000_000) as u32, (log_time % 1_000_000_000) as u32));
-        let [x, y, z] = tick.body_state.position;
-        let [qx, qy, qz, qw] = tick.body_state.orientation;
-        let mut transforms = vec![FrameTransform {
-            timestamp,
-            parent_frame_id: "world".into(),
-            child_frame_id: "body".into(),
-            translation: Some(FoxVector3 { x, y, z }),
-            rotation: Some(Quaternion { x: qx, y: qy, z: qz, w: qw }),
-        }];
-        for (kinematics, sensors) in self.kinematics.iter().zip(&tick.sensors) {
-            for (j, frame) in kinematics.chain_frames(&sensors.joint_angle).iter().enumerate() {
-                let (translation, rotation) = split(frame);
-                transforms.push(FrameTransform {
-                    timestamp,
-                    parent_frame_id: "body".into(),
-                    child_frame_id: frame_name(kinematics.leg, j),
-                    translation: Some(translation),
-                    rotation: Some(rotation),
-                });
-            }
-        }
-        FrameTransforms { transforms }
-    }
-
-    /// The robot as primitives attached to its frames: the body box, each link a box ending
-    /// at its D-H frame's origin, each foot a sphere.
-    fn robot_model(&self) -> SceneUpdate {
-        let colour = |r, g, b| Some(Color { r, g, b, a: 1.0 });
-        let body = &self.robot.body;
-        let mut entities = vec![SceneEntity {
-            frame_id: "body".into(),
-            id: "body".into(),
-            // Follow the frame as it moves (the default pins the entity where the frame was).
-            frame_locked: true,
-            cubes: vec![CubePrimitive {
-                pose: Some(identity()),
-                size: Some(FoxVector3 { x: body.length, y: body.width, z: body.height }),
-                color: colour(0.3, 0.4, 0.6),
-            }],
-            ..SceneEntity::default()
-        }];
-        let links = self.robot.links();
-        for leg in LegId::ALL {
-            for (j, link) in links.iter().enumerate() {
-                let mut pose = identity();
-                pose.position = Some(FoxVector3 { x: -link.length / 2.0, y: 0.0, z: 0.0 });
-                let mut entity = SceneEntity {
-                    frame_id: frame_name(leg, j + 1),
-                    id: format!("{leg}/link{}", j + 1),
-                    frame_locked: true,
-                    cubes: vec![CubePrimitive {
-                        pose: Some(pose),
-                        size: Some(FoxVector3 { x: link.length, y: 0.025, z: 0.025 }),
-                        color: colour(0.8, 0.6, 0.2),
-                    }],
-                    ..SceneEntity::default()
-                };
-                if j == 2 {
-                    let diameter = 2.0 * self.robot.leg.foot_radius;
-                    entity.spheres = vec![SpherePrimitive {
-                        pose: Some(identity()),
-                        size: Some(FoxVector3 { x: diameter, y: diameter, z: diameter }),
-                        color: colour(0.2, 0.2, 0.2),
-                    }];
-                }
-                entities.push(entity);
-            }
-        }
-        SceneUpdate { deletions: Vec::new(), entities }
-    }
-}
-
-fn frame_name(leg: LegId, frame: usize) -> String {
-    format!("{leg}/frame{frame}")
-}
-
-fn identity() -> Pose {
-    Pose { position: Some(FoxVector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }
-}
-
-fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {
-    let rotation = Rotation3::from_matrix_unchecked(frame.fixed_view::<3, 3>(0, 0).into_owned());
-    let q = UnitQuaternion::from_rotation_matrix(&rotation);
-    (FoxVector3 { x: frame[(0, 3)], y: frame[(1, 3)], z: frame[(2, 3)] }, Quaternion { x: q.i, y: q.j, z: q.k, w: q.w })
 }
 
 /// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata

@@ -17,8 +17,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::channels::topic_leg;
 use crate::metrics::Metrics;
-use crate::record::topic_leg;
 use crate::summary::{Measured, RunIdentity};
 use page::Figure;
 use recording::Recording;

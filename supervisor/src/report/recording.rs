@@ -11,8 +11,9 @@ use mcap::records::Record;
 use schemas::wire::WireMessage;
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
+use crate::channels::{BODY_COMMAND_TOPIC, BODY_STATE_TOPIC, HEALTH_TOPIC, topic_leg};
 use crate::harness::TickMessages;
-use crate::record::{BODY_COMMAND_TOPIC, BODY_STATE_TOPIC, HEALTH_TOPIC, METADATA_NAME, METADATA_ROBOT, METADATA_RUN, topic_leg};
+use crate::record::{METADATA_NAME, METADATA_ROBOT, METADATA_RUN};
 use crate::summary::RunIdentity;
 
 /// One tick of a recording.
