@@ -7,6 +7,7 @@ pub mod control;
 pub mod digest;
 pub mod faults;
 pub mod harness;
+pub mod live;
 pub mod metrics;
 pub mod multi_process;
 pub mod plot;

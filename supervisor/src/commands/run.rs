@@ -1,6 +1,7 @@
 //! `hexapod run`: walk the robot in physics and summarise what happened.
 
 use std::io::IsTerminal;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -21,6 +22,7 @@ use supervisor::faults::{Fault, FaultSchedule};
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
 use supervisor::metrics::Metrics;
 use supervisor::multi_process::{self, ProcessFacts};
+use supervisor::live::{self, LiveView};
 use supervisor::record::Recorder;
 use supervisor::summary::{RunFacts, RunIdentity, Summary};
 
@@ -117,6 +119,11 @@ pub struct RunArgs {
     /// L1..R3 or body. The supervisor restarts the agent; in-process the same is simulated.
     #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<Fault>())]
     faults: Vec<Fault>,
+    /// Serve the run live to Foxglove on this address (a WebSocket, the recording's channels);
+    /// without a value 127.0.0.1:8765, Foxglove's default; port 0 picks a free port.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = live::DEFAULT_ADDRESS,
+          value_parser = |s: &str| s.parse::<SocketAddr>().map_err(|e| format!("{e}: expected HOST:PORT, e.g. 127.0.0.1:8765")))]
+    foxglove: Option<SocketAddr>,
 }
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
@@ -160,10 +167,24 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         Some(path) => Some(Recorder::create(path, &setup.robot, &identity).map_err(Failure::Runtime)?),
         None => None,
     };
+    let mut live = match args.foxglove {
+        Some(address) => {
+            let view = LiveView::start(address, &setup.robot).map_err(Failure::BadInput)?;
+            eprintln!(
+                "live view on ws://{} (Foxglove: Open connection > Foxglove WebSocket; layout assets/foxglove/hexapod-layout.json)",
+                view.address()
+            );
+            Some(view)
+        }
+        None => None,
+    };
     let mut record_error = None;
     let mut record = |tick: &TickMessages, health: &Health| {
         if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
             record_error = recorder.record(tick, health).err();
+        }
+        if let Some(live) = live.as_mut() {
+            live.publish(tick, health);
         }
     };
     let progress = progress_bar(ticks);
