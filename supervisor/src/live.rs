@@ -35,6 +35,8 @@ pub struct LiveView {
     encoder: TickEncoder,
     next_model_tick: u64,
     model_every_ticks: u64,
+    /// Messages handed to the server for its clients.
+    sent: u64,
 }
 
 impl std::fmt::Debug for LiveView {
@@ -66,7 +68,16 @@ impl LiveView {
             .map_err(|e| format!("--foxglove {address}: cannot serve the live view: {e}"))?;
         let model_every_ticks = ((MODEL_EVERY_S / robot.physics.control_period).round() as u64).max(1);
         let address = SocketAddr::new(address.ip(), server.port());
-        Ok(LiveView { _context: context, server: Some(server), address, channels, encoder: TickEncoder::new(robot), next_model_tick: 0, model_every_ticks })
+        Ok(LiveView {
+            _context: context,
+            server: Some(server),
+            address,
+            channels,
+            encoder: TickEncoder::new(robot),
+            next_model_tick: 0,
+            model_every_ticks,
+            sent: 0,
+        })
     }
 
     /// Where the server listens (with the port it got, if asked for port 0).
@@ -74,9 +85,14 @@ impl LiveView {
         self.address
     }
 
+    /// Whether any client subscribed to any channel.
+    pub fn has_subscribers(&self) -> bool {
+        self.channels.values().any(|c| c.has_sinks())
+    }
+
     /// Serve one tick to the subscribed clients.
     pub fn publish(&mut self, tick: &TickMessages, health: &Health) {
-        if !self.channels.values().any(|c| c.has_sinks()) {
+        if !self.has_subscribers() {
             return;
         }
         if tick.tick >= self.next_model_tick {
@@ -89,11 +105,17 @@ impl LiveView {
         }
     }
 
-    fn send(&self, message: &Outgoing) {
+    fn send(&mut self, message: &Outgoing) {
         let channel = &self.channels[&message.topic];
         if channel.has_sinks() {
             channel.log_with_meta(&message.data, PartialMetadata { log_time: Some(message.log_time) });
+            self.sent += 1;
         }
+    }
+
+    /// Messages handed to the server so far (each once, whatever the number of clients).
+    pub fn sent(&self) -> u64 {
+        self.sent
     }
 
     /// Stop serving: clients see the server close.

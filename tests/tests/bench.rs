@@ -27,6 +27,28 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
 }
 
 #[test]
+fn bench_live_times_the_run_without_the_live_view_without_a_client_and_with_one() {
+    let dir = scratch();
+    let path = dir.path().join("live.json");
+    let output = hexapod().args(["bench", "live", "--duration", "1", "--repeats", "1", "--json"]).arg(&path).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let table = String::from_utf8_lossy(&output.stdout);
+    for row in ["without live view", "live, no client", "live, one client"] {
+        assert!(table.contains(row), "{table}");
+    }
+    let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let live = &document["live"];
+    for key in ["without_live_view_s", "no_client_s", "one_client_s"] {
+        assert_eq!(live[key].as_array().unwrap().len(), 1, "{key}: {document}");
+    }
+    // The client read every message the view sent it: 22 per tick (every message, health, frames),
+    // and the model once a second.
+    assert_eq!(live["client_messages"], live["run_messages"], "{document}");
+    assert!(live["run_messages"].as_u64().unwrap() >= 200 * 22, "{document}");
+    assert!(live["one_client_slowdown"].as_f64().is_some());
+}
+
+#[test]
 fn bench_realtime_reports_misses_per_10k_leg_ticks_and_tick_jitter() {
     let dir = scratch();
     let path = dir.path().join("realtime.json");

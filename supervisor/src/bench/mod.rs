@@ -4,6 +4,7 @@
 
 pub mod baseline;
 pub mod latency;
+pub mod live;
 pub mod machine;
 pub mod realtime;
 pub mod throughput;

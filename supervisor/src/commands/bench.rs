@@ -11,7 +11,7 @@ use leg_agent::workspace::load_checked_robot;
 use schemas::latency::Series;
 use serde_json::json;
 use supervisor::bench::machine::Machine;
-use supervisor::bench::{latency, realtime, throughput};
+use supervisor::bench::{latency, live, realtime, throughput};
 use supervisor::harness::RunSetup;
 use supervisor::plot::{CdfCurve, latency_cdf_figure};
 
@@ -32,6 +32,24 @@ pub enum BenchCommand {
     /// processes, then of a baseline with the same topology and messages at the same rate
     /// over iceoryx2 and Unix datagram sockets, blocking and spin-then-block.
     Latency(LatencyArgs),
+    /// What the live Foxglove view costs a lockstep run: the same multi-process run without
+    /// it, serving it with no client, and serving a client that reads every channel.
+    Live(LiveArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct LiveArgs {
+    /// Simulated duration of each run (s).
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = cli_values::positive)]
+    duration: f64,
+    /// Runs of each configuration, in turn.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=100))]
+    repeats: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Also write the results as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -76,9 +94,39 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
             let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))
                 .map_err(Failure::Runtime)?;
-            report(&args, "throughput", throughput_rows(&args, &setup, &result), &result)
+            report(&args.json, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
         BenchCommand::Latency(args) => latency(&args, config),
+        BenchCommand::Live(args) => {
+            let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
+            let result = live::measure(&setup, ticks, args.repeats as usize, &stop, |what| {
+                eprintln!("running: {what}, {} s simulated", args.duration)
+            })
+            .map_err(Failure::Runtime)?;
+            let walls = |w: &[f64]| w.iter().map(|s| format!("{s:.2}")).collect::<Vec<_>>().join(", ");
+            let rows = vec![
+                (
+                    "run",
+                    format!(
+                        "free gait from a random start (seed {}), {:.1} s simulated, lockstep, 9 processes",
+                        args.seed, result.sim_time_s
+                    ),
+                ),
+                ("without live view", format!("{} s wall", walls(&result.without_live_view_s))),
+                ("live, no client", format!("{} s wall: median {:+.1} %", walls(&result.no_client_s), result.no_client_slowdown * 100.0)),
+                (
+                    "live, one client",
+                    format!(
+                        "{} s wall: median {:+.1} % (client read {} of {} messages)",
+                        walls(&result.one_client_s),
+                        result.one_client_slowdown * 100.0,
+                        result.client_messages,
+                        result.run_messages
+                    ),
+                ),
+            ];
+            report(&args.json, "live", rows, &result)
+        }
         BenchCommand::Realtime(args) => {
             let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
@@ -112,7 +160,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
                 ),
                 ("restarts", format!("{} (agents silent for supervision.hang_periods ticks)", result.restarts)),
             ];
-            report(&args, "realtime", rows, &result)
+            report(&args.json, "realtime", rows, &result)
         }
     }
 }
@@ -195,7 +243,7 @@ fn prepare(
 }
 
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.
-fn report(args: &BenchArgs, key: &str, rows: Vec<(&str, String)>, result: &impl serde::Serialize) -> Result<(), Failure> {
+fn report(json: &Option<PathBuf>, key: &str, rows: Vec<(&str, String)>, result: &impl serde::Serialize) -> Result<(), Failure> {
     let machine = Machine::this();
     let mut rows = rows;
     rows.insert(0, ("machine", machine.describe()));
@@ -203,7 +251,7 @@ fn report(args: &BenchArgs, key: &str, rows: Vec<(&str, String)>, result: &impl 
     for (name, value) in &rows {
         println!("{name:<width$}  {value}");
     }
-    if let Some(path) = &args.json {
+    if let Some(path) = json {
         write_json(path, &json!({"machine": machine, key: result}))?;
     }
     Ok(())

@@ -20,9 +20,9 @@ use schemas::Health;
 use schemas::bus::Clock;
 use supervisor::faults::{Fault, FaultSchedule};
 use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
+use supervisor::live::{self, LiveView};
 use supervisor::metrics::Metrics;
 use supervisor::multi_process::{self, ProcessFacts};
-use supervisor::live::{self, LiveView};
 use supervisor::record::Recorder;
 use supervisor::summary::{RunFacts, RunIdentity, Summary};
 
