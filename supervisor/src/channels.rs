@@ -215,3 +215,93 @@ fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {
     let q = UnitQuaternion::from_rotation_matrix(&rotation);
     (FoxVector3 { x: frame[(0, 3)], y: frame[(1, 3)], z: frame[(2, 3)] }, Quaternion { x: q.i, y: q.j, z: q.k, w: q.w })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use foxglove::prost_types::FileDescriptorSet;
+    use prost::Message;
+    use serde_json::Value;
+
+    const LAYOUT: &str = include_str!("../../assets/foxglove/hexapod-layout.json");
+
+    /// Every message path in the layout (`/topic.field[index]...`) and every topic it shows.
+    fn layout_paths(value: &Value, out: &mut Vec<String>) {
+        match value {
+            Value::Object(map) => {
+                for (key, v) in map {
+                    match (key.as_str(), v) {
+                        ("value" | "topicPath", Value::String(path)) => out.push(path.clone()),
+                        ("topics", Value::Object(topics)) => out.extend(topics.keys().cloned()),
+                        _ => layout_paths(v, out),
+                    }
+                }
+            }
+            Value::Array(items) => items.iter().for_each(|v| layout_paths(v, out)),
+            _ => {}
+        }
+    }
+
+    fn top_level_fields(schema: &Schema) -> Vec<String> {
+        let set = FileDescriptorSet::decode(schema.data.as_ref()).unwrap();
+        let message = schema.name.rsplit('.').next().unwrap();
+        set.file
+            .iter()
+            .flat_map(|f| &f.message_type)
+            .filter(|m| m.name.as_deref() == Some(message))
+            .flat_map(|m| m.field.iter().filter_map(|f| f.name.clone()))
+            .collect()
+    }
+
+    #[test]
+    fn the_foxglove_layout_names_only_channels_and_fields_that_exist() {
+        let layout: Value = serde_json::from_str(LAYOUT).expect("the layout is JSON");
+        let mut paths = Vec::new();
+        layout_paths(&layout["configById"], &mut paths);
+        assert!(paths.len() >= 20, "{paths:?}");
+        let channels = all_channels();
+        for path in paths {
+            let channel = channels
+                .iter()
+                .filter(|c| path == c.topic || path.starts_with(&format!("{}.", c.topic)))
+                .max_by_key(|c| c.topic.len())
+                .unwrap_or_else(|| panic!("{path}: no such channel"));
+            if let Some(rest) = path.strip_prefix(&format!("{}.", channel.topic)) {
+                let field = rest.split(['.', '[']).next().unwrap();
+                assert!(top_level_fields(&channel.schema).iter().any(|f| f == field), "{path}: {} has no field {field}", channel.schema.name);
+            }
+        }
+    }
+
+    #[test]
+    fn frames_form_one_tree_rooted_at_world_and_the_model_hangs_on_them() {
+        let robot = RobotDescription::default_robot();
+        let encoder = TickEncoder::new(&robot);
+        let tick = TickMessages {
+            tick: 0,
+            sensors: Default::default(),
+            body_state: BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..BodyState::default() },
+            body_command: None,
+            leg_states: [None; 6],
+            leg_commands: [None; 6],
+        };
+        let transforms = encoder.frame_transforms(&tick, 0).transforms;
+        let parents: std::collections::BTreeMap<&str, &str> =
+            transforms.iter().map(|t| (t.child_frame_id.as_str(), t.parent_frame_id.as_str())).collect();
+        assert_eq!(parents.len(), transforms.len(), "a frame has two parents");
+        for &frame in parents.keys() {
+            let mut at = frame;
+            for _ in 0..=parents.len() {
+                match parents.get(at) {
+                    Some(parent) => at = parent,
+                    None => break,
+                }
+            }
+            assert_eq!(at, "world", "{frame} does not lead to world");
+        }
+        for entity in encoder.robot_model().entities {
+            assert!(parents.contains_key(entity.frame_id.as_str()), "{} hangs on unknown frame {}", entity.id, entity.frame_id);
+            assert!(entity.frame_locked, "{} does not follow its frame", entity.id);
+        }
+    }
+}
