@@ -66,8 +66,8 @@ pub fn workspace_figure(
     Ok(())
 }
 
-fn draw_rectangle<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+pub(crate) fn draw_rectangle<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
     rectangle: &StrideRectangle,
     colour: RGBColor,
     label: String,

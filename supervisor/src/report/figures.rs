@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use schemas::{LegId, LegPhase, RobotDescription};
 
-use crate::plot::{PlotResult, register_font};
+use crate::plot::{PlotResult, draw_rectangle, register_font};
 use crate::report::series::Series;
 
 /// Width and height of every figure (px): readable at 100 % with 16-24 px text.
@@ -370,17 +370,7 @@ pub fn foot_trajectories(path: &Path, series: &Series, robot: &RobotDescription,
             .y_desc("body z (m)")
             .label_style(("sans-serif", 13))
             .draw()?;
-        let corners = [
-            (rectangle.x_min, rectangle.z_min),
-            (rectangle.x_max, rectangle.z_min),
-            (rectangle.x_max, rectangle.z_max),
-            (rectangle.x_min, rectangle.z_max),
-            (rectangle.x_min, rectangle.z_min),
-        ];
-        chart
-            .draw_series(LineSeries::new(corners, RED.stroke_width(2)))?
-            .label("planned rectangle (S_max + rule-1 shift)")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], RED.stroke_width(2)));
+        draw_rectangle(&mut chart, &rectangle, RED, "planned rectangle (S_max + rule-1 shift)".into())?;
         let [nominal_x, _, ground] = robot.nominal_foot(leg);
         for (x, name) in [(nominal_x - half, "PEP"), (nominal_x + half, "AEP")] {
             chart.draw_series(DashedLineSeries::new([(x, z_lo), (x, z_hi)], 6, 4, BLACK.stroke_width(1)))?;
