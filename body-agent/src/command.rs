@@ -111,6 +111,8 @@ pub struct BodyController {
     pub height: f64,
     /// Control period (s).
     pub dt: f64,
+    /// The governor's speed factor of the last command (0..1).
+    scale: f64,
 }
 
 impl BodyController {
@@ -120,19 +122,29 @@ impl BodyController {
     pub fn new(robot: &RobotDescription, profile: SpeedProfile, dt: f64, free_gait: bool) -> BodyController {
         let mut spec = robot.body_control.clone();
         spec.governor &= free_gait;
-        BodyController { profile, spec, height: robot.gait.standing_height, dt }
+        BodyController { profile, spec, height: robot.gait.standing_height, dt, scale: 1.0 }
+    }
+
+    /// A new incarnation of this body agent: the same configuration, no memory of the
+    /// commands before (as a restarted process has none).
+    pub fn fresh(&self) -> BodyController {
+        BodyController { scale: 1.0, ..self.clone() }
     }
 
     /// The command for `tick`, from the legs' states of the previous tick.
-    pub fn command(&self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
+    pub fn command(&mut self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
+        let speed = self.profile.speed_at(tick as f64 * self.dt);
         // Tick 0 has no states yet: nothing to judge. Later, a leg without a state of the
         // previous tick is down (dead or restarting) and gives no support: the margin of the
         // other feet decides, so the body slows or pauses while the robot stands on five.
-        let scale =
+        let wanted =
             if tick > 0 && self.spec.governor { governor_scale(support_margin(states), held_back_room(states), &self.spec) } else { 1.0 };
+        // Change speed no faster than the acceleration limit.
+        let most_change = if speed != 0.0 { self.spec.max_acceleration * self.dt / speed.abs() } else { 1.0 };
+        self.scale = wanted.clamp(self.scale - most_change, self.scale + most_change);
         BodyCommand {
             stamp: Stamp { tick, publish_ns: 0 },
-            forward_velocity: self.profile.speed_at(tick as f64 * self.dt) * scale,
+            forward_velocity: speed * self.scale,
             lateral_velocity: 0.0,
             yaw_rate: 0.0,
             height: self.height,
@@ -166,6 +178,28 @@ mod tests {
         assert_eq!(governor_scale(f64::NEG_INFINITY, None, &spec), 0.0);
         assert!((governor_scale(0.2, Some(0.01), &spec) - 0.2).abs() < 1e-12);
         assert_eq!(governor_scale(0.2, Some(0.0), &spec), 0.0);
+    }
+
+    #[test]
+    fn the_governor_changes_the_speed_no_faster_than_its_acceleration_limit() {
+        let robot = RobotDescription::default_robot();
+        let mut body = BodyController::new(&robot, SpeedProfile::Constant(0.1), 0.005, true);
+        let no_support = [None; 6];
+        // 1 m/s^2 at 0.1 m/s and 5 ms ticks: 0.005 m/s less per tick.
+        let speeds: Vec<f64> = (1..=3).map(|tick| body.command(tick, &no_support).forward_velocity).collect();
+        for (got, want) in speeds.iter().zip([0.095, 0.09, 0.085]) {
+            assert!((got - want).abs() < 1e-12, "{speeds:?}");
+        }
+        // Back to full support: the speed comes back at the same rate.
+        let mut standing = [None; 6];
+        for leg in schemas::LegId::ALL {
+            let [x, y, _] = robot.nominal_foot(leg);
+            standing[leg.index()] =
+                Some(LegState { leg: leg as u8, phase: LegPhase::Stance as u8, contact: true, foot: [x, y, -0.14], ..LegState::default() });
+        }
+        assert!((body.command(4, &standing).forward_velocity - 0.09).abs() < 1e-12);
+        // A new incarnation starts from full speed, as a restarted process does.
+        assert!((body.fresh().command(5, &no_support).forward_velocity - 0.095).abs() < 1e-12);
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! `body-agent ...`: the body agent as its own process. Woken by physics' body state of
 //! tick k, it computes the body command of tick k from the legs' states of tick k-1
 //! (selected by tick), publishes it and tells physics. A restarted incarnation
-//! (`--join-tick j`) acts from tick j on: the body command is a function of the tick and the
-//! legs' states alone, so it carries no state across restarts.
+//! (`--join-tick j`) acts from tick j on: the body command is a function of the tick, the
+//! legs' states and the governor's last speed factor, which a new incarnation starts at full
+//! speed (the in-process harness restarts its body controller the same way).
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -42,7 +43,7 @@ fn run(args: &Args) -> Result<(), String> {
         Ok(speed) => SpeedProfile::Constant(speed),
         Err(_) => args.speed.parse::<SpeedProfile>()?,
     };
-    let controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
+    let mut controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
     let node = bus::open_node(&run, "body")?;
     let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;

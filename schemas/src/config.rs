@@ -176,11 +176,15 @@ pub struct BodyControlSpec {
     pub full_speed_margin: f64,
     pub stop_margin: f64,
     pub full_speed_room: f64,
+    /// The governor changes the body's speed by at most this much per second (m/s^2), both
+    /// ways: a foot that bounces for one tick after touching down must not stop the body for
+    /// that tick, nor the end of a transient make it lurch forward.
+    pub max_acceleration: f64,
 }
 
 impl Default for BodyControlSpec {
     fn default() -> Self {
-        BodyControlSpec { governor: true, full_speed_margin: 0.05, stop_margin: 0.01, full_speed_room: 0.05 }
+        BodyControlSpec { governor: true, full_speed_margin: 0.05, stop_margin: 0.01, full_speed_room: 0.05, max_acceleration: 1.0 }
     }
 }
 
@@ -486,6 +490,7 @@ impl RobotDescription {
 
         let control = &self.body_control;
         positive("body_control.full_speed_room", control.full_speed_room, 1.0)?;
+        positive("body_control.max_acceleration", control.max_acceleration, 100.0)?;
         finite("body_control.stop_margin", control.stop_margin, 1.0)?;
         finite("body_control.full_speed_margin", control.full_speed_margin, 1.0)?;
         if control.full_speed_margin <= control.stop_margin {

@@ -215,11 +215,14 @@ impl InProcess {
         self.inject_faults(tick)?;
         let joining = self.liveness.joining_at(tick);
         for agent in AgentId::in_mask(joining) {
-            if let AgentId::Leg(leg) = agent {
-                // The new incarnation starts from what it senses, never from saved state.
-                let incarnation = self.liveness.incarnation(agent, tick);
-                self.legs[leg.index()] =
-                    Some(LegController::new(leg, &self.robot, self.config.clone(), incarnation, &observation.legs[leg.index()]));
+            // The new incarnation starts from what it senses, never from saved state.
+            match agent {
+                AgentId::Leg(leg) => {
+                    let incarnation = self.liveness.incarnation(agent, tick);
+                    self.legs[leg.index()] =
+                        Some(LegController::new(leg, &self.robot, self.config.clone(), incarnation, &observation.legs[leg.index()]));
+                }
+                AgentId::Body => self.body = self.body.fresh(),
             }
         }
         let body_command = self.liveness.is_up(AgentId::Body, tick).then(|| self.body.command(tick, &self.states));

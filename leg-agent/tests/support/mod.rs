@@ -55,7 +55,7 @@ pub fn walking(speed: f64, robot: &RobotDescription, dt: f64, free_gait: bool) -
 impl IdealGround {
     /// Feet on the ground at the given positions along the stride (m, relative to the
     /// nominal foot; the stride spans -S/2 .. +S/2).
-    pub fn new(robot: RobotDescription, config: ControllerConfig, body_controller: BodyController, along: [f64; 6]) -> IdealGround {
+    pub fn new(robot: RobotDescription, config: ControllerConfig, mut body_controller: BodyController, along: [f64; 6]) -> IdealGround {
         let command = body_controller.command(0, &[None; 6]);
         let kinematics = LegKinematics::all(&robot);
         let joint_angles: [[f64; 3]; 6] = std::array::from_fn(|i| {
