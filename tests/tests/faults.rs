@@ -252,11 +252,21 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
     let restarted = restarts(&summary).iter().filter(|r| r["outcome"] == "restarted").count();
     assert_eq!(restarted, 100, "{summary}");
-    // While it ran: what it held late in the run is no more than early on.
+    // While it ran: what it held late in the run is no more than early on. Compared by the
+    // median of each quarter: at any instant a killed agent's resources may not be cleaned
+    // up yet while its new incarnation already holds its own, and how many such overlaps a
+    // quarter's maximum catches depends on the machine's load (the maximum flaked by +3 on
+    // a loaded 2-core machine). A leak raises the level itself: one item per kill would put
+    // the late median 25 to 100 above the early one.
     assert!(samples.len() >= 20, "{} samples", samples.len());
     let quarter = samples.len() / 4;
-    let early = |f: fn(&Holdings) -> usize| samples[..quarter].iter().map(f).max().unwrap();
-    let late = |f: fn(&Holdings) -> usize| samples[samples.len() - quarter..].iter().map(f).max().unwrap();
+    let median = |values: &[Holdings], f: fn(&Holdings) -> usize| {
+        let mut counts: Vec<usize> = values.iter().map(f).collect();
+        counts.sort_unstable();
+        counts[counts.len() / 2]
+    };
+    let early = |f: fn(&Holdings) -> usize| median(&samples[..quarter], f);
+    let late = |f: fn(&Holdings) -> usize| median(&samples[samples.len() - quarter..], f);
     for (what, f) in
         [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
     {
