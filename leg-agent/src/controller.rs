@@ -16,7 +16,7 @@
 
 use nalgebra::Vector3;
 use schemas::config::{GaitSpec, RuleSpec};
-use schemas::{BodyCommand, LegCommand, LegId, LegPhase, LegSensors, LegState, Stamp};
+use schemas::{BodyCommand, LegCommand, LegId, LegPhase, LegSensors, LegState, Stamp, Travel};
 
 use crate::gaits::{PeriodicGait, free_gait_stride};
 use crate::kinematics::{JointAngles, LegKinematics};
@@ -183,7 +183,7 @@ impl LegController {
     }
 
     pub fn step(&mut self, input: &LegInputs<'_>) -> LegOutputs {
-        let seen = self.observe(input.observed);
+        let seen = self.observe(input.observed, input.body);
         let body = input.body;
         let dt = self.config.dt;
         let axis = self.stride_axis(body);
@@ -230,7 +230,7 @@ impl LegController {
     }
 
     /// Keep only what this leg may see: its observed legs' states.
-    fn observe(&self, all: &[Option<LegState>; 6]) -> Observations {
+    fn observe(&self, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
         let mut latest = [None; 6];
         for leg in self.leg.observed_legs() {
             latest[leg.index()] = all[leg.index()];
@@ -239,7 +239,7 @@ impl LegController {
         for leg in self.leg.observed_legs() {
             before[leg.index()] = self.observed_before[leg.index()];
         }
-        Observations { latest, before }
+        Observations { latest, before, travel: Travel::of(body.forward_velocity) }
     }
 
     /// Unit horizontal direction of the foot's swing (opposite to its stance motion) at the

@@ -38,7 +38,7 @@
 //!   it requests nothing, and it is skipped as a promotion target (rules 2 and 3), since it
 //!   cannot step. When its new incarnation publishes again it takes part as before.
 
-use schemas::{LegId, LegPhase, LegState};
+use schemas::{LegId, LegPhase, LegState, Travel};
 
 /// Which rules are on. Rule 4 (velocity matching) lives in the trajectory's buffers; turning
 /// it off means swings without buffers.
@@ -62,11 +62,13 @@ pub struct Observations {
     pub latest: [Option<LegState>; 6],
     /// Phase of each leg one observation earlier (`Unknown` when missing).
     pub before: [LegPhase; 6],
+    /// Which way the body travels (from the body command): the hierarchy runs along it.
+    pub travel: Travel,
 }
 
 impl Observations {
     pub fn none() -> Observations {
-        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6] }
+        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6], travel: Travel::Forward }
     }
 
     pub fn phase(&self, leg: LegId) -> LegPhase {
@@ -127,14 +129,16 @@ fn hull_neighbours(me: LegId) -> [LegId; 2] {
 /// over me? `mine` is my own state of the previous tick.
 pub fn must_yield(me: LegId, mine: &LegState, seen: &Observations) -> bool {
     me.neighbours().into_iter().any(|n| match seen.latest[n.index()] {
-        Some(other) if other.swing_request && other.phase() == LegPhase::Stance => priority_key(n, &other) > priority_key(me, mine),
+        Some(other) if other.swing_request && other.phase() == LegPhase::Stance => {
+            priority_key(n, &other, seen.travel) > priority_key(me, mine, seen.travel)
+        }
         _ => false,
     })
 }
 
 /// Ordering of lift-off requests: further through stance first, then rear legs, then left.
-fn priority_key(leg: LegId, state: &LegState) -> (f64, u8, u8) {
-    let rank_segment = leg.segment() as u8; // rear = 3 is highest
+fn priority_key(leg: LegId, state: &LegState, travel: Travel) -> (f64, u8, u8) {
+    let rank_segment = leg.hindmost_rank(travel);
     let rank_side = u8::from(leg.side() == schemas::Side::Left);
     (state.progress, rank_segment, rank_side)
 }
@@ -142,7 +146,7 @@ fn priority_key(leg: LegId, state: &LegState) -> (f64, u8, u8) {
 /// Rules 2 and 3: the forward PEP shift that promoters' events on this tick give me.
 pub fn promotion(me: LegId, seen: &Observations, switches: RuleSwitches, lift_off_shift: f64, touch_down_shift: f64) -> f64 {
     let mut shift = 0.0;
-    for (promoter, my_priority) in me.promoters() {
+    for (promoter, my_priority) in me.promoters(seen.travel) {
         let chosen = || chosen_target(promoter, seen, my_priority);
         if switches.lift_off_promotion && seen.started_swing(promoter) && chosen() {
             shift += lift_off_shift;
@@ -157,7 +161,7 @@ pub fn promotion(me: LegId, seen: &Observations, switches: RuleSwitches, lift_of
 /// Whether `promoter`'s promotion goes to me: every target ranked above me is not in stance
 /// (swinging, or missing). I count myself as in stance (only stance legs are promoted).
 fn chosen_target(promoter: LegId, seen: &Observations, my_priority: usize) -> bool {
-    promoter.promotion_targets().into_iter().take(my_priority).all(|higher| seen.phase(higher) != LegPhase::Stance)
+    promoter.promotion_targets(seen.travel).into_iter().take(my_priority).all(|higher| seen.phase(higher) != LegPhase::Stance)
 }
 
 #[cfg(test)]

@@ -8,6 +8,25 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+/// Which way the body travels along its own x axis. The rules' rear-to-front hierarchy
+/// (promotions, lift-off priority) runs along it: walking backwards, the front legs are the
+/// "rear" ones. Sideways walking and turning in place have no rear along the travel; they
+/// keep the body's own rear-to-front order (our reading: the rules need *a* fixed wave order,
+/// not a particular one). See `leg_agent::rules`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Travel {
+    Forward,
+    Backward,
+}
+
+impl Travel {
+    /// The travel of a body commanded with this forward velocity (m/s): backwards only when
+    /// it is negative.
+    pub fn of(forward_velocity: f64) -> Travel {
+        if forward_velocity < 0.0 { Travel::Backward } else { Travel::Forward }
+    }
+}
+
 /// Which side of the body a leg is mounted on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Side {
@@ -132,16 +151,36 @@ impl LegId {
         [self.ipsilateral_front(), self.ipsilateral_rear(), Some(self.contralateral())].into_iter().flatten().collect()
     }
 
-    /// The legs this leg promotes (rules 2 and 3), in priority order.
+    /// The ipsilateral leg ahead of this one in the direction of travel, if any.
+    pub fn ahead(self, travel: Travel) -> Option<LegId> {
+        match travel {
+            Travel::Forward => self.ipsilateral_front(),
+            Travel::Backward => self.ipsilateral_rear(),
+        }
+    }
+
+    /// How far back this leg stands along the direction of travel: 3 for the hindmost pair
+    /// (L3/R3 walking forwards, L1/R1 walking backwards), 1 for the foremost.
+    pub fn hindmost_rank(self, travel: Travel) -> u8 {
+        match (travel, self.segment()) {
+            (Travel::Forward, Segment::Rear) | (Travel::Backward, Segment::Front) => 3,
+            (_, Segment::Middle) => 2,
+            _ => 1,
+        }
+    }
+
+    /// The legs this leg promotes (rules 2 and 3) when the body travels `travel`, in
+    /// priority order.
     ///
     /// The paper's hierarchy: rear legs promote middle legs, middle legs promote front legs,
     /// and the ipsilateral leg has priority over the contralateral one ("L3 promotes L2
     /// before promoting R2"). Front legs promote nobody: the wave of coordination runs from
-    /// rear to front. The contralateral target is the leg *diagonally ahead*, which is not an
-    /// adjacent leg in the rule-1 sense; the promoted leg therefore also listens to its
-    /// promoters (see [`LegId::promoters`]).
-    pub fn promotion_targets(self) -> Vec<LegId> {
-        match self.ipsilateral_front() {
+    /// rear to front. "Rear" is along the direction of travel: walking backwards the front
+    /// legs promote the middle ones (see [`Travel`]). The contralateral target is the leg
+    /// *diagonally ahead*, which is not an adjacent leg in the rule-1 sense; the promoted leg
+    /// therefore also listens to its promoters (see [`LegId::promoters`]).
+    pub fn promotion_targets(self, travel: Travel) -> Vec<LegId> {
+        match self.ahead(travel) {
             None => Vec::new(),
             Some(ahead) => vec![ahead, ahead.contralateral()],
         }
@@ -149,21 +188,26 @@ impl LegId {
 
     /// The legs whose swing onset or touch-down may promote this leg, each with the priority
     /// this leg has among that promoter's targets (0 = first choice).
-    pub fn promoters(self) -> Vec<(LegId, usize)> {
+    pub fn promoters(self, travel: Travel) -> Vec<(LegId, usize)> {
         LegId::ALL
             .into_iter()
-            .filter_map(|source| source.promotion_targets().iter().position(|&target| target == self).map(|priority| (source, priority)))
+            .filter_map(|source| {
+                source.promotion_targets(travel).iter().position(|&target| target == self).map(|priority| (source, priority))
+            })
             .collect()
     }
 
-    /// Every leg whose state this leg's controller needs: its neighbours and its promoters,
-    /// and the higher-priority targets of those promoters (to know whether a promotion was
-    /// meant for this leg). Sorted, without duplicates, never containing the leg itself.
+    /// Every leg whose state this leg's controller needs, in either direction of travel: its
+    /// neighbours and its promoters, and the higher-priority targets of those promoters (to
+    /// know whether a promotion was meant for this leg). Sorted, without duplicates, never
+    /// containing the leg itself.
     pub fn observed_legs(self) -> Vec<LegId> {
         let mut legs = self.neighbours();
-        for (promoter, priority) in self.promoters() {
-            legs.push(promoter);
-            legs.extend(promoter.promotion_targets().into_iter().take(priority));
+        for travel in [Travel::Forward, Travel::Backward] {
+            for (promoter, priority) in self.promoters(travel) {
+                legs.push(promoter);
+                legs.extend(promoter.promotion_targets(travel).into_iter().take(priority));
+            }
         }
         legs.retain(|&leg| leg != self);
         legs.sort();
@@ -228,14 +272,14 @@ mod tests {
 
     #[test]
     fn promotion_runs_rear_to_front_ipsilateral_first() {
-        assert_eq!(L3.promotion_targets(), vec![L2, R2]);
-        assert_eq!(R3.promotion_targets(), vec![R2, L2]);
-        assert_eq!(L2.promotion_targets(), vec![L1, R1]);
-        assert_eq!(R2.promotion_targets(), vec![R1, L1]);
-        assert!(L1.promotion_targets().is_empty());
-        assert!(R1.promotion_targets().is_empty());
+        assert_eq!(L3.promotion_targets(Travel::Forward), vec![L2, R2]);
+        assert_eq!(R3.promotion_targets(Travel::Forward), vec![R2, L2]);
+        assert_eq!(L2.promotion_targets(Travel::Forward), vec![L1, R1]);
+        assert_eq!(R2.promotion_targets(Travel::Forward), vec![R1, L1]);
+        assert!(L1.promotion_targets(Travel::Forward).is_empty());
+        assert!(R1.promotion_targets(Travel::Forward).is_empty());
         for leg in LegId::ALL {
-            for target in leg.promotion_targets() {
+            for target in leg.promotion_targets(Travel::Forward) {
                 assert!(target.segment() < leg.segment(), "{leg} promotes {target}");
             }
         }
@@ -243,11 +287,34 @@ mod tests {
 
     #[test]
     fn promoters_invert_the_targets() {
-        assert_eq!(L2.promoters(), vec![(L3, 0), (R3, 1)]);
-        assert_eq!(R1.promoters(), vec![(L2, 1), (R2, 0)]);
-        assert!(L3.promoters().is_empty());
-        // R2, promoted second by L3, must see L3 and L3's first choice L2.
-        assert_eq!(R2.observed_legs(), vec![L2, L3, R1, R3]);
-        assert_eq!(L3.observed_legs(), vec![L2, R3]);
+        assert_eq!(L2.promoters(Travel::Forward), vec![(L3, 0), (R3, 1)]);
+        assert_eq!(R1.promoters(Travel::Forward), vec![(L2, 1), (R2, 0)]);
+        assert!(L3.promoters(Travel::Forward).is_empty());
+    }
+
+    #[test]
+    fn walking_backwards_the_front_legs_are_the_rear_ones() {
+        assert_eq!(L1.promotion_targets(Travel::Backward), vec![L2, R2]);
+        assert_eq!(R2.promotion_targets(Travel::Backward), vec![R3, L3]);
+        assert!(L3.promotion_targets(Travel::Backward).is_empty());
+        assert_eq!(L2.promoters(Travel::Backward), vec![(L1, 0), (R1, 1)]);
+        assert_eq!(R1.hindmost_rank(Travel::Backward), 3);
+        assert_eq!(R3.hindmost_rank(Travel::Forward), 3);
+        assert_eq!(L2.hindmost_rank(Travel::Backward), 2);
+    }
+
+    #[test]
+    fn a_leg_observes_what_it_needs_in_either_direction() {
+        // R2, promoted second by L3 (forwards) and by L1 (backwards), must see its promoters
+        // and their first choice L2.
+        assert_eq!(R2.observed_legs(), vec![L1, L2, L3, R1, R3]);
+        assert_eq!(L3.observed_legs(), vec![L2, R2, R3]);
+        for leg in LegId::ALL {
+            for travel in [Travel::Forward, Travel::Backward] {
+                for (promoter, _) in leg.promoters(travel) {
+                    assert!(leg.observed_legs().contains(&promoter), "{leg} does not observe its promoter {promoter}");
+                }
+            }
+        }
     }
 }

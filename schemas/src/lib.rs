@@ -24,7 +24,7 @@ pub mod wire;
 
 pub use agents::AgentId;
 pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec};
-pub use legs::{LegId, Segment, Side};
+pub use legs::{LegId, Segment, Side, Travel};
 pub use liveness::{DownWindow, Liveness};
 pub use messages::{
     AgentStatus, BodyCommand, BodyState, DownCause, Health, LegCommand, LegPhase, LegSensors, LegState, NoteKind, Stamp, SupervisionNote,

@@ -268,7 +268,11 @@ mod tests {
                 .unwrap_or_else(|| panic!("{path}: no such channel"));
             if let Some(rest) = path.strip_prefix(&format!("{}.", channel.topic)) {
                 let field = rest.split(['.', '[']).next().unwrap();
-                assert!(top_level_fields(&channel.schema).iter().any(|f| f == field), "{path}: {} has no field {field}", channel.schema.name);
+                assert!(
+                    top_level_fields(&channel.schema).iter().any(|f| f == field),
+                    "{path}: {} has no field {field}",
+                    channel.schema.name
+                );
             }
         }
     }
