@@ -1,4 +1,4 @@
-//! The body command: the walking speed from a profile, slowed by the stability governor.
+//! The body command: the walking velocity from a profile, slowed by the stability governor.
 //!
 //! The body agent sees every leg's published state (feet in the body frame, contact) and
 //! computes the static stability margin from it; when the margin gets thin it slows the
@@ -6,71 +6,10 @@
 //! the support polygon. This matters in transients only: from random leg phases, with the
 //! feet clustered at the rear, no order of 1 s swings keeps the support at full speed.
 
-use std::fmt;
-use std::str::FromStr;
-
 use schemas::{BodyCommand, BodyControlSpec, LegPhase, LegState, RobotDescription, Stamp};
 
 use crate::stability::stability_margin;
-
-/// The commanded forward speed over time.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SpeedProfile {
-    Constant(f64),
-    /// Piecewise constant: `(from time s, speed m/s)`, times ascending, the first at 0.
-    Schedule(Vec<(f64, f64)>),
-}
-
-impl SpeedProfile {
-    /// Forward speed at `time` (s).
-    pub fn speed_at(&self, time: f64) -> f64 {
-        match self {
-            SpeedProfile::Constant(speed) => *speed,
-            SpeedProfile::Schedule(steps) => steps.iter().take_while(|(from, _)| *from <= time).last().map_or(0.0, |(_, speed)| *speed),
-        }
-    }
-}
-
-impl FromStr for SpeedProfile {
-    type Err = String;
-
-    /// `0:0.05,10:0.1,20:0.15` (seconds:m/s); times must start at 0 and increase.
-    fn from_str(text: &str) -> Result<Self, Self::Err> {
-        let mut steps = Vec::new();
-        for part in text.split(',') {
-            let (time, speed) = part.split_once(':').ok_or_else(|| format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)"))?;
-            let number = |s: &str, what: &str| {
-                s.trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| format!("{what} {s:?} in {part:?} is not a finite number"))
-            };
-            let (time, speed) = (number(time, "time")?, number(speed, "speed")?);
-            if let Some(&(previous, _)) = steps.last() {
-                if time <= previous {
-                    return Err(format!("times must increase: {time} s follows {previous} s"));
-                }
-            } else if time != 0.0 {
-                return Err(format!("the schedule must start at time 0, not {time} s"));
-            }
-            steps.push((time, speed));
-        }
-        Ok(SpeedProfile::Schedule(steps))
-    }
-}
-
-impl fmt::Display for SpeedProfile {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SpeedProfile::Constant(speed) => write!(f, "{speed} m/s"),
-            SpeedProfile::Schedule(steps) => {
-                let parts: Vec<String> = steps.iter().map(|(t, v)| format!("{t}:{v}")).collect();
-                f.write_str(&parts.join(","))
-            }
-        }
-    }
-}
+use crate::velocity::VelocityProfile;
 
 /// The static stability margin the legs' published states imply: the body origin (centre of
 /// mass) against the feet of the legs in stance with contact, in the body frame. Legs without
@@ -105,7 +44,7 @@ pub fn governor_scale(margin: f64, room: Option<f64>, spec: &BodyControlSpec) ->
 /// The body agent's core: the command of each tick from the profile and the legs' states.
 #[derive(Debug, Clone)]
 pub struct BodyController {
-    pub profile: SpeedProfile,
+    pub profile: VelocityProfile,
     pub spec: BodyControlSpec,
     /// Commanded body height (m).
     pub height: f64,
@@ -113,16 +52,20 @@ pub struct BodyController {
     pub dt: f64,
     /// The governor's speed factor of the last command (0..1).
     scale: f64,
+    /// Where the feet stand nominally (body frame): the acceleration limit holds for the
+    /// fastest of them.
+    nominal_feet: [[f64; 3]; 6],
 }
 
 impl BodyController {
     /// The body agent of `robot` walking `profile`. The governor serves the free gait only:
     /// a periodic gait is the paper's fixed-timing baseline, whose stroke follows from the
     /// speed, so slowing its body would change the gait.
-    pub fn new(robot: &RobotDescription, profile: SpeedProfile, dt: f64, free_gait: bool) -> BodyController {
+    pub fn new(robot: &RobotDescription, profile: VelocityProfile, dt: f64, free_gait: bool) -> BodyController {
         let mut spec = robot.body_control.clone();
         spec.governor &= free_gait;
-        BodyController { profile, spec, height: robot.gait.standing_height, dt, scale: 1.0 }
+        let nominal_feet = std::array::from_fn(|i| robot.nominal_foot(schemas::LegId::ALL[i]));
+        BodyController { profile, spec, height: robot.gait.standing_height, dt, scale: 1.0, nominal_feet }
     }
 
     /// A new incarnation of this body agent: the same configuration, no memory of the
@@ -133,20 +76,22 @@ impl BodyController {
 
     /// The command for `tick`, from the legs' states of the previous tick.
     pub fn command(&mut self, tick: u64, states: &[Option<LegState>; 6]) -> BodyCommand {
-        let speed = self.profile.speed_at(tick as f64 * self.dt);
+        let velocity = self.profile.at(tick as f64 * self.dt);
         // Tick 0 has no states yet: nothing to judge. Later, a leg without a state of the
         // previous tick is down (dead or restarting) and gives no support: the margin of the
         // other feet decides, so the body slows or pauses while the robot stands on five.
         let wanted =
             if tick > 0 && self.spec.governor { governor_scale(support_margin(states), held_back_room(states), &self.spec) } else { 1.0 };
-        // Change speed no faster than the acceleration limit.
-        let most_change = if speed != 0.0 { self.spec.max_acceleration * self.dt / speed.abs() } else { 1.0 };
+        // Change speed no faster than the acceleration limit, at the fastest foot.
+        let fastest = self.nominal_feet.iter().map(|&foot| velocity.foot_speed(foot)).fold(0.0, f64::max);
+        let most_change = if fastest > 0.0 { self.spec.max_acceleration * self.dt / fastest } else { 1.0 };
         self.scale = wanted.clamp(self.scale - most_change, self.scale + most_change);
+        let commanded = velocity.scaled(self.scale);
         BodyCommand {
             stamp: Stamp { tick, publish_ns: 0 },
-            forward_velocity: speed * self.scale,
-            lateral_velocity: 0.0,
-            yaw_rate: 0.0,
+            forward_velocity: commanded.forward,
+            lateral_velocity: commanded.lateral,
+            yaw_rate: commanded.yaw_rate,
             height: self.height,
         }
     }
@@ -155,19 +100,6 @@ impl BodyController {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn schedules_parse_and_step() {
-        let profile: SpeedProfile = "0:0.05,10:0.1,20:0.15".parse().unwrap();
-        assert_eq!(profile.speed_at(0.0), 0.05);
-        assert_eq!(profile.speed_at(9.99), 0.05);
-        assert_eq!(profile.speed_at(10.0), 0.1);
-        assert_eq!(profile.speed_at(100.0), 0.15);
-        assert_eq!(profile.to_string(), "0:0.05,10:0.1,20:0.15");
-        for bad in ["1:0.1", "0:0.1,0:0.2", "0:x", "0-0.1", "0:0.1,5:nan"] {
-            assert!(bad.parse::<SpeedProfile>().is_err(), "{bad}");
-        }
-    }
 
     #[test]
     fn governor_slows_linearly_between_the_margins() {
@@ -183,7 +115,7 @@ mod tests {
     #[test]
     fn the_governor_changes_the_speed_no_faster_than_its_acceleration_limit() {
         let robot = RobotDescription::default_robot();
-        let mut body = BodyController::new(&robot, SpeedProfile::Constant(0.1), 0.005, true);
+        let mut body = BodyController::new(&robot, VelocityProfile::forward(0.1), 0.005, true);
         let no_support = [None; 6];
         // 1 m/s^2 at 0.1 m/s and 5 ms ticks: 0.005 m/s less per tick.
         let speeds: Vec<f64> = (1..=3).map(|tick| body.command(tick, &no_support).forward_velocity).collect();

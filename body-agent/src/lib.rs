@@ -1,6 +1,7 @@
 //! The body's view of the walk: pure library code, no IO.
 //!
-//! - [`command`]: the body command from a speed profile, with the stability governor;
+//! - [`velocity`]: the commanded body velocity over time (forward, lateral, yaw rate);
+//! - [`command`]: the body command from a velocity profile, with the stability governor;
 //! - [`stability`]: the static stability margin of the support polygon;
 //! - [`gait_analysis`]: step events, duty factor, convergence and the emerging pattern;
 //! - [`odometry`]: the body's displacement estimated from the stance legs.
@@ -9,3 +10,4 @@ pub mod command;
 pub mod gait_analysis;
 pub mod odometry;
 pub mod stability;
+pub mod velocity;

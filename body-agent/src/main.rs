@@ -8,7 +8,8 @@
 use std::process::ExitCode;
 use std::time::Duration;
 
-use body_agent::command::{BodyController, SpeedProfile};
+use body_agent::command::BodyController;
+use body_agent::velocity::VelocityProfile;
 use clap::Parser;
 use schemas::bus::{self, BusError};
 use schemas::launch::AgentLaunch;
@@ -19,9 +20,9 @@ use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace};
 struct Args {
     #[command(flatten)]
     launch: AgentLaunch,
-    /// Speed profile: a constant speed (m/s) or a schedule seconds:m/s,...
+    /// Velocity profile: VX,VY,WZ (m/s, m/s, rad/s) or a schedule seconds:VX,VY,WZ;...
     #[arg(long, allow_hyphen_values = true)]
-    speed: String,
+    velocity: String,
     /// The governor serves the free gait only.
     #[arg(long)]
     free_gait: bool,
@@ -39,10 +40,7 @@ fn run(args: &Args) -> Result<(), String> {
     let run = launch.run_paths()?;
     let robot = launch.robot(&run)?;
     let namespace = &run.namespace;
-    let profile = match args.speed.parse::<f64>() {
-        Ok(speed) => SpeedProfile::Constant(speed),
-        Err(_) => args.speed.parse::<SpeedProfile>()?,
-    };
+    let profile = args.velocity.parse::<VelocityProfile>().map_err(|e| format!("--velocity {:?}: {e}", args.velocity))?;
     let mut controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
     let node = bus::open_node(&run, "body")?;
     let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;

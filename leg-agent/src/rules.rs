@@ -31,6 +31,15 @@
 //!   neighbour to step), like an inhibited leg.
 //! - Forward shifts add up to at most `max_forward_shift` and are cleared when the leg lifts
 //!   off: each stance starts from the nominal PEP.
+//! - **"Rear" is along the direction of travel** (`schemas::Travel`, from the body command
+//!   every leg receives): walking backwards the front legs promote the middle ones, the
+//!   middle legs the rear ones, and the hindmost pair along the travel wins lift-off ties.
+//!   Sideways walking and turning in place have no rear along the travel; they keep the
+//!   body's rear-to-front order: rules 2 and 3 need *a* fixed wave order to coordinate, not
+//!   a particular one. Measured (in physics, nominal or random start): backwards at 0.1 m/s
+//!   settles tripod-like like forwards (seed 0: t_c 3.3 s); sideways at 0.05 m/s and turning
+//!   in place at 0.2 rad/s walk but do not settle into a steady pattern (irregular), which
+//!   is still open.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am

@@ -15,7 +15,8 @@
 //! The body agent's command of a tick it is down in is missing: the legs walk on as last
 //! told. So a faulted lockstep run has an in-process reference too.
 
-use body_agent::command::{BodyController, SpeedProfile};
+use body_agent::command::BodyController;
+use body_agent::velocity::VelocityProfile;
 use leg_agent::gaits::PeriodicGait;
 use leg_agent::kinematics::LegKinematics;
 use leg_agent::rules::RuleSwitches;
@@ -45,7 +46,7 @@ pub enum InitialPose {
 pub struct RunSetup {
     pub robot: RobotDescription,
     pub mode: GaitMode,
-    pub profile: SpeedProfile,
+    pub profile: VelocityProfile,
     pub init: InitialPose,
     pub seed: u64,
     /// Which local rules are on (all, normally; off for experiments).
@@ -61,7 +62,7 @@ impl RunSetup {
         RunSetup {
             robot,
             mode: GaitMode::Free,
-            profile: SpeedProfile::Constant(0.1),
+            profile: VelocityProfile::forward(0.1),
             init: InitialPose::Random,
             seed,
             switches: RuleSwitches::ALL_ON,
@@ -87,9 +88,9 @@ impl RunSetup {
         })
     }
 
-    /// Stance stroke of a periodic gait at the profile's initial speed.
+    /// Stance stroke of a periodic gait at the profile's initial velocity (at its fastest foot).
     fn stroke(&self, gait: PeriodicGait) -> f64 {
-        self.profile.speed_at(0.0).abs() * gait.stance_time(self.robot.gait.t_swing)
+        self.profile.at(0.0).fastest_foot(&self.robot).1 * gait.stance_time(self.robot.gait.t_swing)
     }
 
     pub fn controller_config(&self) -> ControllerConfig {

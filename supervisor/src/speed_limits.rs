@@ -4,10 +4,10 @@
 //! at least three legs in stance (`leg_agent::gaits::free_gait_stride`): in theory it could
 //! walk S_max / t_swing (duty factor exactly 1/2); it accepts up to `gait.max_speed`, the
 //! fastest it is measured to walk statically stable from random starts. A periodic gait walks with stroke
-//! v t_stance, which must fit in S_max. Walking backwards or sideways does not exist yet:
-//! negative speeds are refused.
+//! v t_stance, which must fit in S_max. The speed that counts is that of the fastest stance
+//! foot: walking sideways or backwards as fast as forwards, turning faster at the outer feet.
 
-use body_agent::command::SpeedProfile;
+use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::free_gait_max_speed;
 use schemas::RobotDescription;
@@ -21,13 +21,10 @@ pub enum FreeGaitBound {
     Theoretical,
 }
 
-/// Every speed of `profile` must be walkable by `mode`; the error names the speed, the
-/// limit and why.
-pub fn check_speeds(mode: GaitMode, profile: &SpeedProfile, robot: &RobotDescription, bound: FreeGaitBound) -> Result<(), String> {
-    let speeds = match profile {
-        SpeedProfile::Constant(v) => vec![*v],
-        SpeedProfile::Schedule(steps) => steps.iter().map(|s| s.1).collect(),
-    };
+/// Every velocity of `profile` must be walkable by `mode`: each stance foot (at its nominal
+/// position) moves relative to the body at v + w x r, and the fastest foot is held to the
+/// gait's limit. The error names the velocity, the foot, the limit and why.
+pub fn check_speeds(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDescription, bound: FreeGaitBound) -> Result<(), String> {
     let gait = &robot.gait;
     let (fastest, why) = match mode {
         GaitMode::Free if bound == FreeGaitBound::Theoretical => (
@@ -50,12 +47,13 @@ pub fn check_speeds(mode: GaitMode, profile: &SpeedProfile, robot: &RobotDescrip
             )
         }
     };
-    for &v in &speeds {
-        if v < 0.0 {
-            return Err(format!("speed {v} m/s: walking backwards is not supported yet; allowed speeds are within [0, {fastest:.4}] m/s"));
-        }
-        if v > fastest + 1e-12 {
-            return Err(format!("speed {v} m/s is too fast: allowed speeds are within [0, {fastest:.4}] m/s ({why})"));
+    for velocity in profile.velocities() {
+        let (leg, speed) = velocity.fastest_foot(robot);
+        if speed > fastest + 1e-12 {
+            return Err(format!(
+                "velocity {velocity} (VX m/s, VY m/s, WZ rad/s) is too fast: the foot of {leg} would move at {speed:.4} m/s; \
+                 allowed are foot speeds up to {fastest:.4} m/s ({why})"
+            ));
         }
     }
     Ok(())
@@ -64,40 +62,46 @@ pub fn check_speeds(mode: GaitMode, profile: &SpeedProfile, robot: &RobotDescrip
 #[cfg(test)]
 mod tests {
     use super::*;
+    use body_agent::velocity::BodyVelocity;
     use leg_agent::gaits::PeriodicGait;
+
+    fn check(mode: GaitMode, velocity: BodyVelocity, bound: FreeGaitBound) -> Result<(), String> {
+        check_speeds(mode, &VelocityProfile::Constant(velocity), &RobotDescription::default_robot(), bound)
+    }
 
     #[test]
     fn the_free_gait_walks_up_to_its_measured_limit() {
-        let robot = RobotDescription::default_robot();
-        assert!(check_speeds(GaitMode::Free, &SpeedProfile::Constant(0.15), &robot, FreeGaitBound::Measured).is_ok());
-        let error = check_speeds(GaitMode::Free, &SpeedProfile::Constant(0.2), &robot, FreeGaitBound::Measured).unwrap_err();
-        assert!(error.contains("0.2 m/s") && error.contains("[0, 0.1500]") && error.contains("gait.max_speed"), "{error}");
+        assert!(check(GaitMode::Free, BodyVelocity::forward(0.15), FreeGaitBound::Measured).is_ok());
+        let error = check(GaitMode::Free, BodyVelocity::forward(0.2), FreeGaitBound::Measured).unwrap_err();
+        assert!(error.contains("0.2,0.0,0.0") && error.contains("up to 0.1500 m/s") && error.contains("gait.max_speed"), "{error}");
     }
 
     #[test]
     fn a_sweep_may_probe_up_to_the_theoretical_bound() {
-        let robot = RobotDescription::default_robot();
-        assert!(check_speeds(GaitMode::Free, &SpeedProfile::Constant(0.2), &robot, FreeGaitBound::Theoretical).is_ok());
-        assert!(check_speeds(GaitMode::Free, &SpeedProfile::Constant(0.21), &robot, FreeGaitBound::Theoretical).is_err());
+        assert!(check(GaitMode::Free, BodyVelocity::forward(0.2), FreeGaitBound::Theoretical).is_ok());
+        assert!(check(GaitMode::Free, BodyVelocity::forward(0.21), FreeGaitBound::Theoretical).is_err());
     }
 
     #[test]
-    fn negative_speeds_are_refused_until_walking_backwards_exists() {
-        let robot = RobotDescription::default_robot();
-        let error = check_speeds(GaitMode::Free, &SpeedProfile::Constant(-0.1), &robot, FreeGaitBound::Measured).unwrap_err();
-        assert!(error.contains("backwards"), "{error}");
+    fn backwards_and_sideways_are_held_to_the_same_foot_speed() {
+        assert!(check(GaitMode::Free, BodyVelocity::forward(-0.15), FreeGaitBound::Measured).is_ok());
+        assert!(check(GaitMode::Free, BodyVelocity::forward(-0.16), FreeGaitBound::Measured).is_err());
+        assert!(check(GaitMode::Free, BodyVelocity { forward: 0.0, lateral: 0.1, yaw_rate: 0.0 }, FreeGaitBound::Measured).is_ok());
+    }
+
+    #[test]
+    fn turning_is_limited_by_the_outer_feet() {
+        // The nominal feet stand 0.4 m from the body centre: 0.25 rad/s moves them at 0.1 m/s.
+        assert!(check(GaitMode::Free, BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.25 }, FreeGaitBound::Measured).is_ok());
+        let error = check(GaitMode::Free, BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.3 }, FreeGaitBound::Measured).unwrap_err();
+        assert!(error.contains("the foot of R"), "{error}");
     }
 
     #[test]
     fn a_periodic_gait_is_bounded_by_its_stroke() {
-        let robot = RobotDescription::default_robot();
         // Tetrapod: t_stance = 2 t_swing = 2 s, so 0.2 m / 2 s = 0.1 m/s.
-        assert!(
-            check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.1), &robot, FreeGaitBound::Measured).is_ok()
-        );
-        assert!(
-            check_speeds(GaitMode::Periodic(PeriodicGait::Tetrapod), &SpeedProfile::Constant(0.11), &robot, FreeGaitBound::Measured)
-                .is_err()
-        );
+        let tetrapod = GaitMode::Periodic(PeriodicGait::Tetrapod);
+        assert!(check(tetrapod, BodyVelocity::forward(0.1), FreeGaitBound::Measured).is_ok());
+        assert!(check(tetrapod, BodyVelocity::forward(0.11), FreeGaitBound::Measured).is_err());
     }
 }

@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 use crate::harness::{InProcess, InitialPose, RunSetup};
 use crate::metrics::Metrics;
 use crate::summary::{RunFacts, RunIdentity, Summary};
-use body_agent::command::SpeedProfile;
+use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::free_gait_stride;
 use leg_agent::rules::RuleSwitches;
@@ -77,7 +77,7 @@ impl SweepSpec {
         let setup = RunSetup {
             robot: self.robot.clone(),
             mode: self.mode,
-            profile: SpeedProfile::Constant(speed),
+            profile: VelocityProfile::forward(speed),
             init: self.init,
             seed,
             switches: RuleSwitches::ALL_ON,

@@ -81,7 +81,7 @@ fn a_sweep_refuses_bad_input_before_running() {
     let json = dir.path().join("s.json");
     for (args, expected) in [
         (vec!["sweep", "--seeds", "2", "--speeds", "0.25"], "too fast"),
-        (vec!["sweep", "--seeds", "2", "--speeds", "-0.1"], "backwards"),
+        (vec!["sweep", "--seeds", "2", "--speeds", "-0.25"], "too fast"),
         (vec!["sweep", "--seeds", "0"], "--seeds"),
         (vec!["sweep", "--seeds", "2", "--shard", "3/3"], "0 <= I < N"),
     ] {

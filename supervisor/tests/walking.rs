@@ -1,7 +1,7 @@
 //! The robot in physics, all agents in one process (the in-process harness): standing,
 //! the periodic gaits of Table 2, the paper's free-gait experiment, determinism.
 
-use body_agent::command::SpeedProfile;
+use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::PeriodicGait;
 use leg_agent::rules::RuleSwitches;
@@ -15,7 +15,7 @@ fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
     RunSetup {
         robot: RobotDescription::default_robot(),
         mode,
-        profile: SpeedProfile::Constant(speed),
+        profile: VelocityProfile::forward(speed),
         init,
         seed,
         switches: RuleSwitches::ALL_ON,

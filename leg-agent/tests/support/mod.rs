@@ -5,9 +5,10 @@
 
 #![allow(dead_code)] // each test binary uses part of the fixture
 
-use body_agent::command::{BodyController, SpeedProfile};
+use body_agent::command::BodyController;
 use body_agent::gait_analysis::GaitRecorder;
 use body_agent::stability::stability_margin;
+use body_agent::velocity::VelocityProfile;
 use leg_agent::kinematics::LegKinematics;
 use leg_agent::{ControllerConfig, LegController, LegInputs};
 use nalgebra::Vector3;
@@ -49,7 +50,7 @@ pub struct IdealGround {
 
 /// The body agent of the robot walking at a constant `speed`.
 pub fn walking(speed: f64, robot: &RobotDescription, dt: f64, free_gait: bool) -> BodyController {
-    BodyController::new(robot, SpeedProfile::Constant(speed), dt, free_gait)
+    BodyController::new(robot, VelocityProfile::forward(speed), dt, free_gait)
 }
 
 impl IdealGround {

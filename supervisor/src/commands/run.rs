@@ -5,7 +5,7 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use body_agent::command::SpeedProfile;
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
@@ -92,11 +92,18 @@ pub struct RunArgs {
     gait: GaitChoice,
     /// Forward speed (m/s) [default: 0.1 for the free gait; a periodic gait's own speed
     /// v = S / t_stance for the robot's stride].
-    #[arg(long, allow_negative_numbers = true, value_parser = cli_values::finite, conflicts_with = "speed_profile")]
+    #[arg(long, allow_negative_numbers = true, value_parser = cli_values::finite, group = "walk")]
     speed: Option<f64>,
     /// Piecewise-constant speed schedule, seconds:m/s, e.g. 0:0.05,10:0.1,20:0.15.
-    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true)]
+    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
     speed_profile: Option<String>,
+    /// Body velocity VX,VY,WZ: forward and lateral (m/s, body frame), yaw rate (rad/s), e.g.
+    /// -0.05,0,0 backwards, 0,0.05,0 to the left, 0.1,0,0.1 a circle of radius 1 m.
+    #[arg(long, value_name = "VX,VY,WZ", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<BodyVelocity>(), group = "walk")]
+    velocity: Option<BodyVelocity>,
+    /// Piecewise-constant velocity schedule, seconds:VX,VY,WZ;..., e.g. 0:0.1,0,0;8:0.05,0,0.2.
+    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
+    velocity_profile: Option<String>,
     /// Simulated duration (s).
     #[arg(long, default_value_t = 20.0, value_parser = cli_values::positive)]
     duration: f64,
@@ -134,11 +141,17 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         check_stride_fits(&robot)?;
     }
     let mode = args.gait.mode();
-    let profile = match (&args.speed_profile, args.speed, mode) {
-        (Some(text), _, _) => text.parse::<SpeedProfile>().map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?,
-        (None, Some(speed), _) => SpeedProfile::Constant(speed),
-        (None, None, GaitMode::Free) => SpeedProfile::Constant(0.1),
-        (None, None, GaitMode::Periodic(gait)) => SpeedProfile::Constant(gait.velocity(robot.gait.stride, robot.gait.t_swing)),
+    let profile = match (&args.speed_profile, &args.velocity_profile, args.speed, args.velocity) {
+        (Some(text), ..) => {
+            VelocityProfile::forward_schedule(text).map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?
+        }
+        (_, Some(text), ..) => text.parse().map_err(|e| Failure::BadInput(format!("--velocity-profile {text:?}: {e}")))?,
+        (.., Some(speed), _) => VelocityProfile::forward(speed),
+        (.., Some(velocity)) => VelocityProfile::Constant(velocity),
+        _ => match mode {
+            GaitMode::Free => VelocityProfile::forward(0.1),
+            GaitMode::Periodic(gait) => VelocityProfile::forward(gait.velocity(robot.gait.stride, robot.gait.t_swing)),
+        },
     };
     check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
     if args.in_process && args.clock == Clock::Realtime {
@@ -159,7 +172,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         gait: args.gait.name(),
         seed: args.seed,
         init: args.init.name().into(),
-        commanded_speed_mps: profile.speed_at(0.0),
+        commanded_speed_mps: profile.at(0.0).forward,
         physics_dt_s: setup.robot.physics.dt,
         control_period_s: control_period,
     };

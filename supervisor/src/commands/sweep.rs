@@ -86,7 +86,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     check_output_path(&args.json)?;
     let mode = args.gait.mode();
     for &speed in &args.speeds {
-        check_speeds(mode, &body_agent::command::SpeedProfile::Constant(speed), &robot, FreeGaitBound::Theoretical)
+        check_speeds(mode, &body_agent::velocity::VelocityProfile::forward(speed), &robot, FreeGaitBound::Theoretical)
             .map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
     }
     let spec = SweepSpec {

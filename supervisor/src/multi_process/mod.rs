@@ -31,7 +31,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use body_agent::command::SpeedProfile;
 use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
 use schemas::latency::LatencyRecorder;
 use schemas::launch::AgentLaunch;
@@ -230,7 +229,7 @@ impl<'a> Supervisor<'a> {
             }
             AgentId::Body => {
                 let mut command = Command::new(sibling("body-agent")?);
-                command.args(args).arg("--speed").arg(speed_argument(&self.setup.profile));
+                command.args(args).arg("--velocity").arg(self.setup.profile.to_string());
                 if self.setup.mode == leg_agent::GaitMode::Free {
                     command.arg("--free-gait");
                 }
@@ -384,14 +383,6 @@ impl<'a> Supervisor<'a> {
                 }
             }
         }
-    }
-}
-
-/// The speed profile as the body agent takes it on its command line.
-fn speed_argument(profile: &SpeedProfile) -> String {
-    match profile {
-        SpeedProfile::Constant(speed) => format!("{speed:?}"),
-        schedule => schedule.to_string(),
     }
 }
 

@@ -1,0 +1,90 @@
+//! Walking in other directions than straight ahead, in physics (the in-process harness):
+//! backwards, on a circle, turning in place, and changing direction on the way.
+
+use body_agent::gait_analysis::GaitPattern;
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
+use leg_agent::GaitMode;
+use leg_agent::rules::RuleSwitches;
+use schemas::RobotDescription;
+use supervisor::faults::FaultSchedule;
+use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use supervisor::metrics::Metrics;
+
+/// What a walk did: its metrics, where the body ended (x, y), and how far it turned (rad,
+/// unwrapped, counter-clockwise positive).
+struct Walk {
+    metrics: Metrics,
+    end: [f64; 2],
+    turned: f64,
+    body_ground_contact: bool,
+}
+
+fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
+    let setup = RunSetup {
+        robot: RobotDescription::default_robot(),
+        mode: GaitMode::Free,
+        profile,
+        init,
+        seed: 0,
+        switches: RuleSwitches::ALL_ON,
+        faults: FaultSchedule::none(),
+    };
+    let mut harness = InProcess::new(&setup);
+    let mut metrics = Metrics::new(&setup.robot);
+    let (mut turned, mut last_yaw, mut end, mut contact) = (0.0, None, [0.0; 2], false);
+    for _ in 0..(seconds / setup.robot.physics.control_period).round() as usize {
+        let tick = harness.step().unwrap();
+        let [qx, qy, qz, qw] = tick.body_state.orientation;
+        let yaw = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
+        if let Some(previous) = last_yaw {
+            let step: f64 = yaw - previous;
+            turned += (step + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        }
+        last_yaw = Some(yaw);
+        end = [tick.body_state.position[0], tick.body_state.position[1]];
+        contact |= tick.body_state.body_ground_contact;
+        metrics.record(&tick);
+    }
+    Walk { metrics, end, turned, body_ground_contact: contact }
+}
+
+#[test]
+fn walking_backwards_from_a_random_start_settles_into_a_tripod() {
+    let walk = walk(VelocityProfile::forward(-0.1), InitialPose::Random, 20.0);
+    assert_eq!(walk.metrics.pattern(), GaitPattern::TripodLike);
+    assert!(walk.metrics.convergence_time().is_some_and(|t| t < 8.0), "{:?}", walk.metrics.convergence_time());
+    assert!(walk.end[0] < -1.6 && walk.end[1].abs() < 0.1, "ended at {:?}", walk.end);
+    assert!(!walk.body_ground_contact);
+}
+
+#[test]
+fn a_circle_of_radius_1_m_closes_within_a_tenth_of_its_circumference() {
+    let circle = BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.1 };
+    let period = std::f64::consts::TAU / circle.yaw_rate;
+    let walk = walk(VelocityProfile::Constant(circle), InitialPose::Nominal, period);
+    let circumference = std::f64::consts::TAU * 1.0;
+    let miss = walk.end[0].hypot(walk.end[1]);
+    assert!(miss < 0.1 * circumference, "ended {miss:.3} m from the start");
+    assert!((walk.turned - std::f64::consts::TAU).abs() < 0.1 * std::f64::consts::TAU, "turned {:.1} deg", walk.turned.to_degrees());
+    assert!(!walk.body_ground_contact);
+}
+
+#[test]
+fn turning_in_place_makes_a_full_turn_on_the_spot() {
+    let turn = BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.2 };
+    let walk = walk(VelocityProfile::Constant(turn), InitialPose::Nominal, std::f64::consts::TAU / turn.yaw_rate);
+    assert!((walk.turned - std::f64::consts::TAU).abs() < 0.1 * std::f64::consts::TAU, "turned {:.1} deg", walk.turned.to_degrees());
+    assert!(walk.end[0].hypot(walk.end[1]) < 0.05, "drifted to {:?}", walk.end);
+    assert!(!walk.body_ground_contact);
+}
+
+#[test]
+fn reversing_on_the_way_the_gait_settles_again() {
+    let profile: VelocityProfile = "0:0.1,0,0;10:-0.1,0,0".parse().unwrap();
+    let walk = walk(profile, InitialPose::Nominal, 25.0);
+    let settled = walk.metrics.gait().reconvergence_time(10.0, 25.0);
+    eprintln!("reversed at 10 s: steady again after {settled:?} s; ended at {:?}", walk.end);
+    assert!(settled.is_some_and(|t| t < 8.0), "{settled:?}");
+    assert!(walk.end[0].abs() < 0.6, "ended at {:?}", walk.end);
+    assert!(!walk.body_ground_contact);
+}
