@@ -22,6 +22,7 @@ use crate::gaits::{PeriodicGait, free_gait_stride};
 use crate::kinematics::{JointAngles, LegKinematics};
 use crate::rules::{self, Observations, RuleSwitches};
 use crate::trajectory::{SwingTrajectory, stance_step, stance_velocity};
+use crate::workspace::reach_along;
 
 /// How lift-off is decided.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,6 +128,10 @@ pub struct LegController {
     last_state: LegState,
     ik_failures: u64,
     forced_lift_offs: u64,
+    /// How far behind its PEP rule 1 may hold this leg along its current stride axis (m):
+    /// `rules.inhibition_shift`, or less where the workspace ends sooner (walking sideways
+    /// the body is in the way), with the axis and stride it was computed for.
+    rule1_room: (f64, Option<(Vector3<f64>, f64)>),
 }
 
 impl LegController {
@@ -140,6 +145,7 @@ impl LegController {
         sensors: &LegSensors,
     ) -> LegController {
         let kinematics = LegKinematics::new(robot, leg);
+        let config_shift = config.rules.inhibition_shift;
         let foot = kinematics.forward(&sensors.joint_angle);
         LegController {
             leg,
@@ -161,6 +167,7 @@ impl LegController {
             last_state: LegState::default(),
             ik_failures: 0,
             forced_lift_offs: 0,
+            rule1_room: (config_shift, None),
         }
     }
 
@@ -189,6 +196,9 @@ impl LegController {
         let axis = self.stride_axis(body);
         let gait = &self.config.gait;
         self.stride = free_gait_stride(gait.stride, gait.max_stride, stance_velocity(body, &self.nominal_foot).norm(), gait.t_swing);
+        if let Some(axis) = axis {
+            self.update_rule1_room(axis);
+        }
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
 
@@ -291,7 +301,20 @@ impl LegController {
 
     /// Rule 1 can hold a leg back at most this far (along the stride axis).
     fn rear_limit(&self) -> f64 {
-        self.nominal_pep() - self.config.rules.inhibition_shift
+        self.nominal_pep() - self.rule1_room.0
+    }
+
+    /// Recompute the room behind the PEP when the stride axis or the stride changed.
+    fn update_rule1_room(&mut self, axis: Vector3<f64>) {
+        let unchanged = self.rule1_room.1.is_some_and(|(a, stride)| (a - axis).norm() < 1e-9 && stride == self.stride);
+        if unchanged {
+            return;
+        }
+        let mut pep = self.nominal_foot + axis * self.nominal_pep();
+        pep.z = self.nominal_foot.z;
+        let shift = self.config.rules.inhibition_shift;
+        let room = reach_along(&self.kinematics, &pep, &-axis, shift, self.config.gait.lift);
+        self.rule1_room = (room, Some((axis, self.stride)));
     }
 
     fn neighbour_not_supporting(&self, seen: &Observations) -> bool {

@@ -4,7 +4,8 @@
 //! Our readings of the paper (it is loose in places):
 //!
 //! - **Rule 1, swing inhibition.** While an adjacent leg swings, my PEP moves rearwards to
-//!   my rear limit (nominal PEP minus `inhibition_shift`): I lift off only if I get that far,
+//!   my rear limit (nominal PEP minus `inhibition_shift`, or less along a stride axis where
+//!   the workspace ends sooner, e.g. walking sideways): I lift off only if I get that far,
 //!   where the workspace forces a step anyway. Because a leg sees its neighbours one tick
 //!   late, two adjacent legs could otherwise decide to lift off on the same tick; a
 //!   *handshake* prevents that: a leg past its PEP first publishes `swing_request`, and lifts
@@ -37,9 +38,9 @@
 //!   Sideways walking and turning in place have no rear along the travel; they keep the
 //!   body's rear-to-front order: rules 2 and 3 need *a* fixed wave order to coordinate, not
 //!   a particular one. Measured (in physics, nominal or random start): backwards at 0.1 m/s
-//!   settles tripod-like like forwards (seed 0: t_c 3.3 s); sideways at 0.05 m/s and turning
-//!   in place at 0.2 rad/s walk but do not settle into a steady pattern (irregular), which
-//!   is still open.
+//!   settles tripod-like like forwards (seed 0: t_c 3.3 s); sideways at 0.05 m/s settles
+//!   tetrapod-like but late (20 s); turning in place at 0.2 rad/s walks but stays irregular,
+//!   which is still open.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am

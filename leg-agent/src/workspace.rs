@@ -160,6 +160,45 @@ pub fn check_stride_fits(robot: &RobotDescription) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Sampling step along a stride axis (m).
+const AXIS_STEP: f64 = 0.005;
+
+/// How far (m) a foot can go from `start` (on the stance plane, body frame) along the
+/// horizontal unit `direction`, up to `limit`, with the whole segment reachable on the stance
+/// plane and `lift` above it (sampled every 5 mm). `limit` itself if all of it is.
+pub fn reach_along(kinematics: &LegKinematics, start: &Vector3<f64>, direction: &Vector3<f64>, limit: f64, lift: f64) -> f64 {
+    let reachable = |d: f64| {
+        let point = start + direction * d;
+        kinematics.reachable(&point) && kinematics.reachable(&(point + Vector3::z() * lift))
+    };
+    let mut reached = 0.0;
+    for d in grid(0.0, limit, AXIS_STEP) {
+        if !reachable(d) {
+            return reached;
+        }
+        reached = d;
+    }
+    limit
+}
+
+/// Whether `leg` can walk a stride of `stride` (m) centred on its nominal foot along the
+/// horizontal unit `axis` (its swing direction), with `room` (m) behind the PEP for rule 1
+/// to hold it back; the error says how far it reaches.
+pub fn stride_fits_along(robot: &RobotDescription, leg: LegId, axis: &Vector3<f64>, stride: f64, room: f64) -> Result<(), String> {
+    let kinematics = LegKinematics::new(robot, leg);
+    let aep = Vector3::from(robot.nominal_foot(leg)) + axis * (stride / 2.0);
+    let needed = stride + room;
+    let reached = reach_along(&kinematics, &aep, &-axis, needed, robot.gait.lift);
+    if reached >= needed {
+        Ok(())
+    } else {
+        Err(format!(
+            "leg {leg} would need {needed:.3} m along its stride axis ({:.2}, {:.2}) from its AEP (stride {stride:.3} m plus {room:.3} m of rule-1 room) but reaches {reached:.3} m",
+            axis.x, axis.y
+        ))
+    }
+}
+
 /// Load a robot description (or the built-in one) and check everything, including the
 /// stride rectangle: what every command that uses a robot calls.
 pub fn load_checked_robot(path: Option<&std::path::Path>) -> Result<RobotDescription, ConfigError> {
@@ -191,6 +230,26 @@ mod tests {
             assert!(planned.stride() >= 0.2 && planned.lift() >= 0.05);
             assert!(largest.x_min <= planned.x_min && largest.x_max >= planned.x_max);
         }
+    }
+
+    #[test]
+    fn rule_1_has_its_whole_room_walking_forwards_and_less_walking_sideways() {
+        let robot = RobotDescription::default_robot();
+        let shift = robot.rules.inhibition_shift;
+        for leg in LegId::ALL {
+            let kinematics = LegKinematics::new(&robot, leg);
+            let mut pep = Vector3::from(robot.nominal_foot(leg));
+            pep.x -= robot.gait.stride / 2.0;
+            assert_eq!(reach_along(&kinematics, &pep, &-Vector3::x(), shift, robot.gait.lift), shift, "{leg}");
+            // Walking to the left, a left foot's PEP is inboard and the body is in the way.
+            let mut inboard = Vector3::from(robot.nominal_foot(leg));
+            inboard.y -= robot.gait.stride / 2.0 * leg.side().sign();
+            let room = reach_along(&kinematics, &inboard, &(-Vector3::y() * leg.side().sign()), shift, robot.gait.lift);
+            assert!(room < shift, "{leg}: {room}");
+        }
+        assert!(stride_fits_along(&robot, LegId::L1, &Vector3::x(), 0.1, 0.1).is_ok());
+        let error = stride_fits_along(&robot, LegId::L1, &-Vector3::y(), 0.2, 0.2).unwrap_err();
+        assert!(error.contains("leg L1 would need 0.400 m"), "{error}");
     }
 
     #[test]

@@ -9,8 +9,10 @@
 
 use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
-use leg_agent::gaits::free_gait_max_speed;
-use schemas::RobotDescription;
+use leg_agent::gaits::{free_gait_max_speed, free_gait_stride};
+use leg_agent::workspace::stride_fits_along;
+use nalgebra::Vector3;
+use schemas::{LegId, RobotDescription};
 
 /// Which bound a free-gait speed is held to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,6 +61,32 @@ pub fn check_speeds(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDesc
     Ok(())
 }
 
+/// Every velocity of `profile` must fit every leg's workspace: the stride the gait walks along
+/// the foot's own axis (its stance velocity at the nominal foot), and behind the PEP the room
+/// rule 1 needs to hold the leg back through one neighbour's swing (free gait). Walking
+/// forwards the planned rectangle (checked with the robot) covers this; sideways the body is
+/// in the way. The error names the velocity, the leg and how far it reaches.
+pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDescription) -> Result<(), String> {
+    let gait = &robot.gait;
+    for velocity in profile.velocities() {
+        for leg in LegId::ALL {
+            let [x, y, _] = robot.nominal_foot(leg);
+            let stance = Vector3::new(-(velocity.forward - velocity.yaw_rate * y), -(velocity.lateral + velocity.yaw_rate * x), 0.0);
+            let speed = stance.norm();
+            if speed < 1e-9 {
+                continue;
+            }
+            let (stride, room) = match mode {
+                GaitMode::Free => (free_gait_stride(gait.stride, gait.max_stride, speed, gait.t_swing), speed * gait.t_swing),
+                GaitMode::Periodic(periodic) => (speed * periodic.stance_time(gait.t_swing), 0.0),
+            };
+            stride_fits_along(robot, leg, &(-stance / speed), stride, room)
+                .map_err(|why| format!("velocity {velocity} (VX m/s, VY m/s, WZ rad/s) does not fit the workspace: {why}"))?;
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -95,6 +123,16 @@ mod tests {
         assert!(check(GaitMode::Free, BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.25 }, FreeGaitBound::Measured).is_ok());
         let error = check(GaitMode::Free, BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.3 }, FreeGaitBound::Measured).unwrap_err();
         assert!(error.contains("the foot of R"), "{error}");
+    }
+
+    #[test]
+    fn sideways_commands_must_leave_rule_1_its_room_inside_the_workspace() {
+        let robot = RobotDescription::default_robot();
+        let sideways = |v: f64| VelocityProfile::Constant(BodyVelocity { forward: 0.0, lateral: v, yaw_rate: 0.0 });
+        assert!(check_workspace(GaitMode::Free, &VelocityProfile::forward(0.15), &robot).is_ok());
+        assert!(check_workspace(GaitMode::Free, &sideways(0.05), &robot).is_ok());
+        let error = check_workspace(GaitMode::Free, &sideways(0.15), &robot).unwrap_err();
+        assert!(error.contains("does not fit the workspace") && error.contains("reaches"), "{error}");
     }
 
     #[test]

@@ -201,6 +201,7 @@ fn run_refuses_bad_input_before_starting() {
         (&["run", "--in-process", "--speed", "-0.5"], "velocity -0.5,0.0,0.0 (VX m/s, VY m/s, WZ rad/s) is too fast"),
         (&["run", "--in-process", "--speed-profile", "0:0.1,5:0.3"], "velocity 0.3,0.0,0.0"),
         (&["run", "--in-process", "--velocity", "0,0,0.5"], "the foot of"),
+        (&["run", "--in-process", "--velocity", "0,0.1,0"], "does not fit the workspace: leg L1 would need 0.200 m"),
         (&["run", "--in-process", "--velocity", "0.1,0"], "VX,VY,WZ"),
         (&["run", "--in-process", "--velocity-profile", "0:0.1,0,0;0:0.05,0,0"], "times must increase"),
         (&["run", "--in-process", "--velocity", "0.1,0,0", "--speed", "0.1"], "cannot be used with"),
