@@ -86,14 +86,7 @@ impl BodyController {
         let fastest = self.nominal_feet.iter().map(|&foot| velocity.foot_speed(foot)).fold(0.0, f64::max);
         let most_change = if fastest > 0.0 { self.spec.max_acceleration * self.dt / fastest } else { 1.0 };
         self.scale = wanted.clamp(self.scale - most_change, self.scale + most_change);
-        let commanded = velocity.scaled(self.scale);
-        BodyCommand {
-            stamp: Stamp { tick, publish_ns: 0 },
-            forward_velocity: commanded.forward,
-            lateral_velocity: commanded.lateral,
-            yaw_rate: commanded.yaw_rate,
-            height: self.height,
-        }
+        BodyCommand { stamp: Stamp { tick, publish_ns: 0 }, height: self.height, ..BodyCommand::from(velocity.scaled(self.scale)) }
     }
 }
 

@@ -4,7 +4,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use schemas::{LegId, RobotDescription};
+use schemas::{BodyCommand, LegId, RobotDescription};
 
 /// One commanded body velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -27,7 +27,8 @@ impl BodyVelocity {
     /// How fast a foot standing at `foot` (body frame) moves relative to the body (m/s): the
     /// body's velocity at that point, v + w x r.
     pub fn foot_speed(&self, foot: [f64; 3]) -> f64 {
-        (self.forward - self.yaw_rate * foot[1]).hypot(self.lateral + self.yaw_rate * foot[0])
+        let [x, y, _] = BodyCommand::from(*self).stance_velocity_at(foot);
+        x.hypot(y)
     }
 
     /// The fastest stance foot at the robot's nominal foot positions, and which leg it is.
@@ -40,6 +41,13 @@ impl BodyVelocity {
     }
 }
 
+/// A body command of this velocity (stamp and height left at their defaults).
+impl From<BodyVelocity> for BodyCommand {
+    fn from(v: BodyVelocity) -> BodyCommand {
+        BodyCommand { forward_velocity: v.forward, lateral_velocity: v.lateral, yaw_rate: v.yaw_rate, ..BodyCommand::default() }
+    }
+}
+
 impl FromStr for BodyVelocity {
     type Err = String;
 
@@ -49,10 +57,11 @@ impl FromStr for BodyVelocity {
         let [forward, lateral, yaw_rate] = parts[..] else {
             return Err(format!("{text:?} is not VX,VY,WZ (three numbers: m/s, m/s, rad/s, e.g. 0.1,0,0.2)"));
         };
-        let number = |s: &str, what: &str| {
-            s.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("{what} {s:?} in {text:?} is not a finite number"))
-        };
-        Ok(BodyVelocity { forward: number(forward, "VX")?, lateral: number(lateral, "VY")?, yaw_rate: number(yaw_rate, "WZ")? })
+        Ok(BodyVelocity {
+            forward: number(forward, "VX", text)?,
+            lateral: number(lateral, "VY", text)?,
+            yaw_rate: number(yaw_rate, "WZ", text)?,
+        })
     }
 }
 

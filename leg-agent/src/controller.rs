@@ -128,10 +128,7 @@ pub struct LegController {
     last_state: LegState,
     ik_failures: u64,
     forced_lift_offs: u64,
-    /// How far behind its PEP rule 1 may hold this leg along its current stride axis (m):
-    /// `rules.inhibition_shift`, or less where the workspace ends sooner (walking sideways
-    /// the body is in the way), with the axis and stride it was computed for.
-    rule1_room: (f64, Option<(Vector3<f64>, f64)>),
+    rule1_room: Rule1Room,
 }
 
 impl LegController {
@@ -167,7 +164,7 @@ impl LegController {
             last_state: LegState::default(),
             ik_failures: 0,
             forced_lift_offs: 0,
-            rule1_room: (config_shift, None),
+            rule1_room: Rule1Room { room: config_shift, computed_for: None },
         }
     }
 
@@ -301,12 +298,12 @@ impl LegController {
 
     /// Rule 1 can hold a leg back at most this far (along the stride axis).
     fn rear_limit(&self) -> f64 {
-        self.nominal_pep() - self.rule1_room.0
+        self.nominal_pep() - self.rule1_room.room
     }
 
     /// Recompute the room behind the PEP when the stride axis or the stride changed.
     fn update_rule1_room(&mut self, axis: Vector3<f64>) {
-        let unchanged = self.rule1_room.1.is_some_and(|(a, stride)| (a - axis).norm() < 1e-9 && stride == self.stride);
+        let unchanged = self.rule1_room.computed_for.is_some_and(|(a, stride)| (a - axis).norm() < 1e-9 && stride == self.stride);
         if unchanged {
             return;
         }
@@ -314,7 +311,7 @@ impl LegController {
         pep.z = self.nominal_foot.z;
         let shift = self.config.rules.inhibition_shift;
         let room = reach_along(&self.kinematics, &pep, &-axis, shift, self.config.gait.lift);
-        self.rule1_room = (room, Some((axis, self.stride)));
+        self.rule1_room = Rule1Room { room, computed_for: Some((axis, self.stride)) };
     }
 
     fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
@@ -517,6 +514,15 @@ impl LegController {
             leg: self.leg as u8,
         }
     }
+}
+
+/// How far behind its PEP rule 1 may hold a leg along its current stride axis (m):
+/// `rules.inhibition_shift`, or less where the workspace ends sooner (walking sideways the
+/// body is in the way); kept with the axis and stride it was computed for.
+#[derive(Debug, Clone, Copy)]
+struct Rule1Room {
+    room: f64,
+    computed_for: Option<(Vector3<f64>, f64)>,
 }
 
 /// The outcome of a stance tick's lift-off decision.

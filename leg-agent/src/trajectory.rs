@@ -24,8 +24,7 @@ use schemas::{BodyCommand, LegPhase};
 /// The foot velocity in the body frame that keeps a foot at `foot` fixed on the ground while
 /// the body moves as `command` says: `-(v + omega x p)`, horizontal.
 pub fn stance_velocity(command: &BodyCommand, foot: &Vector3<f64>) -> Vector3<f64> {
-    let omega = command.yaw_rate;
-    Vector3::new(-(command.forward_velocity - omega * foot.y), -(command.lateral_velocity + omega * foot.x), 0.0)
+    Vector3::from(command.stance_velocity_at([foot.x, foot.y, foot.z]))
 }
 
 /// Advance a stance foot by `dt` (midpoint rule: exact for pure translation).

@@ -166,6 +166,15 @@ pub struct BodyCommand {
     pub height: f64,
 }
 
+impl BodyCommand {
+    /// The velocity (body frame, horizontal) at which a foot at `foot` must move to stay fixed
+    /// on the ground while the body moves as commanded: `-(v + omega x foot)`.
+    pub fn stance_velocity_at(&self, foot: [f64; 3]) -> [f64; 3] {
+        let omega = self.yaw_rate;
+        [-(self.forward_velocity - omega * foot[1]), -(self.lateral_velocity + omega * foot[0]), 0.0]
+    }
+}
+
 /// Physics -> body and recorder: ground-truth body pose and twist, and an IMU-like reading.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
 #[type_name("hexapod.BodyState.v1")]

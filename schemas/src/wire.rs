@@ -29,12 +29,13 @@ pub trait WireMessage: foxglove::Encode + Sized {
     fn schema() -> Schema {
         schema::<Self>()
     }
+}
 
-    fn encode_to_vec(&self) -> Vec<u8> {
-        let mut data = Vec::with_capacity(self.encoded_len().unwrap_or(256));
-        self.encode(&mut data).unwrap_or_else(|_| unreachable!("a Vec grows as needed"));
-        data
-    }
+/// Any message (ours or foxglove's) as protobuf bytes.
+pub fn encode<T: foxglove::Encode>(message: &T) -> Vec<u8> {
+    let mut data = Vec::with_capacity(message.encoded_len().unwrap_or(256));
+    message.encode(&mut data).unwrap_or_else(|_| unreachable!("a Vec grows as needed"));
+    data
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -299,7 +300,7 @@ mod tests {
     use super::*;
 
     fn round_trip<T: WireMessage + PartialEq + std::fmt::Debug>(message: T) {
-        assert_eq!(T::decode(&message.encode_to_vec()).unwrap(), message);
+        assert_eq!(T::decode(&encode(&message)).unwrap(), message);
     }
 
     fn stamp() -> Stamp {
@@ -356,7 +357,7 @@ mod tests {
 
     #[test]
     fn a_truncated_message_is_an_error_not_a_default() {
-        let bytes = LegState::default().encode_to_vec();
+        let bytes = encode(&LegState::default());
         assert!(LegState::decode(&bytes[..bytes.len() - 3]).is_err());
     }
 

@@ -17,7 +17,7 @@ use foxglove::messages::{
 use foxglove::{Encode, Schema};
 use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
-use schemas::wire::WireMessage;
+use schemas::wire::{self, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
 use crate::harness::TickMessages;
@@ -73,9 +73,7 @@ pub struct Outgoing {
 }
 
 fn outgoing<T: Encode>(topic: String, log_time: u64, publish_time: u64, message: &T) -> Outgoing {
-    let mut data = Vec::with_capacity(message.encoded_len().unwrap_or(256));
-    message.encode(&mut data).unwrap_or_else(|_| unreachable!("a Vec grows as needed"));
-    Outgoing { topic, log_time, publish_time, data }
+    Outgoing { topic, log_time, publish_time, data: wire::encode(message) }
 }
 
 /// Encodes ticks into the channels.

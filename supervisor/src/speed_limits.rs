@@ -12,7 +12,7 @@ use leg_agent::GaitMode;
 use leg_agent::gaits::{free_gait_max_speed, free_gait_stride};
 use leg_agent::workspace::stride_fits_along;
 use nalgebra::Vector3;
-use schemas::{LegId, RobotDescription};
+use schemas::{BodyCommand, LegId, RobotDescription};
 
 /// Which bound a free-gait speed is held to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,8 +70,7 @@ pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotD
     let gait = &robot.gait;
     for velocity in profile.velocities() {
         for leg in LegId::ALL {
-            let [x, y, _] = robot.nominal_foot(leg);
-            let stance = Vector3::new(-(velocity.forward - velocity.yaw_rate * y), -(velocity.lateral + velocity.yaw_rate * x), 0.0);
+            let stance = Vector3::from(BodyCommand::from(velocity).stance_velocity_at(robot.nominal_foot(leg)));
             let speed = stance.norm();
             if speed < 1e-9 {
                 continue;

@@ -112,11 +112,12 @@ pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, titl
         chart.draw_series(std::iter::once(Rectangle::new([(from, -0.5), (to, 5.5)], DOWN.mix(0.15).filled())))?;
     }
     // The legend: one entry per kind of bar.
+    let bar = |phase| phase_colour(phase).expect("drawn phases have a colour").filled();
     let entries: [(&str, ShapeStyle); 5] = [
-        ("stance", RGBColor(40, 40, 40).filled()),
-        ("lift-off buffer B1", RGBColor(120, 170, 230).filled()),
-        ("touch-down buffer B2", RGBColor(170, 120, 220).filled()),
-        ("search (no ground at AEP)", RGBColor(240, 160, 30).filled()),
+        ("stance", bar(LegPhase::Stance)),
+        ("lift-off buffer B1", bar(LegPhase::LiftOff)),
+        ("touch-down buffer B2", bar(LegPhase::TouchDown)),
+        ("search (no ground at AEP)", bar(LegPhase::Search)),
         ("agent down (killed, hung, restarting)", DOWN.mix(0.45).filled()),
     ];
     for (label, style) in entries {

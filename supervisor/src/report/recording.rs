@@ -114,12 +114,13 @@ impl Recording {
         let records = mcap::read::ChunkFlattener::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
 
         let mut topics_by_channel: BTreeMap<u16, String> = BTreeMap::new();
-        let mut metadata: BTreeMap<String, String> = BTreeMap::new();
+        // The metadata record comes first (the recorder writes it before any message); without
+        // one, the built-in robot is assumed.
+        let (mut run, mut robot, mut robot_recorded) = (None, RobotDescription::default_robot(), false);
         let mut topics = BTreeSet::new();
         let (mut ticks, mut incomplete_ticks, mut read) = (Vec::new(), 0u64, 0u64);
         let mut cut_short = None;
         let mut current: Option<(u64, PartialTick)> = None;
-        let mut period_ns = None;
         let mut finish = |tick: u64, partial: PartialTick, ticks: &mut Vec<RecordedTick>| match partial.finish(tick) {
             Some(done) => ticks.push(done),
             None => incomplete_ticks += 1,
@@ -136,7 +137,9 @@ impl Recording {
                 Record::Channel(channel) => {
                     topics_by_channel.insert(channel.id, channel.topic);
                 }
-                Record::Metadata(m) if m.name == METADATA_NAME => metadata = m.metadata,
+                Record::Metadata(m) if m.name == METADATA_NAME => {
+                    (run, robot, robot_recorded) = read_metadata(&m.metadata, path)?;
+                }
                 Record::Message { header, data } => {
                     read += 1;
                     if read.is_multiple_of(20_000) {
@@ -150,9 +153,7 @@ impl Recording {
                     if matches!(kind, Topic::Other) {
                         continue;
                     }
-                    // The control period, from the run's identity or else the built-in robot's.
-                    let period = *period_ns.get_or_insert_with(|| control_period_ns(&metadata));
-                    let tick = (header.log_time as f64 / period).round() as u64;
+                    let tick = (header.log_time as f64 / (robot.physics.control_period * 1e9)).round() as u64;
                     match &current {
                         Some((at, _)) if *at == tick => {}
                         _ => {
@@ -181,16 +182,6 @@ impl Recording {
         }
         progress(read, total);
 
-        let run = match metadata.get(METADATA_RUN) {
-            Some(json) => Some(serde_json::from_str(json).map_err(|e| format!("{}: the run's metadata: {e}", path.display()))?),
-            None => None,
-        };
-        let (robot, robot_recorded) = match metadata.get(METADATA_ROBOT) {
-            Some(toml) => {
-                (RobotDescription::from_toml_str(toml, &format!("{} (recorded robot)", path.display())).map_err(|e| e.to_string())?, true)
-            }
-            None => (RobotDescription::default_robot(), false),
-        };
         if ticks.is_empty() {
             return Err(format!("{}: no complete tick (sensors of every leg and the body state) in the recording", path.display()));
         }
@@ -206,16 +197,17 @@ impl Recording {
     }
 }
 
-/// The control period in ns: from the recorded run's identity, else the recorded robot's,
-/// else the built-in robot's (a recording always starts with its metadata).
-fn control_period_ns(metadata: &BTreeMap<String, String>) -> f64 {
-    let from_run =
-        metadata.get(METADATA_RUN).and_then(|json| serde_json::from_str::<RunIdentity>(json).ok()).map(|run| run.control_period_s);
-    let from_robot = || {
-        metadata
-            .get(METADATA_ROBOT)
-            .and_then(|toml| RobotDescription::from_toml_str(toml, "recorded robot").ok())
-            .map(|r| r.physics.control_period)
+/// The run's identity and robot from the recording's metadata (each may be missing).
+fn read_metadata(metadata: &BTreeMap<String, String>, path: &Path) -> Result<(Option<RunIdentity>, RobotDescription, bool), String> {
+    let run = match metadata.get(METADATA_RUN) {
+        Some(json) => Some(serde_json::from_str(json).map_err(|e| format!("{}: the run's metadata: {e}", path.display()))?),
+        None => None,
     };
-    from_run.or_else(from_robot).unwrap_or_else(|| RobotDescription::default_robot().physics.control_period) * 1e9
+    let (robot, recorded) = match metadata.get(METADATA_ROBOT) {
+        Some(toml) => {
+            (RobotDescription::from_toml_str(toml, &format!("{} (recorded robot)", path.display())).map_err(|e| e.to_string())?, true)
+        }
+        None => (RobotDescription::default_robot(), false),
+    };
+    Ok((run, robot, recorded))
 }
