@@ -183,7 +183,10 @@ impl Recording {
         progress(read, total);
 
         if ticks.is_empty() {
-            return Err(format!("{}: no complete tick (sensors of every leg and the body state) in the recording", path.display()));
+            return Err(match &cut_short {
+                Some(why) if read == 0 => format!("{}: not a readable MCAP recording ({why})", path.display()),
+                _ => format!("{}: no complete tick (sensors of every leg and the body state) in the recording", path.display()),
+            });
         }
         Ok(Recording { run, robot, robot_recorded, ticks, topics, incomplete_ticks, cut_short })
     }
