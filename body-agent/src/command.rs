@@ -1,4 +1,5 @@
-//! The body command: the walking velocity from a profile, slowed by the stability governor.
+//! The body command: the walking velocity from a profile, slowed by the stability governor,
+//! and the posture correction over the ground the stance feet stand on ([`crate::posture`]).
 //!
 //! The body agent sees every leg's published state (feet in the body frame, contact) and
 //! computes the static stability margin from it; when the margin gets thin it slows the
@@ -8,6 +9,7 @@
 
 use schemas::{BodyCommand, BodyControlSpec, LegPhase, LegState, RobotDescription, Stamp};
 
+use crate::posture::{fit_ground_plane, posture_twist};
 use crate::stability::stability_margin;
 use crate::velocity::VelocityProfile;
 
@@ -52,9 +54,11 @@ pub struct BodyController {
     pub dt: f64,
     /// The governor's speed factor of the last command (0..1).
     scale: f64,
-    /// Where the feet stand nominally (body frame): the acceleration limit holds for the
-    /// fastest of them.
+    /// Where the feet stand nominally (body frame): the acceleration limit and the posture
+    /// correction's speed limit hold for the fastest of them.
     nominal_feet: [[f64; 3]; 6],
+    /// The posture correction moves no stance foot vertically faster than this (m/s).
+    max_posture_foot_speed: f64,
 }
 
 impl BodyController {
@@ -65,7 +69,15 @@ impl BodyController {
         let mut spec = robot.body_control.clone();
         spec.governor &= free_gait;
         let nominal_feet = std::array::from_fn(|i| robot.nominal_foot(schemas::LegId::ALL[i]));
-        BodyController { profile, spec, height: robot.gait.standing_height, dt, scale: 1.0, nominal_feet }
+        BodyController {
+            profile,
+            spec,
+            height: robot.gait.standing_height,
+            dt,
+            scale: 1.0,
+            nominal_feet,
+            max_posture_foot_speed: robot.gait.stance_height_rate,
+        }
     }
 
     /// A new incarnation of this body agent: the same configuration, no memory of the
@@ -86,7 +98,17 @@ impl BodyController {
         let fastest = self.nominal_feet.iter().map(|&foot| velocity.foot_speed(foot)).fold(0.0, f64::max);
         let most_change = if fastest > 0.0 { self.spec.max_acceleration * self.dt / fastest } else { 1.0 };
         self.scale = wanted.clamp(self.scale - most_change, self.scale + most_change);
-        BodyCommand { stamp: Stamp { tick, publish_ns: 0 }, height: self.height, ..BodyCommand::from(velocity.scaled(self.scale)) }
+        let posture = fit_ground_plane(states).map_or_else(Default::default, |plane| {
+            posture_twist(&plane, self.height, self.spec.posture_time_constant, self.max_posture_foot_speed, &self.nominal_feet)
+        });
+        BodyCommand {
+            stamp: Stamp { tick, publish_ns: 0 },
+            height: self.height,
+            vertical_velocity: posture.vertical_velocity,
+            roll_rate: posture.roll_rate,
+            pitch_rate: posture.pitch_rate,
+            ..BodyCommand::from(velocity.scaled(self.scale))
+        }
     }
 }
 

@@ -213,7 +213,7 @@ impl LegController {
         match self.phase {
             LegPhase::Stance | LegPhase::Unknown => {
                 self.phase = LegPhase::Stance;
-                self.stance_tick(body, dt, ground_z);
+                self.stance_tick(body, dt, input.sensors.contact);
                 let decision = match (self.config.mode, axis) {
                     (_, None) => LiftOff::Stay,
                     (GaitMode::Free, Some(axis)) => self.free_lift_off(&seen, axis, body),
@@ -257,19 +257,26 @@ impl LegController {
         (speed > STANDING_SPEED).then(|| -stance / speed)
     }
 
-    /// Stance: move with the ground, and towards the commanded body height. Without the
-    /// height term every early touch-down (the foot sagging a little below its swing target)
-    /// would lift that stance plane in the body frame and ratchet the body down step by step.
-    fn stance_tick(&mut self, body: &BodyCommand, dt: f64, ground_z: f64) {
-        let max_step = self.config.gait.stance_height_rate * dt;
-        let lift = (ground_z - self.foot.z).clamp(-max_step, max_step);
+    /// Stance: move with the ground as the body moves, including the body agent's posture
+    /// correction, which holds the body at its height over the stance feet and parallel to
+    /// their ground (`body_agent::posture`): every stance foot moves by the same rigid motion.
+    /// A stance foot that does not feel the ground presses down (at `stance_height_rate`)
+    /// until it does: contact is sensed one tick late while the foot still descends, so a
+    /// foot stops a few millimetres above the ground it touched and would otherwise stay
+    /// unloaded there, or a bounce would leave it hanging.
+    fn stance_tick(&mut self, body: &BodyCommand, dt: f64, contact: bool) {
         self.foot_velocity = stance_velocity(body, &self.foot);
-        self.foot_velocity.z = lift / dt;
         self.foot = stance_step(body, &self.foot, dt);
-        self.foot.z += lift;
+        if !contact {
+            let press = self.config.gait.stance_height_rate;
+            self.foot.z -= press * dt;
+            self.foot_velocity.z -= press;
+        }
     }
 
-    /// The ground's z in the body frame if it is flat and the body at its commanded height.
+    /// Where a swing aims and a search starts from: the ground's z in the body frame if the
+    /// body is at its commanded height and parallel to the ground (as the posture correction
+    /// holds it), so the ground continues as the stance feet found it.
     /// A command without a height (none received yet) means the nominal standing height.
     fn expected_ground_z(&self, body: &BodyCommand) -> f64 {
         if body.height > 0.0 { -body.height } else { self.nominal_foot.z }

@@ -4,6 +4,7 @@
 use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription};
 
 use crate::sensors::ForceAccumulator;
+use crate::terrain::Terrain;
 use crate::world::{HexapodWorld, JointTarget, LegMode};
 
 /// What the physics agent reports at the start of a control tick.
@@ -32,12 +33,12 @@ pub struct PhysicsCore {
 }
 
 impl PhysicsCore {
-    /// The robot placed with these joint angles, its feet on the ground. The motors hold that
-    /// pose for one control period before tick 0, so that the first sensors report the
-    /// contacts (and loads) the robot really has.
-    pub fn new(robot: &RobotDescription, joint_angles: [[f64; 3]; 6], body_height: f64) -> PhysicsCore {
+    /// The robot placed on `terrain` with these joint angles, its feet on the ground. The
+    /// motors hold that pose for one control period before tick 0, so that the first sensors
+    /// report the contacts (and loads) the robot really has.
+    pub fn new(robot: &RobotDescription, terrain: &Terrain, joint_angles: [[f64; 3]; 6], body_height: f64) -> PhysicsCore {
         let mut core = PhysicsCore {
-            world: HexapodWorld::new(robot, joint_angles, body_height),
+            world: HexapodWorld::new(robot, terrain, joint_angles, body_height),
             forces: ForceAccumulator::default(),
             previous_velocity: [0.0; 3],
             tick: 0,

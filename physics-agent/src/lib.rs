@@ -2,6 +2,7 @@
 //! Pure library code (no IO, no clock); the `physics-agent` binary wires it to the bus.
 //!
 //! - [`world`]: bodies, joints, motors, ground; limp and hold modes;
+//! - [`terrain`]: the ground's shape from its description (flat, rough, slope, step);
 //! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
 //! - [`core`]: one control tick (apply commands, step, report);
 //! - [`schedule`]: when each tick is due on the realtime clock.
@@ -9,7 +10,9 @@
 pub mod core;
 pub mod schedule;
 pub mod sensors;
+pub mod terrain;
 pub mod world;
 
 pub use crate::core::{Applied, Observation, PhysicsCore};
+pub use terrain::Terrain;
 pub use world::{HexapodWorld, JointTarget, LegMode};

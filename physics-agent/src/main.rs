@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use clock::SupervisedClock;
-use physics_agent::PhysicsCore;
 use physics_agent::schedule::Schedule;
+use physics_agent::{PhysicsCore, Terrain};
 use schemas::bus::{self, BusError, EventListener, Sub};
 use schemas::latency::{LatencyRecorder, Series};
 use schemas::launch::AgentLaunch;
@@ -41,6 +41,9 @@ struct Args {
     /// Ticks at which the clock holds until the supervisor has sent that tick's faults.
     #[arg(long, value_delimiter = ',')]
     hold_ticks: Vec<u64>,
+    /// The ground (see `physics_agent::terrain`): flat, rough:..., slope:..., step:...
+    #[arg(long, default_value = "flat", allow_hyphen_values = true)]
+    terrain: String,
     /// How long to wait for every agent to connect before tick 0 (s).
     #[arg(long, default_value_t = 30.0)]
     connect_timeout: f64,
@@ -75,6 +78,7 @@ fn run(args: &Args) -> Result<u64, String> {
     let robot = launch.robot(&run)?;
     let namespace = &run.namespace;
     let angles = parse_angles(&args.initial_angles)?;
+    let terrain = args.terrain.parse::<Terrain>().map_err(|e| format!("--terrain {:?}: {e}", args.terrain))?;
     let node = bus::open_node(&run, "physics")?;
     let sensors_out: Vec<_> = LegId::ALL
         .into_iter()
@@ -108,7 +112,7 @@ fn run(args: &Args) -> Result<u64, String> {
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     clock.await_start(Duration::from_secs_f64(args.connect_timeout))?;
 
-    let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
+    let mut core = PhysicsCore::new(&robot, &terrain, angles, robot.standing_body_height());
     let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
     let mut realtime = RealtimeState::new(robot.supervision.hang_periods);
     let mut misses = Misses::default();

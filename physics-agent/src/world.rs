@@ -1,5 +1,6 @@
 //! The robot in rapier3d: a floating body with six three-joint legs as one reduced-coordinate
-//! multibody, position motors at every joint, flat ground with friction, gravity.
+//! multibody, position motors at every joint, the ground with friction (a box for flat
+//! ground, a heightfield of the [`Terrain`] otherwise), gravity.
 //!
 //! Why a multibody: the joint angles are the multibody's own coordinates, so joints never
 //! drift apart, and with 2 velocity-solver iterations plus a small joint armature (reflected
@@ -21,6 +22,8 @@
 
 use rapier3d::prelude::*;
 use schemas::{LegId, MissingLegMode, PhysicsSpec, RobotDescription};
+
+use crate::terrain::{self, Terrain};
 
 /// What drives a leg's motors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,10 +94,28 @@ fn vec3(v: [f64; 3]) -> Vector {
     Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
 }
 
+/// Flat ground is a box whose top is z = 0 (as it always was); any other terrain is a
+/// heightfield sampled every `terrain::PHYSICS_CELL` over `terrain::EXTENT` around the start.
+/// parry's heightfields are y-up, with rows along z and columns along x: turned +90 deg about
+/// x, their y is our z and their z is our -y, which is how [`Terrain::grid`] orders its rows.
+fn ground_collider(terrain: &Terrain) -> (RigidBodyBuilder, ColliderBuilder) {
+    if terrain.is_flat() {
+        return (RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)), ColliderBuilder::cuboid(50.0, 50.0, 0.5));
+    }
+    let grid = terrain.grid(terrain::PHYSICS_CELL);
+    let heights = Array2::new(grid.points, grid.points, grid.heights.iter().map(|&h| h as f32).collect());
+    let size = (2.0 * grid.half_size) as f32;
+    let y_up_to_z_up = Rotation::from_axis_angle(Vector::X, std::f32::consts::FRAC_PI_2);
+    (
+        RigidBodyBuilder::fixed().pose(Pose::from_rotation(y_up_to_z_up)),
+        ColliderBuilder::heightfield_with_flags(heights, Vector::new(size, 1.0, size), HeightFieldFlags::FIX_INTERNAL_EDGES),
+    )
+}
+
 impl HexapodWorld {
-    /// Build the robot with the given joint angles, body level at `body_height` (m, body
-    /// origin above the ground), all legs active and holding those angles.
-    pub fn new(robot: &RobotDescription, joint_angles: [[f64; 3]; 6], body_height: f64) -> HexapodWorld {
+    /// Build the robot on `terrain` with the given joint angles, body level at `body_height`
+    /// (m, body origin above the start pad), all legs active and holding those angles.
+    pub fn new(robot: &RobotDescription, terrain: &Terrain, joint_angles: [[f64; 3]; 6], body_height: f64) -> HexapodWorld {
         let spec = robot.physics.clone();
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -104,10 +125,8 @@ impl HexapodWorld {
 
         let ground_groups = InteractionGroups::new(GROUND, ROBOT, InteractionTestMode::And);
         let robot_groups = InteractionGroups::new(ROBOT, GROUND, InteractionTestMode::And);
-        let (_, ground) = world.insert(
-            RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)),
-            ColliderBuilder::cuboid(50.0, 50.0, 0.5).friction(spec.friction as f32).collision_groups(ground_groups),
-        );
+        let (ground_body, ground_shape) = ground_collider(terrain);
+        let (_, ground) = world.insert(ground_body, ground_shape.friction(spec.friction as f32).collision_groups(ground_groups));
 
         let b = &robot.body;
         let (body, body_collider) = world.insert(
@@ -204,6 +223,22 @@ impl HexapodWorld {
         let (multibody, _) = self.world.multibody_joints.get_mut(self.legs[0].joints[0]).expect("joint exists");
         multibody.forward_kinematics(&self.world.bodies, true);
         multibody.update_rigid_bodies(&mut self.world.bodies, true);
+    }
+
+    /// The simulated ground's surface point hit by a ray from 10 m above world `(x, y)` going
+    /// (almost) straight down, against the ground collider only; `None` off the ground's edge.
+    /// The ray leans by 1 mm per metre: parry's heightfield misses exactly vertical rays.
+    pub fn ground_below(&self, x: f64, y: f64) -> Option<[f64; 3]> {
+        const FROM: f32 = 10.0;
+        let origin = Vector::new(x as f32, y as f32, FROM);
+        let direction = Vector::new(1e-3, 1e-3, -1.0).normalize();
+        let ray = Ray::new(origin, direction);
+        let ground = self.ground;
+        let only_ground = move |handle: ColliderHandle, _: &Collider| handle == ground;
+        let filter = QueryFilter::default().predicate(&only_ground);
+        let (_, distance) = self.world.cast_ray(&ray, 2.0 * FROM, true, filter)?;
+        let hit = origin + direction * distance;
+        Some([f64::from(hit.x), f64::from(hit.y), f64::from(hit.z)])
     }
 
     pub fn spec(&self) -> &PhysicsSpec {

@@ -2,7 +2,7 @@
 
 use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use physics_agent::PhysicsCore;
+use physics_agent::{PhysicsCore, Terrain};
 use schemas::{LegCommand, LegId, RobotDescription};
 
 fn nominal_angles(robot: &RobotDescription) -> [[f64; 3]; 6] {
@@ -22,7 +22,7 @@ fn hold(angles: &[[f64; 3]; 6]) -> [Option<LegCommand>; 6] {
 fn physics_links_match_the_kinematics() {
     let robot = RobotDescription::default_robot();
     let angles = nominal_angles(&robot);
-    let core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
+    let core = PhysicsCore::new(&robot, &Terrain::flat(), angles, robot.standing_body_height());
     let observation = core.observe();
     let (body_pose, links) = core.world.link_poses();
     let body_rotation = UnitQuaternion::from_quaternion(Quaternion::new(body_pose[6], body_pose[3], body_pose[4], body_pose[5]));
@@ -47,7 +47,7 @@ fn physics_links_match_the_kinematics() {
 fn standing_still_for_10_s_drifts_under_1_mm() {
     let robot = RobotDescription::default_robot();
     let angles = nominal_angles(&robot);
-    let mut core = PhysicsCore::new(&robot, angles, robot.standing_body_height());
+    let mut core = PhysicsCore::new(&robot, &Terrain::flat(), angles, robot.standing_body_height());
     let commands = hold(&angles);
     let foot_world = |core: &PhysicsCore| {
         let (_, links) = core.world.link_poses();
@@ -90,4 +90,27 @@ fn standing_still_for_10_s_drifts_under_1_mm() {
     assert!(!observation.body.body_ground_contact);
     let imu = observation.body.imu_acceleration;
     assert!((imu[2] - 9.81).abs() < 0.1 && imu[0].abs() < 0.1, "IMU at rest reads {imu:?}");
+}
+
+/// The simulated ground is the described terrain: a ray cast down onto the heightfield finds
+/// the description's height (within the linear interpolation between grid points).
+#[test]
+fn the_heightfield_is_the_described_terrain() {
+    let robot = RobotDescription::default_robot();
+    let terrain: Terrain = "rough:0.03,0.3,4+slope:5+step:0.03@2".parse().unwrap();
+    let mut core = PhysicsCore::new(&robot, &terrain, nominal_angles(&robot), robot.standing_body_height());
+    core.apply_and_step(&hold(&nominal_angles(&robot)));
+    let mut worst = 0.0f64;
+    for i in 0..400 {
+        let (x, y) = (-3.0 + i as f64 * 0.0173, (i as f64 * 0.61).sin() * 3.0);
+        if (x - 2.0).abs() < 0.03 {
+            continue; // the step's riser is one cell wide
+        }
+        let [hx, hy, hz] = core.world.ground_below(x, y).expect("inside the terrain");
+        worst = worst.max((hz - terrain.height_at(hx, hy)).abs());
+    }
+    assert!(worst < 2e-3, "worst difference {worst} m");
+    // Level where the robot starts; beyond the edge there is no ground.
+    assert!(core.world.ground_below(0.1, -0.2).unwrap()[2].abs() < 1e-6);
+    assert_eq!(core.world.ground_below(9.0, 0.0), None);
 }

@@ -180,11 +180,21 @@ pub struct BodyControlSpec {
     /// ways: a foot that bounces for one tick after touching down must not stop the body for
     /// that tick, nor the end of a transient make it lurch forward.
     pub max_acceleration: f64,
+    /// Time constant (s) with which the posture correction brings the body to its height
+    /// above the ground plane of its stance feet and parallel to it (`body_agent::posture`).
+    pub posture_time_constant: f64,
 }
 
 impl Default for BodyControlSpec {
     fn default() -> Self {
-        BodyControlSpec { governor: true, full_speed_margin: 0.05, stop_margin: 0.01, full_speed_room: 0.05, max_acceleration: 1.0 }
+        BodyControlSpec {
+            governor: true,
+            full_speed_margin: 0.05,
+            stop_margin: 0.01,
+            full_speed_room: 0.05,
+            max_acceleration: 1.0,
+            posture_time_constant: 0.1,
+        }
     }
 }
 
@@ -272,8 +282,8 @@ pub struct GaitSpec {
     pub standing_height: f64,
     /// Lateral distance of the nominal foot line from the shoulder (m).
     pub foot_reach: f64,
-    /// Fastest rate (m/s) at which a stance foot moves vertically to bring the body back to
-    /// its commanded height (after early touch-downs, compliance or a height command).
+    /// Fastest rate (m/s) at which the posture correction moves a stance foot vertically to
+    /// bring the body to its commanded height over its feet and parallel to their ground.
     pub stance_height_rate: f64,
     /// Buffer B1 after lift-off: time over which the foot velocity ramps from the stance
     /// velocity into the swing (s, part of t_swing).
@@ -491,6 +501,14 @@ impl RobotDescription {
         let control = &self.body_control;
         positive("body_control.full_speed_room", control.full_speed_room, 1.0)?;
         positive("body_control.max_acceleration", control.max_acceleration, 100.0)?;
+        let period = self.physics.control_period;
+        if !(period..=10.0).contains(&control.posture_time_constant) {
+            return Err(ConfigError::invalid(
+                "body_control.posture_time_constant",
+                control.posture_time_constant,
+                format!("{period} s (one control period: a faster loop overshoots its one-tick delay) to 10 s"),
+            ));
+        }
         finite("body_control.stop_margin", control.stop_margin, 1.0)?;
         finite("body_control.full_speed_margin", control.full_speed_margin, 1.0)?;
         if control.full_speed_margin <= control.stop_margin {

@@ -164,14 +164,24 @@ pub struct BodyCommand {
     pub yaw_rate: f64,
     /// Body height above the ground (m).
     pub height: f64,
+    /// The posture correction (body frame): the body rises at `vertical_velocity` (m/s) and
+    /// turns at `roll_rate` and `pitch_rate` (rad/s, about body x and y) relative to the
+    /// ground its stance feet stand on, to sit at `height` above that ground and parallel to
+    /// it (`body_agent::posture`). Zero without an estimate of the ground.
+    pub vertical_velocity: f64,
+    pub roll_rate: f64,
+    pub pitch_rate: f64,
 }
 
 impl BodyCommand {
-    /// The velocity (body frame, horizontal) at which a foot at `foot` must move to stay fixed
-    /// on the ground while the body moves as commanded: `-(v + omega x foot)`.
+    /// The velocity (body frame) at which a foot at `foot` must move to stay fixed on the
+    /// ground while the body moves as commanded: `-(v + omega x foot)`, with the walking
+    /// velocity and yaw rate and the posture correction.
     pub fn stance_velocity_at(&self, foot: [f64; 3]) -> [f64; 3] {
-        let omega = self.yaw_rate;
-        [-(self.forward_velocity - omega * foot[1]), -(self.lateral_velocity + omega * foot[0]), 0.0]
+        let v = [self.forward_velocity, self.lateral_velocity, self.vertical_velocity];
+        let w = [self.roll_rate, self.pitch_rate, self.yaw_rate];
+        let w_cross_p = [w[1] * foot[2] - w[2] * foot[1], w[2] * foot[0] - w[0] * foot[2], w[0] * foot[1] - w[1] * foot[0]];
+        [-(v[0] + w_cross_p[0]), -(v[1] + w_cross_p[1]), -(v[2] + w_cross_p[2])]
     }
 }
 

@@ -259,6 +259,9 @@ impl WireMessage for BodyCommand {
             lateral_velocity: f.f64(3)?,
             yaw_rate: f.f64(4)?,
             height: f.f64(5)?,
+            vertical_velocity: f.f64(6)?,
+            roll_rate: f.f64(7)?,
+            pitch_rate: f.f64(8)?,
         })
     }
 }
@@ -332,7 +335,16 @@ mod tests {
             swing_request: true,
             leg: 4,
         });
-        round_trip(BodyCommand { stamp: stamp(), forward_velocity: 0.1, lateral_velocity: -0.02, yaw_rate: 0.3, height: 0.14 });
+        round_trip(BodyCommand {
+            stamp: stamp(),
+            forward_velocity: 0.1,
+            lateral_velocity: -0.02,
+            yaw_rate: 0.3,
+            height: 0.14,
+            vertical_velocity: -0.01,
+            roll_rate: 0.02,
+            pitch_rate: -0.03,
+        });
         round_trip(BodyState {
             stamp: stamp(),
             position: [1.0, 2.0, 0.15],

@@ -8,7 +8,7 @@ use leg_agent::kinematics::LegKinematics;
 use leg_agent::{LegController, LegInputs};
 use nalgebra::Vector3;
 use schemas::{LegId, RobotDescription};
-use supervisor::harness::{InProcess, RunSetup};
+use supervisor::harness::{InProcess, RunSetup, Terrain};
 use supervisor::record::Recorder;
 use supervisor::summary::RunIdentity;
 
@@ -51,7 +51,7 @@ fn step_cost(c: &mut Criterion) {
     c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
 
     let directory = tempfile::tempdir().unwrap();
-    let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot);
+    let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot, &Terrain::flat());
     let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot, &identity).unwrap();
     let health = harness.health(tick.tick);
     c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick, &health).unwrap()));

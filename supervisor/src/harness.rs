@@ -23,6 +23,7 @@ use leg_agent::rules::RuleSwitches;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
 use nalgebra::Vector3;
 use physics_agent::PhysicsCore;
+pub use physics_agent::Terrain;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, LegState, Liveness, RobotDescription};
@@ -53,6 +54,8 @@ pub struct RunSetup {
     pub switches: RuleSwitches,
     /// Faults to inject (none, normally).
     pub faults: FaultSchedule,
+    /// The ground (flat, normally).
+    pub terrain: Terrain,
 }
 
 impl RunSetup {
@@ -67,6 +70,7 @@ impl RunSetup {
             seed,
             switches: RuleSwitches::ALL_ON,
             faults: FaultSchedule::none(),
+            terrain: Terrain::flat(),
         }
     }
 
@@ -158,7 +162,7 @@ pub struct InProcess {
 impl InProcess {
     pub fn new(setup: &RunSetup) -> InProcess {
         let angles = setup.initial_joint_angles();
-        let physics = PhysicsCore::new(&setup.robot, angles, setup.robot.standing_body_height());
+        let physics = PhysicsCore::new(&setup.robot, &setup.terrain, angles, setup.robot.standing_body_height());
         let first = physics.observe();
         let config = setup.controller_config();
         let legs = LegId::ALL.map(|leg| Some(LegController::new(leg, &setup.robot, config.clone(), 1, &first.legs[leg.index()])));

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use body_agent::stability::StabilityRecord;
 
+use crate::harness::Terrain;
 use crate::metrics::Metrics;
 use crate::supervision::RestartEntry;
 
@@ -25,11 +26,26 @@ pub struct RunIdentity {
     pub commanded_speed_mps: f64,
     pub physics_dt_s: f64,
     pub control_period_s: f64,
+    /// The ground's description (`physics_agent::terrain`); recordings made before terrain
+    /// existed were on flat ground.
+    #[serde(default = "flat")]
+    pub terrain: String,
+}
+
+fn flat() -> String {
+    "flat".into()
 }
 
 impl RunIdentity {
     /// An in-process run (lockstep by construction).
-    pub fn in_process(gait: String, init: &str, seed: u64, speed: f64, robot: &schemas::RobotDescription) -> RunIdentity {
+    pub fn in_process(
+        gait: String,
+        init: &str,
+        seed: u64,
+        speed: f64,
+        robot: &schemas::RobotDescription,
+        terrain: &Terrain,
+    ) -> RunIdentity {
         RunIdentity {
             mode: "in-process".into(),
             clock: "lockstep".into(),
@@ -39,6 +55,7 @@ impl RunIdentity {
             commanded_speed_mps: speed,
             physics_dt_s: robot.physics.dt,
             control_period_s: robot.physics.control_period,
+            terrain: terrain.to_string(),
         }
     }
 }

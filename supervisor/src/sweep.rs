@@ -7,7 +7,7 @@
 
 use serde_json::{Value, json};
 
-use crate::harness::{InProcess, InitialPose, RunSetup};
+use crate::harness::{InProcess, InitialPose, RunSetup, Terrain};
 use crate::metrics::Metrics;
 use crate::summary::{RunFacts, RunIdentity, Summary};
 use body_agent::velocity::VelocityProfile;
@@ -54,6 +54,7 @@ pub struct SweepSpec {
     pub seeds: u64,
     pub speeds: Vec<f64>,
     pub shard: Shard,
+    pub terrain: Terrain,
 }
 
 impl SweepSpec {
@@ -82,6 +83,7 @@ impl SweepSpec {
             seed,
             switches: RuleSwitches::ALL_ON,
             faults: FaultSchedule::none(),
+            terrain: self.terrain.clone(),
         };
         let period = self.robot.physics.control_period;
         let started = std::time::Instant::now();
@@ -91,7 +93,7 @@ impl SweepSpec {
             metrics.record(&harness.step()?);
         }
         let facts = RunFacts {
-            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot),
+            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &self.terrain),
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
             deadline_misses: 0,
@@ -235,6 +237,7 @@ mod tests {
             seeds: 3,
             speeds: vec![0.05, 0.1],
             shard,
+            terrain: Terrain::flat(),
         };
         let all = spec(Shard { index: 0, count: 1 }).cases();
         assert_eq!(all.len(), 6);

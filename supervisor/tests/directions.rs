@@ -7,7 +7,7 @@ use leg_agent::GaitMode;
 use leg_agent::rules::RuleSwitches;
 use schemas::RobotDescription;
 use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain};
 use supervisor::metrics::Metrics;
 
 /// What a walk did: its metrics, where the body ended (x, y), and how far it turned (rad,
@@ -28,6 +28,7 @@ fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
         seed: 0,
         switches: RuleSwitches::ALL_ON,
         faults: FaultSchedule::none(),
+        terrain: Terrain::flat(),
     };
     let mut harness = InProcess::new(&setup);
     let mut metrics = Metrics::new(&setup.robot);

@@ -8,7 +8,7 @@ use leg_agent::rules::RuleSwitches;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use schemas::RobotDescription;
 use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup};
+use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain};
 use supervisor::metrics::Metrics;
 
 fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
@@ -20,6 +20,7 @@ fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
         seed,
         switches: RuleSwitches::ALL_ON,
         faults: FaultSchedule::none(),
+        terrain: Terrain::flat(),
     }
 }
 

@@ -19,7 +19,7 @@ use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_workspace};
 use schemas::Health;
 use schemas::bus::Clock;
 use supervisor::faults::{Fault, FaultSchedule};
-use supervisor::harness::{InProcess, InitialPose, RunSetup, TickMessages};
+use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain, TickMessages};
 use supervisor::live::{self, LiveView};
 use supervisor::metrics::Metrics;
 use supervisor::multi_process::{self, ProcessFacts};
@@ -104,6 +104,10 @@ pub struct RunArgs {
     /// Piecewise-constant velocity schedule, seconds:VX,VY,WZ;..., e.g. 0:0.1,0,0;8:0.05,0,0.2.
     #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
     velocity_profile: Option<String>,
+    /// The ground: flat, rough:AMPLITUDE[,WAVELENGTH][,SEED] (m, m), slope:DEGREES,
+    /// step:HEIGHT@X (m, m), or features joined by '+', e.g. slope:5+rough:0.01.
+    #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
+    terrain: Terrain,
     /// Simulated duration (s).
     #[arg(long, default_value_t = 20.0, value_parser = cli_values::positive)]
     duration: f64,
@@ -164,8 +168,16 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let control_period = robot.physics.control_period;
     let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
 
-    let setup =
-        RunSetup { robot, mode, profile: profile.clone(), init: args.init.pose(), seed: args.seed, switches: RuleSwitches::ALL_ON, faults };
+    let setup = RunSetup {
+        robot,
+        mode,
+        profile: profile.clone(),
+        init: args.init.pose(),
+        seed: args.seed,
+        switches: RuleSwitches::ALL_ON,
+        faults,
+        terrain: args.terrain.clone(),
+    };
     let ticks = (args.duration / control_period).round() as u64;
     let identity = RunIdentity {
         mode: if args.in_process { "in-process" } else { "multi-process" }.into(),
@@ -176,6 +188,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         commanded_speed_mps: profile.at(0.0).forward,
         physics_dt_s: setup.robot.physics.dt,
         control_period_s: control_period,
+        terrain: args.terrain.to_string(),
     };
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot, &identity).map_err(Failure::Runtime)?),

@@ -9,6 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
+use supervisor::harness::Terrain;
 use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
@@ -56,6 +57,9 @@ pub struct SweepRun {
     gait: GaitChoice,
     #[arg(long, value_enum, default_value_t = InitChoice::Random)]
     init: InitChoice,
+    /// The ground every run walks on (see `hexapod run --help`).
+    #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
+    terrain: Terrain,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli_values::positive)]
     duration: f64,
@@ -100,6 +104,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         seeds: args.seeds,
         speeds: args.speeds.clone(),
         shard: args.shard,
+        terrain: args.terrain.clone(),
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);

@@ -180,6 +180,7 @@ impl<'a> Supervisor<'a> {
         let hold_ticks: Vec<String> = setup.faults.hold_ticks().iter().map(u64::to_string).collect();
         let mut physics = Command::new(sibling("physics-agent")?);
         physics.args(launch(paths, ticks, clock, 1, 0).to_args()).arg("--initial-angles").arg(angles.join(","));
+        physics.arg("--terrain").arg(setup.terrain.to_string());
         if !hold_ticks.is_empty() {
             physics.arg("--hold-ticks").arg(hold_ticks.join(","));
         }

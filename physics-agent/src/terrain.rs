@@ -1,0 +1,284 @@
+//! The ground the robot walks on: a height function `z = h(x, y)` (world frame, m) built from
+//! a short description, so that every process (physics, the recorder, the live view) makes
+//! the same ground from the same text.
+//!
+//! `flat`, or features joined by `+`:
+//!
+//! - `rough:AMPLITUDE[,WAVELENGTH][,SEED]`: Perlin noise (the `noise` crate, seeded, so the
+//!   same seed is the same ground), two octaves (WAVELENGTH and half of it, default 0.3 m),
+//!   never more than AMPLITUDE above or below zero;
+//! - `slope:DEGREES`: the ground rises (negative: falls) along +x at that angle;
+//! - `step:HEIGHT@X`: the ground is HEIGHT higher (negative: lower) from x = X on.
+//!
+//! Every run starts on level ground: the robot's feet stand within 0.35 m of the origin, so
+//! roughness fades in between `START_PAD` and `START_PAD + FADE` from it, a slope starts at
+//! x = `START_PAD`, and a step may not be nearer than that.
+
+use std::fmt;
+use std::str::FromStr;
+
+use noise::{NoiseFn, Perlin};
+
+/// Radius (m) around the start that is level ground, whatever the terrain.
+pub const START_PAD: f64 = 0.45;
+/// Distance (m) over which roughness fades in beyond the start pad.
+const FADE: f64 = 0.35;
+const DEFAULT_WAVELENGTH: f64 = 0.3;
+/// Half the side (m) of the square around the start that a terrain other than flat covers:
+/// 80 s of walking at 0.1 m/s in any direction.
+pub const EXTENT: f64 = 8.0;
+/// The physics heightfield's cell (m): fine against the 0.3 m bumps and the 15 mm foot, so a
+/// step's riser is one cell (56 deg for 3 cm).
+pub const PHYSICS_CELL: f64 = 0.02;
+
+/// The terrain sampled on a square grid over [-EXTENT, EXTENT]^2, column-major: column `c` at
+/// x = -half_size + c cell, row `r` at y = half_size - r cell (rows run towards -y, as a
+/// y-up heightfield turned z-up needs), `heights[r + c points]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub points: usize,
+    pub half_size: f64,
+    pub cell: f64,
+    pub heights: Vec<f64>,
+}
+
+impl Grid {
+    pub fn x(&self, column: usize) -> f64 {
+        -self.half_size + column as f64 * self.cell
+    }
+
+    pub fn y(&self, row: usize) -> f64 {
+        self.half_size - row as f64 * self.cell
+    }
+
+    pub fn height(&self, row: usize, column: usize) -> f64 {
+        self.heights[row + column * self.points]
+    }
+}
+
+/// One feature of the ground; the terrain's height is their sum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Feature {
+    Rough { amplitude: f64, wavelength: f64, seed: u32 },
+    Slope { degrees: f64 },
+    Step { height: f64, at_x: f64 },
+}
+
+/// The ground: flat (no features) or the sum of its features.
+#[derive(Debug, Clone, Default)]
+pub struct Terrain {
+    features: Vec<Feature>,
+    /// One noise generator per rough feature, in order.
+    noise: Vec<Perlin>,
+}
+
+impl PartialEq for Terrain {
+    fn eq(&self, other: &Self) -> bool {
+        self.features == other.features
+    }
+}
+
+impl Terrain {
+    pub fn flat() -> Terrain {
+        Terrain::default()
+    }
+
+    fn from_features(features: Vec<Feature>) -> Terrain {
+        let noise = features
+            .iter()
+            .filter_map(|f| match f {
+                Feature::Rough { seed, .. } => Some(Perlin::new(*seed)),
+                _ => None,
+            })
+            .collect();
+        Terrain { features, noise }
+    }
+
+    pub fn is_flat(&self) -> bool {
+        self.features.is_empty()
+    }
+
+    pub fn features(&self) -> &[Feature] {
+        &self.features
+    }
+
+    /// The terrain sampled every `cell` (m, rounded so the cells fit the extent exactly).
+    pub fn grid(&self, cell: f64) -> Grid {
+        let cells = (2.0 * EXTENT / cell).round().max(1.0) as usize;
+        let points = cells + 1;
+        let mut grid = Grid { points, half_size: EXTENT, cell: 2.0 * EXTENT / cells as f64, heights: Vec::with_capacity(points * points) };
+        for column in 0..points {
+            for row in 0..points {
+                let height = self.height_at(grid.x(column), grid.y(row));
+                grid.heights.push(height);
+            }
+        }
+        grid
+    }
+
+    /// The ground's height (m) at world `(x, y)`.
+    pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        let mut noise = self.noise.iter();
+        self.features
+            .iter()
+            .map(|feature| match *feature {
+                Feature::Rough { amplitude, wavelength, .. } => {
+                    let perlin = noise.next().expect("one generator per rough feature");
+                    amplitude * rough_unit(perlin, x / wavelength, y / wavelength) * fade_in(x.hypot(y))
+                }
+                Feature::Slope { degrees } => degrees.to_radians().tan() * (x - START_PAD).max(0.0),
+                Feature::Step { height, at_x } => {
+                    if x >= at_x {
+                        height
+                    } else {
+                        0.0
+                    }
+                }
+            })
+            .sum()
+    }
+}
+
+/// Two octaves of Perlin noise at unit wavelength, in [-1, 1].
+fn rough_unit(perlin: &Perlin, u: f64, v: f64) -> f64 {
+    let coarse = perlin.get([u, v]);
+    let fine = perlin.get([2.0 * u + 17.3, 2.0 * v - 5.1]);
+    ((coarse + 0.5 * fine) / 1.5).clamp(-1.0, 1.0)
+}
+
+/// 0 on the start pad, 1 beyond its fade, smooth in between.
+fn fade_in(radius: f64) -> f64 {
+    let s = ((radius - START_PAD) / FADE).clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+impl fmt::Display for Terrain {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.features.is_empty() {
+            return f.write_str("flat");
+        }
+        let parts: Vec<String> = self
+            .features
+            .iter()
+            .map(|feature| match *feature {
+                Feature::Rough { amplitude, wavelength, seed } => format!("rough:{amplitude},{wavelength},{seed}"),
+                Feature::Slope { degrees } => format!("slope:{degrees}"),
+                Feature::Step { height, at_x } => format!("step:{height}@{at_x}"),
+            })
+            .collect();
+        f.write_str(&parts.join("+"))
+    }
+}
+
+const FORMS: &str = "flat, rough:AMPLITUDE[,WAVELENGTH][,SEED], slope:DEGREES, step:HEIGHT@X, or features joined by '+'";
+
+fn number(field: &str, text: &str, allowed: std::ops::RangeInclusive<f64>, unit: &str) -> Result<f64, String> {
+    let value: f64 = text.trim().parse().map_err(|_| format!("{field} {text:?} is not a number"))?;
+    if !value.is_finite() || !allowed.contains(&value) {
+        return Err(format!("{field} {value} {unit} is outside the allowed {} to {} {unit}", allowed.start(), allowed.end()));
+    }
+    Ok(value)
+}
+
+fn parse_feature(text: &str) -> Result<Feature, String> {
+    let (kind, values) = text.split_once(':').ok_or_else(|| format!("{text:?} is not a terrain feature: allowed are {FORMS}"))?;
+    match kind.trim() {
+        "rough" => {
+            let parts: Vec<&str> = values.split(',').collect();
+            if parts.len() > 3 {
+                return Err(format!("rough:{values}: at most AMPLITUDE,WAVELENGTH,SEED"));
+            }
+            let amplitude = number("rough amplitude", parts[0], 0.0..=0.1, "m")?;
+            let wavelength = parts.get(1).map_or(Ok(DEFAULT_WAVELENGTH), |w| number("rough wavelength", w, 0.05..=5.0, "m"))?;
+            let seed = match parts.get(2) {
+                Some(s) => s.trim().parse::<u32>().map_err(|_| format!("rough seed {s:?} is not a whole number from 0 to {}", u32::MAX))?,
+                None => 0,
+            };
+            Ok(Feature::Rough { amplitude, wavelength, seed })
+        }
+        "slope" => Ok(Feature::Slope { degrees: number("slope", values, -30.0..=30.0, "degrees")? }),
+        "step" => {
+            let (height, at) = values.split_once('@').ok_or_else(|| format!("step:{values}: the form is step:HEIGHT@X (m, m)"))?;
+            let height = number("step height", height, -0.1..=0.1, "m")?;
+            let at_x = number("step position", at, START_PAD..=100.0, "m (the robot starts on level ground around x = 0)")?;
+            Ok(Feature::Step { height, at_x })
+        }
+        other => Err(format!("unknown terrain feature {other:?}: allowed are {FORMS}")),
+    }
+}
+
+impl FromStr for Terrain {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Terrain, String> {
+        let text = text.trim();
+        if text == "flat" {
+            return Ok(Terrain::flat());
+        }
+        if text.is_empty() {
+            return Err(format!("empty terrain: allowed are {FORMS}"));
+        }
+        let features = text.split('+').map(parse_feature).collect::<Result<Vec<_>, _>>()?;
+        if features.iter().filter(|f| matches!(f, Feature::Slope { .. })).count() > 1 {
+            return Err("at most one slope per terrain".into());
+        }
+        Ok(Terrain::from_features(features))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_description_round_trips_through_its_text() {
+        for text in ["flat", "rough:0.02,0.3,7", "slope:10", "step:0.03@0.8", "slope:-5+rough:0.01,0.5,1"] {
+            let terrain: Terrain = text.parse().unwrap();
+            assert_eq!(terrain.to_string().parse::<Terrain>().unwrap(), terrain, "{text}");
+        }
+        assert_eq!("rough:0.02".parse::<Terrain>().unwrap().to_string(), "rough:0.02,0.3,0");
+    }
+
+    #[test]
+    fn bad_descriptions_name_the_value_and_what_is_allowed() {
+        let error = |text: &str| text.parse::<Terrain>().unwrap_err();
+        assert!(error("rough:0.5").contains("0.5 m is outside the allowed 0 to 0.1 m"), "{}", error("rough:0.5"));
+        assert!(error("slope:45").contains("45 degrees"));
+        assert!(error("step:0.03@0.1").contains("step position 0.1"));
+        assert!(error("step:0.03").contains("step:HEIGHT@X"));
+        assert!(error("hills:3").contains("allowed are flat"));
+        assert!(error("rough:x").contains("\"x\" is not a number"));
+        assert!(error("slope:5+slope:3").contains("one slope"));
+    }
+
+    #[test]
+    fn every_terrain_is_level_on_the_start_pad() {
+        let terrain: Terrain = "rough:0.04,0.3,3+slope:10+step:0.03@0.45".parse().unwrap();
+        for (x, y) in [(0.0, 0.0), (0.3, 0.3), (-0.44, 0.0), (0.0, 0.449)] {
+            assert_eq!(terrain.height_at(x, y), 0.0, "({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn rough_ground_stays_within_its_amplitude_and_is_the_same_for_the_same_seed() {
+        let a: Terrain = "rough:0.03,0.3,5".parse().unwrap();
+        let b: Terrain = "rough:0.03,0.3,5".parse().unwrap();
+        let c: Terrain = "rough:0.03,0.3,6".parse().unwrap();
+        let points = (0..2000).map(|i| (1.0 + i as f64 * 0.013, (i as f64 * 0.37).sin() * 2.0));
+        let heights: Vec<f64> = points.clone().map(|(x, y)| a.height_at(x, y)).collect();
+        assert!(heights.iter().all(|h| h.abs() <= 0.03));
+        assert!(heights.iter().any(|h| h.abs() > 0.015), "the ground is really rough");
+        assert!(points.clone().all(|(x, y)| b.height_at(x, y) == a.height_at(x, y)));
+        assert!(points.filter(|&(x, y)| c.height_at(x, y) != a.height_at(x, y)).count() > 1000);
+    }
+
+    #[test]
+    fn a_slope_rises_at_its_angle_and_a_step_at_its_position() {
+        let slope: Terrain = "slope:10".parse().unwrap();
+        let rise = slope.height_at(START_PAD + 1.0, 0.0);
+        assert!((rise - 10f64.to_radians().tan()).abs() < 1e-12);
+        let step: Terrain = "step:-0.03@1".parse().unwrap();
+        assert_eq!(step.height_at(0.99, 0.0), 0.0);
+        assert_eq!(step.height_at(1.0, 5.0), -0.03);
+    }
+}
