@@ -6,7 +6,8 @@
 //! - `/tf` (`foxglove.FrameTransforms`): one tree rooted at `world`: world -> body from the
 //!   ground truth, body -> every D-H frame of every leg from its sensed joint angles;
 //! - `/robot` (`foxglove.SceneUpdate`): the robot as primitives attached to those frames
-//!   (frame-locked, so they move with them), for Foxglove's 3D panel.
+//!   (frame-locked, so they move with them), for Foxglove's 3D panel;
+//! - `/ground` (`foxglove.SceneUpdate`): the terrain in the `world` frame (`ground_view`).
 //!
 //! Log time is simulation time (tick x control period), publish time the publisher's stamp.
 
@@ -20,10 +21,12 @@ use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
 use schemas::wire::{self, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
-use crate::harness::TickMessages;
+use crate::ground_view::ground_scene;
+use crate::harness::{Terrain, TickMessages};
 
 pub const TF_TOPIC: &str = "/tf";
 pub const ROBOT_TOPIC: &str = "/robot";
+pub const GROUND_TOPIC: &str = "/ground";
 pub const BODY_STATE_TOPIC: &str = "/body/state";
 pub const BODY_COMMAND_TOPIC: &str = "/body/command";
 pub const HEALTH_TOPIC: &str = "/system/health";
@@ -53,6 +56,7 @@ pub fn all_channels() -> Vec<ChannelSpec> {
     channels.push(spec(HEALTH_TOPIC, Health::schema()));
     channels.push(spec(TF_TOPIC, foxglove_schema::<FrameTransforms>()));
     channels.push(spec(ROBOT_TOPIC, foxglove_schema::<SceneUpdate>()));
+    channels.push(spec(GROUND_TOPIC, foxglove_schema::<SceneUpdate>()));
     channels
 }
 
@@ -82,11 +86,18 @@ pub struct TickEncoder {
     kinematics: [LegKinematics; 6],
     robot: RobotDescription,
     control_period: f64,
+    /// The ground scene, encoded once (a rough terrain's mesh is large).
+    ground: Vec<u8>,
 }
 
 impl TickEncoder {
-    pub fn new(robot: &RobotDescription) -> TickEncoder {
-        TickEncoder { kinematics: LegKinematics::all(robot), robot: robot.clone(), control_period: robot.physics.control_period }
+    pub fn new(robot: &RobotDescription, terrain: &Terrain) -> TickEncoder {
+        TickEncoder {
+            kinematics: LegKinematics::all(robot),
+            robot: robot.clone(),
+            control_period: robot.physics.control_period,
+            ground: wire::encode(&ground_scene(terrain)),
+        }
     }
 
     /// Simulation time of a tick (ns).
@@ -119,9 +130,13 @@ impl TickEncoder {
         out
     }
 
-    /// The robot model (`/robot`) at `log_time`.
-    pub fn model(&self, log_time: u64) -> Outgoing {
-        outgoing(ROBOT_TOPIC.into(), log_time, 0, &self.robot_model())
+    /// The scene that does not change with the ticks, at `log_time`: the robot model
+    /// (`/robot`) and the ground (`/ground`).
+    pub fn scene(&self, log_time: u64) -> [Outgoing; 2] {
+        [
+            outgoing(ROBOT_TOPIC.into(), log_time, 0, &self.robot_model()),
+            Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.clone() },
+        ]
     }
 
     /// world -> body from the ground truth; body -> each D-H frame of each leg from the
@@ -278,7 +293,7 @@ mod tests {
     #[test]
     fn frames_form_one_tree_rooted_at_world_and_the_model_hangs_on_them() {
         let robot = RobotDescription::default_robot();
-        let encoder = TickEncoder::new(&robot);
+        let encoder = TickEncoder::new(&robot, &Terrain::flat());
         let tick = TickMessages {
             tick: 0,
             sensors: Default::default(),

@@ -6,6 +6,7 @@ pub mod channels;
 pub mod control;
 pub mod digest;
 pub mod faults;
+pub mod ground_view;
 pub mod harness;
 pub mod live;
 pub mod metrics;

@@ -14,7 +14,7 @@ use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServerHandle};
 use schemas::{Health, RobotDescription};
 
 use crate::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
-use crate::harness::TickMessages;
+use crate::harness::{Terrain, TickMessages};
 
 /// The address `--foxglove` serves on without one given: Foxglove's default.
 pub const DEFAULT_ADDRESS: &str = "127.0.0.1:8765";
@@ -22,8 +22,8 @@ pub const DEFAULT_ADDRESS: &str = "127.0.0.1:8765";
 /// Messages queued per client before the oldest are dropped: a few seconds of all channels.
 pub const BACKLOG: usize = 16_384;
 
-/// A client that connects late still gets the robot model: it is sent again this often (s of
-/// simulation time).
+/// A client that connects late still gets the robot model and the ground: they are sent
+/// again this often (s of simulation time).
 const MODEL_EVERY_S: f64 = 1.0;
 
 pub struct LiveView {
@@ -47,7 +47,7 @@ impl std::fmt::Debug for LiveView {
 
 impl LiveView {
     /// Listen on `address` (port 0: any free port, see [`LiveView::address`]).
-    pub fn start(address: SocketAddr, robot: &RobotDescription) -> Result<LiveView, String> {
+    pub fn start(address: SocketAddr, robot: &RobotDescription, terrain: &Terrain) -> Result<LiveView, String> {
         let context = Context::new();
         let mut channels = BTreeMap::new();
         for channel in all_channels() {
@@ -73,7 +73,7 @@ impl LiveView {
             server: Some(server),
             address,
             channels,
-            encoder: TickEncoder::new(robot),
+            encoder: TickEncoder::new(robot, terrain),
             next_model_tick: 0,
             model_every_ticks,
             sent: 0,
@@ -97,8 +97,9 @@ impl LiveView {
         }
         if tick.tick >= self.next_model_tick {
             self.next_model_tick = tick.tick + self.model_every_ticks;
-            let model = self.encoder.model(self.encoder.log_time(tick.tick));
-            self.send(&model);
+            for message in self.encoder.scene(self.encoder.log_time(tick.tick)) {
+                self.send(&message);
+            }
         }
         for message in self.encoder.tick(tick, health) {
             self.send(&message);

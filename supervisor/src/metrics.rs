@@ -3,7 +3,7 @@
 //! multi-process runs, since both produce the same messages.
 
 use crate::digest::Digest;
-use crate::harness::TickMessages;
+use crate::harness::{Terrain, TickMessages};
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
 use body_agent::odometry::Odometry;
 use body_agent::stability::{StabilityRecord, centre_of_pressure, polygon_margin};
@@ -71,7 +71,11 @@ pub struct Metrics {
     measured: StabilityRecord,
     centre_of_pressure: StabilityRecord,
     kinematics: [LegKinematics; 6],
+    terrain: Terrain,
+    /// Least height of the body origin above the ground below it (m).
     min_body_height: f64,
+    /// Largest angle between the body's z axis and the vertical (rad).
+    max_tilt: f64,
     body_ground_contact: bool,
     previous_joint_velocity: Option<[[f64; 3]; 6]>,
     max_joint_acceleration: f64,
@@ -85,7 +89,7 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    pub fn new(robot: &RobotDescription) -> Metrics {
+    pub fn new(robot: &RobotDescription, terrain: &Terrain) -> Metrics {
         Metrics {
             period: robot.physics.control_period,
             gait: GaitRecorder::new(),
@@ -97,7 +101,9 @@ impl Metrics {
             measured: StabilityRecord::default(),
             centre_of_pressure: StabilityRecord::default(),
             kinematics: LegKinematics::all(robot),
+            terrain: terrain.clone(),
             min_body_height: f64::INFINITY,
+            max_tilt: 0.0,
             body_ground_contact: false,
             previous_joint_velocity: None,
             max_joint_acceleration: 0.0,
@@ -120,7 +126,9 @@ impl Metrics {
         let heading = [self.start_yaw.cos(), self.start_yaw.sin()];
         let forward = (body.position[0] - start[0]) * heading[0] + (body.position[1] - start[1]) * heading[1];
         self.track.push((time, forward, forward_speed(body)));
-        self.min_body_height = self.min_body_height.min(body.position[2]);
+        let [x, y, z] = body.position;
+        self.min_body_height = self.min_body_height.min(z - self.terrain.height_at(x, y));
+        self.max_tilt = self.max_tilt.max(tilt_of(body.orientation));
         self.body_ground_contact |= body.body_ground_contact;
         self.record_stability(tick);
         // A leg that is down does not swing: it takes no steps.
@@ -255,6 +263,11 @@ impl Metrics {
         self.min_body_height
     }
 
+    /// The most the body leaned from upright over the run (deg).
+    pub fn max_tilt_deg(&self) -> f64 {
+        self.max_tilt.to_degrees()
+    }
+
     pub fn body_ground_contact(&self) -> bool {
         self.body_ground_contact
     }
@@ -276,6 +289,13 @@ impl Metrics {
     pub fn max_joint_speed(&self) -> f64 {
         self.max_joint_speed
     }
+}
+
+/// Angle (rad) between the z axis a quaternion `[x, y, z, w]` turns to and the vertical:
+/// that axis's z component is `1 - 2 (x^2 + y^2)`.
+fn tilt_of(q: [f64; 4]) -> f64 {
+    let [x, y, _, _] = q;
+    (1.0 - 2.0 * (x * x + y * y)).clamp(-1.0, 1.0).acos()
 }
 
 /// Yaw (rad) of a quaternion `[x, y, z, w]`.
@@ -310,7 +330,7 @@ mod tests {
 
     #[test]
     fn the_planned_figure_is_the_margin_of_the_legs_the_controllers_say_stand() {
-        let mut metrics = Metrics::new(&RobotDescription::default_robot());
+        let mut metrics = Metrics::new(&RobotDescription::default_robot(), &Terrain::flat());
         let tripod = [[0.24, 0.32, -0.14], [0.0, -0.32, -0.14], [-0.24, 0.32, -0.14]];
         metrics.record(&tick_with_stance_feet(&tripod));
         let expected = stability_margin([0.0, 0.0], &tripod.map(|f| [f[0], f[1]]));

@@ -20,7 +20,7 @@ use mcap::write::{NoSeek, WriteOptions};
 use schemas::{Health, RobotDescription};
 
 use crate::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
-use crate::harness::TickMessages;
+use crate::harness::{Terrain, TickMessages};
 use crate::summary::RunIdentity;
 
 /// The metadata record holding the run's identity and robot description, and its keys.
@@ -53,7 +53,7 @@ impl std::fmt::Debug for Recorder {
 pub type TopicCounts = BTreeMap<String, u64>;
 
 impl Recorder {
-    pub fn create(path: &Path, robot: &RobotDescription, run: &RunIdentity) -> Result<Recorder, String> {
+    pub fn create(path: &Path, robot: &RobotDescription, terrain: &Terrain, run: &RunIdentity) -> Result<Recorder, String> {
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -69,7 +69,7 @@ impl Recorder {
             let id = writer.add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(|e| e.to_string())?;
             channels.insert(channel.topic, id);
         }
-        let mut recorder = Recorder { writer, channels, encoder: TickEncoder::new(robot), last_flush: Instant::now(), sequence: 0 };
+        let mut recorder = Recorder { writer, channels, encoder: TickEncoder::new(robot, terrain), last_flush: Instant::now(), sequence: 0 };
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: BTreeMap::from([
@@ -78,8 +78,9 @@ impl Recorder {
             ]),
         };
         recorder.writer.write_metadata(&metadata).map_err(|e| format!("write the run's metadata: {e}"))?;
-        let model = recorder.encoder.model(0);
-        recorder.write(&model)?;
+        for message in recorder.encoder.scene(0) {
+            recorder.write(&message)?;
+        }
         Ok(recorder)
     }
 

@@ -79,7 +79,10 @@ pub struct Measured {
     pub stability_planned: StabilityFigure,
     /// Static stability by the feet that carry load, and their centre of pressure.
     pub stability_measured: MeasuredStability,
+    /// Least height of the body origin above the ground below it.
     pub min_body_height_m: f64,
+    /// The most the body leaned from upright (its z axis from the vertical).
+    pub max_body_tilt_deg: f64,
     pub body_ground_contact: bool,
     pub max_joint_speed_radps: f64,
     pub max_joint_acceleration_radps2: f64,
@@ -106,6 +109,7 @@ impl Measured {
             stability_planned: StabilityFigure::from(metrics.planned_stability()),
             stability_measured: MeasuredStability::from(metrics.measured_stability()),
             min_body_height_m: metrics.min_body_height(),
+            max_body_tilt_deg: metrics.max_tilt_deg(),
             body_ground_contact: metrics.body_ground_contact(),
             max_joint_speed_radps: metrics.max_joint_speed(),
             max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
@@ -278,10 +282,11 @@ impl Summary {
                 ),
             ),
             (
-                "min body height",
+                "body",
                 format!(
-                    "{:.3} m{}",
+                    "min {:.3} m above the ground, max tilt {:.1} deg{}",
                     self.measured.min_body_height_m,
+                    self.measured.max_body_tilt_deg,
                     if self.measured.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" }
                 ),
             ),

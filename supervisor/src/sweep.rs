@@ -88,7 +88,7 @@ impl SweepSpec {
         let period = self.robot.physics.control_period;
         let started = std::time::Instant::now();
         let mut harness = InProcess::new(&setup);
-        let mut metrics = Metrics::new(&setup.robot);
+        let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
         for _ in 0..(self.duration / period).round() as u64 {
             metrics.record(&harness.step()?);
         }

@@ -31,7 +31,7 @@ fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
         terrain: Terrain::flat(),
     };
     let mut harness = InProcess::new(&setup);
-    let mut metrics = Metrics::new(&setup.robot);
+    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
     let (mut turned, mut last_yaw, mut end, mut contact) = (0.0, None, [0.0; 2], false);
     for _ in 0..(seconds / setup.robot.physics.control_period).round() as usize {
         let tick = harness.step().unwrap();

@@ -27,7 +27,7 @@ fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
 fn run(setup: &RunSetup, seconds: f64) -> Metrics {
     let mut harness = InProcess::new(setup);
     let period = setup.robot.physics.control_period;
-    let mut metrics = Metrics::new(&setup.robot);
+    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
     for _ in 0..(seconds / period).round() as usize {
         metrics.record(&harness.step().unwrap());
     }

@@ -90,7 +90,7 @@ pub fn measure(
 fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool>) -> Result<(f64, u64, u64), String> {
     let mut live = match serving {
         Serving::Off => None,
-        _ => Some(LiveView::start(SocketAddr::from(([127, 0, 0, 1], 0)), &setup.robot)?),
+        _ => Some(LiveView::start(SocketAddr::from(([127, 0, 0, 1], 0)), &setup.robot, &setup.terrain)?),
     };
     let client = match (&live, serving) {
         (Some(view), Serving::OneClient) => {

@@ -191,12 +191,12 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         terrain: args.terrain.to_string(),
     };
     let mut recorder = match &args.record {
-        Some(path) => Some(Recorder::create(path, &setup.robot, &identity).map_err(Failure::Runtime)?),
+        Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity).map_err(Failure::Runtime)?),
         None => None,
     };
     let mut live = match args.foxglove {
         Some(address) => {
-            let view = LiveView::start(address, &setup.robot).map_err(Failure::BadInput)?;
+            let view = LiveView::start(address, &setup.robot, &setup.terrain).map_err(Failure::BadInput)?;
             eprintln!(
                 "live view on ws://{} (Foxglove: Open connection > Foxglove WebSocket; layout assets/foxglove/hexapod-layout.json)",
                 view.address()
@@ -218,7 +218,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let started = Instant::now();
     let (metrics, mut facts, ik_failures) = if args.in_process {
         let mut harness = InProcess::new(&setup);
-        let mut metrics = Metrics::new(&setup.robot);
+        let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
         for tick in 0..ticks {
             let messages = harness.step().map_err(Failure::Runtime)?;
             metrics.record(&messages);
@@ -279,10 +279,10 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
 }
 
 /// Messages missing from a recording: every message the run read, plus per tick the health
-/// and the frame transforms, plus the robot model once.
+/// and the frame transforms, plus the robot model and the ground once.
 fn lost_messages(counts: &supervisor::record::TopicCounts, metrics: &Metrics) -> u64 {
     let ticks = metrics.ticks();
-    let expected = metrics.messages + 2 * ticks + 1;
+    let expected = metrics.messages + 2 * ticks + 2;
     expected.saturating_sub(counts.values().sum())
 }
 

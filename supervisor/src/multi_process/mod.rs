@@ -253,7 +253,7 @@ impl<'a> Supervisor<'a> {
         stop: &Arc<AtomicBool>,
         on_tick: &mut dyn FnMut(&TickMessages, &Health),
     ) -> Result<(Metrics, ProcessFacts), RunError> {
-        let mut metrics = Metrics::new(&self.setup.robot);
+        let mut metrics = Metrics::new(&self.setup.robot, &self.setup.terrain);
         let mut assembler = Assembler::default();
         let mut finish_sent = false;
         while !(self.next == self.ticks && self.children.running.is_empty()) {

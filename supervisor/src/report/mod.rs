@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::channels::topic_leg;
+use crate::harness::Terrain;
 use crate::metrics::Metrics;
 use crate::summary::{Measured, RunIdentity};
 use page::Figure;
@@ -58,7 +59,11 @@ pub struct Report {
 /// Write the report of `recording` into `out` (created if missing).
 pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let mut metrics = Metrics::new(&recording.robot);
+    let terrain = match &recording.run {
+        Some(run) => run.terrain.parse::<Terrain>().map_err(|e| format!("{}: the recorded terrain {:?}: {e}", input.display(), run.terrain))?,
+        None => Terrain::flat(),
+    };
+    let mut metrics = Metrics::new(&recording.robot, &terrain);
     for tick in &recording.ticks {
         metrics.record(&tick.messages);
     }

@@ -1,0 +1,88 @@
+//! The ground as Foxglove sees it (`/ground`, a `foxglove.SceneUpdate` in the `world`
+//! frame): the terrain the physics walks on, from the same description, as one indexed
+//! triangle mesh coloured by height.
+//!
+//! Flat ground is one square (the layout's grid shows it). Any other terrain is sampled
+//! every `VIEW_CELL` over `VIEW_HALF_SIZE` around the start: coarser and smaller than the
+//! physics heightfield (2 cm over 16 m), so that the message stays near a megabyte; the walks
+//! we record stay well inside it.
+
+use foxglove::messages::{Color, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, TriangleListPrimitive, Vector3};
+use physics_agent::terrain::{self, Terrain};
+
+const VIEW_CELL: f64 = 0.05;
+const VIEW_HALF_SIZE: f64 = 4.0;
+const LOW: [f64; 3] = [0.35, 0.45, 0.30];
+const HIGH: [f64; 3] = [0.80, 0.75, 0.55];
+
+/// The terrain as a scene.
+pub fn ground_scene(terrain: &Terrain) -> SceneUpdate {
+    let (points, indices) = if terrain.is_flat() { flat_square() } else { sampled_mesh(terrain) };
+    let (low, high) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
+    let colors = points.iter().map(|p| height_colour(p.z, low, high)).collect();
+    let mesh = TriangleListPrimitive {
+        pose: Some(Pose { position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }),
+        points,
+        color: None,
+        colors,
+        indices,
+    };
+    let entity = SceneEntity { frame_id: "world".into(), id: "ground".into(), triangles: vec![mesh], ..SceneEntity::default() };
+    SceneUpdate { deletions: Vec::new(), entities: vec![entity] }
+}
+
+fn flat_square() -> (Vec<Point3>, Vec<u32>) {
+    let h = terrain::EXTENT;
+    let points = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(x, y)| Point3 { x, y, z: 0.0 }).to_vec();
+    (points, vec![0, 1, 2, 0, 2, 3])
+}
+
+fn sampled_mesh(terrain: &Terrain) -> (Vec<Point3>, Vec<u32>) {
+    let cells = (2.0 * VIEW_HALF_SIZE / VIEW_CELL).round() as u32;
+    let side = cells + 1;
+    let coordinate = |i: u32| -VIEW_HALF_SIZE + f64::from(i) * VIEW_CELL;
+    let mut points = Vec::with_capacity((side * side) as usize);
+    for row in 0..side {
+        for column in 0..side {
+            let (x, y) = (coordinate(column), coordinate(row));
+            points.push(Point3 { x, y, z: terrain.height_at(x, y) });
+        }
+    }
+    let mut indices = Vec::with_capacity((cells * cells * 6) as usize);
+    for row in 0..cells {
+        for column in 0..cells {
+            let corner = row * side + column;
+            let (right, up) = (corner + 1, corner + side);
+            // Counter-clockwise seen from above, so the faces point up.
+            indices.extend_from_slice(&[corner, right, up + 1, corner, up + 1, up]);
+        }
+    }
+    (points, indices)
+}
+
+fn height_colour(z: f64, low: f64, high: f64) -> Color {
+    let t = if high > low { (z - low) / (high - low) } else { 0.5 };
+    let mix = |i: usize| LOW[i] + (HIGH[i] - LOW[i]) * t;
+    Color { r: mix(0), g: mix(1), b: mix(2), a: 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_ground_is_one_square_and_rough_ground_a_mesh_at_its_heights() {
+        let flat = ground_scene(&Terrain::flat());
+        assert_eq!(flat.entities[0].triangles[0].indices.len(), 6);
+        let terrain: Terrain = "rough:0.03,0.3,2".parse().unwrap();
+        let scene = ground_scene(&terrain);
+        let mesh = &scene.entities[0].triangles[0];
+        assert_eq!(mesh.points.len(), 161 * 161);
+        assert_eq!(mesh.colors.len(), mesh.points.len());
+        assert_eq!(mesh.indices.len(), 160 * 160 * 6);
+        assert!(mesh.indices.iter().all(|&i| (i as usize) < mesh.points.len()));
+        assert!(mesh.points.iter().all(|p| (p.z - terrain.height_at(p.x, p.y)).abs() < 1e-12));
+        assert!(mesh.points.iter().any(|p| p.z > 0.01), "the bumps are there");
+        assert_eq!(scene.entities[0].frame_id, "world");
+    }
+}
