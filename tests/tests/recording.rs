@@ -24,17 +24,18 @@ fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
 
 fn assert_complete(found: &serde_json::Value, ticks: u64) {
     let counts = found["counts"].as_object().unwrap();
-    assert_eq!(counts.len(), 23, "topics: {counts:?}");
+    assert_eq!(counts.len(), 24, "topics: {counts:?}");
     for (topic, count) in counts {
-        let expected = if topic == "/robot" { 1 } else { ticks };
+        let expected = if topic == "/robot" || topic == "/ground" { 1 } else { ticks };
         assert_eq!(count.as_u64().unwrap(), expected, "{topic}");
     }
     assert_eq!(found["indexed"], found["counts"], "the index disagrees with the messages");
-    assert_eq!(found["decoded"].as_u64().unwrap(), 22 * ticks + 1);
+    assert_eq!(found["decoded"].as_u64().unwrap(), 22 * ticks + 2);
     assert_eq!(found["first_log_time"], 0);
     assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
     assert_eq!(found["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(found["schemas"]["/robot"], "foxglove.SceneUpdate");
+    assert_eq!(found["schemas"]["/ground"], "foxglove.SceneUpdate");
     // Our own types are named in one package of ours.
     assert_eq!(found["schemas"]["/leg/L2/state"], "hexapod.LegState");
     assert_eq!(found["schemas"]["/leg/R3/sensors"], "hexapod.LegSensors");
@@ -101,7 +102,7 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
     assert!(body_states > 100, "only {body_states} ticks recovered");
     for (topic, count) in counts {
         let count = count.as_u64().unwrap();
-        assert!(topic == "/robot" || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
+        assert!(topic == "/robot" || topic == "/ground" || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
     }
     // The repaired file keeps the run's identity and robot: its report names the run.
     let report = dir.path().join("report");
