@@ -36,6 +36,23 @@ fn multi_process_equals_in_process_bit_for_bit() {
     assert_nothing_left(&pids);
 }
 
+/// The terrain is made from its description in the physics process: the same ground as
+/// in-process, so the same walk (the front feet reach the rough slope after 1-2 s).
+#[test]
+fn on_a_rough_slope_multi_process_equals_in_process() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let run = ["run", "--duration", "4", "--terrain", "rough:0.03,0.3,1+slope:5", "--config", config.to_str().unwrap()];
+    let (_, multi) = run_summary(&run, &dir, "multi.json");
+    let (_, single) = run_summary(&[&run[..], &["--in-process"]].concat(), &dir, "single.json");
+    assert_eq!(multi["terrain"], "rough:0.03,0.3,1+slope:5");
+    assert_eq!(multi["message_digest"], single["message_digest"], "the runs exchanged different messages");
+    assert_eq!(multi["final_body_pose"], single["final_body_pose"]);
+    // The front feet stand on the slope: the body pitches nose up to follow it.
+    assert!(multi["final_body_pose"][4].as_f64().unwrap() < -0.003, "pose {}", multi["final_body_pose"]);
+    assert_nothing_left(&pids_of(&multi));
+}
+
 #[test]
 fn two_runs_at_once_do_not_interfere() {
     let dir = scratch();
