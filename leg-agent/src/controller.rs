@@ -260,14 +260,12 @@ impl LegController {
     /// Stance: move with the ground as the body moves, including the body agent's posture
     /// correction, which holds the body at its height over the stance feet and parallel to
     /// their ground (`body_agent::posture`): every stance foot moves by the same rigid motion.
-    /// A stance foot that does not feel the ground presses down (at `stance_height_rate`)
-    /// until it does: contact is sensed one tick late while the foot still descends, so a
-    /// foot stops a few millimetres above the ground it touched and would otherwise stay
-    /// unloaded there, or a bounce would leave it hanging.
+    /// A stance foot that does not feel the ground presses down until it does (rule 6, see
+    /// [`crate::rules`]).
     fn stance_tick(&mut self, body: &BodyCommand, dt: f64, contact: bool) {
         self.foot_velocity = stance_velocity(body, &self.foot);
         self.foot = stance_step(body, &self.foot, dt);
-        if !contact {
+        if !contact && self.config.switches.load_seeking {
             let press = self.config.gait.stance_height_rate;
             self.foot.z -= press * dt;
             self.foot_velocity.z -= press;
@@ -322,7 +320,7 @@ impl LegController {
     }
 
     fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
-        self.config.switches.inhibition && rules::neighbour_not_supporting(self.leg, seen)
+        self.config.switches.inhibition && rules::neighbour_not_supporting(self.leg, seen, self.config.switches.search_inhibition)
     }
 
     /// Rule 1's stability guard: lifting off now would leave the centre of mass too close

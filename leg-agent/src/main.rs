@@ -18,6 +18,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use leg_agent::rules::RuleSwitches;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
 use schemas::bus::{self, BusError};
 use schemas::latency::{LatencyRecorder, Series};
@@ -33,6 +34,9 @@ struct Args {
     launch: AgentLaunch,
     #[arg(long, default_value = "free")]
     gait: GaitMode,
+    /// Rules to switch off, comma-separated (names as `RuleSwitches::NAMES`).
+    #[arg(long, default_value = "")]
+    disable_rules: String,
     /// Give up if no sensors arrive for this long (s).
     #[arg(long, default_value_t = 30.0)]
     idle_timeout: f64,
@@ -64,7 +68,8 @@ fn run(args: &Args) -> Result<(), String> {
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
     bus::notify(&bus::notifier(&node, &bus::ready_service(namespace))?, leg.index())?;
 
-    let config = ControllerConfig::new(&robot, robot.physics.control_period, args.gait);
+    let mut config = ControllerConfig::new(&robot, robot.physics.control_period, args.gait);
+    config.switches = RuleSwitches::all_on_except(&args.disable_rules).map_err(|e| format!("--disable-rules: {e}"))?;
     let mut controller: Option<LegController> = None;
     let mut states: [Vec<LegState>; 6] = Default::default();
     let mut commands: Vec<BodyCommand> = Vec::new();

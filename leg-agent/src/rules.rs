@@ -41,6 +41,20 @@
 //!   settles tripod-like like forwards (seed 0: t_c 3.3 s); sideways at 0.05 m/s settles
 //!   tetrapod-like but late (20 s); turning in place at 0.2 rad/s walks but stays irregular,
 //!   which is still open.
+//! - **Rule 5, a searching leg is no support** (ours, for uneven ground). A leg that found no
+//!   ground at its AEP keeps lowering its foot (`Search`); until it feels contact it carries
+//!   nothing, so for rule 1 it counts like a swinging neighbour: the legs next to it do not
+//!   lift off (unless urgent). Switched off, a searching neighbour counts as support, as if
+//!   the ground were where it was expected. Measured on vs off: see the README ("Walking on
+//!   uneven ground").
+//! - **Rule 6, a stance foot seeks load** (ours, for compliance and uneven ground). A leg in
+//!   stance whose foot does not feel the ground presses it down at `gait.stance_height_rate`
+//!   until it does. Touch-down is sensed one tick late while the foot still descends, so a
+//!   foot comes to rest a few millimetres above where it met the ground; the body agent's
+//!   posture correction moves all stance feet rigidly (`body_agent::posture`) and would leave
+//!   such a foot unloaded for the whole stance. Measured off: on flat ground the standard run
+//!   stalls after 4.4 s with three unloaded feet and the governor at a standstill (0.37 m in
+//!   20 s instead of 1.93 m).
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -58,11 +72,62 @@ pub struct RuleSwitches {
     pub lift_off_promotion: bool,
     pub touch_down_promotion: bool,
     pub velocity_matching: bool,
+    pub search_inhibition: bool,
+    pub load_seeking: bool,
 }
 
 impl RuleSwitches {
-    pub const ALL_ON: RuleSwitches =
-        RuleSwitches { inhibition: true, lift_off_promotion: true, touch_down_promotion: true, velocity_matching: true };
+    pub const ALL_ON: RuleSwitches = RuleSwitches {
+        inhibition: true,
+        lift_off_promotion: true,
+        touch_down_promotion: true,
+        velocity_matching: true,
+        search_inhibition: true,
+        load_seeking: true,
+    };
+
+    /// The rules' names, as `--disable-rule` takes them.
+    pub const NAMES: [&str; 6] =
+        ["inhibition", "lift-off-promotion", "touch-down-promotion", "velocity-matching", "search-inhibition", "load-seeking"];
+
+    fn switch(&mut self, name: &str) -> Option<&mut bool> {
+        Some(match name {
+            "inhibition" => &mut self.inhibition,
+            "lift-off-promotion" => &mut self.lift_off_promotion,
+            "touch-down-promotion" => &mut self.touch_down_promotion,
+            "velocity-matching" => &mut self.velocity_matching,
+            "search-inhibition" => &mut self.search_inhibition,
+            "load-seeking" => &mut self.load_seeking,
+            _ => return None,
+        })
+    }
+
+    /// Turn off the rule called `name` (one of [`Self::NAMES`]).
+    pub fn disable(&mut self, name: &str) -> Result<(), String> {
+        let switch = self.switch(name.trim()).ok_or_else(|| format!("unknown rule {name:?}: allowed are {}", Self::NAMES.join(", ")))?;
+        *switch = false;
+        Ok(())
+    }
+
+    /// The names of the rules that are off.
+    pub fn disabled_names(&self) -> Vec<&'static str> {
+        let mut copy = *self;
+        Self::NAMES.into_iter().filter(|name| copy.switch(name).is_some_and(|on| !*on)).collect()
+    }
+
+    /// The names of the rules that are off, comma-separated (empty when all are on).
+    pub fn disabled(&self) -> String {
+        self.disabled_names().join(",")
+    }
+
+    /// All rules on except the comma-separated names in `text` (empty: all on).
+    pub fn all_on_except(text: &str) -> Result<RuleSwitches, String> {
+        let mut switches = RuleSwitches::ALL_ON;
+        for name in text.split(',').filter(|n| !n.trim().is_empty()) {
+            switches.disable(name)?;
+        }
+        Ok(switches)
+    }
 }
 
 /// What one leg knows about the others on this tick.
@@ -94,9 +159,14 @@ impl Observations {
     }
 }
 
-/// Rule 1: is an adjacent leg not supporting the body: swinging, or missing (dead)?
-pub fn neighbour_not_supporting(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| seen.phase(n).is_swing() || seen.phase(n) == LegPhase::Unknown)
+/// Rule 1: is an adjacent leg not supporting the body: swinging, missing (dead), or (rule 5,
+/// when `search_inhibits`) searching for the ground?
+pub fn neighbour_not_supporting(me: LegId, seen: &Observations, search_inhibits: bool) -> bool {
+    me.neighbours().into_iter().any(|n| match seen.phase(n) {
+        LegPhase::Unknown => true,
+        LegPhase::Search => search_inhibits,
+        phase => phase.is_swing(),
+    })
 }
 
 /// Rule 1's stability guard: the signed distance (m) from the centre of mass (body origin)
@@ -201,10 +271,10 @@ mod tests {
         let mut latest = all_standing.to_vec();
         latest.push((R2, LegPhase::Swing));
         let o = seen(&latest, &[]);
-        assert!(neighbour_not_supporting(L2, &o));
-        assert!(neighbour_not_supporting(R1, &o));
-        assert!(!neighbour_not_supporting(L1, &o));
-        assert!(!neighbour_not_supporting(L3, &o));
+        assert!(neighbour_not_supporting(L2, &o, true));
+        assert!(neighbour_not_supporting(R1, &o, true));
+        assert!(!neighbour_not_supporting(L1, &o, true));
+        assert!(!neighbour_not_supporting(L3, &o, true));
     }
 
     #[test]
@@ -215,11 +285,37 @@ mod tests {
             &[],
         );
         for leg in [R1, R3, L2] {
-            assert!(neighbour_not_supporting(leg, &o), "{leg}");
+            assert!(neighbour_not_supporting(leg, &o, true), "{leg}");
         }
         for leg in [L1, L3] {
-            assert!(!neighbour_not_supporting(leg, &o), "{leg}");
+            assert!(!neighbour_not_supporting(leg, &o, true), "{leg}");
         }
+    }
+
+    #[test]
+    fn a_searching_neighbour_inhibits_unless_rule_5_is_off() {
+        let o = seen(
+            &[
+                (L1, LegPhase::Stance),
+                (L2, LegPhase::Search),
+                (L3, LegPhase::Stance),
+                (R1, LegPhase::Stance),
+                (R2, LegPhase::Stance),
+                (R3, LegPhase::Stance),
+            ],
+            &[],
+        );
+        assert!(neighbour_not_supporting(L1, &o, true));
+        assert!(!neighbour_not_supporting(L1, &o, false));
+    }
+
+    #[test]
+    fn rules_are_switched_off_by_name() {
+        let switches = RuleSwitches::all_on_except("search-inhibition, load-seeking").unwrap();
+        assert!(!switches.search_inhibition && !switches.load_seeking && switches.inhibition);
+        assert_eq!(switches.disabled(), "search-inhibition,load-seeking");
+        assert_eq!(RuleSwitches::all_on_except("").unwrap(), RuleSwitches::ALL_ON);
+        assert!(RuleSwitches::all_on_except("rule-9").unwrap_err().contains("allowed are inhibition"));
     }
 
     #[test]

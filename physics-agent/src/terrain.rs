@@ -6,7 +6,8 @@
 //!
 //! - `rough:AMPLITUDE[,WAVELENGTH][,SEED]`: Perlin noise (the `noise` crate, seeded, so the
 //!   same seed is the same ground), two octaves (WAVELENGTH and half of it, default 0.3 m),
-//!   never more than AMPLITUDE above or below zero;
+//!   never more than AMPLITUDE above or below zero; without a SEED a run uses its own seed
+//!   ([`Terrain::with_default_seed`]), so each start of a sweep meets other ground;
 //! - `slope:DEGREES`: the ground rises (negative: falls) along +x at that angle;
 //! - `step:HEIGHT@X`: the ground is HEIGHT higher (negative: lower) from x = X on.
 //!
@@ -59,9 +60,19 @@ impl Grid {
 /// One feature of the ground; the terrain's height is their sum.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Feature {
-    Rough { amplitude: f64, wavelength: f64, seed: u32 },
-    Slope { degrees: f64 },
-    Step { height: f64, at_x: f64 },
+    /// `seed: None` until a run gives it one ([`Terrain::with_default_seed`]).
+    Rough {
+        amplitude: f64,
+        wavelength: f64,
+        seed: Option<u32>,
+    },
+    Slope {
+        degrees: f64,
+    },
+    Step {
+        height: f64,
+        at_x: f64,
+    },
 }
 
 /// The ground: flat (no features) or the sum of its features.
@@ -87,11 +98,26 @@ impl Terrain {
         let noise = features
             .iter()
             .filter_map(|f| match f {
-                Feature::Rough { seed, .. } => Some(Perlin::new(*seed)),
+                Feature::Rough { seed, .. } => Some(Perlin::new(seed.unwrap_or(0))),
                 _ => None,
             })
             .collect();
         Terrain { features, noise }
+    }
+
+    /// This terrain with `seed` for every rough feature that has none.
+    pub fn with_default_seed(&self, seed: u64) -> Terrain {
+        let features = self
+            .features
+            .iter()
+            .map(|feature| match *feature {
+                Feature::Rough { amplitude, wavelength, seed: None } => {
+                    Feature::Rough { amplitude, wavelength, seed: Some((seed % (u64::from(u32::MAX) + 1)) as u32) }
+                }
+                other => other,
+            })
+            .collect();
+        Terrain::from_features(features)
     }
 
     pub fn is_flat(&self) -> bool {
@@ -161,7 +187,8 @@ impl fmt::Display for Terrain {
             .features
             .iter()
             .map(|feature| match *feature {
-                Feature::Rough { amplitude, wavelength, seed } => format!("rough:{amplitude},{wavelength},{seed}"),
+                Feature::Rough { amplitude, wavelength, seed: Some(seed) } => format!("rough:{amplitude},{wavelength},{seed}"),
+                Feature::Rough { amplitude, wavelength, seed: None } => format!("rough:{amplitude},{wavelength}"),
                 Feature::Slope { degrees } => format!("slope:{degrees}"),
                 Feature::Step { height, at_x } => format!("step:{height}@{at_x}"),
             })
@@ -191,8 +218,10 @@ fn parse_feature(text: &str) -> Result<Feature, String> {
             let amplitude = number("rough amplitude", parts[0], 0.0..=0.1, "m")?;
             let wavelength = parts.get(1).map_or(Ok(DEFAULT_WAVELENGTH), |w| number("rough wavelength", w, 0.05..=5.0, "m"))?;
             let seed = match parts.get(2) {
-                Some(s) => s.trim().parse::<u32>().map_err(|_| format!("rough seed {s:?} is not a whole number from 0 to {}", u32::MAX))?,
-                None => 0,
+                Some(s) => {
+                    Some(s.trim().parse::<u32>().map_err(|_| format!("rough seed {s:?} is not a whole number from 0 to {}", u32::MAX))?)
+                }
+                None => None,
             };
             Ok(Feature::Rough { amplitude, wavelength, seed })
         }
@@ -236,7 +265,10 @@ mod tests {
             let terrain: Terrain = text.parse().unwrap();
             assert_eq!(terrain.to_string().parse::<Terrain>().unwrap(), terrain, "{text}");
         }
-        assert_eq!("rough:0.02".parse::<Terrain>().unwrap().to_string(), "rough:0.02,0.3,0");
+        let unseeded: Terrain = "rough:0.02".parse().unwrap();
+        assert_eq!(unseeded.to_string(), "rough:0.02,0.3");
+        assert_eq!(unseeded.with_default_seed(7).to_string(), "rough:0.02,0.3,7");
+        assert_eq!("rough:0.02,0.3,1".parse::<Terrain>().unwrap().with_default_seed(7).to_string(), "rough:0.02,0.3,1");
     }
 
     #[test]

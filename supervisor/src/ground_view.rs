@@ -21,7 +21,10 @@ pub fn ground_scene(terrain: &Terrain) -> SceneUpdate {
     let (low, high) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
     let colors = points.iter().map(|p| height_colour(p.z, low, high)).collect();
     let mesh = TriangleListPrimitive {
-        pose: Some(Pose { position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }),
+        pose: Some(Pose {
+            position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+        }),
         points,
         color: None,
         colors,

@@ -140,7 +140,9 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
 pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
     register_font();
     let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
-    let speeds: Vec<f64> = sweep["speeds"].as_array().into_iter().flatten().filter_map(|s| s["speed_mps"].as_f64()).collect();
+    let entries = sweep["speeds"].as_array().cloned().unwrap_or_default();
+    let terrain_of = |v: &serde_json::Value, key: &str| v[key].as_str().unwrap_or("flat").to_string();
+    let several_terrains = entries.iter().any(|e| terrain_of(e, "terrain") != terrain_of(&entries[0], "terrain"));
     let title = format!(
         "{} gait, init {}, {} seeds, {} s runs",
         sweep["gait"].as_str().unwrap_or("?"),
@@ -153,10 +155,13 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
     let root = BitMapBackend::new(&convergence_path, (1500, 900)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(&format!("Convergence time from the start: {title}"), ("sans-serif", 24))?;
-    let cells = root.split_evenly((2, 3));
+    let cells = root.split_evenly((entries.len().div_ceil(3).max(2), 3));
     let bin = 0.5;
-    for (speed, cell) in speeds.iter().zip(&cells) {
-        let at: Vec<&serde_json::Value> = runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(*speed)).collect();
+    for (entry, cell) in entries.iter().zip(&cells) {
+        let (speed, terrain) = (entry["speed_mps"].as_f64().unwrap_or(0.0), terrain_of(entry, "terrain"));
+        let at: Vec<&serde_json::Value> =
+            runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(speed) && terrain_of(r, "terrain_case") == terrain).collect();
+        let caption = if several_terrains { format!("{terrain}, {speed} m/s") } else { format!("{speed} m/s") };
         let times: Vec<f64> = at.iter().filter_map(|r| r["convergence_time_s"].as_f64()).collect();
         let never = at.len() - times.len();
         let top = times.iter().copied().fold(4.0, f64::max) + bin;
@@ -167,7 +172,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
         }
         let highest = counts.iter().copied().max().unwrap_or(0).max(1);
         let mut chart = ChartBuilder::on(cell)
-            .caption(format!("{speed} m/s: {} of {} converged", times.len(), at.len()), ("sans-serif", 18))
+            .caption(format!("{caption}: {} of {} converged", times.len(), at.len()), ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(45)
@@ -192,7 +197,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
     let duty_path = dir.join("duty_factor.png");
     let root = BitMapBackend::new(&duty_path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE)?;
-    let fastest = speeds.iter().copied().fold(0.0, f64::max) * 1.1 + 1e-3;
+    let fastest = entries.iter().filter_map(|e| e["speed_mps"].as_f64()).fold(0.0, f64::max) * 1.1 + 1e-3;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("Emergent duty factor against speed: {title}"), ("sans-serif", 22))
         .margin(20)
@@ -224,6 +229,67 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    success_figure(dir, &entries, &title)
+}
+
+/// Success rate against the amplitude of rough ground, one line per speed, when the sweep
+/// walked on flat ground (amplitude 0) and on rough grounds of more than one amplitude.
+fn success_figure(dir: &Path, entries: &[serde_json::Value], title: &str) -> PlotResult {
+    let amplitude = |entry: &serde_json::Value| -> Option<f64> {
+        let terrain: physics_agent::Terrain = entry["terrain"].as_str().unwrap_or("flat").parse().ok()?;
+        match terrain.features() {
+            [] => Some(0.0),
+            [physics_agent::terrain::Feature::Rough { amplitude, .. }] => Some(*amplitude),
+            _ => None,
+        }
+    };
+    let points: Vec<(f64, f64, f64)> = entries
+        .iter()
+        .filter_map(|e| Some((e["speed_mps"].as_f64()?, amplitude(e)? * 100.0, e["success_fraction"].as_f64()? * 100.0)))
+        .collect();
+    let mut amplitudes: Vec<f64> = points.iter().map(|p| p.1).collect();
+    amplitudes.sort_by(f64::total_cmp);
+    amplitudes.dedup();
+    if amplitudes.len() < 2 {
+        return Ok(());
+    }
+    let path = dir.join("success.png");
+    let root = BitMapBackend::new(&path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let widest = amplitudes.last().copied().unwrap_or(1.0) + 0.5;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("Success on rough ground: {title}"), ("sans-serif", 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.2..widest, 0.0..105.0)?;
+    chart
+        .configure_mesh()
+        .x_desc("rough ground amplitude (cm)")
+        .y_desc("runs that walked >= 90 % without body contact, upright (%)")
+        .label_style(("sans-serif", 15))
+        .draw()?;
+    let mut speeds: Vec<f64> = points.iter().map(|p| p.0).collect();
+    speeds.sort_by(f64::total_cmp);
+    speeds.dedup();
+    for (i, speed) in speeds.iter().enumerate() {
+        let colour = Palette99::pick(i).to_rgba();
+        let mut line: Vec<(f64, f64)> = points.iter().filter(|p| p.0 == *speed).map(|p| (p.1, p.2)).collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
+            .label(format!("{speed} m/s"))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
+        chart.draw_series(line.into_iter().map(|p| Circle::new(p, 5, colour.filled())))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
         .label_font(("sans-serif", 14))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)

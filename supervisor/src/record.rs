@@ -69,7 +69,8 @@ impl Recorder {
             let id = writer.add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(|e| e.to_string())?;
             channels.insert(channel.topic, id);
         }
-        let mut recorder = Recorder { writer, channels, encoder: TickEncoder::new(robot, terrain), last_flush: Instant::now(), sequence: 0 };
+        let mut recorder =
+            Recorder { writer, channels, encoder: TickEncoder::new(robot, terrain), last_flush: Instant::now(), sequence: 0 };
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: BTreeMap::from([

@@ -30,6 +30,9 @@ pub struct RunIdentity {
     /// existed were on flat ground.
     #[serde(default = "flat")]
     pub terrain: String,
+    /// The local rules switched off (none, normally).
+    #[serde(default)]
+    pub disabled_rules: Vec<String>,
 }
 
 fn flat() -> String {
@@ -56,6 +59,7 @@ impl RunIdentity {
             physics_dt_s: robot.physics.dt,
             control_period_s: robot.physics.control_period,
             terrain: terrain.to_string(),
+            disabled_rules: Vec::new(),
         }
     }
 }

@@ -54,13 +54,32 @@ pub struct SweepSpec {
     pub seeds: u64,
     pub speeds: Vec<f64>,
     pub shard: Shard,
-    pub terrain: Terrain,
+    /// The grounds to walk on (each rough one without a seed meets each run's own seed).
+    pub terrains: Vec<Terrain>,
 }
 
+/// One run of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Case {
+    /// Index into [`SweepSpec::terrains`].
+    pub terrain: usize,
+    pub speed: f64,
+    pub seed: u64,
+}
+
+/// A run succeeded on its ground when it walked at least this fraction of the commanded
+/// distance, its body never touched the ground, and it stayed upright (below `UPRIGHT_DEG`).
+pub const SUCCESS_DISTANCE: f64 = 0.9;
+pub const UPRIGHT_DEG: f64 = 45.0;
+
 impl SweepSpec {
-    /// This shard's (speed, seed) cases, speed-major.
-    pub fn cases(&self) -> Vec<(f64, u64)> {
-        let all = self.speeds.iter().flat_map(|&v| (self.seed_base..self.seed_base + self.seeds).map(move |s| (v, s)));
+    /// This shard's cases: terrain-major, then speed, then seed.
+    pub fn cases(&self) -> Vec<Case> {
+        let seeds = self.seed_base..self.seed_base + self.seeds;
+        let all = (0..self.terrains.len()).flat_map(|terrain| {
+            let seeds = seeds.clone();
+            self.speeds.iter().flat_map(move |&speed| seeds.clone().map(move |seed| Case { terrain, speed, seed }))
+        });
         all.enumerate().filter(|(i, _)| *i as u64 % self.shard.count == self.shard.index).map(|(_, c)| c).collect()
     }
 
@@ -73,8 +92,12 @@ impl SweepSpec {
         }
     }
 
-    /// One run: its summary, with `seed`, `speed_mps` and `stride_m`.
-    pub fn run_case(&self, speed: f64, seed: u64) -> Result<Value, String> {
+    /// One run: its summary, with `seed`, `speed_mps`, `stride_m`, the sweep's description of
+    /// its ground `terrain_case` (the summary's `terrain` is the seeded one it walked on),
+    /// `walked_fraction` of the commanded distance and `success`.
+    pub fn run_case(&self, case: Case) -> Result<Value, String> {
+        let Case { speed, seed, .. } = case;
+        let terrain = self.terrains[case.terrain].with_default_seed(seed);
         let setup = RunSetup {
             robot: self.robot.clone(),
             mode: self.mode,
@@ -83,7 +106,7 @@ impl SweepSpec {
             seed,
             switches: RuleSwitches::ALL_ON,
             faults: FaultSchedule::none(),
-            terrain: self.terrain.clone(),
+            terrain: terrain.clone(),
         };
         let period = self.robot.physics.control_period;
         let started = std::time::Instant::now();
@@ -93,7 +116,7 @@ impl SweepSpec {
             metrics.record(&harness.step()?);
         }
         let facts = RunFacts {
-            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &self.terrain),
+            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &terrain),
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
             deadline_misses: 0,
@@ -105,7 +128,15 @@ impl SweepSpec {
         let mut run = serde_json::to_value(Summary::new(facts, &metrics)).map_err(|e| e.to_string())?;
         run["speed_mps"] = json!(speed);
         run["stride_m"] = json!(self.stride_at(speed));
+        run["terrain_case"] = json!(self.terrains[case.terrain].to_string());
+        let walked = if speed.abs() > 0.0 { metrics.distance() / (speed * self.duration) } else { 1.0 };
+        run["walked_fraction"] = json!(walked);
+        run["success"] = json!(walked >= SUCCESS_DISTANCE && !metrics.body_ground_contact() && metrics.max_tilt_deg() < UPRIGHT_DEG);
         Ok(run)
+    }
+
+    fn terrain_names(&self) -> Vec<String> {
+        self.terrains.iter().map(Terrain::to_string).collect()
     }
 
     /// The sweep's document from its runs.
@@ -120,7 +151,8 @@ impl SweepSpec {
             "t_swing_s": self.robot.gait.t_swing,
             "stride_nominal_m": self.robot.gait.stride,
             "stride_max_m": self.robot.gait.max_stride,
-            "speeds": aggregate(&self.speeds, &runs),
+            "terrains": self.terrains.iter().map(Terrain::to_string).collect::<Vec<_>>(),
+            "speeds": aggregate(&self.terrain_names(), &self.speeds, &runs),
             "runs": runs,
         })
     }
@@ -140,12 +172,14 @@ fn numbers<'a>(runs: &'a [&Value], key: &'a str) -> impl Iterator<Item = f64> + 
     runs.iter().filter_map(move |r| r[key].as_f64())
 }
 
-/// The per-speed figures of `runs`, in the order of `speeds`.
-pub fn aggregate(speeds: &[f64], runs: &[Value]) -> Vec<Value> {
-    speeds
-        .iter()
-        .map(|&speed| {
-            let mut at: Vec<&Value> = runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(speed)).collect();
+/// The figures per terrain and speed of `runs`, in the order of `terrains`, then `speeds`.
+/// Runs of documents from before terrains existed (no `terrain_case`) were on flat ground.
+pub fn aggregate(terrains: &[String], speeds: &[f64], runs: &[Value]) -> Vec<Value> {
+    let cases = terrains.iter().flat_map(|terrain| speeds.iter().map(move |&speed| (terrain, speed)));
+    cases
+        .map(|(terrain, speed)| {
+            let on = |r: &&Value| r["terrain_case"].as_str().unwrap_or("flat") == terrain && r["speed_mps"].as_f64() == Some(speed);
+            let mut at: Vec<&Value> = runs.iter().filter(on).collect();
             at.sort_by_key(|r| r["seed"].as_u64());
             let converged: Vec<f64> = numbers(&at, "convergence_time_s").collect();
             let duty: Vec<f64> = numbers(&at, "duty_factor").collect();
@@ -169,9 +203,18 @@ pub fn aggregate(speeds: &[f64], runs: &[Value]) -> Vec<Value> {
                 figure
             };
             let (c, d) = (spread(converged.clone()), spread(duty.clone()));
+            let walked: Vec<f64> = numbers(&at, "walked_fraction").collect();
             json!({
+                "terrain": terrain,
                 "speed_mps": speed,
                 "runs": at.len(),
+                "success_fraction": if at.is_empty() { 0.0 } else {
+                    at.iter().filter(|r| r["success"].as_bool() == Some(true)).count() as f64 / at.len() as f64
+                },
+                "walked_fraction": spread(walked.clone()).map(|(median, _, _)| json!({
+                    "median": median,
+                    "min": walked.iter().copied().fold(f64::INFINITY, f64::min),
+                })),
                 "converged_fraction": if at.is_empty() { 0.0 } else { converged.len() as f64 / at.len() as f64 },
                 "convergence_s": c.map(|(median, p95, max)| json!({"median": median, "p95": p95, "max": max})),
                 "duty_factor": d.map(|(median, _, _)| json!({
@@ -190,6 +233,17 @@ pub fn aggregate(speeds: &[f64], runs: &[Value]) -> Vec<Value> {
         .collect()
 }
 
+/// Drop every element equal to an earlier one, keeping the order.
+fn keep_first_of_each<T: PartialEq + Clone>(list: &mut Vec<T>) {
+    let mut kept: Vec<T> = Vec::with_capacity(list.len());
+    for item in list.drain(..) {
+        if !kept.contains(&item) {
+            kept.push(item);
+        }
+    }
+    *list = kept;
+}
+
 /// Join shard documents into the document of the whole sweep: the same gait, init, duration
 /// and seeds in each; every case exactly once.
 pub fn merge(shards: &[Value]) -> Result<Value, String> {
@@ -200,22 +254,32 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
         }
     }
     let mut runs: Vec<Value> = shards.iter().flat_map(|s| s["runs"].as_array().cloned().unwrap_or_default()).collect();
+    let terrain_of = |run: &Value| run["terrain_case"].as_str().unwrap_or("flat").to_string();
     let mut seen = std::collections::BTreeSet::new();
     for run in &runs {
-        let case = (run["speed_mps"].to_string(), run["seed"].to_string());
+        let case = (terrain_of(run), run["speed_mps"].to_string(), run["seed"].to_string());
         if !seen.insert(case.clone()) {
-            return Err(format!("speed {} seed {} is in more than one shard", case.0, case.1));
+            return Err(format!("terrain {} speed {} seed {} is in more than one shard", case.0, case.1, case.2));
         }
     }
-    let mut speeds: Vec<f64> = first["speeds"].as_array().into_iter().flatten().filter_map(|s| s["speed_mps"].as_f64()).collect();
-    speeds.dedup();
+    let entries = first["speeds"].as_array().cloned().unwrap_or_default();
+    let mut speeds: Vec<f64> = entries.iter().filter_map(|s| s["speed_mps"].as_f64()).collect();
+    let mut terrains: Vec<String> = entries.iter().map(|s| s["terrain"].as_str().unwrap_or("flat").to_string()).collect();
+    keep_first_of_each(&mut speeds);
+    keep_first_of_each(&mut terrains);
     runs.sort_by(|a, b| {
-        let key = |r: &Value| (speeds.iter().position(|&v| Some(v) == r["speed_mps"].as_f64()), r["seed"].as_u64());
+        let key = |r: &Value| {
+            (
+                terrains.iter().position(|t| *t == terrain_of(r)),
+                speeds.iter().position(|&v| Some(v) == r["speed_mps"].as_f64()),
+                r["seed"].as_u64(),
+            )
+        };
         key(a).cmp(&key(b))
     });
     let mut merged = first.clone();
     merged["shard"] = json!("0/1");
-    merged["speeds"] = json!(aggregate(&speeds, &runs));
+    merged["speeds"] = json!(aggregate(&terrains, &speeds, &runs));
     merged["runs"] = json!(runs);
     Ok(merged)
 }
@@ -237,12 +301,13 @@ mod tests {
             seeds: 3,
             speeds: vec![0.05, 0.1],
             shard,
-            terrain: Terrain::flat(),
+            terrains: vec![Terrain::flat(), "rough:0.02".parse().unwrap()],
         };
         let all = spec(Shard { index: 0, count: 1 }).cases();
-        assert_eq!(all.len(), 6);
+        assert_eq!(all.len(), 12);
         let mut joined: Vec<_> = (0..4).flat_map(|i| spec(Shard { index: i, count: 4 }).cases()).collect();
-        joined.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let key = |c: &Case| (c.terrain, (c.speed * 1000.0) as u64, c.seed);
+        joined.sort_by_key(key);
         assert_eq!(joined, all);
     }
 
@@ -264,7 +329,7 @@ mod tests {
                                           "centre_of_pressure_min_margin_m": 0.012}})
         };
         let runs = [run(0, Some(3.0), "tripod-like"), run(1, Some(4.0), "tripod-like"), run(2, None, "irregular")];
-        let figures = &aggregate(&[0.1], &runs)[0];
+        let figures = &aggregate(&["flat".to_string()], &[0.1], &runs)[0];
         assert_eq!(figures["runs"], 3);
         assert!((figures["converged_fraction"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(figures["convergence_s"]["max"], 4.0);

@@ -108,6 +108,11 @@ pub struct RunArgs {
     /// step:HEIGHT@X (m, m), or features joined by '+', e.g. slope:5+rough:0.01.
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Terrain,
+    /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode):
+    /// inhibition, lift-off-promotion, touch-down-promotion, velocity-matching,
+    /// search-inhibition, load-seeking (see leg-agent/src/rules.rs).
+    #[arg(long, value_name = "RULE", value_delimiter = ',')]
+    disable_rule: Vec<String>,
     /// Simulated duration (s).
     #[arg(long, default_value_t = 20.0, value_parser = cli_values::positive)]
     duration: f64,
@@ -168,15 +173,17 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let control_period = robot.physics.control_period;
     let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
 
+    let switches =
+        RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?;
     let setup = RunSetup {
         robot,
         mode,
         profile: profile.clone(),
         init: args.init.pose(),
         seed: args.seed,
-        switches: RuleSwitches::ALL_ON,
+        switches,
         faults,
-        terrain: args.terrain.clone(),
+        terrain: args.terrain.with_default_seed(args.seed),
     };
     let ticks = (args.duration / control_period).round() as u64;
     let identity = RunIdentity {
@@ -188,7 +195,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         commanded_speed_mps: profile.at(0.0).forward,
         physics_dt_s: setup.robot.physics.dt,
         control_period_s: control_period,
-        terrain: args.terrain.to_string(),
+        terrain: setup.terrain.to_string(),
+        disabled_rules: setup.switches.disabled_names().into_iter().map(String::from).collect(),
     };
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity).map_err(Failure::Runtime)?),

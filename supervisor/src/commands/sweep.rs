@@ -57,9 +57,11 @@ pub struct SweepRun {
     gait: GaitChoice,
     #[arg(long, value_enum, default_value_t = InitChoice::Random)]
     init: InitChoice,
-    /// The ground every run walks on (see `hexapod run --help`).
+    /// The ground to walk on (see `hexapod run --help`); repeat for several, e.g. --terrain flat
+    /// --terrain rough:0.02: every seed and speed on each. A rough ground without a seed is
+    /// made with each run's seed, so each start meets other ground.
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
-    terrain: Terrain,
+    terrain: Vec<Terrain>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli_values::positive)]
     duration: f64,
@@ -104,16 +106,17 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         seeds: args.seeds,
         speeds: args.speeds.clone(),
         shard: args.shard,
-        terrain: args.terrain.clone(),
+        terrains: args.terrain.clone(),
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     eprintln!(
-        "sweep: {} runs of {} s ({} seeds x {} speeds, shard {}/{}), {jobs} at once",
+        "sweep: {} runs of {} s ({} seeds x {} speeds x {} terrains, shard {}/{}), {jobs} at once",
         cases.len(),
         args.duration,
         args.seeds,
         args.speeds.len(),
+        args.terrain.len(),
         args.shard.index,
         args.shard.count
     );
@@ -132,8 +135,10 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     let runs: Vec<Value> = pool.install(|| {
         cases
             .par_iter()
-            .filter_map(|&(speed, seed)| {
-                let run = spec.run_case(speed, seed).map_err(|e| format!("speed {speed} seed {seed}: {e}"));
+            .filter_map(|&case| {
+                let run = spec
+                    .run_case(case)
+                    .map_err(|e| format!("terrain {} speed {} seed {}: {e}", spec.terrains[case.terrain], case.speed, case.seed));
                 progress.inc(1);
                 run.map_err(|e| *failure.lock().expect("not poisoned") = Some(e)).ok()
             })
@@ -162,17 +167,19 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 /// Print the per-speed table, write the JSON, draw the figures.
 fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
-        "{:>8} {:>5} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
-        "speed", "runs", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
+        "{:>18} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
+        "terrain", "speed", "runs", "success", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
     );
     for s in document["speeds"].as_array().into_iter().flatten() {
         let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
         let t = &s["convergence_s"];
         let d = &s["duty_factor"];
         println!(
-            "{:>8} {:>5} {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
+            "{:>18} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
+            s["terrain"].as_str().unwrap_or("flat"),
             f(&s["speed_mps"], 3),
             s["runs"].as_u64().unwrap_or(0),
+            s["success_fraction"].as_f64().unwrap_or(0.0) * 100.0,
             s["converged_fraction"].as_f64().unwrap_or(0.0) * 100.0,
             format!("{}/{}/{} s", f(&t["median"], 2), f(&t["p95"], 2), f(&t["max"], 2)),
             format!("{} [{}, {}]", f(&d["median"], 3), f(&d["min"], 3), f(&d["max"], 3)),

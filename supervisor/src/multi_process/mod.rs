@@ -226,6 +226,7 @@ impl<'a> Supervisor<'a> {
             AgentId::Leg(leg) => {
                 let mut command = Command::new(sibling("leg-agent")?);
                 command.args(args).arg("--leg").arg(leg.as_str()).arg("--gait").arg(self.setup.mode.to_string());
+                command.arg("--disable-rules").arg(self.setup.switches.disabled());
                 command
             }
             AgentId::Body => {

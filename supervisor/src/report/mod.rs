@@ -60,7 +60,9 @@ pub struct Report {
 pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let terrain = match &recording.run {
-        Some(run) => run.terrain.parse::<Terrain>().map_err(|e| format!("{}: the recorded terrain {:?}: {e}", input.display(), run.terrain))?,
+        Some(run) => {
+            run.terrain.parse::<Terrain>().map_err(|e| format!("{}: the recorded terrain {:?}: {e}", input.display(), run.terrain))?
+        }
         None => Terrain::flat(),
     };
     let mut metrics = Metrics::new(&recording.robot, &terrain);
