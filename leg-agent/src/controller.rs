@@ -225,7 +225,7 @@ impl LegController {
                     LiftOff::Now { duration } => self.start_swing(body, axis.unwrap_or(Vector3::x()), duration, ground_z),
                 }
             }
-            LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors.contact, body, dt),
+            LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors, body, dt),
             LegPhase::Search => self.continue_search(input.sensors.contact, body, dt, ground_z),
         }
 
@@ -424,18 +424,25 @@ impl LegController {
         self.phase = swing.phase_at(0.0);
     }
 
-    fn continue_swing(&mut self, contact: bool, body: &BodyCommand, dt: f64) {
-        let Some(swing) = self.swing else {
+    fn continue_swing(&mut self, sensors: &LegSensors, body: &BodyCommand, dt: f64) {
+        let Some(swing) = self.swing.as_mut() else {
             self.phase = LegPhase::Search;
             return;
         };
         self.swing_time += dt;
         let descending = self.swing_time >= swing.duration / 2.0;
-        if contact && descending {
+        let contact = sensors.contact;
+        if contact && self.config.switches.elevator && !swing.is_raised() && rules::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction()) {
+            // Rule 7: something in the way (a step's riser): rise over it and carry on.
+            swing.raise(self.swing_time, self.config.rules.elevator_height);
+        } else if contact && descending {
             // Touch-down, at AEP or early: the foot stays where it met the ground.
             self.touch_down(body);
-        } else if self.swing_time >= swing.duration {
-            self.foot = swing.target;
+            return;
+        }
+        let swing = *swing;
+        if self.swing_time >= swing.duration {
+            self.foot = swing.end();
             self.foot_velocity = swing.target_velocity;
             self.phase = LegPhase::Search;
         } else {

@@ -55,6 +55,15 @@
 //!   such a foot unloaded for the whole stance. Measured off: on flat ground the standard run
 //!   stalls after 4.4 s with three unloaded feet and the governor at a standstill (0.37 m in
 //!   20 s instead of 1.93 m).
+//! - **Rule 7, the elevator reflex** (ours, after the stick insect's; for steps). A swinging
+//!   foot that meets something that pushes it back against its swing more than it holds it
+//!   up (the ground reaction's horizontal part against the swing direction exceeds its
+//!   vertical part: a riser, not a floor) is not touching down: it rises by
+//!   `rules.elevator_height` more, once per swing, and carries on to its AEP, where it
+//!   searches down for the ground from that height. Without it a foot that meets a riser in
+//!   the descending half of its swing takes it for ground and stands against it, and a step
+//!   higher than the swing's lift (5 cm) cannot be climbed at all. Measured on vs off: see
+//!   the README ("Walking on uneven ground").
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -74,6 +83,7 @@ pub struct RuleSwitches {
     pub velocity_matching: bool,
     pub search_inhibition: bool,
     pub load_seeking: bool,
+    pub elevator: bool,
 }
 
 impl RuleSwitches {
@@ -84,11 +94,12 @@ impl RuleSwitches {
         velocity_matching: true,
         search_inhibition: true,
         load_seeking: true,
+        elevator: true,
     };
 
     /// The rules' names, as `--disable-rule` takes them.
-    pub const NAMES: [&str; 6] =
-        ["inhibition", "lift-off-promotion", "touch-down-promotion", "velocity-matching", "search-inhibition", "load-seeking"];
+    pub const NAMES: [&str; 7] =
+        ["inhibition", "lift-off-promotion", "touch-down-promotion", "velocity-matching", "search-inhibition", "load-seeking", "elevator"];
 
     fn switch(&mut self, name: &str) -> Option<&mut bool> {
         Some(match name {
@@ -98,6 +109,7 @@ impl RuleSwitches {
             "velocity-matching" => &mut self.velocity_matching,
             "search-inhibition" => &mut self.search_inhibition,
             "load-seeking" => &mut self.load_seeking,
+            "elevator" => &mut self.elevator,
             _ => return None,
         })
     }
@@ -167,6 +179,13 @@ pub fn neighbour_not_supporting(me: LegId, seen: &Observations, search_inhibits:
         LegPhase::Search => search_inhibits,
         phase => phase.is_swing(),
     })
+}
+
+/// Rule 7: does the ground reaction `force` on a swinging foot (body frame) push it back
+/// against its swing `direction` (unit, horizontal) more than it holds it up?
+pub fn stopped_from_the_front(force: &[f64; 3], direction: &nalgebra::Vector3<f64>) -> bool {
+    let against = -(force[0] * direction.x + force[1] * direction.y);
+    against > force[2].max(0.0)
 }
 
 /// Rule 1's stability guard: the signed distance (m) from the centre of mass (body origin)
@@ -307,6 +326,14 @@ mod tests {
         );
         assert!(neighbour_not_supporting(L1, &o, true));
         assert!(!neighbour_not_supporting(L1, &o, false));
+    }
+
+    #[test]
+    fn a_riser_stops_a_foot_from_the_front_and_a_floor_does_not() {
+        let forward = nalgebra::Vector3::x();
+        assert!(stopped_from_the_front(&[-8.0, 0.5, 3.0], &forward), "pushed back more than up: a riser");
+        assert!(!stopped_from_the_front(&[-2.0, 0.0, 10.0], &forward), "held up, some friction: a floor");
+        assert!(!stopped_from_the_front(&[5.0, 0.0, 1.0], &forward), "pushed forwards: not an obstacle ahead");
     }
 
     #[test]

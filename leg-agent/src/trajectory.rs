@@ -47,7 +47,12 @@ pub struct SwingTrajectory {
     pub lift: f64,
     /// Peak ground-relative horizontal velocity, reached between the buffers.
     cruise_velocity: Vector3<f64>,
+    /// The elevator reflex's extra height ([`Self::raise`]): (height, from time).
+    raised: Option<(f64, f64)>,
 }
+
+/// How long the elevator reflex takes to raise the foot (s).
+const RAISE_TIME: f64 = 0.15;
 
 impl SwingTrajectory {
     /// Plan a swing. Buffers are clamped so that together they fit into `duration`.
@@ -72,6 +77,7 @@ impl SwingTrajectory {
             buffer_touch_down,
             lift,
             cruise_velocity: Vector3::zeros(),
+            raised: None,
         };
         let mut horizontal_gap = target - start - swing.stance_displacement(duration);
         horizontal_gap.z = 0.0;
@@ -86,8 +92,44 @@ impl SwingTrajectory {
         let x = t / self.duration;
         let mut p = self.start + self.stance_displacement(t) + self.cruise_velocity * self.shape_integral(t);
         let blend = (1.0 - (PI * x).cos()) / 2.0;
-        p.z = self.start.z + (self.target.z - self.start.z) * blend + self.lift * (1.0 - (2.0 * PI * x).cos()) / 2.0;
+        p.z = self.start.z + (self.target.z - self.start.z) * blend + self.lift * (1.0 - (2.0 * PI * x).cos()) / 2.0 + self.raise_at(t).0;
         p
+    }
+
+    /// From `t` on, carry the foot `height` higher (reached over `RAISE_TIME`, kept to the
+    /// end of the swing, which then ends that much above its target): the elevator reflex.
+    pub fn raise(&mut self, t: f64, height: f64) {
+        self.raised = Some((height, t));
+    }
+
+    pub fn is_raised(&self) -> bool {
+        self.raised.is_some()
+    }
+
+    /// Where the swing ends: its target, raised by the elevator reflex if it was.
+    pub fn end(&self) -> Vector3<f64> {
+        let mut end = self.target;
+        end.z += self.raise_at(self.duration).0;
+        end
+    }
+
+    /// The swing's horizontal direction over the ground (unit; zero for a swing in place).
+    pub fn ground_direction(&self) -> Vector3<f64> {
+        let mut gap = self.target - self.start - self.stance_displacement(self.duration);
+        gap.z = 0.0;
+        gap.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)
+    }
+
+    /// The extra height at `t` and its rate: a half-cosine from 0 to the height.
+    fn raise_at(&self, t: f64) -> (f64, f64) {
+        match self.raised {
+            Some((height, from)) if t > from => {
+                let s = ((t - from) / RAISE_TIME).min(1.0);
+                let rate = if s < 1.0 { height * PI / (2.0 * RAISE_TIME) * (PI * s).sin() } else { 0.0 };
+                (height * (1.0 - (PI * s).cos()) / 2.0, rate)
+            }
+            _ => (0.0, 0.0),
+        }
     }
 
     /// Foot velocity (body frame) `t` seconds after lift-off.
@@ -96,7 +138,8 @@ impl SwingTrajectory {
         let x = t / self.duration;
         let mut v = self.stance_velocity_at(t) + self.cruise_velocity * self.shape(t);
         v.z = (self.target.z - self.start.z) * PI / (2.0 * self.duration) * (PI * x).sin()
-            + self.lift * PI / self.duration * (2.0 * PI * x).sin();
+            + self.lift * PI / self.duration * (2.0 * PI * x).sin()
+            + self.raise_at(t).1;
         v
     }
 

@@ -316,6 +316,9 @@ pub struct RuleSpec {
     pub search_depth: f64,
     /// Downward foot speed while searching (m/s).
     pub search_speed: f64,
+    /// Rule 7, the elevator reflex: a swinging foot stopped from the front rises by this much
+    /// more (m) and carries on over the obstacle.
+    pub elevator_height: f64,
 }
 
 impl Default for RuleSpec {
@@ -329,6 +332,7 @@ impl Default for RuleSpec {
             min_stance_stroke: 0.05,
             search_depth: 0.04,
             search_speed: 0.05,
+            elevator_height: 0.05,
         }
     }
 }
@@ -470,6 +474,7 @@ impl RobotDescription {
         non_negative("rules.min_stance_stroke", rules.min_stance_stroke, gait.stride)?;
         positive("rules.search_depth", rules.search_depth, 1.0)?;
         positive("rules.search_speed", rules.search_speed, 10.0)?;
+        positive("rules.elevator_height", rules.elevator_height, 0.5)?;
 
         let physics = &self.physics;
         // Bounded so that rapier stays stable (above 10 ms the stiff joint motors diverge) and

@@ -56,6 +56,8 @@ pub struct SweepSpec {
     pub shard: Shard,
     /// The grounds to walk on (each rough one without a seed meets each run's own seed).
     pub terrains: Vec<Terrain>,
+    /// Which local rules are on (all, normally).
+    pub switches: RuleSwitches,
 }
 
 /// One run of a sweep.
@@ -104,7 +106,7 @@ impl SweepSpec {
             profile: VelocityProfile::forward(speed),
             init: self.init,
             seed,
-            switches: RuleSwitches::ALL_ON,
+            switches: self.switches,
             faults: FaultSchedule::none(),
             terrain: terrain.clone(),
         };
@@ -115,8 +117,10 @@ impl SweepSpec {
         for _ in 0..(self.duration / period).round() as u64 {
             metrics.record(&harness.step()?);
         }
+        let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &terrain);
+        identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
         let facts = RunFacts {
-            run: RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &terrain),
+            run: identity,
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
             deadline_misses: 0,
@@ -152,6 +156,7 @@ impl SweepSpec {
             "stride_nominal_m": self.robot.gait.stride,
             "stride_max_m": self.robot.gait.max_stride,
             "terrains": self.terrains.iter().map(Terrain::to_string).collect::<Vec<_>>(),
+            "disabled_rules": self.switches.disabled_names(),
             "speeds": aggregate(&self.terrain_names(), &self.speeds, &runs),
             "runs": runs,
         })
@@ -248,7 +253,7 @@ fn keep_first_of_each<T: PartialEq + Clone>(list: &mut Vec<T>) {
 /// and seeds in each; every case exactly once.
 pub fn merge(shards: &[Value]) -> Result<Value, String> {
     let first = shards.first().ok_or("nothing to merge")?;
-    for key in ["gait", "init", "duration_s", "seeds", "seed_base"] {
+    for key in ["gait", "init", "duration_s", "seeds", "seed_base", "disabled_rules"] {
         if let Some(other) = shards.iter().find(|s| s[key] != first[key]) {
             return Err(format!("the shards differ in {key}: {} and {}", first[key], other[key]));
         }
@@ -302,6 +307,7 @@ mod tests {
             speeds: vec![0.05, 0.1],
             shard,
             terrains: vec![Terrain::flat(), "rough:0.02".parse().unwrap()],
+            switches: RuleSwitches::ALL_ON,
         };
         let all = spec(Shard { index: 0, count: 1 }).cases();
         assert_eq!(all.len(), 12);

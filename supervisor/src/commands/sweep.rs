@@ -9,6 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
+use leg_agent::rules::RuleSwitches;
 use supervisor::harness::Terrain;
 use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use supervisor::sweep::{self, Shard, SweepSpec};
@@ -62,6 +63,9 @@ pub struct SweepRun {
     /// made with each run's seed, so each start meets other ground.
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Vec<Terrain>,
+    /// Switch a local rule off in every run (see `hexapod run --help`).
+    #[arg(long, value_name = "RULE", value_delimiter = ',')]
+    disable_rule: Vec<String>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli_values::positive)]
     duration: f64,
@@ -107,6 +111,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         speeds: args.speeds.clone(),
         shard: args.shard,
         terrains: args.terrain.clone(),
+        switches: RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?,
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
