@@ -432,7 +432,11 @@ impl LegController {
         self.swing_time += dt;
         let descending = self.swing_time >= swing.duration / 2.0;
         let contact = sensors.contact;
-        if contact && self.config.switches.elevator && !swing.is_raised() && rules::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction()) {
+        if contact
+            && self.config.switches.elevator
+            && !swing.is_raised()
+            && rules::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction())
+        {
             // Rule 7: something in the way (a step's riser): rise over it and carry on.
             swing.raise(self.swing_time, self.config.rules.elevator_height);
         } else if contact && descending {

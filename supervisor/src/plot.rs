@@ -137,7 +137,8 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
 /// A sweep's figures from its JSON document: `convergence.png` (a histogram of the
 /// convergence times per speed) and `duty_factor.png` (each run's emergent duty factor
 /// against its speed, with the paper's beta = S / (S + v t_swing) for the stride used).
-pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
+/// Draw a sweep's figures into `dir`; returns the files written.
+pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
     register_font();
     let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
     let entries = sweep["speeds"].as_array().cloned().unwrap_or_default();
@@ -234,12 +235,18 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> PlotResult {
         .border_style(BLACK)
         .draw()?;
     root.present()?;
-    success_figure(dir, &entries, &title)
+    let mut written = vec![convergence_path.clone(), duty_path.clone()];
+    written.extend(success_figure(dir, &entries, &title)?);
+    Ok(written)
 }
 
 /// Success rate against the amplitude of rough ground, one line per speed, when the sweep
 /// walked on flat ground (amplitude 0) and on rough grounds of more than one amplitude.
-fn success_figure(dir: &Path, entries: &[serde_json::Value], title: &str) -> PlotResult {
+fn success_figure(
+    dir: &Path,
+    entries: &[serde_json::Value],
+    title: &str,
+) -> Result<Option<std::path::PathBuf>, Box<dyn std::error::Error>> {
     let amplitude = |entry: &serde_json::Value| -> Option<f64> {
         let terrain: physics_agent::Terrain = entry["terrain"].as_str().unwrap_or("flat").parse().ok()?;
         match terrain.features() {
@@ -256,7 +263,7 @@ fn success_figure(dir: &Path, entries: &[serde_json::Value], title: &str) -> Plo
     amplitudes.sort_by(f64::total_cmp);
     amplitudes.dedup();
     if amplitudes.len() < 2 {
-        return Ok(());
+        return Ok(None);
     }
     let path = dir.join("success.png");
     let root = BitMapBackend::new(&path, (1000, 700)).into_drawing_area();
@@ -295,5 +302,5 @@ fn success_figure(dir: &Path, entries: &[serde_json::Value], title: &str) -> Plo
         .border_style(BLACK)
         .draw()?;
     root.present()?;
-    Ok(())
+    Ok(Some(path.clone()))
 }

@@ -59,6 +59,16 @@ fn walking_backwards_from_a_random_start_settles_into_a_tripod() {
 }
 
 #[test]
+fn walking_sideways_settles_into_a_steady_gait() {
+    let sideways = BodyVelocity { forward: 0.0, lateral: 0.05, yaw_rate: 0.0 };
+    let walk = walk(VelocityProfile::Constant(sideways), InitialPose::Nominal, 30.0);
+    assert!(walk.metrics.convergence_time().is_some(), "sideways did not converge in 30 s");
+    assert_ne!(walk.metrics.pattern(), GaitPattern::Irregular);
+    assert!(walk.end[1] > 1.35 && walk.end[0].abs() < 0.1, "ended at {:?}", walk.end);
+    assert!(!walk.body_ground_contact);
+}
+
+#[test]
 fn a_circle_of_radius_1_m_closes_within_a_tenth_of_its_circumference() {
     let circle = BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.1 };
     let period = std::f64::consts::TAU / circle.yaw_rate;

@@ -84,6 +84,8 @@ fn a_sweep_refuses_bad_input_before_running() {
         (vec!["sweep", "--seeds", "2", "--speeds", "-0.25"], "too fast"),
         (vec!["sweep", "--seeds", "0"], "--seeds"),
         (vec!["sweep", "--seeds", "2", "--shard", "3/3"], "0 <= I < N"),
+        (vec!["sweep", "--seeds", "2", "--terrain", "rough:0.5"], "0.5 m is outside the allowed 0 to 0.1 m"),
+        (vec!["sweep", "--seeds", "2", "--disable-rule", "rule-9"], "allowed are inhibition"),
     ] {
         let mut args = args;
         args.extend(["--json", json.to_str().unwrap()]);
@@ -92,4 +94,31 @@ fn a_sweep_refuses_bad_input_before_running() {
         assert!(String::from_utf8_lossy(&output.stderr).contains(expected), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
         assert!(!json.exists(), "{args:?} wrote its JSON");
     }
+}
+
+/// Several grounds in one sweep: one figure per terrain and speed, each rough run on its own
+/// seed's ground, and the success rate drawn against the amplitude.
+#[test]
+fn a_sweep_over_terrains_reports_the_success_on_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let plots = dir.path().join("plots");
+    let json = dir.path().join("terrains.json");
+    let args = ["sweep", "--seeds", "2", "--speeds", "0.1", "--duration", "2", "--terrain", "flat", "--terrain", "rough:0.02"];
+    let output = hexapod(&[&args[..], &["--json", json.to_str().unwrap(), "--plot", plots.to_str().unwrap()]].concat());
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    assert_eq!(document["terrains"], serde_json::json!(["flat", "rough:0.02,0.3"]));
+    let entries = document["speeds"].as_array().unwrap();
+    assert_eq!(entries.len(), 2);
+    for (entry, terrain) in entries.iter().zip(["flat", "rough:0.02,0.3"]) {
+        assert_eq!(entry["terrain"], terrain);
+        assert_eq!(entry["runs"], 2);
+        let success = entry["success_fraction"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&success), "{entry}");
+        assert!(entry["walked_fraction"]["median"].as_f64().is_some(), "{entry}");
+    }
+    let grounds: Vec<&str> = document["runs"].as_array().unwrap().iter().map(|r| r["terrain"].as_str().unwrap()).collect();
+    assert_eq!(grounds, ["flat", "flat", "rough:0.02,0.3,0", "rough:0.02,0.3,1"], "each rough run walks its seed's ground");
+    let bytes = std::fs::read(plots.join("success.png")).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "success.png: {} bytes", bytes.len());
 }

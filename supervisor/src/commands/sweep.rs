@@ -6,10 +6,10 @@ use std::sync::Mutex;
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use leg_agent::rules::RuleSwitches;
 use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
-use leg_agent::rules::RuleSwitches;
 use supervisor::harness::Terrain;
 use supervisor::speed_limits::{FreeGaitBound, check_speeds};
 use supervisor::sweep::{self, Shard, SweepSpec};
@@ -111,7 +111,8 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         speeds: args.speeds.clone(),
         shard: args.shard,
         terrains: args.terrain.clone(),
-        switches: RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?,
+        switches: RuleSwitches::all_on_except(&args.disable_rule.join(","))
+            .map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?,
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
@@ -198,8 +199,9 @@ fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), 
         .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", json.display())))?;
     if let Some(dir) = plot_dir {
         std::fs::create_dir_all(dir).map_err(|e| Failure::Runtime(format!("cannot create {}: {e}", dir.display())))?;
-        plot::sweep_figures(dir, document).map_err(|e| Failure::Runtime(format!("cannot draw into {}: {e}", dir.display())))?;
-        eprintln!("wrote {}/convergence.png and {}/duty_factor.png", dir.display(), dir.display());
+        let written =
+            plot::sweep_figures(dir, document).map_err(|e| Failure::Runtime(format!("cannot draw into {}: {e}", dir.display())))?;
+        eprintln!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     Ok(())
 }
