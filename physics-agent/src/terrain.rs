@@ -229,7 +229,9 @@ fn parse_feature(text: &str) -> Result<Feature, String> {
         "step" => {
             let (height, at) = values.split_once('@').ok_or_else(|| format!("step:{values}: the form is step:HEIGHT@X (m, m)"))?;
             let height = number("step height", height, -0.1..=0.1, "m")?;
-            let at_x = number("step position", at, START_PAD..=100.0, "m (the robot starts on level ground around x = 0)")?;
+            let at_x = number("step position", at, START_PAD..=EXTENT, "m").map_err(|e| {
+                format!("{e}: the robot starts on level ground within {START_PAD} m of the origin, the terrain ends at {EXTENT} m")
+            })?;
             Ok(Feature::Step { height, at_x })
         }
         other => Err(format!("unknown terrain feature {other:?}: allowed are {FORMS}")),

@@ -14,7 +14,7 @@ use leg_agent::rules::RuleSwitches;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_workspace};
+use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 
 use schemas::Health;
 use schemas::bus::Clock;
@@ -164,6 +164,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     };
     check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
     check_workspace(mode, &profile, &robot).map_err(Failure::BadInput)?;
+    check_terrain_reach(&args.terrain, &profile, args.duration).map_err(Failure::BadInput)?;
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }

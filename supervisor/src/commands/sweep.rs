@@ -11,7 +11,7 @@ use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
 use supervisor::harness::Terrain;
-use supervisor::speed_limits::{FreeGaitBound, check_speeds};
+use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_terrain_reach};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
 use crate::commands::kinematics::check_output_path;
@@ -96,8 +96,11 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     check_output_path(&args.json)?;
     let mode = args.gait.mode();
     for &speed in &args.speeds {
-        check_speeds(mode, &body_agent::velocity::VelocityProfile::forward(speed), &robot, FreeGaitBound::Theoretical)
-            .map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+        let profile = body_agent::velocity::VelocityProfile::forward(speed);
+        check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+        for terrain in &args.terrain {
+            check_terrain_reach(terrain, &profile, args.duration).map_err(Failure::BadInput)?;
+        }
     }
     let spec = SweepSpec {
         robot,
