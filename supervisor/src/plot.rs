@@ -159,10 +159,12 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
     let cells = root.split_evenly((entries.len().div_ceil(3).max(2), 3));
     let bin = 0.5;
     for (entry, cell) in entries.iter().zip(&cells) {
-        let (speed, terrain) = (entry["speed_mps"].as_f64().unwrap_or(0.0), terrain_of(entry, "terrain"));
+        let (velocity, terrain) = (crate::sweep::velocity_of(entry), terrain_of(entry, "terrain"));
         let at: Vec<&serde_json::Value> =
-            runs.iter().filter(|r| r["speed_mps"].as_f64() == Some(speed) && terrain_of(r, "terrain_case") == terrain).collect();
-        let caption = if several_terrains { format!("{terrain}, {speed} m/s") } else { format!("{speed} m/s") };
+            runs.iter().filter(|r| crate::sweep::velocity_of(r) == velocity && terrain_of(r, "terrain_case") == terrain).collect();
+        let straight = entry["velocity"].as_str().is_none_or(|v| v.ends_with(",0.0,0.0"));
+        let walk = if straight { format!("{} m/s", entry["speed_mps"].as_f64().unwrap_or(0.0)) } else { format!("velocity {velocity}") };
+        let caption = if several_terrains { format!("{terrain}, {walk}") } else { walk };
         let times: Vec<f64> = at.iter().filter_map(|r| r["convergence_time_s"].as_f64()).collect();
         let never = at.len() - times.len();
         let top = times.iter().copied().fold(4.0, f64::max) + bin;

@@ -1,7 +1,11 @@
-//! `hexapod sweep`: many in-process runs (seeds x speeds), in parallel, summarised per speed.
+//! `hexapod sweep`: many in-process runs (terrains x velocities x seeds), in parallel,
+//! summarised per terrain and velocity.
 //!
-//! Every run's summary goes into the sweep's `runs`, with its seed, speed and the stride its
-//! gait used; the per-speed figures are computed from those entries alone ([`aggregate`]),
+//! A velocity is a forward speed (`--speeds`) or any body velocity (`--velocity VX,VY,WZ`).
+//! Every run's summary goes into the sweep's `runs`, with its seed, `velocity` ("VX,VY,WZ"),
+//! `speed_mps` (the forward speed when walking straight ahead or back, otherwise the speed
+//! of the fastest stance foot, which sets the stride), and the stride its gait used; the
+//! figures are computed from those entries alone ([`aggregate`]),
 //! so a sweep split into shards (`--shard I/N`: every N-th case) and merged afterwards
 //! ([`merge`]) gives exactly the figures of the unsplit sweep.
 
@@ -10,7 +14,7 @@ use serde_json::{Value, json};
 use crate::harness::{InProcess, InitialPose, RunSetup, Terrain};
 use crate::metrics::Metrics;
 use crate::summary::{RunFacts, RunIdentity, Summary};
-use body_agent::velocity::VelocityProfile;
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use leg_agent::GaitMode;
 use leg_agent::gaits::free_gait_stride;
 use leg_agent::rules::RuleSwitches;
@@ -52,7 +56,7 @@ pub struct SweepSpec {
     pub duration: f64,
     pub seed_base: u64,
     pub seeds: u64,
-    pub speeds: Vec<f64>,
+    pub velocities: Vec<BodyVelocity>,
     pub shard: Shard,
     /// The grounds to walk on (each rough one without a seed meets each run's own seed).
     pub terrains: Vec<Terrain>,
@@ -65,8 +69,13 @@ pub struct SweepSpec {
 pub struct Case {
     /// Index into [`SweepSpec::terrains`].
     pub terrain: usize,
-    pub speed: f64,
+    pub velocity: BodyVelocity,
     pub seed: u64,
+}
+
+/// A velocity's `speed_mps` (see the module's documentation).
+pub fn speed_of(velocity: &BodyVelocity, robot: &RobotDescription) -> f64 {
+    if velocity.lateral == 0.0 && velocity.yaw_rate == 0.0 { velocity.forward } else { velocity.fastest_foot(robot).1 }
 }
 
 /// A run succeeded on its ground when it walked at least this fraction of the commanded
@@ -75,18 +84,19 @@ pub const SUCCESS_DISTANCE: f64 = 0.9;
 pub const UPRIGHT_DEG: f64 = 45.0;
 
 impl SweepSpec {
-    /// This shard's cases: terrain-major, then speed, then seed.
+    /// This shard's cases: terrain-major, then velocity, then seed.
     pub fn cases(&self) -> Vec<Case> {
         let seeds = self.seed_base..self.seed_base + self.seeds;
         let all = (0..self.terrains.len()).flat_map(|terrain| {
             let seeds = seeds.clone();
-            self.speeds.iter().flat_map(move |&speed| seeds.clone().map(move |seed| Case { terrain, speed, seed }))
+            self.velocities.iter().flat_map(move |&velocity| seeds.clone().map(move |seed| Case { terrain, velocity, seed }))
         });
         all.enumerate().filter(|(i, _)| *i as u64 % self.shard.count == self.shard.index).map(|(_, c)| c).collect()
     }
 
-    /// The stride the gait walks `speed` with (m).
+    /// The stride the gait walks `speed` (of the fastest foot) with (m).
     pub fn stride_at(&self, speed: f64) -> f64 {
+        let speed = speed.abs();
         let gait = &self.robot.gait;
         match self.mode {
             GaitMode::Free => free_gait_stride(gait.stride, gait.max_stride, speed, gait.t_swing),
@@ -94,16 +104,17 @@ impl SweepSpec {
         }
     }
 
-    /// One run: its summary, with `seed`, `speed_mps`, `stride_m`, the sweep's description of
-    /// its ground `terrain_case` (the summary's `terrain` is the seeded one it walked on),
-    /// `walked_fraction` of the commanded distance and `success`.
+    /// One run: its summary, with `seed`, `velocity`, `speed_mps`, `stride_m`, the sweep's
+    /// description of its ground `terrain_case` (the summary's `terrain` is the seeded one it
+    /// walked on), `walked_fraction` of the commanded distance and `success`.
     pub fn run_case(&self, case: Case) -> Result<Value, String> {
-        let Case { speed, seed, .. } = case;
+        let Case { velocity, seed, .. } = case;
+        let speed = speed_of(&velocity, &self.robot);
         let terrain = self.terrains[case.terrain].with_default_seed(seed);
         let setup = RunSetup {
             robot: self.robot.clone(),
             mode: self.mode,
-            profile: VelocityProfile::forward(speed),
+            profile: VelocityProfile::Constant(velocity),
             init: self.init,
             seed,
             switches: self.switches,
@@ -117,7 +128,7 @@ impl SweepSpec {
         for _ in 0..(self.duration / period).round() as u64 {
             metrics.record(&harness.step()?);
         }
-        let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, speed, &self.robot, &terrain);
+        let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
         let facts = RunFacts {
             run: identity,
@@ -130,17 +141,23 @@ impl SweepSpec {
             restarts: Vec::new(),
         };
         let mut run = serde_json::to_value(Summary::new(facts, &metrics)).map_err(|e| e.to_string())?;
+        run["velocity"] = json!(velocity.to_string());
         run["speed_mps"] = json!(speed);
         run["stride_m"] = json!(self.stride_at(speed));
         run["terrain_case"] = json!(self.terrains[case.terrain].to_string());
-        let walked = if speed.abs() > 0.0 { metrics.distance() / (speed * self.duration) } else { 1.0 };
+        let walked = walked_fraction(&velocity, &metrics, self.duration);
         run["walked_fraction"] = json!(walked);
-        run["success"] = json!(walked >= SUCCESS_DISTANCE && !metrics.body_ground_contact() && metrics.max_tilt_deg() < UPRIGHT_DEG);
+        let upright = !metrics.body_ground_contact() && metrics.max_tilt_deg() < UPRIGHT_DEG;
+        run["success"] = json!(upright && walked.is_none_or(|w| w >= SUCCESS_DISTANCE));
         Ok(run)
     }
 
     fn terrain_names(&self) -> Vec<String> {
         self.terrains.iter().map(Terrain::to_string).collect()
+    }
+
+    fn velocity_names(&self) -> Vec<String> {
+        self.velocities.iter().map(BodyVelocity::to_string).collect()
     }
 
     /// The sweep's document from its runs.
@@ -157,9 +174,31 @@ impl SweepSpec {
             "stride_max_m": self.robot.gait.max_stride,
             "terrains": self.terrains.iter().map(Terrain::to_string).collect::<Vec<_>>(),
             "disabled_rules": self.switches.disabled_names(),
-            "speeds": aggregate(&self.terrain_names(), &self.speeds, &runs),
+            "speeds": aggregate(&self.terrain_names(), &self.velocity_names(), &runs),
             "runs": runs,
         })
+    }
+}
+
+/// The displacement along the commanded direction over the distance commanded, for a
+/// command without turning; `None` when it turns (a curve's displacement is no measure of it)
+/// or stands.
+fn walked_fraction(velocity: &BodyVelocity, metrics: &Metrics, duration: f64) -> Option<f64> {
+    let speed = velocity.forward.hypot(velocity.lateral);
+    if velocity.yaw_rate != 0.0 || speed == 0.0 {
+        return None;
+    }
+    let (lateral, _) = metrics.lateral_and_yaw();
+    let along = (metrics.distance() * velocity.forward + lateral * velocity.lateral) / speed;
+    Some(along / (speed * duration))
+}
+
+/// The velocity a run of a sweep walked: its `velocity`, or (documents from before velocities)
+/// straight ahead at its `speed_mps`.
+pub fn velocity_of(run: &Value) -> String {
+    match run["velocity"].as_str() {
+        Some(velocity) => velocity.to_string(),
+        None => BodyVelocity::forward(run["speed_mps"].as_f64().unwrap_or(0.0)).to_string(),
     }
 }
 
@@ -177,14 +216,16 @@ fn numbers<'a>(runs: &'a [&Value], key: &'a str) -> impl Iterator<Item = f64> + 
     runs.iter().filter_map(move |r| r[key].as_f64())
 }
 
-/// The figures per terrain and speed of `runs`, in the order of `terrains`, then `speeds`.
-/// Runs of documents from before terrains existed (no `terrain_case`) were on flat ground.
-pub fn aggregate(terrains: &[String], speeds: &[f64], runs: &[Value]) -> Vec<Value> {
-    let cases = terrains.iter().flat_map(|terrain| speeds.iter().map(move |&speed| (terrain, speed)));
+/// The figures per terrain and velocity of `runs`, in the order of `terrains`, then
+/// `velocities` ("VX,VY,WZ"). Runs of documents from before terrains existed (no
+/// `terrain_case`) were on flat ground.
+pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[Value]) -> Vec<Value> {
+    let cases = terrains.iter().flat_map(|terrain| velocities.iter().map(move |velocity| (terrain, velocity)));
     cases
-        .map(|(terrain, speed)| {
-            let on = |r: &&Value| r["terrain_case"].as_str().unwrap_or("flat") == terrain && r["speed_mps"].as_f64() == Some(speed);
+        .map(|(terrain, velocity)| {
+            let on = |r: &&Value| r["terrain_case"].as_str().unwrap_or("flat") == terrain && velocity_of(r) == *velocity;
             let mut at: Vec<&Value> = runs.iter().filter(on).collect();
+            let speed = at.first().and_then(|r| r["speed_mps"].as_f64());
             at.sort_by_key(|r| r["seed"].as_u64());
             let converged: Vec<f64> = numbers(&at, "convergence_time_s").collect();
             let duty: Vec<f64> = numbers(&at, "duty_factor").collect();
@@ -211,6 +252,7 @@ pub fn aggregate(terrains: &[String], speeds: &[f64], runs: &[Value]) -> Vec<Val
             let walked: Vec<f64> = numbers(&at, "walked_fraction").collect();
             json!({
                 "terrain": terrain,
+                "velocity": velocity,
                 "speed_mps": speed,
                 "runs": at.len(),
                 "success_fraction": if at.is_empty() { 0.0 } else {
@@ -262,21 +304,21 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
     let terrain_of = |run: &Value| run["terrain_case"].as_str().unwrap_or("flat").to_string();
     let mut seen = std::collections::BTreeSet::new();
     for run in &runs {
-        let case = (terrain_of(run), run["speed_mps"].to_string(), run["seed"].to_string());
+        let case = (terrain_of(run), velocity_of(run), run["seed"].to_string());
         if !seen.insert(case.clone()) {
-            return Err(format!("terrain {} speed {} seed {} is in more than one shard", case.0, case.1, case.2));
+            return Err(format!("terrain {} velocity {} seed {} is in more than one shard", case.0, case.1, case.2));
         }
     }
     let entries = first["speeds"].as_array().cloned().unwrap_or_default();
-    let mut speeds: Vec<f64> = entries.iter().filter_map(|s| s["speed_mps"].as_f64()).collect();
+    let mut velocities: Vec<String> = entries.iter().map(velocity_of).collect();
     let mut terrains: Vec<String> = entries.iter().map(|s| s["terrain"].as_str().unwrap_or("flat").to_string()).collect();
-    keep_first_of_each(&mut speeds);
+    keep_first_of_each(&mut velocities);
     keep_first_of_each(&mut terrains);
     runs.sort_by(|a, b| {
         let key = |r: &Value| {
             (
                 terrains.iter().position(|t| *t == terrain_of(r)),
-                speeds.iter().position(|&v| Some(v) == r["speed_mps"].as_f64()),
+                velocities.iter().position(|v| *v == velocity_of(r)),
                 r["seed"].as_u64(),
             )
         };
@@ -284,7 +326,7 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
     });
     let mut merged = first.clone();
     merged["shard"] = json!("0/1");
-    merged["speeds"] = json!(aggregate(&terrains, &speeds, &runs));
+    merged["speeds"] = json!(aggregate(&terrains, &velocities, &runs));
     merged["runs"] = json!(runs);
     Ok(merged)
 }
@@ -304,7 +346,7 @@ mod tests {
             duration: 1.0,
             seed_base: 10,
             seeds: 3,
-            speeds: vec![0.05, 0.1],
+            velocities: vec![BodyVelocity::forward(0.05), BodyVelocity::forward(0.1)],
             shard,
             terrains: vec![Terrain::flat(), "rough:0.02".parse().unwrap()],
             switches: RuleSwitches::ALL_ON,
@@ -312,7 +354,7 @@ mod tests {
         let all = spec(Shard { index: 0, count: 1 }).cases();
         assert_eq!(all.len(), 12);
         let mut joined: Vec<_> = (0..4).flat_map(|i| spec(Shard { index: i, count: 4 }).cases()).collect();
-        let key = |c: &Case| (c.terrain, (c.speed * 1000.0) as u64, c.seed);
+        let key = |c: &Case| (c.terrain, (c.velocity.forward * 1000.0) as u64, c.seed);
         joined.sort_by_key(key);
         assert_eq!(joined, all);
     }
@@ -335,7 +377,7 @@ mod tests {
                                           "centre_of_pressure_min_margin_m": 0.012}})
         };
         let runs = [run(0, Some(3.0), "tripod-like"), run(1, Some(4.0), "tripod-like"), run(2, None, "irregular")];
-        let figures = &aggregate(&["flat".to_string()], &[0.1], &runs)[0];
+        let figures = &aggregate(&["flat".to_string()], &[BodyVelocity::forward(0.1).to_string()], &runs)[0];
         assert_eq!(figures["runs"], 3);
         assert!((figures["converged_fraction"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(figures["convergence_s"]["max"], 4.0);

@@ -122,3 +122,21 @@ fn a_sweep_over_terrains_reports_the_success_on_each() {
     let bytes = std::fs::read(plots.join("success.png")).unwrap();
     assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "success.png: {} bytes", bytes.len());
 }
+
+/// Any body velocity, not only forward speeds: one figure per velocity, named by it; a
+/// turning command has no walked fraction (its displacement is no measure of it).
+#[test]
+fn a_sweep_over_velocities_names_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("velocities.json");
+    let args = ["sweep", "--seeds", "1", "--duration", "2", "--velocity", "0,0.05,0", "--velocity", "0.1,0,0.1"];
+    let output = hexapod(&[&args[..], &["--json", json.to_str().unwrap()]].concat());
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    let entries = document["speeds"].as_array().unwrap();
+    assert_eq!(entries.iter().map(|e| e["velocity"].as_str().unwrap()).collect::<Vec<_>>(), ["0.0,0.05,0.0", "0.1,0.0,0.1"]);
+    assert!(entries[0]["walked_fraction"]["median"].as_f64().is_some_and(|w| w > 0.5), "{}", entries[0]);
+    assert!(entries[1]["walked_fraction"].is_null(), "{}", entries[1]);
+    let both = hexapod(&["sweep", "--seeds", "1", "--speeds", "0.1", "--velocity", "0,0.05,0", "--json", "/dev/null"]);
+    assert_eq!(both.status.code(), Some(2));
+}

@@ -1,4 +1,4 @@
-//! `hexapod sweep`: many in-process runs over seeds and speeds, in parallel, and the figures
+//! `hexapod sweep`: many in-process runs over seeds, velocities and terrains, in parallel, and the figures
 //! per speed; `hexapod sweep merge` joins shards.
 
 use std::path::{Path, PathBuf};
@@ -11,7 +11,8 @@ use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
 use supervisor::harness::Terrain;
-use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_terrain_reach};
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
+use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
 use crate::commands::kinematics::check_output_path;
@@ -54,6 +55,11 @@ pub struct SweepRun {
     /// Commanded speeds (m/s), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.15,0.2", allow_negative_numbers = true, value_parser = crate::cli_values::finite)]
     speeds: Vec<f64>,
+    /// Body velocities VX,VY,WZ (m/s, m/s, rad/s) instead of forward speeds (repeatable), e.g.
+    /// --velocity 0,0.05,0 --velocity 0.1,0,0.1.
+    #[arg(long, value_name = "VX,VY,WZ", allow_hyphen_values = true, conflicts_with = "speeds",
+          value_parser = |s: &str| s.parse::<BodyVelocity>())]
+    velocity: Vec<BodyVelocity>,
     #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
     gait: GaitChoice,
     #[arg(long, value_enum, default_value_t = InitChoice::Random)]
@@ -95,9 +101,15 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     let robot = load_checked_robot(config)?;
     check_output_path(&args.json)?;
     let mode = args.gait.mode();
-    for &speed in &args.speeds {
-        let profile = body_agent::velocity::VelocityProfile::forward(speed);
-        check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("--speeds: {e}")))?;
+    let (velocities, flag) = if args.velocity.is_empty() {
+        (args.speeds.iter().map(|&v| BodyVelocity::forward(v)).collect::<Vec<_>>(), "--speeds")
+    } else {
+        (args.velocity.clone(), "--velocity")
+    };
+    for velocity in &velocities {
+        let profile = VelocityProfile::Constant(*velocity);
+        check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
+        check_workspace(mode, &profile, &robot).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
         for terrain in &args.terrain {
             check_terrain_reach(terrain, &profile, args.duration).map_err(Failure::BadInput)?;
         }
@@ -111,7 +123,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         duration: args.duration,
         seed_base: args.seed_base,
         seeds: args.seeds,
-        speeds: args.speeds.clone(),
+        velocities: velocities.clone(),
         shard: args.shard,
         terrains: args.terrain.clone(),
         switches: RuleSwitches::all_on_except(&args.disable_rule.join(","))
@@ -120,11 +132,11 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     eprintln!(
-        "sweep: {} runs of {} s ({} seeds x {} speeds x {} terrains, shard {}/{}), {jobs} at once",
+        "sweep: {} runs of {} s ({} seeds x {} velocities x {} terrains, shard {}/{}), {jobs} at once",
         cases.len(),
         args.duration,
         args.seeds,
-        args.speeds.len(),
+        velocities.len(),
         args.terrain.len(),
         args.shard.index,
         args.shard.count
@@ -147,7 +159,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
             .filter_map(|&case| {
                 let run = spec
                     .run_case(case)
-                    .map_err(|e| format!("terrain {} speed {} seed {}: {e}", spec.terrains[case.terrain], case.speed, case.seed));
+                    .map_err(|e| format!("terrain {} velocity {} seed {}: {e}", spec.terrains[case.terrain], case.velocity, case.seed));
                 progress.inc(1);
                 run.map_err(|e| *failure.lock().expect("not poisoned") = Some(e)).ok()
             })
@@ -176,16 +188,17 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 /// Print the per-speed table, write the JSON, draw the figures.
 fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
-        "{:>18} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
-        "terrain", "speed", "runs", "success", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
+        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
+        "terrain", "velocity", "speed", "runs", "success", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
     );
     for s in document["speeds"].as_array().into_iter().flatten() {
         let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
         let t = &s["convergence_s"];
         let d = &s["duty_factor"];
         println!(
-            "{:>18} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
+            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
             s["terrain"].as_str().unwrap_or("flat"),
+            sweep::velocity_of(s),
             f(&s["speed_mps"], 3),
             s["runs"].as_u64().unwrap_or(0),
             s["success_fraction"].as_f64().unwrap_or(0.0) * 100.0,
