@@ -316,11 +316,7 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
     keep_first_of_each(&mut terrains);
     runs.sort_by(|a, b| {
         let key = |r: &Value| {
-            (
-                terrains.iter().position(|t| *t == terrain_of(r)),
-                velocities.iter().position(|v| *v == velocity_of(r)),
-                r["seed"].as_u64(),
-            )
+            (terrains.iter().position(|t| *t == terrain_of(r)), velocities.iter().position(|v| *v == velocity_of(r)), r["seed"].as_u64())
         };
         key(a).cmp(&key(b))
     });

@@ -88,6 +88,23 @@ fn the_report_of_an_in_process_run_recomputes_its_summary() {
     assert_eq!(run["gait_pattern"], "tripod-like");
 }
 
+/// On a slope the body climbs: its height in the report is above the ground below it, and
+/// the report's summary (recomputed on the recorded terrain) equals the run's.
+#[test]
+fn the_report_of_a_walk_up_a_slope_measures_height_above_the_slope() {
+    let dir = scratch();
+    let recording = dir.path().join("slope.mcap");
+    let args = ["run", "--in-process", "--terrain", "slope:10", "--duration", "10", "--record", recording.to_str().unwrap()];
+    let (_, run) = run_summary(&args, &dir, "run.json");
+    assert!(run["final_body_pose"][2].as_f64().unwrap() > 0.2, "the body climbed: {}", run["final_body_pose"]);
+    assert!((run["min_body_height_m"].as_f64().unwrap() - 0.15).abs() < 0.02, "{}", run["min_body_height_m"]);
+    let out = dir.path().join("report");
+    report(&recording, &out);
+    check_report(&out, &run);
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["terrain"], "slope:10");
+}
+
 #[test]
 fn the_report_of_a_multi_process_run_with_a_kill_marks_the_fault() {
     let dir = scratch();

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::rules::RuleSwitches;
@@ -11,7 +12,6 @@ use leg_agent::workspace::load_checked_robot;
 use rayon::prelude::*;
 use serde_json::Value;
 use supervisor::harness::Terrain;
-use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use supervisor::speed_limits::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::sweep::{self, Shard, SweepSpec};
 
@@ -189,7 +189,17 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
         "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
-        "terrain", "velocity", "speed", "runs", "success", "converged", "t_c median/p95/max", "duty median [min,max]", "stride", "contacts", "speed CV"
+        "terrain",
+        "velocity",
+        "speed",
+        "runs",
+        "success",
+        "converged",
+        "t_c median/p95/max",
+        "duty median [min,max]",
+        "stride",
+        "contacts",
+        "speed CV"
     );
     for s in document["speeds"].as_array().into_iter().flatten() {
         let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));

@@ -81,7 +81,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     let summary_path = out.join("summary.json");
     write(&summary_path, &(serde_json::to_string_pretty(&summary_json).map_err(|e| e.to_string())? + "\n"))?;
 
-    let series = Series::of(recording);
+    let series = Series::of(recording, &terrain);
     let title = title(&summary);
     let m = &summary.measured;
     let convergence = m.convergence_time_s;

@@ -3,6 +3,7 @@
 use leg_agent::kinematics::LegKinematics;
 use schemas::{AgentStatus, LegId, LegPhase};
 
+use crate::harness::Terrain;
 use crate::metrics::{TickStability, forward_speed};
 use crate::report::recording::Recording;
 
@@ -22,7 +23,7 @@ pub struct Series {
     /// Body velocity along its heading (m/s) and the body agent's command (none while it was down).
     pub forward_speed: Vec<f64>,
     pub commanded_speed: Vec<Option<f64>>,
-    /// Body height above the ground plane (m).
+    /// Height of the body origin above the ground below it (m).
     pub height: Vec<f64>,
     pub stability: Vec<TickStability>,
     /// Down windows per leg, and of the body agent (from the supervisor's health messages).
@@ -33,7 +34,7 @@ pub struct Series {
 }
 
 impl Series {
-    pub fn of(recording: &Recording) -> Series {
+    pub fn of(recording: &Recording, terrain: &Terrain) -> Series {
         let kinematics = LegKinematics::all(&recording.robot);
         let period = recording.control_period();
         let mut series = Series::default();
@@ -52,7 +53,8 @@ impl Series {
             }
             series.forward_speed.push(forward_speed(&m.body_state));
             series.commanded_speed.push(m.body_command.map(|c| c.forward_velocity));
-            series.height.push(m.body_state.position[2]);
+            let [x, y, z] = m.body_state.position;
+            series.height.push(z - terrain.height_at(x, y));
             series.stability.push(TickStability::of(m, &kinematics));
             if let Some(health) = &tick.health {
                 series.has_health = true;
