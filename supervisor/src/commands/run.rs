@@ -105,12 +105,13 @@ pub struct RunArgs {
     #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
     velocity_profile: Option<String>,
     /// The ground: flat, rough:AMPLITUDE[,WAVELENGTH][,SEED] (m, m), slope:DEGREES,
-    /// step:HEIGHT@X (m, m), or features joined by '+', e.g. slope:5+rough:0.01.
+    /// step:HEIGHT@X (m, m), or features joined by '+', e.g. slope:5+rough:0.01; a rough
+    /// ground without its own SEED is made with --seed.
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Terrain,
     /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode):
     /// inhibition, lift-off-promotion, touch-down-promotion, velocity-matching,
-    /// search-inhibition, load-seeking (see leg-agent/src/rules.rs).
+    /// search-inhibition, load-seeking, elevator (see leg-agent/src/rules.rs).
     #[arg(long, value_name = "RULE", value_delimiter = ',')]
     disable_rule: Vec<String>,
     /// Simulated duration (s).
