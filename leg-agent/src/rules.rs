@@ -52,9 +52,9 @@
 //!   until it does. Touch-down is sensed one tick late while the foot still descends, so a
 //!   foot comes to rest a few millimetres above where it met the ground; the body agent's
 //!   posture correction moves all stance feet rigidly (`body_agent::posture`) and would leave
-//!   such a foot unloaded for the whole stance. Measured off: on flat ground the standard run
-//!   stalls after 4.4 s with three unloaded feet and the governor at a standstill (0.37 m in
-//!   20 s instead of 1.93 m).
+//!   such a foot unloaded for the whole stance. Measured off: on flat ground `hexapod run
+//!   --in-process` (seed 0, nominal start) stalls after 4.4 s with three unloaded feet and the
+//!   governor at a standstill (0.37 m in 20 s instead of 1.93 m).
 //! - **Rule 7, the elevator reflex** (ours, after the stick insect's; for steps). A swinging
 //!   foot that meets something that pushes it back against its swing more than it holds it
 //!   up (the ground reaction's horizontal part against the swing direction exceeds its
