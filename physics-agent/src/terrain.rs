@@ -32,7 +32,7 @@ pub const EXTENT: f64 = 8.0;
 /// step's riser is one cell (56 deg for 3 cm).
 pub const PHYSICS_CELL: f64 = 0.02;
 
-/// The terrain sampled on a square grid over [-EXTENT, EXTENT]^2, column-major: column `c` at
+/// The terrain sampled on a square grid over [-half_size, half_size]^2, column-major: column `c` at
 /// x = -half_size + c cell, row `r` at y = half_size - r cell (rows run towards -y, as a
 /// y-up heightfield turned z-up needs), `heights[r + c points]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,11 +128,12 @@ impl Terrain {
         &self.features
     }
 
-    /// The terrain sampled every `cell` (m, rounded so the cells fit the extent exactly).
-    pub fn grid(&self, cell: f64) -> Grid {
-        let cells = (2.0 * EXTENT / cell).round().max(1.0) as usize;
+    /// The terrain sampled every `cell` (m, rounded so the cells fit exactly) within
+    /// `half_size` of the start (at most [`EXTENT`]).
+    pub fn grid(&self, half_size: f64, cell: f64) -> Grid {
+        let cells = (2.0 * half_size / cell).round().max(1.0) as usize;
         let points = cells + 1;
-        let mut grid = Grid { points, half_size: EXTENT, cell: 2.0 * EXTENT / cells as f64, heights: Vec::with_capacity(points * points) };
+        let mut grid = Grid { points, half_size, cell: 2.0 * half_size / cells as f64, heights: Vec::with_capacity(points * points) };
         for column in 0..points {
             for row in 0..points {
                 let height = self.height_at(grid.x(column), grid.y(row));

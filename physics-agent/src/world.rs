@@ -102,7 +102,7 @@ fn ground_collider(terrain: &Terrain) -> (RigidBodyBuilder, ColliderBuilder) {
     if terrain.is_flat() {
         return (RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)), ColliderBuilder::cuboid(50.0, 50.0, 0.5));
     }
-    let grid = terrain.grid(terrain::PHYSICS_CELL);
+    let grid = terrain.grid(terrain::EXTENT, terrain::PHYSICS_CELL);
     let heights = Array2::new(grid.points, grid.points, grid.heights.iter().map(|&h| h as f32).collect());
     let size = (2.0 * grid.half_size) as f32;
     let y_up_to_z_up = Rotation::from_axis_angle(Vector::X, std::f32::consts::FRAC_PI_2);

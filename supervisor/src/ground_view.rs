@@ -40,24 +40,26 @@ fn flat_square() -> (Vec<Point3>, Vec<u32>) {
     (points, vec![0, 1, 2, 0, 2, 3])
 }
 
+/// The terrain's grid (the one physics samples, coarser and smaller) as points in the grid's
+/// order and two triangles per cell.
 fn sampled_mesh(terrain: &Terrain) -> (Vec<Point3>, Vec<u32>) {
-    let cells = (2.0 * VIEW_HALF_SIZE / VIEW_CELL).round() as u32;
-    let side = cells + 1;
-    let coordinate = |i: u32| -VIEW_HALF_SIZE + f64::from(i) * VIEW_CELL;
-    let mut points = Vec::with_capacity((side * side) as usize);
-    for row in 0..side {
-        for column in 0..side {
-            let (x, y) = (coordinate(column), coordinate(row));
-            points.push(Point3 { x, y, z: terrain.height_at(x, y) });
+    let grid = terrain.grid(VIEW_HALF_SIZE, VIEW_CELL);
+    let n = grid.points;
+    let mut points = Vec::with_capacity(n * n);
+    for column in 0..n {
+        for row in 0..n {
+            points.push(Point3 { x: grid.x(column), y: grid.y(row), z: grid.height(row, column) });
         }
     }
-    let mut indices = Vec::with_capacity((cells * cells * 6) as usize);
-    for row in 0..cells {
-        for column in 0..cells {
-            let corner = row * side + column;
-            let (right, up) = (corner + 1, corner + side);
-            // Counter-clockwise seen from above, so the faces point up.
-            indices.extend_from_slice(&[corner, right, up + 1, corner, up + 1, up]);
+    let index = |row: usize, column: usize| (row + column * n) as u32;
+    let mut indices = Vec::with_capacity((n - 1) * (n - 1) * 6);
+    for row in 0..n - 1 {
+        for column in 0..n - 1 {
+            // Rows run towards -y: a corner, the one below it, below-right, right. Counter-
+            // clockwise seen from above, so the faces point up.
+            let (a, below, diagonal, right) =
+                (index(row, column), index(row + 1, column), index(row + 1, column + 1), index(row, column + 1));
+            indices.extend_from_slice(&[a, below, diagonal, a, diagonal, right]);
         }
     }
     (points, indices)
@@ -87,5 +89,10 @@ mod tests {
         assert!(mesh.points.iter().all(|p| (p.z - terrain.height_at(p.x, p.y)).abs() < 1e-12));
         assert!(mesh.points.iter().any(|p| p.z > 0.01), "the bumps are there");
         assert_eq!(scene.entities[0].frame_id, "world");
+        // Every face points up: counter-clockwise seen from above.
+        for triangle in mesh.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|i| &mesh.points[triangle[i] as usize]);
+            assert!((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x) > 0.0);
+        }
     }
 }

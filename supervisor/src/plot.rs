@@ -5,6 +5,8 @@ use std::path::Path;
 use std::sync::Once;
 
 use leg_agent::workspace::{SagittalSection, StrideRectangle};
+
+use crate::sweep::{terrain_of, velocity_of};
 use plotters::prelude::*;
 use schemas::LegId;
 
@@ -142,8 +144,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
     register_font();
     let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
     let entries = sweep["speeds"].as_array().cloned().unwrap_or_default();
-    let terrain_of = |v: &serde_json::Value, key: &str| v[key].as_str().unwrap_or("flat").to_string();
-    let several_terrains = entries.iter().any(|e| terrain_of(e, "terrain") != terrain_of(&entries[0], "terrain"));
+    let several_terrains = entries.iter().any(|e| terrain_of(e) != terrain_of(&entries[0]));
     let title = format!(
         "{} gait, init {}, {} seeds, {} s runs",
         sweep["gait"].as_str().unwrap_or("?"),
@@ -159,9 +160,8 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
     let cells = root.split_evenly((entries.len().div_ceil(3).max(2), 3));
     let bin = 0.5;
     for (entry, cell) in entries.iter().zip(&cells) {
-        let (velocity, terrain) = (crate::sweep::velocity_of(entry), terrain_of(entry, "terrain"));
-        let at: Vec<&serde_json::Value> =
-            runs.iter().filter(|r| crate::sweep::velocity_of(r) == velocity && terrain_of(r, "terrain_case") == terrain).collect();
+        let (velocity, terrain) = (velocity_of(entry), terrain_of(entry));
+        let at: Vec<&serde_json::Value> = runs.iter().filter(|r| velocity_of(r) == velocity && terrain_of(r) == terrain).collect();
         let straight = entry["velocity"].as_str().is_none_or(|v| v.ends_with(",0.0,0.0"));
         let walk = if straight { format!("{} m/s", entry["speed_mps"].as_f64().unwrap_or(0.0)) } else { format!("velocity {velocity}") };
         let caption = if several_terrains { format!("{terrain}, {walk}") } else { walk };
@@ -250,7 +250,7 @@ fn success_figure(
     title: &str,
 ) -> Result<Option<std::path::PathBuf>, Box<dyn std::error::Error>> {
     let amplitude = |entry: &serde_json::Value| -> Option<f64> {
-        let terrain: physics_agent::Terrain = entry["terrain"].as_str().unwrap_or("flat").parse().ok()?;
+        let terrain: physics_agent::Terrain = terrain_of(entry).parse().ok()?;
         match terrain.features() {
             [] => Some(0.0),
             [physics_agent::terrain::Feature::Rough { amplitude, .. }] => Some(*amplitude),

@@ -193,6 +193,13 @@ fn walked_fraction(velocity: &BodyVelocity, metrics: &Metrics, duration: f64) ->
     Some(along / (speed * duration))
 }
 
+/// The sweep's description of the ground a run walked (its `terrain_case`; the summary's own
+/// `terrain` is the seeded one) or an entry is for (its `terrain`). Documents from before
+/// terrains existed have neither: flat ground.
+pub fn terrain_of(document: &Value) -> &str {
+    document["terrain_case"].as_str().or(document["terrain"].as_str()).unwrap_or("flat")
+}
+
 /// The velocity a run of a sweep walked: its `velocity`, or (documents from before velocities)
 /// straight ahead at its `speed_mps`.
 pub fn velocity_of(run: &Value) -> String {
@@ -223,7 +230,7 @@ pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[Value]) -> 
     let cases = terrains.iter().flat_map(|terrain| velocities.iter().map(move |velocity| (terrain, velocity)));
     cases
         .map(|(terrain, velocity)| {
-            let on = |r: &&Value| r["terrain_case"].as_str().unwrap_or("flat") == terrain && velocity_of(r) == *velocity;
+            let on = |r: &&Value| terrain_of(r) == terrain && velocity_of(r) == *velocity;
             let mut at: Vec<&Value> = runs.iter().filter(on).collect();
             let speed = at.first().and_then(|r| r["speed_mps"].as_f64());
             at.sort_by_key(|r| r["seed"].as_u64());
@@ -301,17 +308,16 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
         }
     }
     let mut runs: Vec<Value> = shards.iter().flat_map(|s| s["runs"].as_array().cloned().unwrap_or_default()).collect();
-    let terrain_of = |run: &Value| run["terrain_case"].as_str().unwrap_or("flat").to_string();
     let mut seen = std::collections::BTreeSet::new();
     for run in &runs {
-        let case = (terrain_of(run), velocity_of(run), run["seed"].to_string());
+        let case = (terrain_of(run).to_string(), velocity_of(run), run["seed"].to_string());
         if !seen.insert(case.clone()) {
             return Err(format!("terrain {} velocity {} seed {} is in more than one shard", case.0, case.1, case.2));
         }
     }
     let entries = first["speeds"].as_array().cloned().unwrap_or_default();
     let mut velocities: Vec<String> = entries.iter().map(velocity_of).collect();
-    let mut terrains: Vec<String> = entries.iter().map(|s| s["terrain"].as_str().unwrap_or("flat").to_string()).collect();
+    let mut terrains: Vec<String> = entries.iter().map(|s| terrain_of(s).to_string()).collect();
     keep_first_of_each(&mut velocities);
     keep_first_of_each(&mut terrains);
     runs.sort_by(|a, b| {
