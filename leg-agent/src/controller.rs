@@ -128,6 +128,10 @@ pub struct LegController {
     last_state: LegState,
     ik_failures: u64,
     forced_lift_offs: u64,
+    /// This swing is a first step that lifted off while the other half of the legs stood:
+    /// rule 10 may still take it back while it is in its lift-off buffer.
+    may_yield: bool,
+    yielded_first_swings: u64,
     rule1_room: Rule1Room,
 }
 
@@ -164,6 +168,8 @@ impl LegController {
             last_state: LegState::default(),
             ik_failures: 0,
             forced_lift_offs: 0,
+            may_yield: false,
+            yielded_first_swings: 0,
             rule1_room: Rule1Room { room: config_shift, computed_for: None },
         }
     }
@@ -184,6 +190,11 @@ impl LegController {
     /// Lift-offs forced by the rear limit while an adjacent leg was swinging.
     pub fn forced_lift_offs(&self) -> u64 {
         self.forced_lift_offs
+    }
+
+    /// First swings taken back by rule 10 (a clash with the other half's first swing).
+    pub fn yielded_first_swings(&self) -> u64 {
+        self.yielded_first_swings
     }
 
     pub fn step(&mut self, input: &LegInputs<'_>) -> LegOutputs {
@@ -222,9 +233,13 @@ impl LegController {
                 match decision {
                     LiftOff::Stay => {}
                     LiftOff::Request => swing_request = true,
-                    LiftOff::Now { duration } => self.start_swing(body, axis.unwrap_or(Vector3::x()), duration, ground_z),
+                    LiftOff::Now { duration } => {
+                        self.may_yield = self.first_step() && !rules::other_half_swinging(self.leg, &seen);
+                        self.start_swing(body, axis.unwrap_or(Vector3::x()), duration, ground_z)
+                    }
                 }
             }
+            LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown if self.must_yield_first_swing(&seen) => self.put_foot_back(body),
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors, body, dt),
             LegPhase::Search => self.continue_search(input.sensors.contact, body, dt, ground_z),
         }
@@ -319,6 +334,45 @@ impl LegController {
         self.rule1_room = Rule1Room { room, computed_for: Some((axis, self.stride)) };
     }
 
+    /// This incarnation has not touched down after a swing yet: its foot stands wherever the
+    /// start (or its previous incarnation) left it. Rules 8-10 apply (see [`crate::rules`]).
+    fn first_step(&self) -> bool {
+        self.touch_down_foot.is_none()
+    }
+
+    /// Rule 8: a first step joins the swing of my half of the legs, wherever my foot is.
+    fn joins_my_half(&self, seen: &Observations) -> bool {
+        self.config.switches.first_step_join && self.first_step() && rules::my_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 9: a first step does not lift off into the other half's swing.
+    fn waits_for_the_other_half(&self, seen: &Observations) -> bool {
+        self.config.switches.first_step_wait && self.first_step() && rules::other_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 10: a first swing that clashes with the other half's, from the front leg of the two.
+    fn must_yield_first_swing(&self, seen: &Observations) -> bool {
+        self.config.switches.first_step_yield
+            && self.config.mode == GaitMode::Free
+            && self.may_yield
+            && self.phase == LegPhase::LiftOff
+            && rules::yields_in_a_clash(self.leg, seen.travel)
+            && rules::other_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 10's way back: the foot, barely raised (the clash is seen within a few ticks of
+    /// lift-off), is set back down to the height it lifted off from and stands again. That
+    /// was no step, so the stance goes on as a first step, without a minimum stroke.
+    fn put_foot_back(&mut self, body: &BodyCommand) {
+        if let Some(swing) = self.swing.take() {
+            self.foot.z = swing.start.z;
+        }
+        self.may_yield = false;
+        self.phase = LegPhase::Stance;
+        self.foot_velocity = stance_velocity(body, &self.foot);
+        self.yielded_first_swings += 1;
+    }
+
     fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
         self.config.switches.inhibition && rules::neighbour_not_supporting(self.leg, seen, self.config.switches.search_inhibition)
     }
@@ -338,9 +392,12 @@ impl LegController {
     /// past. Its request then makes the other neighbours wait for it, so a leg is never held
     /// back by a chain of swings. At the rear limit it lifts off even if an adjacent leg
     /// swings: the workspace ends there (counted in [`Self::forced_lift_offs`]).
+    ///
+    /// A first step may also lift off before its PEP to join its half (rule 8), and waits
+    /// while the other half swings (rule 9).
     fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
         let along = self.along(&self.foot, &axis);
-        if along > self.pep_threshold(&axis) {
+        if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) {
             return LiftOff::Stay;
         }
         if !self.config.switches.inhibition {
@@ -350,7 +407,7 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        if !urgent && (inhibited || self.would_destabilise(seen)) {
+        if !urgent && (inhibited || self.waits_for_the_other_half(seen) || self.would_destabilise(seen)) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;
         }
@@ -528,6 +585,7 @@ impl LegController {
             contact: input.sensors.contact,
             swing_request,
             leg: self.leg as u8,
+            held_by_swing: self.phase == LegPhase::Stance && self.config.switches.inhibition && rules::held_by_swing(self.leg, seen),
         }
     }
 }

@@ -64,6 +64,41 @@
 //!   the descending half of its swing takes it for ground and stands against it, and a step
 //!   higher than the swing's lift (5 cm) cannot be climbed at all. Measured on vs off: see
 //!   the README ("Walking on uneven ground").
+//! - **The first step from an unknown pose: rules 8, 9 and 10** (ours, for the paper's random
+//!   start; measured on vs off in the README, "The first step"). The legs fall into two
+//!   *halves*, the tripods L1-L3-R2 and L2-R1-R3: every adjacent pair has one leg in each
+//!   (rule 1's neighbour graph is bipartite), so a leg two steps away is in my half and my
+//!   neighbours are in the other. A leg held back by rule 1 because a neighbour swings
+//!   publishes it (`LegState::held_by_swing`); from that, a leg sees which half swings
+//!   without seeing the swinging leg itself. The rules apply while a leg makes its *first
+//!   step*: until its first touch-down after a swing, when its foot stands wherever the start
+//!   (or its previous incarnation) left it and its stance has no history. Without them the
+//!   first steps come at random moments: two legs of one half lift off one after the other
+//!   and their common neighbours wait through both swings, or legs of both halves lift off
+//!   together; the lags this leaves are handed from leg to leg, one hop per half cycle
+//!   (the rules only ever delay a leg), and the gait locks only after the second or third
+//!   step. With them the halves form in the first step.
+//!   - **Rule 8, join my half** (`first-step-join`): when a neighbour is held back by a swing,
+//!     the swinging leg is two steps away, in my half: I lift off too, at once, from wherever
+//!     my foot is (not waiting for my PEP; rule 1, its handshake and the stability guard
+//!     still apply).
+//!   - **Rule 9, not into the other half's swing** (`first-step-wait`): while a leg two steps
+//!     away is held back by a swing, the swinging leg is in the other half (not me, and not a
+//!     neighbour of mine, or rule 1 would hold me too): I do not lift off, even past my PEP
+//!     (unless urgent), so that I swing with my half. For a front or rear leg this is the
+//!     diagonally opposite leg (L1-R3, R1-L3), the only leg of the other half it is not
+//!     adjacent to; a middle leg is adjacent to the whole other half, so rule 1 covers it.
+//!     (The legs two steps away that a leg observes, R2 for L1 and L3, L2 for R1 and R3,
+//!     suffice: every leg of the other half borders one of them.)
+//!   - **Rule 10, the front leg yields** (`first-step-yield`): two diagonally opposite legs
+//!     can decide to lift off on the same tick, before either can see the other (rule 9 sees
+//!     a swing two ticks late). A leg whose first swing is still in its lift-off buffer and
+//!     that sees the other half begin to swing puts its foot back down (it searches for the
+//!     ground it just left; that was no step) if it is the front leg of the two along the
+//!     travel; the rear one swings on (the handshake's order: rear legs first).
+//!
+//!   In the steady gait no leg makes a first step, so the rules leave it as it was; they also
+//!   serve a restarted leg's new incarnation rejoining a walk.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -84,6 +119,9 @@ pub struct RuleSwitches {
     pub search_inhibition: bool,
     pub load_seeking: bool,
     pub elevator: bool,
+    pub first_step_join: bool,
+    pub first_step_wait: bool,
+    pub first_step_yield: bool,
 }
 
 impl RuleSwitches {
@@ -95,11 +133,24 @@ impl RuleSwitches {
         search_inhibition: true,
         load_seeking: true,
         elevator: true,
+        first_step_join: true,
+        first_step_wait: true,
+        first_step_yield: true,
     };
 
     /// The rules' names, as `--disable-rule` takes them.
-    pub const NAMES: [&str; 7] =
-        ["inhibition", "lift-off-promotion", "touch-down-promotion", "velocity-matching", "search-inhibition", "load-seeking", "elevator"];
+    pub const NAMES: [&str; 10] = [
+        "inhibition",
+        "lift-off-promotion",
+        "touch-down-promotion",
+        "velocity-matching",
+        "search-inhibition",
+        "load-seeking",
+        "elevator",
+        "first-step-join",
+        "first-step-wait",
+        "first-step-yield",
+    ];
 
     fn switch(&mut self, name: &str) -> Option<&mut bool> {
         Some(match name {
@@ -110,6 +161,9 @@ impl RuleSwitches {
             "search-inhibition" => &mut self.search_inhibition,
             "load-seeking" => &mut self.load_seeking,
             "elevator" => &mut self.elevator,
+            "first-step-join" => &mut self.first_step_join,
+            "first-step-wait" => &mut self.first_step_wait,
+            "first-step-yield" => &mut self.first_step_yield,
             _ => return None,
         })
     }
@@ -179,6 +233,44 @@ pub fn neighbour_not_supporting(me: LegId, seen: &Observations, search_inhibits:
         LegPhase::Search => search_inhibits,
         phase => phase.is_swing(),
     })
+}
+
+/// Does an adjacent leg swing (lift-off, swing or touch-down; a search is no swing)? Rule 1
+/// then holds me back, and I publish it (`LegState::held_by_swing`) for rules 8-10.
+pub fn held_by_swing(me: LegId, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| matches!(seen.phase(n), LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown))
+}
+
+/// Rule 8: is a neighbour held back by a swing? The swinging leg is then two steps from me,
+/// in my half of the legs.
+pub fn my_half_swinging(me: LegId, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| published_held_by_swing(n, seen))
+}
+
+/// Rules 9 and 10: is a leg two steps away held back by a swing? The swinging leg is then in
+/// the other half: not me, and not a neighbour of mine unless rule 1 holds me too.
+pub fn other_half_swinging(me: LegId, seen: &Observations) -> bool {
+    two_steps_away(me).into_iter().any(|leg| published_held_by_swing(leg, seen))
+}
+
+/// Rule 10: in a clash of first swings (two diagonally opposite legs lifting off on the same
+/// tick) the front one of the two along the travel yields; the rear one swings on.
+pub fn yields_in_a_clash(me: LegId, travel: Travel) -> bool {
+    me.hindmost_rank(travel) == 1
+}
+
+fn published_held_by_swing(leg: LegId, seen: &Observations) -> bool {
+    seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.held_by_swing)
+}
+
+/// The legs two steps from `me` (a neighbour's neighbours, neither `me` nor my neighbours):
+/// my half of the legs. Only those I observe; they suffice (see the module docs).
+fn two_steps_away(me: LegId) -> Vec<LegId> {
+    let neighbours = me.neighbours();
+    me.observed_legs()
+        .into_iter()
+        .filter(|leg| !neighbours.contains(leg) && leg.neighbours().iter().any(|n| neighbours.contains(n)))
+        .collect()
 }
 
 /// Rule 7: does the ground reaction `force` on a swinging foot (body frame) push it back

@@ -138,6 +138,11 @@ pub struct LegState {
     /// (see `leg_agent::rules`).
     pub swing_request: bool,
     pub leg: u8,
+    /// In stance and held back by rule 1 because an adjacent leg swings (a missing or
+    /// searching neighbour does not count). The legs two steps away read it: the swinging
+    /// leg is in their half of the legs, their neighbours in the other (rules 8-10, see
+    /// `leg_agent::rules`). Last, so that recordings made before it still read.
+    pub held_by_swing: bool,
 }
 
 impl LegState {

@@ -246,6 +246,7 @@ impl WireMessage for LegState {
             contact: f.bool(8)?,
             swing_request: f.bool(9)?,
             leg: f.u8(10)?,
+            held_by_swing: f.bool(11)?,
         })
     }
 }
@@ -334,6 +335,7 @@ mod tests {
             contact: false,
             swing_request: true,
             leg: 4,
+            held_by_swing: true,
         });
         round_trip(BodyCommand {
             stamp: stamp(),

@@ -53,7 +53,7 @@ impl Digest {
         self.floats(&m.aep);
         self.floats(&m.foot);
         self.u64(u64::from(m.incarnation));
-        self.bytes(&[m.phase, u8::from(m.contact), u8::from(m.swing_request), m.leg]);
+        self.bytes(&[m.phase, u8::from(m.contact), u8::from(m.swing_request), m.leg, u8::from(m.held_by_swing)]);
     }
 
     fn command(&mut self, m: &LegCommand) {
