@@ -421,6 +421,55 @@ mod tests {
     }
 
     #[test]
+    fn only_a_swinging_neighbour_holds_a_leg_back_by_a_swing() {
+        assert!(held_by_swing(L2, &seen(&[(L1, LegPhase::Swing)], &[])));
+        assert!(held_by_swing(L2, &seen(&[(L3, LegPhase::LiftOff)], &[])));
+        assert!(!held_by_swing(L2, &seen(&[(L1, LegPhase::Search)], &[])), "a search is no swing");
+        assert!(!held_by_swing(L2, &seen(&[], &[])), "nor is a missing neighbour");
+        assert!(!held_by_swing(L2, &seen(&[(R1, LegPhase::Swing)], &[])), "R1 is not adjacent to L2");
+    }
+
+    fn held(leg: LegId) -> LegState {
+        LegState { held_by_swing: true, ..state(leg, LegPhase::Stance) }
+    }
+
+    #[test]
+    fn a_neighbour_held_by_a_swing_means_my_half_is_swinging() {
+        // L1 swings: L2 and R1 are held. L3 and R2, two steps from L1, see their half swing.
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(held(L2));
+        o.latest[R1.index()] = Some(held(R1));
+        assert!(my_half_swinging(L3, &o));
+        assert!(my_half_swinging(R2, &o));
+        assert!(!other_half_swinging(L3, &o) && !other_half_swinging(R2, &o));
+        // R3 is in the other half: its neighbours L3 and R2 are not held.
+        assert!(!my_half_swinging(R3, &o));
+    }
+
+    #[test]
+    fn a_leg_two_steps_away_held_by_a_swing_means_the_other_half_is_swinging() {
+        // R3 swings: R2 and L3 are held. L1 sees R2 held while its own neighbours are not:
+        // its diagonal, in the other half, swings.
+        let mut o = Observations::none();
+        o.latest[R2.index()] = Some(held(R2));
+        o.latest[L2.index()] = Some(state(L2, LegPhase::Stance));
+        o.latest[R1.index()] = Some(state(R1, LegPhase::Stance));
+        assert!(other_half_swinging(L1, &o));
+        assert!(!my_half_swinging(L1, &o));
+        // A leg held by a swing only counts while it stands.
+        o.latest[R2.index()] = Some(LegState { held_by_swing: true, ..state(R2, LegPhase::Swing) });
+        assert!(!other_half_swinging(L1, &o));
+    }
+
+    #[test]
+    fn in_a_clash_of_diagonal_first_steps_the_front_leg_yields() {
+        assert!(yields_in_a_clash(L1, Travel::Forward) && yields_in_a_clash(R1, Travel::Forward));
+        assert!(!yields_in_a_clash(R3, Travel::Forward) && !yields_in_a_clash(L3, Travel::Forward));
+        // Walking backwards the rear legs are in front.
+        assert!(yields_in_a_clash(R3, Travel::Backward) && !yields_in_a_clash(L1, Travel::Backward));
+    }
+
+    #[test]
     fn a_riser_stops_a_foot_from_the_front_and_a_floor_does_not() {
         let forward = nalgebra::Vector3::x();
         assert!(stopped_from_the_front(&[-8.0, 0.5, 3.0], &forward), "pushed back more than up: a riser");

@@ -21,7 +21,8 @@ fn run(seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> Ideal
 /// (beta 2/3, period 3 s) in which legs mostly lift off at their own PEP, so rules 2 and 3
 /// decide the timing. At the default S = 0.1 m the tripod's legs are held by rule 1 through
 /// their whole stance and promotions change nothing measurable (50 seeds: convergence
-/// median/p95 3.7/5.4 s with rule 3 and without): their effects are measured here.
+/// median/p95/max 1.21/1.39/1.60 s with rules 2 and 3 and without): their effects are
+/// measured here.
 fn run_at_max_stride(seed: u64, switches: RuleSwitches, seconds: f64) -> IdealGround {
     let mut robot = RobotDescription::default_robot();
     robot.gait.stride = robot.gait.max_stride;
@@ -78,7 +79,65 @@ fn from_200_random_starts_the_free_gait_settles_safely() {
         "free gait, 200 seeds: convergence time median {median:.2} s, p95 {p95:.2} s, max {max:.2} s; \
          min stability margin {margin_min:.3} m (median over seeds {margin_median:.3} m)"
     );
-    assert!(max < 20.0);
+    // Our target for the paper's experiment (its one run: "approximately 3 s").
+    assert!(p95 <= 3.0 && max <= 4.0, "p95 {p95:.2} s, max {max:.2} s");
+}
+
+/// Convergence times (s) of the paper's experiment from random starts 0..`seeds`, 20 s each
+/// (60 s for a run that did not converge), and how many first swings rule 10 took back.
+fn first_steps(switches: RuleSwitches, seeds: u64) -> (Vec<f64>, u64) {
+    let runs: Vec<IdealGround> = (0..seeds).map(|seed| run(seed, switches, true, 20.0)).collect();
+    for (seed, h) in runs.iter().enumerate() {
+        assert_eq!(h.recorder.adjacent_overlap_ticks(), 0, "seed {seed}: adjacent legs swung together");
+        assert!(h.min_margin > 0.0, "seed {seed}: centre of mass left the support ({} m)", h.min_margin);
+    }
+    let times = runs.iter().map(|h| h.recorder.convergence_time().unwrap_or(60.0)).collect();
+    (times, runs.iter().map(IdealGround::yielded_first_swings).sum())
+}
+
+fn slower_than(times: &[f64], seconds: f64) -> usize {
+    times.iter().filter(|&&t| t > seconds).count()
+}
+
+/// Rules 8-10 (the first step) form the two halves of the legs, the tripods, in the first
+/// step: without rule 8 a leg's first lift-off waits for its PEP, the halves lift off
+/// piecemeal and the gait locks two steps later.
+#[test]
+fn without_rule_8_the_halves_form_only_in_later_steps() {
+    let (on, _) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (off, _) = first_steps(RuleSwitches { first_step_join: false, ..RuleSwitches::ALL_ON }, 100);
+    let ((on_median, on_p95, on_max), (off_median, off_p95, off_max)) = (distribution(on), distribution(off));
+    eprintln!(
+        "convergence median/p95/max: {on_median:.2}/{on_p95:.2}/{on_max:.2} s with rule 8, \
+         {off_median:.2}/{off_p95:.2}/{off_max:.2} s without"
+    );
+    assert!(on_median < 1.5 && off_median > 2.5);
+}
+
+/// Without rule 9 a first step that comes while the other half swings lifts off anyway
+/// (a front or rear leg next to nothing swinging but its diagonal), and the halves come out
+/// mixed: some starts then take more than 3 s.
+#[test]
+fn without_rule_9_first_steps_swing_into_the_other_half() {
+    let (on, _) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (off, _) = first_steps(RuleSwitches { first_step_wait: false, ..RuleSwitches::ALL_ON }, 100);
+    let (on_late, off_late) = (slower_than(&on, 3.0), slower_than(&off, 3.0));
+    eprintln!("starts converging after 3 s: {on_late}/100 with rule 9, {off_late}/100 without");
+    assert!(on_late == 0 && off_late >= 3);
+}
+
+/// Two diagonally opposite legs can decide on the same tick to make their first step, before
+/// either can see the other; rule 10 takes back the front one's. It fires rarely, and
+/// without it those starts take more than 4 s.
+#[test]
+fn rule_10_settles_a_same_tick_clash_of_diagonal_first_steps() {
+    let (on, yielded) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (off, none) = first_steps(RuleSwitches { first_step_yield: false, ..RuleSwitches::ALL_ON }, 100);
+    let (on_late, off_late) = (slower_than(&on, 4.0), slower_than(&off, 4.0));
+    eprintln!("rule 10 took back {yielded} first swings in 100 starts; starts converging after 4 s: {on_late} with it, {off_late} without");
+    assert_eq!(none, 0);
+    assert!((1..=10).contains(&yielded));
+    assert!(on_late == 0 && off_late >= 1);
 }
 
 #[test]

@@ -79,6 +79,9 @@ pub struct Measured {
     pub convergence_time_s: Option<f64>,
     pub gait_pattern: &'static str,
     pub duty_factor: Option<f64>,
+    /// Ticks on which two adjacent legs were both off the ground by their published phases
+    /// (swinging or searching): what rule 1 exists to prevent.
+    pub adjacent_swing_ticks: usize,
     /// Static stability by the legs' published phases: what the rules control.
     pub stability_planned: StabilityFigure,
     /// Static stability by the feet that carry load, and their centre of pressure.
@@ -110,6 +113,7 @@ impl Measured {
             convergence_time_s: metrics.convergence_time(),
             gait_pattern: metrics.pattern().as_str(),
             duty_factor: metrics.duty_factor(),
+            adjacent_swing_ticks: metrics.gait().adjacent_overlap_ticks(),
             stability_planned: StabilityFigure::from(metrics.planned_stability()),
             stability_measured: MeasuredStability::from(metrics.measured_stability()),
             min_body_height_m: metrics.min_body_height(),
@@ -276,6 +280,7 @@ impl Summary {
             ("speed CV (after convergence)", opt(self.measured.speed_cv, "", 3)),
             ("convergence time", opt(self.measured.convergence_time_s, "s", 2)),
             ("gait pattern", format!("{} (duty factor {})", self.measured.gait_pattern, opt(self.measured.duty_factor, "", 3))),
+            ("adjacent legs off the ground together", format!("{} ticks", self.measured.adjacent_swing_ticks)),
             ("stability (stance phases)", self.measured.stability_planned.describe("legs in stance")),
             ("stability (loaded feet)", self.measured.stability_measured.support.describe("loaded feet")),
             (

@@ -279,6 +279,7 @@ pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[Value]) -> 
                 "patterns": patterns,
                 "stride_m": at.first().and_then(|r| r["stride_m"].as_f64()),
                 "body_ground_contacts": at.iter().filter(|r| r["body_ground_contact"].as_bool() == Some(true)).count(),
+                "adjacent_swing_ticks": at.iter().filter_map(|r| r["adjacent_swing_ticks"].as_u64()).sum::<u64>(),
                 "speed_cv_median": spread(numbers(&at, "speed_cv").collect()).map(|s| s.0),
                 "stability_planned": stability("stability_planned"),
                 "stability_measured": stability("stability_measured"),

@@ -175,6 +175,10 @@ impl IdealGround {
     pub fn forced_lift_offs(&self) -> u64 {
         self.controllers.iter().map(LegController::forced_lift_offs).sum()
     }
+
+    pub fn yielded_first_swings(&self) -> u64 {
+        self.controllers.iter().map(LegController::yielded_first_swings).sum()
+    }
 }
 
 /// Median, 95th percentile and maximum of a sample.

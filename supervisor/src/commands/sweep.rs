@@ -188,7 +188,7 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 /// Print the per-speed table, write the JSON, draw the figures.
 fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
-        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9}  patterns",
+        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  patterns",
         "terrain",
         "velocity",
         "speed",
@@ -199,6 +199,7 @@ fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), 
         "duty median [min,max]",
         "stride",
         "contacts",
+        "adj swing",
         "speed CV"
     );
     for s in document["speeds"].as_array().into_iter().flatten() {
@@ -206,7 +207,7 @@ fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), 
         let t = &s["convergence_s"];
         let d = &s["duty_factor"];
         println!(
-            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9}  {}",
+            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  {}",
             s["terrain"].as_str().unwrap_or("flat"),
             sweep::velocity_of(s),
             f(&s["speed_mps"], 3),
@@ -217,6 +218,7 @@ fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), 
             format!("{} [{}, {}]", f(&d["median"], 3), f(&d["min"], 3), f(&d["max"], 3)),
             f(&s["stride_m"], 3),
             s["body_ground_contacts"].as_u64().unwrap_or(0),
+            s["adjacent_swing_ticks"].as_u64().unwrap_or(0),
             f(&s["speed_cv_median"], 3),
             s["patterns"],
         );
