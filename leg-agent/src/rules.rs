@@ -38,7 +38,7 @@
 //!   Sideways walking and turning in place have no rear along the travel; they keep the
 //!   body's rear-to-front order: rules 2 and 3 need *a* fixed wave order to coordinate, not
 //!   a particular one. Measured (in physics, nominal or random start): backwards at 0.1 m/s
-//!   settles tripod-like like forwards (seed 0: t_c 3.3 s); sideways at 0.05 m/s settles
+//!   settles tripod-like like forwards (seed 0: t_c 1.2 s); sideways at 0.05 m/s settles
 //!   tetrapod-like but late (20 s); turning in place at 0.2 rad/s walks but stays irregular,
 //!   which is still open.
 //! - **Rule 5, a searching leg is no support** (ours, for uneven ground). A leg that found no
@@ -53,8 +53,10 @@
 //!   foot comes to rest a few millimetres above where it met the ground; the body agent's
 //!   posture correction moves all stance feet rigidly (`body_agent::posture`) and would leave
 //!   such a foot unloaded for the whole stance. Measured off: on flat ground `hexapod run
-//!   --in-process` (seed 0, nominal start) stalls after 4.4 s with three unloaded feet and the
-//!   governor at a standstill (0.37 m in 20 s instead of 1.93 m).
+//!   --in-process` (seed 0, nominal start) stalled after 4.4 s with three unloaded feet and
+//!   the governor at a standstill (0.37 m in 20 s instead of 1.93 m) before rules 8-10; with
+//!   them it walks 1.93 m, less evenly (speed CV 0.072 against 0.040). On rough ground it
+//!   matters (README, "Walking on uneven ground").
 //! - **Rule 7, the elevator reflex** (ours, after the stick insect's; for steps). A swinging
 //!   foot that meets something that pushes it back against its swing more than it holds it
 //!   up (the ground reaction's horizontal part against the swing direction exceeds its
