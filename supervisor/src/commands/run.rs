@@ -111,7 +111,8 @@ pub struct RunArgs {
     terrain: Terrain,
     /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode):
     /// inhibition, lift-off-promotion, touch-down-promotion, velocity-matching,
-    /// search-inhibition, load-seeking, elevator (see leg-agent/src/rules.rs).
+    /// search-inhibition, load-seeking, elevator, first-step-join, first-step-wait,
+    /// first-step-yield (see leg-agent/src/rules.rs).
     #[arg(long, value_name = "RULE", value_delimiter = ',')]
     disable_rule: Vec<String>,
     /// Simulated duration (s).
@@ -307,4 +308,20 @@ fn progress_bar(ticks: u64) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{Args, Command};
+    use leg_agent::rules::RuleSwitches;
+
+    use super::RunArgs;
+
+    #[test]
+    fn the_help_names_every_rule_that_can_be_switched_off() {
+        let help = RunArgs::augment_args(Command::new("run")).render_long_help().to_string().replace('\n', " ");
+        for name in RuleSwitches::NAMES {
+            assert!(help.contains(name), "--help does not name rule {name}");
+        }
+    }
 }
