@@ -254,11 +254,9 @@ impl LegController {
     /// Keep only what this leg may see: its observed legs' states.
     fn observe(&self, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
         let mut latest = [None; 6];
-        for leg in self.leg.observed_legs() {
-            latest[leg.index()] = all[leg.index()];
-        }
         let mut before = [LegPhase::Unknown; 6];
         for leg in self.leg.observed_legs() {
+            latest[leg.index()] = all[leg.index()];
             before[leg.index()] = self.observed_before[leg.index()];
         }
         Observations { latest, before, travel: Travel::of(body.forward_velocity) }

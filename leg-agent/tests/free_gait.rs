@@ -95,6 +95,12 @@ fn first_steps(switches: RuleSwitches, seeds: u64) -> (Vec<f64>, u64) {
     (times, runs.iter().map(IdealGround::yielded_first_swings).sum())
 }
 
+/// [`first_steps`] with every rule on, which each rule's test compares against: run once.
+fn first_steps_all_on() -> &'static (Vec<f64>, u64) {
+    static ALL_ON: std::sync::OnceLock<(Vec<f64>, u64)> = std::sync::OnceLock::new();
+    ALL_ON.get_or_init(|| first_steps(RuleSwitches::ALL_ON, 100))
+}
+
 fn slower_than(times: &[f64], seconds: f64) -> usize {
     times.iter().filter(|&&t| t > seconds).count()
 }
@@ -104,9 +110,9 @@ fn slower_than(times: &[f64], seconds: f64) -> usize {
 /// piecemeal and the gait locks two steps later.
 #[test]
 fn without_rule_8_the_halves_form_only_in_later_steps() {
-    let (on, _) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (on, _) = first_steps_all_on();
     let (off, _) = first_steps(RuleSwitches { first_step_join: false, ..RuleSwitches::ALL_ON }, 100);
-    let ((on_median, on_p95, on_max), (off_median, off_p95, off_max)) = (distribution(on), distribution(off));
+    let ((on_median, on_p95, on_max), (off_median, off_p95, off_max)) = (distribution(on.clone()), distribution(off));
     eprintln!(
         "convergence median/p95/max: {on_median:.2}/{on_p95:.2}/{on_max:.2} s with rule 8, \
          {off_median:.2}/{off_p95:.2}/{off_max:.2} s without"
@@ -119,9 +125,9 @@ fn without_rule_8_the_halves_form_only_in_later_steps() {
 /// mixed: some starts then take more than 3 s.
 #[test]
 fn without_rule_9_first_steps_swing_into_the_other_half() {
-    let (on, _) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (on, _) = first_steps_all_on();
     let (off, _) = first_steps(RuleSwitches { first_step_wait: false, ..RuleSwitches::ALL_ON }, 100);
-    let (on_late, off_late) = (slower_than(&on, 3.0), slower_than(&off, 3.0));
+    let (on_late, off_late) = (slower_than(on, 3.0), slower_than(&off, 3.0));
     eprintln!("starts converging after 3 s: {on_late}/100 with rule 9, {off_late}/100 without");
     assert!(on_late == 0 && off_late >= 3);
 }
@@ -131,12 +137,12 @@ fn without_rule_9_first_steps_swing_into_the_other_half() {
 /// without it those starts take more than 4 s.
 #[test]
 fn rule_10_settles_a_same_tick_clash_of_diagonal_first_steps() {
-    let (on, yielded) = first_steps(RuleSwitches::ALL_ON, 100);
+    let (on, yielded) = first_steps_all_on();
     let (off, none) = first_steps(RuleSwitches { first_step_yield: false, ..RuleSwitches::ALL_ON }, 100);
-    let (on_late, off_late) = (slower_than(&on, 4.0), slower_than(&off, 4.0));
+    let (on_late, off_late) = (slower_than(on, 4.0), slower_than(&off, 4.0));
     eprintln!("rule 10 took back {yielded} first swings in 100 starts; starts converging after 4 s: {on_late} with it, {off_late} without");
     assert_eq!(none, 0);
-    assert!((1..=10).contains(&yielded));
+    assert!((1..=10).contains(yielded));
     assert!(on_late == 0 && off_late >= 1);
 }
 

@@ -14,6 +14,25 @@ const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 pub type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
+/// A chart's legend: a framed, lightly opaque box at `position`, labels at `font_size`.
+pub(crate) fn legend_box<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> PlotResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font(("sans-serif", font_size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
 pub(crate) fn register_font() {
     static REGISTER: Once = Once::new();
     REGISTER.call_once(|| {
@@ -124,13 +143,7 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(("sans-serif", 12))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        legend_box(&mut chart, SeriesLabelPosition::LowerRight, 12)?;
     }
     root.present()?;
     Ok(())
@@ -229,13 +242,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
         )?
         .label("one run (after convergence)")
         .legend(|(x, y)| Circle::new((x + 9, y), 4, BLUE.filled()));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font(("sans-serif", 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend_box(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     root.present()?;
     let mut written = vec![convergence_path.clone(), duty_path.clone()];
     written.extend(success_figure(dir, &entries, &title)?);
@@ -296,13 +303,7 @@ fn success_figure(
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
         chart.draw_series(line.into_iter().map(|p| Circle::new(p, 5, colour.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font(("sans-serif", 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend_box(&mut chart, SeriesLabelPosition::LowerLeft, 14)?;
     root.present()?;
     Ok(Some(path.clone()))
 }

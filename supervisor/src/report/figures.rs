@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use schemas::{LegId, LegPhase, RobotDescription};
 
-use crate::plot::{PlotResult, draw_rectangle, register_font};
+use crate::plot::{PlotResult, draw_rectangle, legend_box, register_font};
 use crate::report::series::Series;
 
 /// Width and height of every figure (px): readable at 100 % with 16-24 px text.
@@ -50,23 +50,6 @@ fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, Box<dyn 
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     Ok(root)
-}
-
-fn legend_box<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
-    position: SeriesLabelPosition,
-) -> PlotResult
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .configure_series_labels()
-        .position(position)
-        .label_font(("sans-serif", 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
 }
 
 /// Stance/swing bars per leg over time (stance dark, the buffers B1/B2 light, swing blank),
@@ -132,7 +115,7 @@ pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, titl
             .label(format!("converged at {t:.2} s"))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLUE.stroke_width(3)));
     }
-    legend_box(&mut chart, SeriesLabelPosition::UpperRight)?;
+    legend_box(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present()?;
     Ok(())
 }
@@ -171,7 +154,7 @@ pub fn joints(path: &Path, series: &Series, title: &str) -> PlotResult {
                     .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2)));
             }
             if row == 0 && column == 0 {
-                legend_box(&mut chart, SeriesLabelPosition::MiddleMiddle)?;
+                legend_box(&mut chart, SeriesLabelPosition::MiddleMiddle, 15)?;
             }
         }
     }
@@ -213,7 +196,7 @@ pub fn body_motion(path: &Path, series: &Series, standing_height: f64, title: &s
         .draw_series(LineSeries::new(command, RED.stroke_width(STEP_LINE)))?
         .label("commanded by the body agent (after its governor)")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], RED.stroke_width(3)));
-    legend_box(&mut chart, SeriesLabelPosition::LowerRight)?;
+    legend_box(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
 
     let (lo, hi) = bounds(series.height.iter().copied().chain([standing_height]));
     let mut chart = ChartBuilder::on(&lower).margin(15).x_label_area_size(45).y_label_area_size(90).build_cartesian_2d(0.0..end, lo..hi)?;
@@ -236,7 +219,7 @@ pub fn body_motion(path: &Path, series: &Series, standing_height: f64, title: &s
         .draw_series(DashedLineSeries::new([(0.0, standing_height), (end, standing_height)], 8, 5, BLACK.stroke_width(1)))?
         .label(format!("standing height {standing_height:.3} m"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.stroke_width(1)));
-    legend_box(&mut chart, SeriesLabelPosition::LowerRight)?;
+    legend_box(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
     root.present()?;
     Ok(())
 }
@@ -301,7 +284,7 @@ pub fn stability(path: &Path, series: &Series, title: &str) -> PlotResult {
         .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
         .label("dots at the bottom: ticks with fewer than three feet (no polygon)")
         .legend(|(x, y)| Circle::new((x + 8, y), 3, BLACK.filled()));
-    legend_box(&mut chart, SeriesLabelPosition::LowerRight)?;
+    legend_box(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
     root.present()?;
     Ok(())
 }
@@ -341,7 +324,7 @@ pub fn relative_phases(path: &Path, phases: &[(LegId, Vec<(f64, f64)>)], end: f6
             .label(format!("converged at {t:.2} s"))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.stroke_width(3)));
     }
-    legend_box(&mut chart, SeriesLabelPosition::UpperRight)?;
+    legend_box(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present()?;
     Ok(())
 }
@@ -392,7 +375,7 @@ pub fn foot_trajectories(path: &Path, series: &Series, robot: &RobotDescription,
                 .legend(move |(x, y)| Circle::new((x + 8, y), 4, colour.filled()));
         }
         if leg == LegId::L1 {
-            legend_box(&mut chart, SeriesLabelPosition::UpperLeft)?;
+            legend_box(&mut chart, SeriesLabelPosition::UpperLeft, 15)?;
         }
     }
     root.present()?;
