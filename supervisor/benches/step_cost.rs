@@ -7,10 +7,12 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use leg_agent::kinematics::LegKinematics;
 use leg_agent::{LegController, LegInputs};
 use nalgebra::Vector3;
+use physics_agent::Terrain;
 use schemas::{LegId, RobotDescription};
-use supervisor::harness::{InProcess, RunSetup, Terrain};
-use supervisor::record::Recorder;
-use supervisor::summary::RunIdentity;
+use supervisor::observe::record::Recorder;
+use supervisor::run::identity::RunIdentity;
+use supervisor::run::in_process::InProcess;
+use supervisor::run::setup::RunSetup;
 
 fn setup() -> RunSetup {
     RunSetup::paper_experiment(RobotDescription::default_robot(), 1)

@@ -1,21 +1,25 @@
-//! The supervisor's library: how runs are set up, executed in one process, measured and
-//! summarised. The `hexapod` binary is its command-line front end.
+//! The supervisor's library: how runs are set up, executed, observed, analysed, swept and
+//! benchmarked. The `hexapod` binary (`main.rs`, `cli/`) is its command-line front end: its
+//! subcommands parse, call one of these and print.
+//!
+//! The layers, each using only those below it (none imports one above):
+//!
+//! - `sweep`, `bench`: many runs and their figures; the benchmarks of the running system.
+//! - `analyse`: what a run's messages show (digest, metrics, restarts, summary), from a live
+//!   run or its recording (report).
+//! - `observe`: the channels a run shows and their sinks (MCAP recording, live view).
+//! - `run`: setting a run up, checking it, executing it in one process or as nine, faults
+//!   and supervision. Both runners hand each tick to the caller's observer.
+//! - `tick`: one control tick's messages, the unit all of them share; `plot`: drawing
+//!   helpers shared by every figure.
+//!
+//! Below them all is the contract (`schemas`) and the agents' pure cores (`leg-agent`,
+//! `body-agent`, `physics-agent`).
 
+pub mod analyse;
 pub mod bench;
-pub mod channels;
-pub mod control;
-pub mod digest;
-pub mod faults;
-pub mod ground_view;
-pub mod harness;
-pub mod live;
-pub mod metrics;
-pub mod multi_process;
+pub mod observe;
 pub mod plot;
-pub mod record;
-pub mod report;
-pub mod runs;
-pub mod speed_limits;
-pub mod summary;
-pub mod supervision;
+pub mod run;
 pub mod sweep;
+pub mod tick;

@@ -1,24 +1,8 @@
 //! The `hexapod` command as a user runs it: outputs, exit codes and error messages.
 
-use std::process::{Command, Output};
+mod support;
 
-fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod")).args(args).output().expect("hexapod runs")
-}
-
-fn stdout_json(output: &Output) -> serde_json::Value {
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_slice(&output.stdout).expect("one JSON object on stdout")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-/// A scratch directory for one test, removed when the test ends.
-fn scratch() -> tempfile::TempDir {
-    tempfile::tempdir().unwrap()
-}
+use support::{hexapod, scratch, stderr, stdout_json};
 
 #[test]
 fn fk_then_ik_round_trips_through_the_cli() {

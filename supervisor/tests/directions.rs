@@ -1,14 +1,13 @@
 //! Walking in other directions than straight ahead, in physics (the in-process harness):
 //! backwards, on a circle, turning in place, and changing direction on the way.
 
+mod support;
+
 use body_agent::gait_analysis::GaitPattern;
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
-use leg_agent::GaitMode;
-use leg_agent::rules::RuleSwitches;
-use schemas::RobotDescription;
-use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain};
-use supervisor::metrics::Metrics;
+use supervisor::analyse::metrics::Metrics;
+use supervisor::run::setup::{InitialPose, RunSetup};
+use support::{default_setup, walk_watching};
 
 /// What a walk did: its metrics, where the body ended (x, y), and how far it turned (rad,
 /// unwrapped, counter-clockwise positive).
@@ -20,21 +19,9 @@ struct Walk {
 }
 
 fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
-    let setup = RunSetup {
-        robot: RobotDescription::default_robot(),
-        mode: GaitMode::Free,
-        profile,
-        init,
-        seed: 0,
-        switches: RuleSwitches::ALL_ON,
-        faults: FaultSchedule::none(),
-        terrain: Terrain::flat(),
-    };
-    let mut harness = InProcess::new(&setup);
-    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
+    let setup = RunSetup { profile, init, ..default_setup() };
     let (mut turned, mut last_yaw, mut end, mut contact) = (0.0, None, [0.0; 2], false);
-    for _ in 0..(seconds / setup.robot.physics.control_period).round() as usize {
-        let tick = harness.step().unwrap();
+    let metrics = walk_watching(&setup, seconds, |tick| {
         let [qx, qy, qz, qw] = tick.body_state.orientation;
         let yaw = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
         if let Some(previous) = last_yaw {
@@ -44,8 +31,7 @@ fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
         last_yaw = Some(yaw);
         end = [tick.body_state.position[0], tick.body_state.position[1]];
         contact |= tick.body_state.body_ground_contact;
-        metrics.record(&tick);
-    }
+    });
     Walk { metrics, end, turned, body_ground_contact: contact }
 }
 

@@ -2,11 +2,10 @@
 //! that merge into the figures of the unsharded sweep.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod")).args(args).output().expect("hexapod runs")
-}
+mod support;
+
+use support::hexapod;
 
 fn sweep(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
     let json = dir.join(name);

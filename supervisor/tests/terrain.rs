@@ -2,13 +2,14 @@
 //! slopes up and down, a step up and down. The legs know nothing of the terrain: they feel
 //! contact, and the body agent holds the body over the plane of the stance feet.
 
+mod support;
+
 use body_agent::velocity::VelocityProfile;
-use leg_agent::GaitMode;
-use leg_agent::rules::RuleSwitches;
+use physics_agent::Terrain;
 use schemas::{BodyState, RobotDescription};
-use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain};
-use supervisor::metrics::Metrics;
+use supervisor::analyse::metrics::Metrics;
+use supervisor::run::setup::RunSetup;
+use support::{default_setup, walk_watching};
 
 const SECONDS: f64 = 20.0;
 const SPEED: f64 = 0.1;
@@ -35,24 +36,9 @@ impl Walk {
 
 fn walk(terrain: &str) -> Walk {
     let terrain: Terrain = terrain.parse().unwrap();
-    let setup = RunSetup {
-        robot: RobotDescription::default_robot(),
-        mode: GaitMode::Free,
-        profile: VelocityProfile::forward(SPEED),
-        init: InitialPose::Nominal,
-        seed: 0,
-        switches: RuleSwitches::ALL_ON,
-        faults: FaultSchedule::none(),
-        terrain: terrain.clone(),
-    };
-    let mut harness = InProcess::new(&setup);
-    let mut metrics = Metrics::new(&setup.robot, &terrain);
+    let setup = RunSetup { profile: VelocityProfile::forward(SPEED), terrain: terrain.clone(), ..default_setup() };
     let mut last = BodyState::default();
-    for _ in 0..(SECONDS / setup.robot.physics.control_period).round() as usize {
-        let tick = harness.step().unwrap();
-        last = tick.body_state;
-        metrics.record(&tick);
-    }
+    let metrics = walk_watching(&setup, SECONDS, |tick| last = tick.body_state);
     Walk { metrics, last, terrain }
 }
 

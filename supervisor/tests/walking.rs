@@ -1,37 +1,18 @@
 //! The robot in physics, all agents in one process (the in-process harness): standing,
 //! the periodic gaits of Table 2, the paper's free-gait experiment, determinism.
 
+mod support;
+
 use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::PeriodicGait;
-use leg_agent::rules::RuleSwitches;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use schemas::RobotDescription;
-use supervisor::faults::FaultSchedule;
-use supervisor::harness::{InProcess, InitialPose, RunSetup, Terrain};
-use supervisor::metrics::Metrics;
+use supervisor::run::in_process::InProcess;
+use supervisor::run::setup::{InitialPose, RunSetup};
+use support::{default_setup, walk};
 
 fn setup(mode: GaitMode, speed: f64, init: InitialPose, seed: u64) -> RunSetup {
-    RunSetup {
-        robot: RobotDescription::default_robot(),
-        mode,
-        profile: VelocityProfile::forward(speed),
-        init,
-        seed,
-        switches: RuleSwitches::ALL_ON,
-        faults: FaultSchedule::none(),
-        terrain: Terrain::flat(),
-    }
-}
-
-fn run(setup: &RunSetup, seconds: f64) -> Metrics {
-    let mut harness = InProcess::new(setup);
-    let period = setup.robot.physics.control_period;
-    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    for _ in 0..(seconds / period).round() as usize {
-        metrics.record(&harness.step().unwrap());
-    }
-    metrics
+    RunSetup { mode, profile: VelocityProfile::forward(speed), init, seed, ..default_setup() }
 }
 
 fn feet_in_world(harness: &InProcess, tibia_length: f64) -> [Vector3<f64>; 6] {
@@ -73,7 +54,7 @@ fn periodic_gaits_walk_at_table_2_speeds_in_physics() {
     for (gait, table) in [(PeriodicGait::Tripod, 0.100), (PeriodicGait::Tetrapod, 0.050), (PeriodicGait::Pentapod, 0.020)] {
         let mut setup = setup(GaitMode::Periodic(gait), table, InitialPose::Nominal, 0);
         setup.robot.gait.stride = 0.1;
-        let metrics = run(&setup, 15.0);
+        let metrics = walk(&setup, 15.0);
         let speed = metrics.mean_speed().unwrap();
         let (lateral, yaw) = metrics.lateral_and_yaw();
         eprintln!(
@@ -92,7 +73,7 @@ fn periodic_gaits_walk_at_table_2_speeds_in_physics() {
 #[test]
 fn the_free_gait_from_random_phases_converges_at_constant_speed() {
     for seed in 0..3 {
-        let metrics = run(&setup(GaitMode::Free, 0.1, InitialPose::Random, seed), 30.0);
+        let metrics = walk(&setup(GaitMode::Free, 0.1, InitialPose::Random, seed), 30.0);
         let t_c = metrics.convergence_time();
         let (speed, cv) = (metrics.mean_speed().unwrap(), metrics.speed_cv().unwrap());
         eprintln!(
@@ -131,7 +112,7 @@ fn buffers_keep_the_joints_smooth() {
     let mut without = with.clone();
     without.switches.velocity_matching = false;
     with.switches.velocity_matching = true;
-    let (smooth, jerky) = (run(&with, 20.0).max_joint_acceleration(), run(&without, 20.0).max_joint_acceleration());
+    let (smooth, jerky) = (walk(&with, 20.0).max_joint_acceleration(), walk(&without, 20.0).max_joint_acceleration());
     eprintln!("max joint acceleration: {smooth:.0} rad/s^2 with buffers, {jerky:.0} rad/s^2 without");
     assert!(jerky > 1.5 * smooth);
 }
@@ -139,8 +120,8 @@ fn buffers_keep_the_joints_smooth() {
 #[test]
 fn the_same_seed_gives_the_same_walk_bit_for_bit() {
     let setup = setup(GaitMode::Free, 0.1, InitialPose::Random, 7);
-    let (a, b) = (run(&setup, 5.0), run(&setup, 5.0));
+    let (a, b) = (walk(&setup, 5.0), walk(&setup, 5.0));
     assert_eq!(a.final_pose().map(f64::to_bits), b.final_pose().map(f64::to_bits));
-    let other = run(&RunSetup { seed: 8, ..setup }, 5.0);
+    let other = walk(&RunSetup { seed: 8, ..setup }, 5.0);
     assert_ne!(a.final_pose(), other.final_pose());
 }

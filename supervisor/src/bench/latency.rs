@@ -18,8 +18,8 @@ use serde::Serialize;
 
 use crate::bench::baseline::link::{Transport, Wait};
 use crate::bench::baseline::{self, BaselineSpec};
-use crate::harness::RunSetup;
-use crate::multi_process;
+use crate::run::multi_process;
+use crate::run::setup::RunSetup;
 
 /// One row of the JSON (names kept across versions).
 #[derive(Debug, Clone, Serialize)]
@@ -101,7 +101,7 @@ pub fn measure(
     progress(&format!("hexapod: 9 processes, lockstep, {ticks} ticks"));
     let mut first_tick: Option<Instant> = None;
     let mut last_tick = Instant::now();
-    let (_, facts) = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {
+    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {
         let now = Instant::now();
         first_tick.get_or_insert(now);
         last_tick = now;

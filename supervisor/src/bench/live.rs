@@ -18,9 +18,9 @@ use tungstenite::http::HeaderValue;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
-use crate::harness::RunSetup;
-use crate::live::LiveView;
-use crate::multi_process;
+use crate::observe::live::LiveView;
+use crate::run::multi_process;
+use crate::run::setup::RunSetup;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveCost {

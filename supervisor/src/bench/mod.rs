@@ -3,6 +3,7 @@
 //! the machine is shared and noisy.
 
 pub mod baseline;
+pub mod figures;
 pub mod latency;
 pub mod live;
 pub mod machine;

@@ -13,8 +13,8 @@ use schemas::latency::Series;
 use serde::Serialize;
 
 use crate::bench::machine::steal_ms;
-use crate::harness::RunSetup;
-use crate::multi_process;
+use crate::run::multi_process;
+use crate::run::setup::RunSetup;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Realtime {
@@ -42,7 +42,7 @@ pub struct Realtime {
 /// Run `setup` for `ticks` on the realtime clock.
 pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, String> {
     let steal_before = steal_ms();
-    let (_, facts) = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
+    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
     let vm_steal_ms = steal_before.zip(steal_ms()).map(|(before, after)| after - before);
     let start = facts.latency.percentiles(Series::TickStart).ok_or("physics recorded no tick starts")?;
     let leg_ticks = 6 * ticks;

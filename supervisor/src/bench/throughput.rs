@@ -11,8 +11,8 @@ use std::time::Instant;
 use schemas::bus::Clock;
 use serde::Serialize;
 
-use crate::harness::{InProcess, RunSetup};
-use crate::multi_process;
+use crate::run::setup::RunSetup;
+use crate::run::{RunError, in_process, multi_process};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Throughput {
@@ -30,22 +30,18 @@ pub struct Throughput {
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, String> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, RunError> {
     let period = setup.robot.physics.control_period;
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");
     let started = Instant::now();
-    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
+    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {})?;
     let multi_wall = started.elapsed().as_secs_f64();
 
     progress("in-process run");
     let started = Instant::now();
-    let mut harness = InProcess::new(setup);
-    for _ in 0..ticks {
-        harness.step()?;
-    }
+    let costs = in_process::run(setup, ticks, |_, _| {})?.costs;
     let in_wall = started.elapsed().as_secs_f64();
-    let costs = harness.costs();
     let steps = costs.ticks * u64::from(setup.robot.physics.substeps());
     let (multi_process_rtf, in_process_rtf) = (sim_time / multi_wall, sim_time / in_wall);
     Ok(Throughput {

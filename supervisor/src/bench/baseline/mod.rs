@@ -15,8 +15,8 @@ use schemas::bus::{self, RunPaths};
 use schemas::latency::LatencyRecorder;
 
 use self::link::{Role, Transport, Wait};
-use crate::multi_process::{sibling, unique_namespace};
-use crate::runs;
+use crate::run::multi_process::{sibling, unique_namespace};
+use crate::run::registry;
 
 /// One baseline run.
 #[derive(Debug, Clone, Copy)]
@@ -35,8 +35,8 @@ const SLACK: Duration = Duration::from_secs(20);
 
 /// Run the seven processes; their histograms merged.
 pub fn run(spec: &BaselineSpec) -> Result<LatencyRecorder, String> {
-    runs::clean_stale();
-    let paths = runs::create(&unique_namespace())?;
+    registry::clean_stale();
+    let paths = registry::create(&unique_namespace())?;
     let result = run_in(spec, &paths);
     bus::remove_run_resources(&paths);
     result

@@ -1,0 +1,346 @@
+//! What a run measured, from its messages: distance and speed, gait convergence and
+//! pattern, stability, body height, joint smoothness. The same for in-process and
+//! multi-process runs, since both produce the same messages.
+
+use crate::analyse::digest::Digest;
+use crate::tick::TickMessages;
+use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
+use body_agent::odometry::Odometry;
+use body_agent::stability::{StabilityRecord, centre_of_pressure, polygon_margin};
+use leg_agent::kinematics::LegKinematics;
+use physics_agent::Terrain;
+use schemas::{LegPhase, RobotDescription};
+
+/// Speed statistics start after this warm-up (s): the robot starts from rest.
+pub const WARM_UP: f64 = 3.0;
+
+/// The stability margins of one tick (m; `None` where there is no polygon of three feet).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickStability {
+    /// The centre of mass (body origin) against the feet of the legs whose controllers say
+    /// they are in stance: the stability the rules control.
+    pub planned: Option<f64>,
+    /// The same against the feet that carry load (sensed contact, `physics.contact_threshold`)
+    /// where the joints put them.
+    pub measured: Option<f64>,
+    /// The centre of pressure of the measured ground forces in the loaded feet's polygon.
+    pub centre_of_pressure: Option<f64>,
+}
+
+impl TickStability {
+    pub fn of(tick: &TickMessages, kinematics: &[LegKinematics; 6]) -> TickStability {
+        const COM: [f64; 2] = [0.0, 0.0];
+        let standing: Vec<[f64; 2]> =
+            tick.leg_states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]).collect();
+        let loaded: Vec<([f64; 2], f64)> = tick
+            .sensors
+            .iter()
+            .zip(kinematics)
+            .filter(|(s, _)| s.contact)
+            .map(|(s, k)| {
+                let foot = k.forward(&s.joint_angle);
+                ([foot.x, foot.y], s.foot_force[2])
+            })
+            .collect();
+        let feet: Vec<[f64; 2]> = loaded.iter().map(|(p, _)| *p).collect();
+        TickStability {
+            planned: polygon_margin(COM, &standing),
+            measured: polygon_margin(COM, &feet),
+            centre_of_pressure: centre_of_pressure(&loaded).and_then(|cop| polygon_margin(cop, &feet)),
+        }
+    }
+}
+
+/// The body's velocity along its own heading (m/s).
+pub fn forward_speed(body: &schemas::BodyState) -> f64 {
+    let yaw = yaw_of(body.orientation);
+    body.linear_velocity[0] * yaw.cos() + body.linear_velocity[1] * yaw.sin()
+}
+
+/// Accumulates per-tick measurements.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    period: f64,
+    gait: GaitRecorder,
+    start: Option<[f64; 3]>,
+    start_yaw: f64,
+    /// (time, forward position along the start heading, forward speed).
+    track: Vec<(f64, f64, f64)>,
+    last_state: Option<schemas::BodyState>,
+    /// Over the run, each figure of [`TickStability`].
+    planned: StabilityRecord,
+    measured: StabilityRecord,
+    centre_of_pressure: StabilityRecord,
+    kinematics: [LegKinematics; 6],
+    terrain: Terrain,
+    /// Least height of the body origin above the ground below it (m).
+    min_body_height: f64,
+    /// Largest angle between the body's z axis and the vertical (rad).
+    max_tilt: f64,
+    body_ground_contact: bool,
+    previous_joint_velocity: Option<[[f64; 3]; 6]>,
+    max_joint_acceleration: f64,
+    max_joint_speed: f64,
+    pub messages: u64,
+    digest: Digest,
+    /// Per leg and tick: publish time of the command minus that of its sensors (ns), where
+    /// the messages carry publish times (multi-process runs).
+    reaction_ns: Vec<u64>,
+    odometry: Odometry,
+}
+
+impl Metrics {
+    pub fn new(robot: &RobotDescription, terrain: &Terrain) -> Metrics {
+        Metrics {
+            period: robot.physics.control_period,
+            gait: GaitRecorder::new(),
+            start: None,
+            start_yaw: 0.0,
+            track: Vec::new(),
+            last_state: None,
+            planned: StabilityRecord::default(),
+            measured: StabilityRecord::default(),
+            centre_of_pressure: StabilityRecord::default(),
+            kinematics: LegKinematics::all(robot),
+            terrain: terrain.clone(),
+            min_body_height: f64::INFINITY,
+            max_tilt: 0.0,
+            body_ground_contact: false,
+            previous_joint_velocity: None,
+            max_joint_acceleration: 0.0,
+            max_joint_speed: 0.0,
+            messages: 0,
+            digest: Digest::default(),
+            reaction_ns: Vec::new(),
+            odometry: Odometry::new(),
+        }
+    }
+
+    pub fn record(&mut self, tick: &TickMessages) {
+        let time = tick.tick as f64 * self.period;
+        let body = &tick.body_state;
+        let yaw = yaw_of(body.orientation);
+        let start = *self.start.get_or_insert(body.position);
+        if tick.tick == 0 {
+            self.start_yaw = yaw;
+        }
+        let heading = [self.start_yaw.cos(), self.start_yaw.sin()];
+        let forward = (body.position[0] - start[0]) * heading[0] + (body.position[1] - start[1]) * heading[1];
+        self.track.push((time, forward, forward_speed(body)));
+        let [x, y, z] = body.position;
+        self.min_body_height = self.min_body_height.min(z - self.terrain.height_at(x, y));
+        self.max_tilt = self.max_tilt.max(tilt_of(body.orientation));
+        self.body_ground_contact |= body.body_ground_contact;
+        self.record_stability(tick);
+        // A leg that is down does not swing: it takes no steps.
+        self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing())));
+        self.odometry.update(&tick.leg_states);
+        let velocities = tick.sensors.map(|s| s.joint_velocity);
+        if let (true, Some(previous)) = (time >= WARM_UP, self.previous_joint_velocity) {
+            for (now, before) in velocities.iter().flatten().zip(previous.iter().flatten()) {
+                self.max_joint_acceleration = self.max_joint_acceleration.max((now - before).abs() / self.period);
+                self.max_joint_speed = self.max_joint_speed.max(now.abs());
+            }
+        }
+        self.previous_joint_velocity = Some(velocities);
+        self.last_state = Some(*body);
+        self.messages += tick.message_count();
+        self.digest.add(tick);
+        for (sensors, command) in tick.sensors.iter().zip(&tick.leg_commands) {
+            let Some(command) = command else { continue };
+            if sensors.stamp.publish_ns > 0 && command.stamp.publish_ns >= sensors.stamp.publish_ns {
+                self.reaction_ns.push(command.stamp.publish_ns - sensors.stamp.publish_ns);
+            }
+        }
+    }
+
+    fn record_stability(&mut self, tick: &TickMessages) {
+        let margins = TickStability::of(tick, &self.kinematics);
+        self.planned.record(margins.planned);
+        self.measured.record(margins.measured);
+        self.centre_of_pressure.record(margins.centre_of_pressure);
+    }
+
+    /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its
+    /// command, as (median, 99th percentile, maximum) in microseconds; `None` without
+    /// publish times (in-process runs).
+    pub fn reaction_time_us(&self) -> Option<(f64, f64, f64)> {
+        if self.reaction_ns.is_empty() {
+            return None;
+        }
+        let mut sorted = self.reaction_ns.clone();
+        sorted.sort_unstable();
+        let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize] as f64 / 1e3;
+        Some((at(0.5), at(0.99), at(1.0)))
+    }
+
+    /// Digest of every message so far (see [`Digest`]).
+    pub fn digest(&self) -> String {
+        self.digest.hex()
+    }
+
+    pub fn gait(&self) -> &GaitRecorder {
+        &self.gait
+    }
+
+    pub fn sim_time(&self) -> f64 {
+        self.track.len() as f64 * self.period
+    }
+
+    /// Ticks recorded.
+    pub fn ticks(&self) -> u64 {
+        self.track.len() as u64
+    }
+
+    /// Forward distance (m) as the stance legs' kinematic odometry estimates it.
+    pub fn odometry_distance(&self) -> f64 {
+        self.odometry.position[0]
+    }
+
+    pub fn distance(&self) -> f64 {
+        self.track.last().map_or(0.0, |t| t.1)
+    }
+
+    /// Lateral displacement (m, across the start heading) and heading change (deg).
+    pub fn lateral_and_yaw(&self) -> (f64, f64) {
+        match (self.start, self.last_state) {
+            (Some(start), Some(last)) => {
+                let (s, c) = self.start_yaw.sin_cos();
+                let lateral = -(last.position[0] - start[0]) * s + (last.position[1] - start[1]) * c;
+                let mut yaw = (yaw_of(last.orientation) - self.start_yaw).to_degrees();
+                yaw = (yaw + 180.0).rem_euclid(360.0) - 180.0;
+                (lateral, yaw)
+            }
+            _ => (0.0, 0.0),
+        }
+    }
+
+    /// Mean forward speed after the warm-up: displacement over time.
+    pub fn mean_speed(&self) -> Option<f64> {
+        let after: Vec<_> = self.track.iter().filter(|t| t.0 >= WARM_UP).collect();
+        match (after.first(), after.last()) {
+            (Some(a), Some(b)) if b.0 > a.0 => Some((b.1 - a.1) / (b.0 - a.0)),
+            _ => None,
+        }
+    }
+
+    /// Coefficient of variation of the forward speed sampled each tick, from convergence on
+    /// (from the warm-up if the gait did not converge).
+    pub fn speed_cv(&self) -> Option<f64> {
+        let since = self.gait.convergence_time().unwrap_or(WARM_UP).max(WARM_UP);
+        let speeds: Vec<f64> = self.track.iter().filter(|t| t.0 >= since).map(|t| t.2).collect();
+        if speeds.len() < 2 {
+            return None;
+        }
+        let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
+        let variance = speeds.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (speeds.len() - 1) as f64;
+        (mean.abs() > 1e-9).then(|| variance.sqrt() / mean.abs())
+    }
+
+    pub fn convergence_time(&self) -> Option<f64> {
+        self.gait.convergence_time()
+    }
+
+    pub fn pattern(&self) -> GaitPattern {
+        self.gait.pattern()
+    }
+
+    pub fn duty_factor(&self) -> Option<f64> {
+        let since = self.convergence_time().unwrap_or(WARM_UP);
+        self.gait.duty_factor(since)
+    }
+
+    /// Stability by the legs' published phases (what the rules control).
+    pub fn planned_stability(&self) -> StabilityRecord {
+        self.planned
+    }
+
+    /// Stability by the loaded feet, and the centre of pressure's margin in their polygon.
+    pub fn measured_stability(&self) -> (StabilityRecord, StabilityRecord) {
+        (self.measured, self.centre_of_pressure)
+    }
+
+    pub fn min_body_height(&self) -> f64 {
+        self.min_body_height
+    }
+
+    /// The most the body leaned from upright over the run (deg).
+    pub fn max_tilt_deg(&self) -> f64 {
+        self.max_tilt.to_degrees()
+    }
+
+    pub fn body_ground_contact(&self) -> bool {
+        self.body_ground_contact
+    }
+
+    pub fn final_pose(&self) -> [f64; 7] {
+        self.last_state.map_or([0.0; 7], |s| {
+            let [x, y, z] = s.position;
+            let [qx, qy, qz, qw] = s.orientation;
+            [x, y, z, qx, qy, qz, qw]
+        })
+    }
+
+    /// Largest joint angular acceleration after the warm-up (rad/s^2), from the sensed
+    /// velocities tick to tick: a spike here is a jerk at a phase change.
+    pub fn max_joint_acceleration(&self) -> f64 {
+        self.max_joint_acceleration
+    }
+
+    pub fn max_joint_speed(&self) -> f64 {
+        self.max_joint_speed
+    }
+}
+
+/// Angle (rad) between the z axis a quaternion `[x, y, z, w]` turns to and the vertical:
+/// that axis's z component is `1 - 2 (x^2 + y^2)`.
+fn tilt_of(q: [f64; 4]) -> f64 {
+    let [x, y, _, _] = q;
+    (1.0 - 2.0 * (x * x + y * y)).clamp(-1.0, 1.0).acos()
+}
+
+/// Yaw (rad) of a quaternion `[x, y, z, w]`.
+fn yaw_of(q: [f64; 4]) -> f64 {
+    let [x, y, z, w] = q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use body_agent::stability::stability_margin;
+    use schemas::{BodyState, LegCommand, LegSensors, LegState};
+
+    fn tick_with_stance_feet(feet: &[[f64; 3]]) -> TickMessages {
+        let mut leg_states = [None; 6];
+        for (i, foot) in feet.iter().enumerate() {
+            leg_states[i] = Some(LegState { phase: LegPhase::Stance as u8, foot: *foot, ..LegState::default() });
+        }
+        for state in leg_states.iter_mut().skip(feet.len()) {
+            *state = Some(LegState { phase: LegPhase::Swing as u8, ..LegState::default() });
+        }
+        TickMessages {
+            tick: 0,
+            sensors: [LegSensors::default(); 6],
+            body_state: BodyState::default(),
+            body_command: None,
+            leg_states,
+            leg_commands: [None::<LegCommand>; 6],
+        }
+    }
+
+    #[test]
+    fn the_planned_figure_is_the_margin_of_the_legs_the_controllers_say_stand() {
+        let mut metrics = Metrics::new(&RobotDescription::default_robot(), &Terrain::flat());
+        let tripod = [[0.24, 0.32, -0.14], [0.0, -0.32, -0.14], [-0.24, 0.32, -0.14]];
+        metrics.record(&tick_with_stance_feet(&tripod));
+        let expected = stability_margin([0.0, 0.0], &tripod.map(|f| [f[0], f[1]]));
+        assert_eq!(metrics.planned_stability().min_margin, Some(expected));
+        metrics.record(&tick_with_stance_feet(&tripod[..2]));
+        let planned = metrics.planned_stability();
+        assert_eq!((planned.ticks, planned.fewer_than_three_feet, planned.below_zero), (2, 1, 1));
+        assert_eq!(planned.min_margin, Some(expected), "two feet are counted, not measured");
+        // No foot senses contact in these ticks: the measured figure has no polygon at all.
+        assert_eq!(metrics.measured_stability().0.fewer_than_three_feet, 2);
+    }
+}

@@ -1,0 +1,11 @@
+//! Analysing a run from its messages alone, live or from a recording: the message digest
+//! (`digest`), the measurements (`metrics`), the fault accounting (`restarts`), the summary
+//! (`summary`) and the report of a recording (`report`); and the figure of a leg's reach
+//! (`workspace_figure`).
+
+pub mod digest;
+pub mod metrics;
+pub mod report;
+pub mod restarts;
+pub mod summary;
+pub mod workspace_figure;

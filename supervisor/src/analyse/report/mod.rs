@@ -1,0 +1,216 @@
+//! `hexapod report`: figures, a summary and a page from any recording of ours.
+//!
+//! - [`recording`]: the file read back into the messages of each tick;
+//! - [`series`]: the per-tick time series the figures draw;
+//! - [`figures`]: one function per PNG;
+//! - [`page`]: the page, `index.html`.
+//!
+//! The summary is recomputed by the same [`Metrics`] a run uses, fed the recorded ticks, so
+//! on every field both have it equals the run's own summary.
+
+pub mod figures;
+pub mod page;
+pub mod recording;
+pub mod series;
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::analyse::metrics::Metrics;
+use crate::analyse::summary::Measured;
+use crate::observe::channels::topic_leg;
+use crate::run::identity::RunIdentity;
+use page::Figure;
+use physics_agent::Terrain;
+use recording::Recording;
+use schemas::LegId;
+use series::Series;
+
+/// The run's summary as far as a recording can tell it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingSummary {
+    pub recording: String,
+    #[serde(flatten)]
+    pub run: Option<RunIdentity>,
+    #[serde(flatten)]
+    pub measured: Measured,
+    pub messages: RecordedMessages,
+    /// Ticks whose messages were incomplete (left out), and why reading stopped early.
+    pub incomplete_ticks: u64,
+    pub cut_short: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordedMessages {
+    pub total: u64,
+}
+
+/// What a report wrote.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub figures: Vec<PathBuf>,
+    /// Figures not drawn, with the reason.
+    pub skipped: Vec<(String, String)>,
+    pub summary: PathBuf,
+    pub page: PathBuf,
+    pub ticks: usize,
+}
+
+/// Write the report of `recording` into `out` (created if missing).
+pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let terrain = match &recording.run {
+        Some(run) => {
+            run.terrain.parse::<Terrain>().map_err(|e| format!("{}: the recorded terrain {:?}: {e}", input.display(), run.terrain))?
+        }
+        None => Terrain::flat(),
+    };
+    let mut metrics = Metrics::new(&recording.robot, &terrain);
+    for tick in &recording.ticks {
+        metrics.record(&tick.messages);
+    }
+    let summary = RecordingSummary {
+        recording: input.display().to_string(),
+        run: recording.run.clone(),
+        measured: Measured::new(&metrics),
+        messages: RecordedMessages { total: metrics.messages },
+        incomplete_ticks: recording.incomplete_ticks,
+        cut_short: recording.cut_short.clone(),
+    };
+    let summary_json = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+    let summary_path = out.join("summary.json");
+    write(&summary_path, &(serde_json::to_string_pretty(&summary_json).map_err(|e| e.to_string())? + "\n"))?;
+
+    let series = Series::of(recording, &terrain);
+    let title = title(&summary);
+    let m = &summary.measured;
+    let convergence = m.convergence_time_s;
+    let has_states = LegId::ALL.iter().any(|&leg| recording.has(&topic_leg(leg, "state")));
+    let no_states = "the recording has no leg state topics (/leg/*/state)".to_string();
+    let mut figures = Vec::new();
+    let mut skipped = Vec::new();
+    let mut draw =
+        |file: &str, title: &str, caption: String, available: Result<(), String>, plot: &dyn Fn(&Path) -> crate::plot::PlotResult| {
+            match available {
+                Ok(()) => {
+                    let path = out.join(file);
+                    plot(&path).map_err(|e| format!("cannot draw {}: {e}", path.display()))?;
+                    figures.push(Figure { file: file.into(), title: title.into(), caption });
+                }
+                Err(why) => skipped.push((file.to_string(), why)),
+            }
+            Ok::<(), String>(())
+        };
+    let states = if has_states { Ok(()) } else { Err(no_states.clone()) };
+    let opt = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$}"));
+    let faults = if series.any_fault() {
+        format!(
+            " Red: agents down ({} leg windows, {} body windows).",
+            series.leg_down.iter().map(Vec::len).sum::<usize>(),
+            series.body_down.len()
+        )
+    } else if series.has_health {
+        " No agent was down.".to_string()
+    } else {
+        " (No health messages: faults cannot be marked.)".to_string()
+    };
+    draw(
+        "gait_diagram.png",
+        "Gait diagram",
+        format!(
+            "Stance (dark) and swing (blank) of every leg; {} with duty factor {}, converged at {} s.{faults}",
+            m.gait_pattern,
+            opt(m.duty_factor, 3),
+            opt(convergence, 2)
+        ),
+        states.clone(),
+        &|p| figures::gait_diagram(p, &series, convergence, &title),
+    )?;
+    draw(
+        "joints.png",
+        "Joint angles and velocities (paper Figs 15-17)",
+        format!(
+            "Front, middle and rear leg of the left side, from the joint sensors; max joint speed {:.2} rad/s and acceleration {:.0} rad/s^2 after 3 s.",
+            m.max_joint_speed_radps, m.max_joint_acceleration_radps2
+        ),
+        Ok(()),
+        &|p| figures::joints(p, &series, &title),
+    )?;
+    draw(
+        "body_motion.png",
+        "Body velocity against the command (paper Fig 18), and height",
+        format!(
+            "Mean speed {} m/s after 3 s (commanded {}), speed CV {} after convergence; min height {:.3} m{}.",
+            opt(m.mean_speed_mps, 4),
+            summary.run.as_ref().map_or("n/a".into(), |r| format!("{:.3} m/s", r.commanded_speed_mps)),
+            opt(m.speed_cv, 3),
+            m.min_body_height_m,
+            if m.body_ground_contact { ", THE BODY TOUCHED THE GROUND" } else { ", the body never touched the ground" }
+        ),
+        Ok(()),
+        &|p| figures::body_motion(p, &series, recording.robot.standing_body_height(), &title),
+    )?;
+    draw(
+        "stability.png",
+        "Static stability over time",
+        format!(
+            "Planned (stance legs by phase): min {} m, {} ticks with fewer than 3 legs in stance. Measured (loaded feet): min {} m, {} ticks with fewer than 3 loaded feet; centre of pressure min {} m.",
+            opt(m.stability_planned.min_margin_m, 3),
+            m.stability_planned.fewer_than_three_feet_ticks,
+            opt(m.stability_measured.support.min_margin_m, 3),
+            m.stability_measured.support.fewer_than_three_feet_ticks,
+            opt(m.stability_measured.centre_of_pressure_min_margin_m, 3),
+        ),
+        states.clone(),
+        &|p| figures::stability(p, &series, &title),
+    )?;
+    let phases: Vec<(LegId, Vec<(f64, f64)>)> = LegId::ALL.into_iter().map(|leg| (leg, metrics.gait().relative_phases(leg))).collect();
+    draw(
+        "relative_phases.png",
+        "Relative leg phases",
+        format!(
+            "Each lift-off as a phase of L1's step cycle: scattered after the start, locked once converged ({} s: every leg within 0.05 cycle of its steady phase, periods within 5 %).",
+            opt(convergence, 2)
+        ),
+        states.clone(),
+        &|p| figures::relative_phases(p, &phases, series.duration(), convergence, &title),
+    )?;
+    draw(
+        "foot_trajectories.png",
+        "Foot paths in the body frame",
+        format!(
+            "Side view of every foot where the joint sensors put it, coloured by phase, over the planned rectangle; nominal stride {:.3} m, lift {:.3} m.",
+            recording.robot.gait.stride, recording.robot.gait.lift
+        ),
+        states,
+        &|p| figures::foot_trajectories(p, &series, &recording.robot, &title),
+    )?;
+
+    let page_path = out.join("index.html");
+    let heading =
+        format!("Hexapod run report: {}", input.file_name().map_or(input.display().to_string(), |f| f.to_string_lossy().into_owned()));
+    write(&page_path, &page::index_html(&heading, &figures, &skipped, &summary_json))?;
+    Ok(Report {
+        figures: figures.iter().map(|f| out.join(&f.file)).collect(),
+        skipped,
+        summary: summary_path,
+        page: page_path,
+        ticks: recording.ticks.len(),
+    })
+}
+
+/// What every figure's title names: the run.
+fn title(summary: &RecordingSummary) -> String {
+    match &summary.run {
+        Some(run) => format!(
+            "{} gait, init {}, seed {}, {:.2} m/s, {} ({} clock)",
+            run.gait, run.init, run.seed, run.commanded_speed_mps, run.mode, run.clock
+        ),
+        None => "run of unknown setup".to_string(),
+    }
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}

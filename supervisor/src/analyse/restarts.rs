@@ -1,0 +1,131 @@
+//! The summary's `restarts`: every fault of a run's fault log and how the gait healed from it.
+//! The log says when each agent went down and came back; the gait record says when the legs
+//! stepped steadily again.
+
+use body_agent::gait_analysis::GaitRecorder;
+use serde::Serialize;
+
+use crate::run::supervision::{FaultCause, FaultLog, FaultRecord};
+
+/// How a fault ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    /// Down, then a new incarnation.
+    Restarted,
+    /// A stop shorter than the hang deadline: no restart.
+    Delay,
+    /// Not back by the end of the run.
+    Down,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Restarted => "restarted",
+            Outcome::Delay => "delay",
+            Outcome::Down => "down",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One fault, as the summary reports it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RestartEntry {
+    /// The agent: `L1` ... `R3` or `body`.
+    pub leg: String,
+    pub fault: FaultCause,
+    pub outcome: Outcome,
+    /// Simulation time the fault acted at (s).
+    pub at_s: Option<f64>,
+    /// Wall time from the signal until the supervisor knew (ms; multi-process only).
+    pub detected_after_ms: Option<f64>,
+    /// Wall time from the signal until the new incarnation's first command (ms).
+    pub restarted_after_ms: Option<f64>,
+    /// Simulation time without a command from that agent (s).
+    pub down_s: f64,
+    /// Simulation time from the new incarnation's first command until the gait was steady
+    /// again (s), `None` if it was not before the next fault or the end.
+    pub reconverged_after_s: Option<f64>,
+}
+
+/// One entry per fault of `log`, for a run of `end_s` seconds whose gait `gait` recorded.
+/// Reconvergence is measured from the new incarnation's first command to the next fault's
+/// tick (or the end of the run).
+pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_period: f64) -> Vec<RestartEntry> {
+    let mut fault_times: Vec<f64> = log.records().iter().filter_map(|r| r.at_tick).map(|t| t as f64 * control_period).collect();
+    fault_times.sort_by(f64::total_cmp);
+    log.records()
+        .iter()
+        .map(|record| {
+            let join_s = record.window.and_then(|w| w.join).map(|j| j as f64 * control_period);
+            let reconverged_after_s = join_s.and_then(|join| {
+                let until = fault_times.iter().copied().find(|&t| t > join).unwrap_or(end_s);
+                gait.reconvergence_time(join, until)
+            });
+            entry(record, join_s, end_s, control_period, reconverged_after_s)
+        })
+        .collect()
+}
+
+fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: f64, reconverged_after_s: Option<f64>) -> RestartEntry {
+    let ms = |from: Option<u64>, to: Option<u64>| match (from, to) {
+        (Some(from), Some(to)) if to >= from => Some((to - from) as f64 / 1e6),
+        _ => None,
+    };
+    RestartEntry {
+        leg: record.agent.to_string(),
+        fault: record.fault,
+        outcome: match (record.window, join_s) {
+            (None, _) => Outcome::Delay,
+            (Some(_), Some(_)) => Outcome::Restarted,
+            (Some(_), None) => Outcome::Down,
+        },
+        at_s: record.at_tick.map(|t| t as f64 * control_period),
+        detected_after_ms: ms(record.signal_ns, record.detected_ns),
+        restarted_after_ms: ms(record.signal_ns, record.first_command_ns),
+        down_s: match (record.window, join_s) {
+            (Some(window), Some(join)) => join - window.from as f64 * control_period,
+            (Some(window), None) => end_s - window.from as f64 * control_period,
+            (None, _) => 0.0,
+        },
+        reconverged_after_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use schemas::{AgentId, DownCause, DownWindow, LegId};
+
+    use super::*;
+    use crate::run::faults::FaultKind;
+
+    const L2: AgentId = AgentId::Leg(LegId::L2);
+
+    #[test]
+    fn each_fault_becomes_an_entry_saying_how_it_ended() {
+        let mut log = FaultLog::default();
+        log.injected(L2, FaultKind::Kill, Some(100), Some(1_000_000));
+        log.detected(L2, 1_300_000);
+        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead }, None);
+        log.commanded(L2, 150, 9_000_000);
+        log.injected(AgentId::Leg(LegId::R1), FaultKind::Stop { seconds: 0.01 }, Some(300), None);
+        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: None, cause: DownCause::Hung }, Some(5));
+        let entries = restart_entries(&log, &GaitRecorder::new(), 4.0, 0.005);
+        let kill = &entries[0];
+        assert_eq!((kill.fault, kill.outcome, kill.at_s), (FaultCause::Kill, Outcome::Restarted, Some(0.5)));
+        assert_eq!((kill.detected_after_ms, kill.restarted_after_ms), (Some(0.3), Some(8.0)));
+        assert!((kill.down_s - 0.25).abs() < 1e-12);
+        assert_eq!((entries[1].fault, entries[1].outcome, entries[1].down_s), (FaultCause::Stop, Outcome::Delay, 0.0));
+        assert_eq!((entries[2].fault, entries[2].outcome), (FaultCause::Hang, Outcome::Down));
+        assert!((entries[2].down_s - 1.5).abs() < 1e-12, "down from 2.5 s to the end at 4 s");
+        let json = serde_json::to_value(&entries[0]).unwrap();
+        assert_eq!((json["fault"].as_str(), json["outcome"].as_str()), (Some("kill"), Some("restarted")));
+    }
+}

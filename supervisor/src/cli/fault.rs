@@ -1,0 +1,59 @@
+//! `hexapod fault kill L2` / `hexapod fault stop R1 --for 0.5`: a fault injected into a live
+//! run from another shell. The run's supervisor sends the signal, then heals the agent.
+
+use std::time::Duration;
+
+use clap::{Args, Subcommand};
+use schemas::AgentId;
+use supervisor::run::control::{self, Request};
+use supervisor::run::faults::FaultKind;
+use supervisor::run::registry;
+
+use crate::cli::failure::Failure;
+use crate::cli::values;
+
+#[derive(Debug, Subcommand)]
+pub enum FaultCommand {
+    /// SIGKILL an agent's process.
+    Kill(Target),
+    /// SIGSTOP an agent's process, SIGCONT it after --for seconds.
+    Stop {
+        #[command(flatten)]
+        target: Target,
+        /// How long the process stays stopped (s, wall time).
+        #[arg(long = "for", value_name = "SECONDS", allow_negative_numbers = true, value_parser = values::positive)]
+        seconds: f64,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct Target {
+    /// L1, L2, L3, R1, R2, R3 or body.
+    #[arg(value_parser = |s: &str| s.parse::<AgentId>())]
+    agent: AgentId,
+    /// The run's namespace (see `hexapod ps`); needed when several runs are live.
+    #[arg(long, value_name = "NAMESPACE")]
+    run: Option<String>,
+}
+
+pub fn run(command: FaultCommand) -> Result<(), Failure> {
+    let (kind, target) = match command {
+        FaultCommand::Kill(target) => (FaultKind::Kill, target),
+        FaultCommand::Stop { target, seconds } => (FaultKind::Stop { seconds }, target),
+    };
+    let found = registry::choose_live(target.run.as_deref()).map_err(Failure::BadInput)?;
+    let request = Request::Fault { kind, target: target.agent };
+    let reply = control::ask(&found.paths.control_socket(), request, Duration::from_secs(10)).map_err(Failure::Runtime)?;
+    if reply["ok"] != true {
+        return Err(Failure::Runtime(format!("run {}: {}", found.info.namespace, reply["error"].as_str().unwrap_or("refused"))));
+    }
+    println!(
+        "{} {} (pid {}) of run {} at t = {:.2} s; its supervisor restarts it",
+        if kind == FaultKind::Kill { "killed" } else { "stopped" },
+        target.agent,
+        reply["pid"],
+        found.info.namespace,
+        reply["sim_time_s"].as_f64().unwrap_or(0.0)
+    );
+    Ok(())
+}

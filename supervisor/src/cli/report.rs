@@ -1,0 +1,67 @@
+//! `hexapod report RUN.mcap --out DIR`: the figures, summary and page of a recording.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use supervisor::analyse::report::recording::Recording;
+use supervisor::analyse::report::write_report;
+
+use crate::cli::failure::Failure;
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A recording of `hexapod run --record` (multi-process or in-process; also one repaired
+    /// by `hexapod recover`, or cut off by a killed run: its complete ticks are used).
+    recording: PathBuf,
+    /// Directory for the PNGs, summary.json and index.html (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+pub fn run(args: ReportArgs) -> Result<(), Failure> {
+    if args.out.exists() && !args.out.is_dir() {
+        return Err(Failure::BadInput(format!("--out {}: exists and is not a directory", args.out.display())));
+    }
+    let bar = progress_bar();
+    let progress = |read: u64, total: Option<u64>| {
+        if let Some(total) = total {
+            bar.set_length(total);
+        }
+        bar.set_position(read);
+    };
+    let recording = Recording::read(&args.recording, &progress).map_err(Failure::BadInput)?;
+    bar.set_message("drawing");
+    let report = write_report(&args.recording, &recording, &args.out).map_err(Failure::Runtime)?;
+    bar.finish_and_clear();
+    if !recording.robot_recorded {
+        eprintln!("warning: {} carries no robot description; the built-in robot was assumed", args.recording.display());
+    }
+    if let Some(why) = &recording.cut_short {
+        eprintln!("warning: the recording ends early ({why}); its {} complete ticks are reported", report.ticks);
+    }
+    for (file, why) in &report.skipped {
+        eprintln!("skipped {file}: {why}");
+    }
+    println!("{} ticks read from {}", report.ticks, args.recording.display());
+    for figure in &report.figures {
+        println!("wrote {}", figure.display());
+    }
+    println!("wrote {}", report.summary.display());
+    println!("wrote {}", report.page.display());
+    Ok(())
+}
+
+fn progress_bar() -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} reading [{bar:40}] {pos}/{len} messages {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}

@@ -1,0 +1,283 @@
+//! `hexapod run`: walk the robot in physics and summarise what happened.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use leg_agent::GaitMode;
+use leg_agent::rules::RuleSwitches;
+use leg_agent::workspace::{check_stride_fits, load_checked_robot};
+use physics_agent::Terrain;
+use schemas::Health;
+use schemas::bus::Clock;
+use supervisor::analyse::metrics::Metrics;
+use supervisor::analyse::restarts::restart_entries;
+use supervisor::analyse::summary::{RunFacts, Summary};
+use supervisor::observe::live::{self, LiveView};
+use supervisor::observe::record::{Recorder, TopicCounts};
+use supervisor::run::faults::{Fault, FaultSchedule};
+use supervisor::run::identity::RunIdentity;
+use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
+use supervisor::run::setup::RunSetup;
+use supervisor::run::supervision::FaultLog;
+use supervisor::run::{in_process, multi_process};
+use supervisor::tick::TickMessages;
+
+use crate::cli::choices::{GaitChoice, InitChoice};
+use crate::cli::failure::Failure;
+use crate::cli::output::check_output_path;
+use crate::cli::values;
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// lockstep: physics waits for every agent each tick (deterministic); realtime: physics
+    /// steps on the wall clock, late commands apply at the next step (multi-process only).
+    #[arg(long, default_value = "lockstep", value_parser = |s: &str| s.parse::<Clock>())]
+    clock: Clock,
+    /// Run all agents in this process (the reference the multi-process run must equal);
+    /// without it every agent is its own process on iceoryx2.
+    #[arg(long)]
+    in_process: bool,
+    #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
+    gait: GaitChoice,
+    /// Forward speed (m/s) [default: 0.1 for the free gait; a periodic gait's own speed
+    /// v = S / t_stance for the robot's stride].
+    #[arg(long, allow_negative_numbers = true, value_parser = values::finite, group = "walk")]
+    speed: Option<f64>,
+    /// Piecewise-constant speed schedule, seconds:m/s, e.g. 0:0.05,10:0.1,20:0.15.
+    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
+    speed_profile: Option<String>,
+    /// Body velocity VX,VY,WZ: forward and lateral (m/s, body frame), yaw rate (rad/s), e.g.
+    /// -0.05,0,0 backwards, 0,0.05,0 to the left, 0.1,0,0.1 a circle of radius 1 m.
+    #[arg(long, value_name = "VX,VY,WZ", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<BodyVelocity>(), group = "walk")]
+    velocity: Option<BodyVelocity>,
+    /// Piecewise-constant velocity schedule, seconds:VX,VY,WZ;..., e.g. 0:0.1,0,0;8:0.05,0,0.2.
+    #[arg(long, value_name = "SCHEDULE", allow_hyphen_values = true, group = "walk")]
+    velocity_profile: Option<String>,
+    /// The ground: flat, rough:AMPLITUDE[,WAVELENGTH][,SEED] (m, m), slope:DEGREES,
+    /// step:HEIGHT@X (m, m), or features joined by '+', e.g. slope:5+rough:0.01; a rough
+    /// ground without its own SEED is made with --seed.
+    #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
+    terrain: Terrain,
+    /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode):
+    /// inhibition, lift-off-promotion, touch-down-promotion, velocity-matching,
+    /// search-inhibition, load-seeking, elevator, first-step-join, first-step-wait,
+    /// first-step-yield (see leg-agent/src/rules.rs).
+    #[arg(long, value_name = "RULE", value_delimiter = ',')]
+    disable_rule: Vec<String>,
+    /// Simulated duration (s).
+    #[arg(long, default_value_t = 20.0, value_parser = values::positive)]
+    duration: f64,
+    /// Seed for the random initial pose.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, value_enum, default_value_t = InitChoice::Nominal)]
+    init: InitChoice,
+    /// Stride S (m), replacing gait.stride of the robot.
+    #[arg(long, value_parser = values::positive)]
+    stride: Option<f64>,
+    /// Write the summary as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    summary: Option<PathBuf>,
+    /// Record every message to this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    /// Inject a fault (repeatable): kill:AGENT@T sends SIGKILL at simulation time T,
+    /// stop:AGENT@T+D sends SIGSTOP at T and SIGCONT D seconds (wall) later; AGENT is
+    /// L1..R3 or body. The supervisor restarts the agent; in-process the same is simulated.
+    #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<Fault>())]
+    faults: Vec<Fault>,
+    /// Serve the run live to Foxglove on this address (a WebSocket, the recording's channels);
+    /// without a value 127.0.0.1:8765, Foxglove's default; port 0 picks a free port.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = live::DEFAULT_ADDRESS,
+          value_parser = |s: &str| s.parse::<SocketAddr>().map_err(|e| format!("{e}: expected HOST:PORT, e.g. 127.0.0.1:8765")))]
+    foxglove: Option<SocketAddr>,
+}
+
+pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
+    let mut robot = load_checked_robot(config)?;
+    if let Some(stride) = args.stride {
+        robot.gait.stride = stride;
+        robot.validate()?;
+        check_stride_fits(&robot)?;
+    }
+    let mode = args.gait.mode();
+    let profile = match (&args.speed_profile, &args.velocity_profile, args.speed, args.velocity) {
+        (Some(text), ..) => {
+            VelocityProfile::forward_schedule(text).map_err(|e| Failure::BadInput(format!("--speed-profile {text:?}: {e}")))?
+        }
+        (_, Some(text), ..) => text.parse().map_err(|e| Failure::BadInput(format!("--velocity-profile {text:?}: {e}")))?,
+        (.., Some(speed), _) => VelocityProfile::forward(speed),
+        (.., Some(velocity)) => VelocityProfile::Constant(velocity),
+        _ => match mode {
+            GaitMode::Free => VelocityProfile::forward(0.1),
+            GaitMode::Periodic(gait) => VelocityProfile::forward(gait.velocity(robot.gait.stride, robot.gait.t_swing)),
+        },
+    };
+    check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
+    check_workspace(mode, &profile, &robot).map_err(Failure::BadInput)?;
+    check_terrain_reach(&args.terrain, &profile, args.duration).map_err(Failure::BadInput)?;
+    if args.in_process && args.clock == Clock::Realtime {
+        return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
+    }
+    for path in [&args.summary, &args.record].into_iter().flatten() {
+        check_output_path(path)?;
+    }
+    let control_period = robot.physics.control_period;
+    let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
+
+    let switches =
+        RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?;
+    let setup = RunSetup {
+        robot,
+        mode,
+        profile: profile.clone(),
+        init: args.init.pose(),
+        seed: args.seed,
+        switches,
+        faults,
+        terrain: args.terrain.with_default_seed(args.seed),
+    };
+    let ticks = (args.duration / control_period).round() as u64;
+    let identity = RunIdentity {
+        mode: if args.in_process { "in-process" } else { "multi-process" }.into(),
+        clock: args.clock.as_str().into(),
+        gait: args.gait.name(),
+        seed: args.seed,
+        init: args.init.name().into(),
+        commanded_speed_mps: profile.at(0.0).forward,
+        physics_dt_s: setup.robot.physics.dt,
+        control_period_s: control_period,
+        terrain: setup.terrain.to_string(),
+        disabled_rules: setup.switches.disabled_names().into_iter().map(String::from).collect(),
+    };
+    let mut recorder = match &args.record {
+        Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity).map_err(Failure::Runtime)?),
+        None => None,
+    };
+    let mut live = match args.foxglove {
+        Some(address) => {
+            let view = LiveView::start(address, &setup.robot, &setup.terrain).map_err(Failure::BadInput)?;
+            eprintln!(
+                "live view on ws://{} (Foxglove: Open connection > Foxglove WebSocket; layout assets/foxglove/hexapod-layout.json)",
+                view.address()
+            );
+            Some(view)
+        }
+        None => None,
+    };
+    let mut record_error = None;
+    let mut record = |tick: &TickMessages, health: &Health| {
+        if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
+            record_error = recorder.record(tick, health).err();
+        }
+        if let Some(live) = live.as_mut() {
+            live.publish(tick, health);
+        }
+    };
+    let progress = progress_bar(ticks);
+    let started = Instant::now();
+    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
+    let mut observe = |tick: &TickMessages, health: &Health| {
+        metrics.record(tick);
+        record(tick, health);
+        if tick.tick.is_multiple_of(100) {
+            progress.set_position(tick.tick);
+        }
+    };
+    let mut facts = if args.in_process {
+        let ran = in_process::run(&setup, ticks, observe)?;
+        RanFacts { deadline_misses: ran.deadline_misses(), faults: ran.faults, ik_failures: ran.ik_failures, ..RanFacts::default() }
+    } else {
+        let stop = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+        }
+        let ran = multi_process::run(&setup, args.clock, ticks, &stop, &mut observe)?;
+        RanFacts { deadline_misses: ran.deadline_misses, faults: ran.faults, dropped: ran.dropped, pids: ran.pids, ik_failures: 0 }
+    };
+    progress.finish_and_clear();
+    if let Some(error) = record_error {
+        return Err(Failure::Runtime(format!("recording failed: {error}")));
+    }
+    if let Some(recorder) = recorder {
+        let counts = recorder.finish().map_err(Failure::Runtime)?;
+        let lost = lost_messages(&counts, &metrics);
+        if lost > 0 {
+            eprintln!("warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {ticks} ticks");
+        }
+        facts.dropped += lost;
+    }
+    let summary = Summary::new(
+        RunFacts {
+            run: identity,
+            wall_time: started.elapsed().as_secs_f64(),
+            dropped: facts.dropped,
+            deadline_misses: facts.deadline_misses,
+            ik_failures: facts.ik_failures,
+            record: args.record.as_ref().map(|p| p.display().to_string()),
+            pids: facts.pids,
+            restarts: restart_entries(&facts.faults, metrics.gait(), metrics.sim_time(), control_period),
+        },
+        &metrics,
+    );
+    print!("{}", summary.table());
+    if let Some(path) = &args.summary {
+        std::fs::write(path, summary.to_json() + "\n").map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+/// What either runner knew beyond the messages, for the summary.
+#[derive(Debug, Default)]
+struct RanFacts {
+    faults: FaultLog,
+    deadline_misses: u64,
+    dropped: u64,
+    pids: BTreeMap<String, u32>,
+    ik_failures: u64,
+}
+
+/// Messages missing from a recording: every message the run read, plus per tick the health
+/// and the frame transforms, plus the robot model and the ground once.
+fn lost_messages(counts: &TopicCounts, metrics: &Metrics) -> u64 {
+    let ticks = metrics.ticks();
+    let expected = metrics.messages + 2 * ticks + 2;
+    expected.saturating_sub(counts.values().sum())
+}
+
+fn progress_bar(ticks: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(ticks);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} simulating [{bar:40}] {percent}% ({eta} left)")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{Args, Command};
+    use leg_agent::rules::RuleSwitches;
+
+    use super::RunArgs;
+
+    #[test]
+    fn the_help_names_every_rule_that_can_be_switched_off() {
+        let help = RunArgs::augment_args(Command::new("run")).render_long_help().to_string().replace('\n', " ");
+        for name in RuleSwitches::NAMES {
+            assert!(help.contains(name), "--help does not name rule {name}");
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! `hexapod sweep`: many in-process runs over seeds, velocities and terrains, in parallel, and the figures
+//! per speed; `hexapod sweep merge` joins shards.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use body_agent::velocity::{BodyVelocity, VelocityProfile};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use leg_agent::rules::RuleSwitches;
+use leg_agent::workspace::load_checked_robot;
+use physics_agent::Terrain;
+use rayon::prelude::*;
+use serde_json::Value;
+use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
+use supervisor::sweep::{self, Shard, SweepSpec};
+
+use crate::cli::choices::{GaitChoice, InitChoice};
+use crate::cli::failure::Failure;
+use crate::cli::output::check_output_path;
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    #[command(flatten)]
+    sweep: Option<SweepRun>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SweepCommand {
+    /// Join shards (`--shard I/N` documents of one sweep) into the figures of the whole.
+    Merge {
+        /// The shards' JSON documents.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[arg(long, value_name = "FILE.json")]
+        json: PathBuf,
+        /// Also draw the sweep's figures into this directory.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct SweepRun {
+    /// How many seeds per speed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    seeds: u64,
+    /// The first seed.
+    #[arg(long, default_value_t = 0)]
+    seed_base: u64,
+    /// Commanded speeds (m/s), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.15,0.2", allow_negative_numbers = true, value_parser = crate::cli::values::finite)]
+    speeds: Vec<f64>,
+    /// Body velocities VX,VY,WZ (m/s, m/s, rad/s) instead of forward speeds (repeatable), e.g.
+    /// --velocity 0,0.05,0 --velocity 0.1,0,0.1.
+    #[arg(long, value_name = "VX,VY,WZ", allow_hyphen_values = true, conflicts_with = "speeds",
+          value_parser = |s: &str| s.parse::<BodyVelocity>())]
+    velocity: Vec<BodyVelocity>,
+    #[arg(long, value_enum, default_value_t = GaitChoice::Free)]
+    gait: GaitChoice,
+    #[arg(long, value_enum, default_value_t = InitChoice::Random)]
+    init: InitChoice,
+    /// The ground to walk on (see `hexapod run --help`); repeat for several, e.g. --terrain flat
+    /// --terrain rough:0.02: every seed and speed on each. A rough ground without a seed is
+    /// made with each run's seed, so each start meets other ground.
+    #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
+    terrain: Vec<Terrain>,
+    /// Switch a local rule off in every run (see `hexapod run --help`).
+    #[arg(long, value_name = "RULE", value_delimiter = ',')]
+    disable_rule: Vec<String>,
+    /// Simulated duration of each run (s).
+    #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::positive)]
+    duration: f64,
+    /// Runs at once [default: the number of CPUs].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    jobs: Option<u64>,
+    /// Write the sweep (per-speed figures and every run's summary) as JSON here.
+    #[arg(long, value_name = "FILE.json")]
+    json: PathBuf,
+    /// Also draw the sweep's figures into this directory.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Run only every N-th case, starting at case I (0 <= I < N), for a cluster's job array.
+    #[arg(long, value_name = "I/N", default_value = "0/1", value_parser = |s: &str| s.parse::<Shard>())]
+    shard: Shard,
+}
+
+pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
+    match (args.merge, args.sweep) {
+        (Some(SweepCommand::Merge { shards, json, plot }), _) => merge(&shards, &json, plot.as_deref()),
+        (None, Some(sweep)) => run_sweep(&sweep, config),
+        (None, None) => Err(Failure::BadInput("hexapod sweep needs --seeds N and --json FILE (or: hexapod sweep merge ...)".into())),
+    }
+}
+
+fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
+    let robot = load_checked_robot(config)?;
+    check_output_path(&args.json)?;
+    let mode = args.gait.mode();
+    let (velocities, flag) = if args.velocity.is_empty() {
+        (args.speeds.iter().map(|&v| BodyVelocity::forward(v)).collect::<Vec<_>>(), "--speeds")
+    } else {
+        (args.velocity.clone(), "--velocity")
+    };
+    for velocity in &velocities {
+        let profile = VelocityProfile::Constant(*velocity);
+        check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
+        check_workspace(mode, &profile, &robot).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
+        for terrain in &args.terrain {
+            check_terrain_reach(terrain, &profile, args.duration).map_err(Failure::BadInput)?;
+        }
+    }
+    let spec = SweepSpec {
+        robot,
+        mode,
+        gait: args.gait.name(),
+        init: args.init.pose(),
+        init_name: args.init.name(),
+        duration: args.duration,
+        seed_base: args.seed_base,
+        seeds: args.seeds,
+        velocities: velocities.clone(),
+        shard: args.shard,
+        terrains: args.terrain.clone(),
+        switches: RuleSwitches::all_on_except(&args.disable_rule.join(","))
+            .map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?,
+    };
+    let cases = spec.cases();
+    let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+    eprintln!(
+        "sweep: {} runs of {} s ({} seeds x {} velocities x {} terrains, shard {}/{}), {jobs} at once",
+        cases.len(),
+        args.duration,
+        args.seeds,
+        velocities.len(),
+        args.terrain.len(),
+        args.shard.index,
+        args.shard.count
+    );
+    let progress = ProgressBar::new(cases.len() as u64);
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        progress.set_style(
+            ProgressStyle::with_template("{spinner} runs [{bar:40}] {pos}/{len} ({eta} left)")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+    } else {
+        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| Failure::Runtime(e.to_string()))?;
+    let failure: Mutex<Option<String>> = Mutex::new(None);
+    let runs: Vec<Value> = pool.install(|| {
+        cases
+            .par_iter()
+            .filter_map(|&case| {
+                let run = spec
+                    .run_case(case)
+                    .map_err(|e| format!("terrain {} velocity {} seed {}: {e}", spec.terrains[case.terrain], case.velocity, case.seed));
+                progress.inc(1);
+                run.map_err(|e| *failure.lock().expect("not poisoned") = Some(e)).ok()
+            })
+            .collect()
+    });
+    progress.finish_and_clear();
+    if let Some(error) = failure.into_inner().expect("not poisoned") {
+        return Err(Failure::Runtime(error));
+    }
+    finish(&spec.document(runs), &args.json, args.plot.as_deref())
+}
+
+fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
+    check_output_path(json)?;
+    let documents = shards
+        .iter()
+        .map(|path| {
+            let text = std::fs::read_to_string(path).map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+            serde_json::from_str::<Value>(&text).map_err(|e| Failure::BadInput(format!("{} is not a sweep's JSON: {e}", path.display())))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let merged = sweep::merge(&documents).map_err(Failure::BadInput)?;
+    finish(&merged, json, plot_dir)
+}
+
+/// Print the per-speed table, write the JSON, draw the figures.
+fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
+    println!(
+        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  patterns",
+        "terrain",
+        "velocity",
+        "speed",
+        "runs",
+        "success",
+        "converged",
+        "t_c median/p95/max",
+        "duty median [min,max]",
+        "stride",
+        "contacts",
+        "adj swing",
+        "speed CV"
+    );
+    for s in document["speeds"].as_array().into_iter().flatten() {
+        let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
+        let t = &s["convergence_s"];
+        let d = &s["duty_factor"];
+        println!(
+            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  {}",
+            s["terrain"].as_str().unwrap_or("flat"),
+            sweep::velocity_of(s),
+            f(&s["speed_mps"], 3),
+            s["runs"].as_u64().unwrap_or(0),
+            s["success_fraction"].as_f64().unwrap_or(0.0) * 100.0,
+            s["converged_fraction"].as_f64().unwrap_or(0.0) * 100.0,
+            format!("{}/{}/{} s", f(&t["median"], 2), f(&t["p95"], 2), f(&t["max"], 2)),
+            format!("{} [{}, {}]", f(&d["median"], 3), f(&d["min"], 3), f(&d["max"], 3)),
+            f(&s["stride_m"], 3),
+            s["body_ground_contacts"].as_u64().unwrap_or(0),
+            s["adjacent_swing_ticks"].as_u64().unwrap_or(0),
+            f(&s["speed_cv_median"], 3),
+            s["patterns"],
+        );
+    }
+    std::fs::write(json, serde_json::to_string_pretty(document).expect("serialises") + "\n")
+        .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", json.display())))?;
+    if let Some(dir) = plot_dir {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Runtime(format!("cannot create {}: {e}", dir.display())))?;
+        let written = supervisor::sweep::figures::sweep_figures(dir, document)
+            .map_err(|e| Failure::Runtime(format!("cannot draw into {}: {e}", dir.display())))?;
+        eprintln!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+    }
+    Ok(())
+}

@@ -1,0 +1,138 @@
+//! The live view: a run served to Foxglove over the `foxglove` crate's WebSocket server,
+//! with the same channels as the recording (`channels`).
+//!
+//! It never holds the run up: with no client subscribed to any channel a tick costs one
+//! check and nothing is encoded; messages for a client go into that client's bounded queue
+//! (the SDK's, [`BACKLOG`] messages), which drops its oldest entries when the client is slow,
+//! and the server's own threads send them.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServerHandle};
+use schemas::{Health, RobotDescription};
+
+use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
+use crate::tick::TickMessages;
+use physics_agent::Terrain;
+
+/// The address `--foxglove` serves on without one given: Foxglove's default.
+pub const DEFAULT_ADDRESS: &str = "127.0.0.1:8765";
+
+/// Messages queued per client before the oldest are dropped: a few seconds of all channels.
+pub const BACKLOG: usize = 16_384;
+
+/// A client that connects late still gets the robot model and the ground: they are sent
+/// again this often (s of simulation time).
+const MODEL_EVERY_S: f64 = 1.0;
+
+pub struct LiveView {
+    /// Keeps the channels' context (and so the server's sink) alive.
+    _context: Arc<Context>,
+    server: Option<WebSocketServerHandle>,
+    address: SocketAddr,
+    channels: BTreeMap<String, Arc<RawChannel>>,
+    encoder: TickEncoder,
+    next_model_tick: u64,
+    model_every_ticks: u64,
+    /// Messages handed to the server for its clients.
+    sent: u64,
+}
+
+impl std::fmt::Debug for LiveView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveView").field("address", &self.address()).finish_non_exhaustive()
+    }
+}
+
+impl LiveView {
+    /// Listen on `address` (port 0: any free port, see [`LiveView::address`]).
+    pub fn start(address: SocketAddr, robot: &RobotDescription, terrain: &Terrain) -> Result<LiveView, String> {
+        let context = Context::new();
+        let mut channels = BTreeMap::new();
+        for channel in all_channels() {
+            let raw = context
+                .channel_builder(channel.topic.clone())
+                .message_encoding(MESSAGE_ENCODING)
+                .schema(channel.schema)
+                .build_raw()
+                .map_err(|e| format!("live view channel {}: {e}", channel.topic))?;
+            channels.insert(channel.topic, raw);
+        }
+        let server = context
+            .websocket_server()
+            .name(format!("hexapod {}", env!("CARGO_PKG_VERSION")))
+            .bind(address.ip().to_string(), address.port())
+            .message_backlog_size(BACKLOG)
+            .start_blocking()
+            .map_err(|e| format!("--foxglove {address}: cannot serve the live view: {e}"))?;
+        let model_every_ticks = ((MODEL_EVERY_S / robot.physics.control_period).round() as u64).max(1);
+        let address = SocketAddr::new(address.ip(), server.port());
+        Ok(LiveView {
+            _context: context,
+            server: Some(server),
+            address,
+            channels,
+            encoder: TickEncoder::new(robot, terrain),
+            next_model_tick: 0,
+            model_every_ticks,
+            sent: 0,
+        })
+    }
+
+    /// Where the server listens (with the port it got, if asked for port 0).
+    pub fn address(&self) -> SocketAddr {
+        self.address
+    }
+
+    /// Whether any client subscribed to any channel.
+    pub fn has_subscribers(&self) -> bool {
+        self.channels.values().any(|c| c.has_sinks())
+    }
+
+    /// Serve one tick to the subscribed clients.
+    pub fn publish(&mut self, tick: &TickMessages, health: &Health) {
+        if !self.has_subscribers() {
+            return;
+        }
+        if tick.tick >= self.next_model_tick {
+            self.next_model_tick = tick.tick + self.model_every_ticks;
+            for message in self.encoder.scene(self.encoder.log_time(tick.tick)) {
+                self.send(&message);
+            }
+        }
+        for message in self.encoder.tick(tick, health) {
+            self.send(&message);
+        }
+    }
+
+    fn send(&mut self, message: &Outgoing) {
+        let channel = &self.channels[&message.topic];
+        if channel.has_sinks() {
+            channel.log_with_meta(&message.data, PartialMetadata { log_time: Some(message.log_time) });
+            self.sent += 1;
+        }
+    }
+
+    /// Messages handed to the server so far (each once, whatever the number of clients).
+    pub fn sent(&self) -> u64 {
+        self.sent
+    }
+
+    /// Stop serving: clients see the server close.
+    pub fn stop(&mut self) {
+        if let Some(server) = self.server.take() {
+            server.stop().detach_all();
+        }
+        for channel in self.channels.values() {
+            channel.close();
+        }
+    }
+}
+
+impl Drop for LiveView {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}

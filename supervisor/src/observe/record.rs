@@ -1,0 +1,152 @@
+//! MCAP recording: every channel of `channels` (every message of every tick, the robot's
+//! frames, the robot model once), protobuf-encoded, with simulation time as log time and the
+//! publish time as publish time, so Foxglove's 3D panel shows the robot walking. A metadata
+//! record `hexapod` holds what the messages cannot tell: the run's identity (`run`, JSON)
+//! and the robot description (`robot`, TOML), so `hexapod report` can recompute the run's
+//! summary from the file alone.
+//!
+//! The file is written without seeking, zstd-compressed in chunks, and flushed (chunk
+//! closed, buffer written) at least once a second: a killed recorder leaves a file whose
+//! messages up to the last flush read back; `hexapod recover` rebuilds its index.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use mcap::records::MessageHeader;
+use mcap::write::{NoSeek, WriteOptions};
+use schemas::{Health, RobotDescription};
+
+use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
+use crate::run::identity::RunIdentity;
+use crate::tick::TickMessages;
+use physics_agent::Terrain;
+
+/// The metadata record holding the run's identity and robot description, and its keys.
+pub const METADATA_NAME: &str = "hexapod";
+pub const METADATA_RUN: &str = "run";
+pub const METADATA_ROBOT: &str = "robot";
+
+type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
+
+/// How often the recording is flushed to disk (wall time).
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// Writes a run to an MCAP file.
+pub struct Recorder {
+    writer: McapWriter,
+    /// Channel id by topic.
+    channels: BTreeMap<String, u16>,
+    encoder: TickEncoder,
+    last_flush: Instant,
+    sequence: u32,
+}
+
+impl std::fmt::Debug for Recorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder").field("channels", &self.channels).finish_non_exhaustive()
+    }
+}
+
+/// Per-topic message counts of a finished recording.
+pub type TopicCounts = BTreeMap<String, u64>;
+
+impl Recorder {
+    pub fn create(path: &Path, robot: &RobotDescription, terrain: &Terrain, run: &RunIdentity) -> Result<Recorder, String> {
+        let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let options = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(1 << 20))
+            .disable_seeking(true)
+            .library(format!("hexapod {}", env!("CARGO_PKG_VERSION")));
+        let mut writer =
+            options.create(NoSeek::new(BufWriter::new(file))).map_err(|e| format!("cannot start the recording {}: {e}", path.display()))?;
+        let mut channels = BTreeMap::new();
+        for channel in all_channels() {
+            let schema = &channel.schema;
+            let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
+            let id = writer.add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(|e| e.to_string())?;
+            channels.insert(channel.topic, id);
+        }
+        let mut recorder =
+            Recorder { writer, channels, encoder: TickEncoder::new(robot, terrain), last_flush: Instant::now(), sequence: 0 };
+        let metadata = mcap::records::Metadata {
+            name: METADATA_NAME.into(),
+            metadata: BTreeMap::from([
+                (METADATA_RUN.to_string(), serde_json::to_string(run).map_err(|e| e.to_string())?),
+                (METADATA_ROBOT.to_string(), robot.to_toml_string()),
+            ]),
+        };
+        recorder.writer.write_metadata(&metadata).map_err(|e| format!("write the run's metadata: {e}"))?;
+        for message in recorder.encoder.scene(0) {
+            recorder.write(&message)?;
+        }
+        Ok(recorder)
+    }
+
+    fn write(&mut self, message: &Outgoing) -> Result<(), String> {
+        let channel_id = self.channels[&message.topic];
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: message.log_time, publish_time: message.publish_time };
+        self.writer.write_to_known_channel(&header, &message.data).map_err(|e| format!("write {}: {e}", message.topic))
+    }
+
+    /// Record every message of one tick, the supervisor's health message of that tick, and
+    /// the robot's link frames.
+    pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), String> {
+        for message in self.encoder.tick(tick, health) {
+            self.write(&message)?;
+        }
+        if self.last_flush.elapsed() >= FLUSH_EVERY {
+            self.writer.flush().map_err(|e| format!("flush: {e}"))?;
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Close the file: the summary section with statistics and indexes.
+    pub fn finish(mut self) -> Result<TopicCounts, String> {
+        let summary = self.writer.finish().map_err(|e| format!("finish the recording: {e}"))?;
+        let mut counts = TopicCounts::new();
+        if let Some(stats) = &summary.stats {
+            for (topic, id) in &self.channels {
+                counts.insert(topic.clone(), stats.channel_message_counts.get(id).copied().unwrap_or(0));
+            }
+        }
+        Ok(counts)
+    }
+}
+
+/// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata
+/// and every message that reads back (up to where the file was cut) into a new file.
+/// Returns the number of messages copied.
+pub fn recover(input: &Path, output: &Path) -> Result<u64, String> {
+    let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
+    let file = File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
+    let mut writer =
+        WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(std::io::BufWriter::new(file)).map_err(|e| e.to_string())?;
+    // The run's metadata record is outside the chunks, ahead of the messages.
+    let records = mcap::read::LinearReader::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
+    for record in records.map_while(Result::ok) {
+        if let mcap::records::Record::Metadata(metadata) = record {
+            writer.write_metadata(&metadata).map_err(|e| e.to_string())?;
+        }
+    }
+    let mut copied = 0;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
+    for message in stream {
+        match message {
+            Ok(message) => {
+                writer.write(&message).map_err(|e| e.to_string())?;
+                copied += 1;
+            }
+            // A cut-off file ends in a partial record: everything before it is kept.
+            Err(_) => break,
+        }
+    }
+    writer.finish().map_err(|e| e.to_string())?;
+    writer.into_inner().flush().map_err(|e| e.to_string())?;
+    Ok(copied)
+}

@@ -1,0 +1,24 @@
+//! Why a run stopped before its end (exit code 1: the run was valid, the system failed).
+
+use schemas::bus::BusError;
+
+use crate::run::supervision::IntensityExceeded;
+
+/// A run, in-process or multi-process, that did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// What a run needs could not be set up (its directory, a binary, a socket).
+    #[error("{0}")]
+    Setup(String),
+    #[error("process {name} (pid {pid}) {what}")]
+    Child { name: String, pid: u32, what: String },
+    /// A fault could not be injected or healed as the supervisor meant to.
+    #[error("{0}")]
+    Supervision(String),
+    #[error(transparent)]
+    RestartIntensity(#[from] IntensityExceeded),
+    #[error("interrupted by a signal; all processes stopped")]
+    Interrupted,
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}

@@ -1,0 +1,390 @@
+//! The multi-process run: the supervisor launches physics, the body agent and six legs as
+//! separate processes on a run-private iceoryx2 namespace, reads every message they
+//! exchange (the recorder's view), supervises them, and tears everything down at the end.
+//!
+//! Start: physics first (it prints `ready` once its listeners exist), then the body and the
+//! legs; each announces on `system/ready` when its ports exist, the supervisor too after
+//! its subscribers; physics starts tick 0 when all eight have. End: every agent waits on
+//! `system/finish` after its last tick until the supervisor has read all ticks, so nothing
+//! is lost when publishers go away. Every child dies with the supervisor (PR_SET_PDEATHSIG).
+//!
+//! Supervision (OTP-style, one-for-one): a scheduled fault is sent while physics holds the
+//! clock at its tick; a leg or the body that dies (reaped at once) is reported to physics,
+//! which takes it down; one that physics finds hung is killed. Either way the supervisor
+//! removes the dead node's iceoryx2 resources and starts the next incarnation, which joins
+//! at the tick physics fixed. More restarts than the restart intensity allows stop the run.
+//! Physics dying ends the run with an error naming it.
+//!
+//! Modules: `children` (spawn, reap, stop), `assembly` (the recorder's view, tick by tick),
+//! `injection` (faults and restarts), `status` (the control socket's requests); this file
+//! is the run itself: start, the supervision loop, physics' notes, children's exits.
+
+mod assembly;
+mod children;
+mod injection;
+mod status;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::process::{Command, ExitStatus};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
+use schemas::latency::LatencyRecorder;
+use schemas::launch::AgentLaunch;
+use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
+
+use self::assembly::{Assembler, Subscriptions};
+use self::children::{Children, Event};
+use crate::run::RunError;
+use crate::run::control::ControlSocket;
+use crate::run::registry;
+use crate::run::setup::RunSetup;
+use crate::run::supervision::{FaultLog, RestartPolicy};
+use crate::tick::{TickMessages, expected_message_count};
+
+/// How long the supervisor waits for a killed child to be reaped.
+const REAP_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What only a multi-process run knows.
+#[derive(Debug, Clone, Default)]
+pub struct ProcessFacts {
+    /// The newest process of each agent.
+    pub pids: BTreeMap<String, u32>,
+    pub deadline_misses: u64,
+    /// Of those, the legs' (the rest are the body's).
+    pub leg_deadline_misses: u64,
+    /// Messages expected but never read.
+    pub dropped: u64,
+    pub faults: FaultLog,
+    /// Dead iceoryx2 nodes the supervisor removed.
+    pub dead_nodes_removed: u64,
+    /// The in-band latency histograms of all processes, merged.
+    pub latency: LatencyRecorder,
+    /// Realtime clock: how often physics started a tick so late that the schedule slipped,
+    /// and the time lost in all (us).
+    pub clock_slips: u64,
+    pub clock_slipped_us: u64,
+}
+
+/// A fresh namespace for one run: process id and time, so parallel runs never collide.
+pub fn unique_namespace() -> Namespace {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    Namespace::new(&format!("r{}-{nanos:09}", std::process::id())).expect("a valid namespace")
+}
+
+/// The agent binaries, found next to this executable.
+pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
+    let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
+    let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
+    // Test binaries live one level deeper (target/debug/deps).
+    [directory.join(name), directory.join("..").join(name)].into_iter().find(|p| p.is_file()).ok_or_else(|| {
+        RunError::Setup(format!(
+            "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
+            exe.display()
+        ))
+    })
+}
+
+/// Run `ticks` control ticks of `setup` as separate processes; `on_tick` sees every tick's
+/// messages and health in order (what it makes of them is the caller's business). Stale runs of this machine are cleaned first; this run's
+/// resources are removed on every way out.
+pub fn run(
+    setup: &RunSetup,
+    clock: bus::Clock,
+    ticks: u64,
+    stop: &Arc<AtomicBool>,
+    mut on_tick: impl FnMut(&TickMessages, &Health),
+) -> Result<ProcessFacts, RunError> {
+    registry::clean_stale();
+    let namespace = unique_namespace();
+    let paths = registry::create(&namespace).map_err(RunError::Setup)?;
+    let mut children = Children::new();
+    let result =
+        Supervisor::start(setup, clock, ticks, &paths, &mut children).and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
+    children.stop_all();
+    // Every process has ended: its latency histograms are complete.
+    let latency = LatencyRecorder::load_dir(&paths.latency_dir());
+    bus::remove_run_resources(&paths);
+    let mut facts = result?;
+    facts.pids = children.pids.clone();
+    facts.latency = latency.map_err(RunError::Setup)?;
+    Ok(facts)
+}
+
+/// One multi-process run in progress.
+struct Supervisor<'a> {
+    setup: &'a RunSetup,
+    clock: bus::Clock,
+    ticks: u64,
+    paths: &'a RunPaths,
+    children: &'a mut Children,
+    node: Node,
+    subscriptions: Subscriptions,
+    wake: bus::EventListener,
+    finish: EventNotifier,
+    health_out: Pub<Health>,
+    notes_out: Pub<SupervisionNote>,
+    notes_in: Sub<SupervisionNote>,
+    physics_inbox: EventNotifier,
+    control: ControlSocket,
+    liveness: Liveness,
+    log: FaultLog,
+    policy: RestartPolicy,
+    /// Processes the supervisor killed itself: their exits are no crash.
+    killed: BTreeSet<u32>,
+    /// SIGCONTs due: when, to which process.
+    continues: Vec<(Instant, String, u32)>,
+    /// The next tick to assemble.
+    next: u64,
+    physics_finished: bool,
+    facts: ProcessFacts,
+}
+
+impl<'a> Supervisor<'a> {
+    fn start(
+        setup: &'a RunSetup,
+        clock: bus::Clock,
+        ticks: u64,
+        paths: &'a RunPaths,
+        children: &'a mut Children,
+    ) -> Result<Supervisor<'a>, RunError> {
+        let config = paths.robot_config();
+        std::fs::write(&config, setup.robot.to_toml_string())
+            .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
+        let control = ControlSocket::bind(&paths.control_socket()).map_err(RunError::Setup)?;
+        let namespace = &paths.namespace;
+        let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
+        let hold_ticks: Vec<String> = setup.faults.hold_ticks().iter().map(u64::to_string).collect();
+        let mut physics = Command::new(sibling("physics-agent")?);
+        physics.args(launch(paths, ticks, clock, 1, 0).to_args()).arg("--initial-angles").arg(angles.join(","));
+        physics.arg("--terrain").arg(setup.terrain.to_string());
+        if !hold_ticks.is_empty() {
+            physics.arg("--hold-ticks").arg(hold_ticks.join(","));
+        }
+        children.spawn("physics-agent", physics, true).map_err(RunError::Setup)?;
+        wait_for_physics_line(children, "ready")?;
+
+        let node = bus::open_node(paths, "supervisor")?;
+        let mut supervisor = Supervisor {
+            setup,
+            clock,
+            ticks,
+            paths,
+            subscriptions: Subscriptions::new(&node, namespace)?,
+            wake: bus::listener(&node, &namespace.supervisor_inbox())?,
+            finish: bus::notifier(&node, &bus::finish_service(namespace))?,
+            health_out: bus::publisher::<Health>(&node, &namespace.health())?,
+            notes_out: bus::publisher(&node, &namespace.supervisor_notes())?,
+            notes_in: bus::subscriber(&node, &namespace.physics_notes())?,
+            physics_inbox: bus::notifier(&node, &namespace.physics_inbox())?,
+            node,
+            children,
+            control,
+            liveness: Liveness::new(),
+            log: FaultLog::default(),
+            policy: RestartPolicy::new(&setup.robot.supervision, setup.robot.physics.control_period),
+            killed: BTreeSet::new(),
+            continues: Vec::new(),
+            next: 0,
+            physics_finished: false,
+            facts: ProcessFacts::default(),
+        };
+        for agent in AgentId::ALL {
+            supervisor.spawn_agent(agent, 1, 0)?;
+        }
+        bus::notify(&bus::notifier(&supervisor.node, &bus::ready_service(namespace))?, bus::READY_SUPERVISOR)?;
+        Ok(supervisor)
+    }
+
+    /// Start an incarnation of `agent` that acts from `join_tick` on.
+    fn spawn_agent(&mut self, agent: AgentId, incarnation: u32, join_tick: u64) -> Result<u32, RunError> {
+        let args = launch(self.paths, self.ticks, self.clock, incarnation, join_tick).to_args();
+        let command = match agent {
+            AgentId::Leg(leg) => {
+                let mut command = Command::new(sibling("leg-agent")?);
+                command.args(args).arg("--leg").arg(leg.as_str()).arg("--gait").arg(self.setup.mode.to_string());
+                command.arg("--disable-rules").arg(self.setup.switches.disabled());
+                command
+            }
+            AgentId::Body => {
+                let mut command = Command::new(sibling("body-agent")?);
+                command.args(args).arg("--velocity").arg(self.setup.profile.to_string());
+                if self.setup.mode == leg_agent::GaitMode::Free {
+                    command.arg("--free-gait");
+                }
+                command
+            }
+        };
+        self.children.spawn(&agent.process_name(), command, false).map_err(RunError::Setup)
+    }
+
+    fn tell_physics(&self, kind: NoteKind, tick: u64, agents: u8) -> Result<(), BusError> {
+        let mut note = SupervisionNote::new(kind, tick, agents);
+        note.stamp.publish_ns = bus::monotonic_ns();
+        bus::send(&self.notes_out, note)?;
+        bus::notify(&self.physics_inbox, bus::READY_SUPERVISOR)
+    }
+
+    /// Read everything until the last tick is assembled and every child has exited.
+    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<ProcessFacts, RunError> {
+        let mut messages = 0;
+        let mut assembler = Assembler::default();
+        let mut finish_sent = false;
+        while !(self.next == self.ticks && self.children.running.is_empty()) {
+            if stop.load(Ordering::Relaxed) {
+                return Err(RunError::Interrupted);
+            }
+            bus::wait_events(&self.wake, Duration::from_millis(20))?;
+            self.subscriptions.read_into(&mut assembler)?;
+            for note in bus::drain(&self.notes_in)? {
+                self.on_note(note)?;
+            }
+            while let Some(tick) = assembler.take(self.next, &self.liveness, self.physics_finished) {
+                messages += tick.message_count();
+                self.assembled(&tick, on_tick)?;
+            }
+            if self.next == self.ticks && !finish_sent {
+                bus::notify(&self.finish, 0)?;
+                finish_sent = true;
+            }
+            while let Some(event) = self.children.try_event() {
+                self.on_child_event(event)?;
+            }
+            self.send_due_continues();
+            for pending in self.control.poll() {
+                self.answer(pending);
+            }
+        }
+        let expected: u64 = (0..self.ticks).map(|t| self.expected_messages(t)).sum();
+        self.facts.dropped = expected.saturating_sub(messages);
+        self.facts.faults = self.log.clone();
+        Ok(std::mem::take(&mut self.facts))
+    }
+
+    /// Messages tick `tick` should hold: the sensors and body state always, a state and a
+    /// command from every leg and a command from the body that took part.
+    fn expected_messages(&self, tick: u64) -> u64 {
+        let up_legs = LegId::ALL.iter().filter(|&&l| self.liveness.is_up(AgentId::Leg(l), tick)).count();
+        expected_message_count(up_legs, self.liveness.is_up(AgentId::Body, tick))
+    }
+
+    fn assembled(&mut self, tick: &TickMessages, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(), BusError> {
+        // A new incarnation's first command ends its restart's accounting.
+        for agent in AgentId::in_mask(self.liveness.joining_at(tick.tick)) {
+            let command = match agent {
+                AgentId::Leg(leg) => tick.leg_commands[leg.index()].map(|c| c.stamp),
+                AgentId::Body => tick.body_command.map(|c| c.stamp),
+            };
+            if let Some(stamp) = command {
+                self.log.commanded(agent, tick.tick, stamp.publish_ns);
+            }
+        }
+        let mut health = self.liveness.health(tick.tick);
+        health.stamp.publish_ns = bus::monotonic_ns();
+        bus::send(&self.health_out, health)?;
+        on_tick(tick, &health);
+        self.next += 1;
+        Ok(())
+    }
+
+    fn on_note(&mut self, note: SupervisionNote) -> Result<(), RunError> {
+        match note.kind() {
+            NoteKind::Holding => self.inject_scheduled(note.stamp.tick),
+            NoteKind::Down => {
+                let cause = DownCause::from_code(note.cause).unwrap_or(DownCause::Dead);
+                let join = (note.join_tick > 0).then_some(note.join_tick);
+                for agent in AgentId::in_mask(note.agents) {
+                    let window = self.liveness.mark_down(agent, note.stamp.tick, join, cause);
+                    let detected = (cause == DownCause::Hung).then_some(note.stamp.publish_ns);
+                    self.log.went_down(window, detected);
+                    self.policy.check(&self.liveness, &window)?;
+                    self.restart(window)?;
+                }
+                Ok(())
+            }
+            NoteKind::Joined => {
+                for agent in AgentId::in_mask(note.agents) {
+                    self.liveness.set_join(agent, note.stamp.tick);
+                    self.log.joined(agent, note.stamp.tick);
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn on_child_event(&mut self, event: Event) -> Result<(), RunError> {
+        match event {
+            Event::PhysicsSaid(line) => {
+                if let Some(slips) = line.strip_prefix("clock_slips=") {
+                    let mut numbers = slips.split(" clock_slipped_us=").map(|n| n.trim().parse().unwrap_or(0));
+                    self.facts.clock_slips = numbers.next().unwrap_or(0);
+                    self.facts.clock_slipped_us = numbers.next().unwrap_or(0);
+                }
+                if let Some(n) = line.strip_prefix("leg_deadline_misses=") {
+                    self.facts.leg_deadline_misses = n.trim().parse().unwrap_or(0);
+                }
+                if let Some(n) = line.strip_prefix("deadline_misses=") {
+                    self.facts.deadline_misses = n.trim().parse().unwrap_or(0);
+                    self.physics_finished = true;
+                }
+                Ok(())
+            }
+            Event::Exited { name, pid, status, at_ns } => {
+                self.children.reaped(&name, pid);
+                if self.killed.remove(&pid) {
+                    return Ok(());
+                }
+                let agent = AgentId::ALL.into_iter().find(|a| a.process_name() == name);
+                match (agent, status) {
+                    (_, Ok(status)) if status.success() && self.next == self.ticks => Ok(()),
+                    // Before the first tick a death is a failure to start, not a fault to heal.
+                    (Some(_), status) if self.next == 0 => Err(RunError::Child { name, pid, what: describe(&status) }),
+                    (Some(agent), _) if !self.physics_finished => {
+                        // Died by itself (or by a signal from outside): physics takes it down.
+                        self.log.detected(agent, at_ns);
+                        self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
+                        Ok(())
+                    }
+                    (_, Ok(status)) if status.success() => {
+                        Err(RunError::Child { name, pid, what: format!("exited early, at tick {} of {}", self.next, self.ticks) })
+                    }
+                    (_, status) => Err(RunError::Child { name, pid, what: describe(&status) }),
+                }
+            }
+        }
+    }
+}
+
+/// The launch arguments of an agent of this run.
+fn launch(paths: &RunPaths, ticks: u64, clock: bus::Clock, incarnation: u32, join_tick: u64) -> AgentLaunch {
+    AgentLaunch { namespace: paths.namespace.to_string(), run_dir: paths.dir.clone(), ticks, clock, incarnation, join_tick }
+}
+
+fn describe(status: &std::io::Result<ExitStatus>) -> String {
+    match status {
+        Ok(status) => format!("exited before the run ended: {status}"),
+        Err(e) => format!("could not be waited for: {e}"),
+    }
+}
+
+fn wait_for_physics_line(children: &mut Children, expected: &str) -> Result<(), RunError> {
+    let started = Instant::now();
+    loop {
+        match children.event_within(Duration::from_millis(100)) {
+            Some(Event::PhysicsSaid(line)) if line == expected => return Ok(()),
+            Some(Event::PhysicsSaid(_)) => {}
+            Some(Event::Exited { name, pid, status, .. }) => {
+                children.reaped(&name, pid);
+                return Err(RunError::Child { name, pid, what: format!("exited before it was ready: {status:?}") });
+            }
+            None if started.elapsed() > Duration::from_secs(30) => {
+                return Err(RunError::Setup("physics-agent did not get ready within 30 s".into()));
+            }
+            None => {}
+        }
+    }
+}

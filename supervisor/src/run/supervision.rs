@@ -1,0 +1,245 @@
+//! Supervision policy and its log, the same for the multi-process run and the in-process
+//! harness: the restart intensity (OTP-style: at most R restarts within T seconds of
+//! simulation time, over all agents of the run) and the record of every fault, from the
+//! signal to the new incarnation's first command (`analyse::restarts` turns it into the
+//! summary's `restarts`).
+
+use schemas::{AgentId, DownCause, DownWindow, Liveness, SupervisionSpec};
+use serde::Serialize;
+
+use crate::run::faults::FaultKind;
+
+/// At most `max_restarts` restarts within any `window_ticks`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestartPolicy {
+    pub max_restarts: u32,
+    pub window_ticks: u64,
+    window_s: f64,
+    period: f64,
+}
+
+impl RestartPolicy {
+    pub fn new(spec: &SupervisionSpec, control_period: f64) -> RestartPolicy {
+        RestartPolicy {
+            max_restarts: spec.max_restarts,
+            window_ticks: (spec.restart_window / control_period).round() as u64,
+            window_s: spec.restart_window,
+            period: control_period,
+        }
+    }
+
+    /// After `latest` went down: an error naming the agent and the policy if restarting it
+    /// would exceed the intensity.
+    pub fn check(&self, liveness: &Liveness, latest: &DownWindow) -> Result<(), IntensityExceeded> {
+        let since = latest.from.saturating_sub(self.window_ticks.saturating_sub(1));
+        let recent = liveness.windows().iter().filter(|w| w.from >= since && w.from <= latest.from).count();
+        if recent as u64 <= u64::from(self.max_restarts) {
+            return Ok(());
+        }
+        Err(IntensityExceeded { window: *latest, at_s: latest.from as f64 * self.period, restarts: recent, policy: *self })
+    }
+}
+
+/// A restart the policy refuses: the run stops.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "restart intensity exceeded: {} went down ({}) at {at_s:.3} s, restart {restarts} within {} s; the policy allows at most {} \
+     (supervision.max_restarts = {} in supervision.restart_window = {} s of simulation time); the run was stopped",
+    window.agent, window.cause.status().as_str(), policy.window_s, policy.max_restarts, policy.max_restarts, policy.window_s
+)]
+pub struct IntensityExceeded {
+    pub window: DownWindow,
+    pub at_s: f64,
+    /// Restarts within the policy's window, this one included.
+    pub restarts: usize,
+    pub policy: RestartPolicy,
+}
+
+/// What happened to an agent: a fault injected on purpose or one nobody asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultCause {
+    /// SIGKILL, injected.
+    Kill,
+    /// SIGSTOP, injected.
+    Stop,
+    /// Died unasked.
+    Crash,
+    /// Missed the hang deadline unasked.
+    Hang,
+}
+
+impl FaultCause {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultCause::Kill => "kill",
+            FaultCause::Stop => "stop",
+            FaultCause::Crash => "crash",
+            FaultCause::Hang => "hang",
+        }
+    }
+
+    fn injected(kind: FaultKind) -> FaultCause {
+        match kind {
+            FaultKind::Kill => FaultCause::Kill,
+            FaultKind::Stop { .. } => FaultCause::Stop,
+        }
+    }
+
+    fn unasked(cause: DownCause) -> FaultCause {
+        match cause {
+            DownCause::Dead => FaultCause::Crash,
+            DownCause::Hung => FaultCause::Hang,
+        }
+    }
+}
+
+impl std::fmt::Display for FaultCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One fault and how the system took it. Wall-clock instants are `CLOCK_MONOTONIC` ns
+/// (multi-process runs only).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultRecord {
+    pub agent: AgentId,
+    pub fault: FaultCause,
+    /// The tick the fault acted at (a live fault: the tick the agent went down, if it did).
+    pub at_tick: Option<u64>,
+    pub signal_ns: Option<u64>,
+    /// When the supervisor knew: the child reaped, or physics' hang note.
+    pub detected_ns: Option<u64>,
+    /// The new incarnation's first command.
+    pub first_command_ns: Option<u64>,
+    /// The down window it caused; `None`: only a delay.
+    pub window: Option<DownWindow>,
+}
+
+/// Every fault of a run, in order.
+#[derive(Debug, Clone, Default)]
+pub struct FaultLog {
+    records: Vec<FaultRecord>,
+}
+
+impl FaultLog {
+    pub fn records(&self) -> &[FaultRecord] {
+        &self.records
+    }
+
+    /// Faults that took an agent down as hung: each is a missed deadline.
+    pub fn hangs(&self) -> u64 {
+        self.records.iter().filter(|r| r.window.is_some_and(|w| w.cause == DownCause::Hung)).count() as u64
+    }
+
+    /// A fault was injected (`at_tick`: scheduled at that tick boundary; `None`: live).
+    pub fn injected(&mut self, agent: AgentId, kind: FaultKind, at_tick: Option<u64>, signal_ns: Option<u64>) {
+        self.records.push(FaultRecord {
+            agent,
+            fault: FaultCause::injected(kind),
+            at_tick,
+            signal_ns,
+            detected_ns: None,
+            first_command_ns: None,
+            window: None,
+        });
+    }
+
+    /// The newest record of `agent` still waiting for its down window.
+    fn open(&mut self, agent: AgentId) -> Option<&mut FaultRecord> {
+        self.records.iter_mut().rev().find(|r| r.agent == agent && r.window.is_none())
+    }
+
+    /// The supervisor knew of `agent`'s death or hang at `ns` (if it was not known yet).
+    pub fn detected(&mut self, agent: AgentId, ns: u64) {
+        if let Some(record) = self.open(agent).filter(|r| r.detected_ns.is_none()) {
+            record.detected_ns = Some(ns);
+        }
+    }
+
+    /// Physics took `window.agent` down: the newest injected fault of it caused that, or it
+    /// failed by itself.
+    pub fn went_down(&mut self, window: DownWindow, detected_ns: Option<u64>) {
+        if self.open(window.agent).is_none() {
+            self.records.push(FaultRecord {
+                agent: window.agent,
+                fault: FaultCause::unasked(window.cause),
+                at_tick: None,
+                signal_ns: None,
+                detected_ns: None,
+                first_command_ns: None,
+                window: None,
+            });
+        }
+        let record = self.open(window.agent).expect("an open record exists now");
+        record.at_tick.get_or_insert(window.from);
+        if let Some(ns) = detected_ns {
+            record.detected_ns.get_or_insert(ns);
+        }
+        record.window = Some(window);
+    }
+
+    /// Realtime: the open window of `agent` closed at `join`.
+    pub fn joined(&mut self, agent: AgentId, join: u64) {
+        if let Some(window) = self.records.iter_mut().rev().filter_map(|r| r.window.as_mut()).find(|w| w.agent == agent && w.join.is_none())
+        {
+            window.join = Some(join);
+        }
+    }
+
+    /// `agent` sent a command at `tick`: the first of a new incarnation if it joins then.
+    pub fn commanded(&mut self, agent: AgentId, tick: u64, publish_ns: u64) {
+        for record in &mut self.records {
+            if record.window.is_some_and(|w| w.agent == agent && w.join == Some(tick)) && record.first_command_ns.is_none() {
+                record.first_command_ns = Some(publish_ns);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use schemas::LegId;
+
+    use super::*;
+
+    const L2: AgentId = AgentId::Leg(LegId::L2);
+
+    #[test]
+    fn the_restart_past_the_intensity_is_refused_naming_the_agent_and_the_policy() {
+        let spec = SupervisionSpec { max_restarts: 2, restart_window: 1.0, ..SupervisionSpec::default() };
+        let policy = RestartPolicy::new(&spec, 0.005);
+        let mut liveness = Liveness::new();
+        for from in [100, 150] {
+            let window = liveness.mark_down(L2, from, Some(from + 10), DownCause::Dead);
+            assert_eq!(policy.check(&liveness, &window), Ok(()));
+        }
+        let third = liveness.mark_down(AgentId::Body, 299, Some(309), DownCause::Hung);
+        let error = policy.check(&liveness, &third).unwrap_err();
+        let error = error.to_string();
+        assert!(error.contains("body") && error.contains("at most 2") && error.contains("1 s"), "{error}");
+        // A window later the old restarts no longer count.
+        let later = liveness.mark_down(L2, 400, Some(410), DownCause::Dead);
+        assert_eq!(policy.check(&liveness, &later), Ok(()));
+    }
+
+    #[test]
+    fn a_fault_is_followed_from_the_signal_to_the_new_incarnations_first_command() {
+        let mut log = FaultLog::default();
+        log.injected(L2, FaultKind::Kill, Some(100), Some(1_000_000));
+        log.detected(L2, 1_300_000);
+        let window = DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead };
+        log.went_down(window, None);
+        log.commanded(L2, 150, 9_000_000);
+        log.injected(AgentId::Leg(LegId::R1), FaultKind::Stop { seconds: 0.01 }, Some(300), None);
+        // And one nobody asked for.
+        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: Some(550), cause: DownCause::Hung }, Some(5));
+        let records = log.records();
+        assert_eq!(records.len(), 3);
+        assert_eq!(records[0].detected_ns, Some(1_300_000));
+        assert_eq!(records[0].first_command_ns, Some(9_000_000));
+        assert_eq!(records[1].window, None);
+        assert_eq!((records[2].fault, records[2].at_tick), (FaultCause::Hang, Some(500)));
+    }
+}
