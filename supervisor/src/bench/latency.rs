@@ -16,6 +16,7 @@ use schemas::bus::Clock;
 use schemas::latency::{LatencyRecorder, Percentiles, Series};
 use serde::Serialize;
 
+use crate::bench::BenchError;
 use crate::bench::baseline::link::{Transport, Wait};
 use crate::bench::baseline::{self, BaselineSpec};
 use crate::run::multi_process;
@@ -97,7 +98,7 @@ pub fn measure(
     options: LatencyOptions,
     stop: &Arc<AtomicBool>,
     mut progress: impl FnMut(&str),
-) -> Result<LatencyResult, String> {
+) -> Result<LatencyResult, BenchError> {
     progress(&format!("hexapod: 9 processes, lockstep, {ticks} ticks"));
     let mut first_tick: Option<Instant> = None;
     let mut last_tick = Instant::now();
@@ -105,9 +106,8 @@ pub fn measure(
         let now = Instant::now();
         first_tick.get_or_insert(now);
         last_tick = now;
-    })
-    .map_err(|e| e.to_string())?;
-    let ticked_for = last_tick.duration_since(first_tick.ok_or("the robot ran no tick")?).as_secs_f64();
+    })?;
+    let ticked_for = last_tick.duration_since(first_tick.ok_or(BenchError::NoData("the robot ran no tick"))?).as_secs_f64();
     let rate_hz = ticks.saturating_sub(1).max(1) as f64 / ticked_for.max(1e-6);
     let mut measured =
         vec![Measured { system: "hexapod", transport: Transport::Iceoryx2, wait: Wait::Block, pinned: false, latency: facts.latency }];
@@ -116,7 +116,7 @@ pub fn measure(
         for transport in [Transport::Iceoryx2, Transport::Uds] {
             for wait in [Wait::Block, Wait::SpinThenBlock { spin: options.spin }] {
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                    return Err("stopped".into());
+                    return Err(BenchError::Interrupted);
                 }
                 let spec = BaselineSpec { transport, wait, pinned, ticks, rate_hz };
                 let entry = Measured { system: "baseline", transport, wait, pinned, latency: LatencyRecorder::new() };

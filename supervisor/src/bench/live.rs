@@ -18,6 +18,7 @@ use tungstenite::http::HeaderValue;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
+use crate::bench::BenchError;
 use crate::observe::live::LiveView;
 use crate::run::multi_process;
 use crate::run::setup::RunSetup;
@@ -52,7 +53,7 @@ pub fn measure(
     repeats: usize,
     stop: &Arc<AtomicBool>,
     mut progress: impl FnMut(&str),
-) -> Result<LiveCost, String> {
+) -> Result<LiveCost, BenchError> {
     let mut walls: [Vec<f64>; 3] = Default::default();
     let (mut received, mut published) = (Vec::new(), 0);
     for repeat in 1..=repeats {
@@ -87,7 +88,7 @@ pub fn measure(
 }
 
 /// One run: its wall time, the messages the client received and the messages published.
-fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool>) -> Result<(f64, u64, u64), String> {
+fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool>) -> Result<(f64, u64, u64), BenchError> {
     let mut live = match serving {
         Serving::Off => None,
         _ => Some(LiveView::start(SocketAddr::from(([127, 0, 0, 1], 0)), &setup.robot, &setup.terrain)?),
@@ -98,7 +99,7 @@ fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool
             let started = Instant::now();
             while !view.has_subscribers() {
                 if started.elapsed() > Duration::from_secs(10) {
-                    return Err("the benchmark's client did not subscribe within 10 s".into());
+                    return Err(BenchError::Client("did not subscribe within 10 s".into()));
                 }
                 std::thread::sleep(Duration::from_millis(10));
             }
@@ -111,15 +112,14 @@ fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool
         if let Some(live) = live.as_mut() {
             live.publish(tick, health);
         }
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     let wall = started.elapsed().as_secs_f64();
     let published = live.as_ref().map_or(0, LiveView::sent);
     if let Some(view) = live.as_mut() {
         view.stop();
     }
     let received = match client {
-        Some(client) => client.join().map_err(|_| "the benchmark's client panicked".to_string())??,
+        Some(client) => client.join().map_err(|_| BenchError::Client("panicked".into()))??,
         None => 0,
     };
     Ok((wall, received, published))
@@ -127,10 +127,10 @@ fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool
 
 /// A client that subscribes to every channel and counts the messages it reads until the
 /// server closes the connection.
-fn spawn_client(address: SocketAddr) -> Result<JoinHandle<Result<u64, String>>, String> {
-    let mut request = format!("ws://{address}").into_client_request().map_err(|e| e.to_string())?;
+fn spawn_client(address: SocketAddr) -> Result<JoinHandle<Result<u64, BenchError>>, BenchError> {
+    let mut request = format!("ws://{address}").into_client_request().map_err(|e| BenchError::Client(e.to_string()))?;
     request.headers_mut().insert("Sec-WebSocket-Protocol", HeaderValue::from_static("foxglove.sdk.v1"));
-    let (mut socket, _) = tungstenite::connect(request).map_err(|e| format!("the benchmark's client cannot connect: {e}"))?;
+    let (mut socket, _) = tungstenite::connect(request).map_err(|e| BenchError::Client(format!("cannot connect: {e}")))?;
     Ok(std::thread::spawn(move || {
         subscribe_to_all(&mut socket)?;
         let mut count = 0;
@@ -144,16 +144,17 @@ fn spawn_client(address: SocketAddr) -> Result<JoinHandle<Result<u64, String>>, 
     }))
 }
 
-fn subscribe_to_all(socket: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Result<(), String> {
+fn subscribe_to_all(socket: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Result<(), BenchError> {
+    let failed = |e: &dyn std::fmt::Display| BenchError::Client(format!("cannot subscribe: {e}"));
     loop {
-        let message = socket.read().map_err(|e| e.to_string())?;
+        let message = socket.read().map_err(|e| failed(&e))?;
         let Message::Text(text) = message else { continue };
-        let message: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let message: Value = serde_json::from_str(&text).map_err(|e| failed(&e))?;
         if message["op"] == "advertise" {
             let channels = message["channels"].as_array().cloned().unwrap_or_default();
             let subscriptions: Vec<Value> = channels.iter().enumerate().map(|(id, c)| json!({"id": id, "channelId": c["id"]})).collect();
             let request = json!({"op": "subscribe", "subscriptions": subscriptions}).to_string();
-            return socket.send(Message::text(request)).map_err(|e| e.to_string());
+            return socket.send(Message::text(request)).map_err(|e| failed(&e));
         }
     }
 }

@@ -3,9 +3,12 @@
 //! the machine is shared and noisy.
 
 pub mod baseline;
+mod error;
 pub mod figures;
 pub mod latency;
 pub mod live;
 pub mod machine;
 pub mod realtime;
 pub mod throughput;
+
+pub use error::BenchError;

@@ -12,6 +12,7 @@ use schemas::bus::Clock;
 use schemas::latency::Series;
 use serde::Serialize;
 
+use crate::bench::BenchError;
 use crate::bench::machine::steal_ms;
 use crate::run::multi_process;
 use crate::run::setup::RunSetup;
@@ -40,11 +41,11 @@ pub struct Realtime {
 }
 
 /// Run `setup` for `ticks` on the realtime clock.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, String> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, BenchError> {
     let steal_before = steal_ms();
-    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {}).map_err(|e| e.to_string())?;
+    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {})?;
     let vm_steal_ms = steal_before.zip(steal_ms()).map(|(before, after)| after - before);
-    let start = facts.latency.percentiles(Series::TickStart).ok_or("physics recorded no tick starts")?;
+    let start = facts.latency.percentiles(Series::TickStart).ok_or(BenchError::NoData("physics recorded no tick starts"))?;
     let leg_ticks = 6 * ticks;
     Ok(Realtime {
         leg_ticks,

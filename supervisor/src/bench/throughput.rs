@@ -11,8 +11,9 @@ use std::time::Instant;
 use schemas::bus::Clock;
 use serde::Serialize;
 
+use crate::bench::BenchError;
 use crate::run::setup::RunSetup;
-use crate::run::{RunError, in_process, multi_process};
+use crate::run::{in_process, multi_process};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Throughput {
@@ -30,7 +31,7 @@ pub struct Throughput {
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, RunError> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, BenchError> {
     let period = setup.robot.physics.control_period;
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");

@@ -58,18 +58,18 @@ fn run(args: &Args) -> Result<(), String> {
     let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
     let run = RunPaths::new(namespace, &args.run_dir);
     let mut link: Box<dyn Link> = match args.transport {
-        Transport::Iceoryx2 => Box::new(IceoryxLink::open(&run, role)?),
-        Transport::Uds => Box::new(UdsLink::open(&run.dir, role)?),
+        Transport::Iceoryx2 => Box::new(IceoryxLink::open(&run, role).map_err(|e| e.to_string())?),
+        Transport::Uds => Box::new(UdsLink::open(&run.dir, role).map_err(|e| e.to_string())?),
     };
     let latency = match role {
         Role::Leg(leg) => {
             let ready = run.dir.join(format!("{}.ready", role_name(role)));
             std::fs::write(&ready, "").map_err(|e| format!("cannot write {}: {e}", ready.display()))?;
-            node::run_leg(link.as_mut(), leg, wait, args.ticks)?
+            node::run_leg(link.as_mut(), leg, wait, args.ticks).map_err(|e| e.to_string())?
         }
         Role::Clock => {
             await_legs(&run)?;
-            node::run_clock(link.as_mut(), wait, args.ticks, args.rate_hz)?
+            node::run_clock(link.as_mut(), wait, args.ticks, args.rate_hz).map_err(|e| e.to_string())?
         }
     };
     run.save_latency(&format!("baseline-{}", role_name(role)), 0, &latency)

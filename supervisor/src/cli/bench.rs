@@ -100,8 +100,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
             let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             let result = live::measure(&setup, ticks, args.repeats as usize, &stop, |what| {
                 eprintln!("running: {what}, {} s simulated", args.duration)
-            })
-            .map_err(Failure::Runtime)?;
+            })?;
             let walls = |w: &[f64]| w.iter().map(|s| format!("{s:.2}")).collect::<Vec<_>>().join(", ");
             let rows = vec![
                 (
@@ -129,7 +128,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
         BenchCommand::Realtime(args) => {
             let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
-            let result = realtime::measure(&setup, ticks, &stop).map_err(Failure::Runtime)?;
+            let result = realtime::measure(&setup, ticks, &stop)?;
             let rows = vec![
                 ("run", format!("free gait from a random start (seed {}), {} s, realtime clock", args.seed, args.duration)),
                 (
@@ -167,7 +166,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
 fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
     let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json, &args.plot], config)?;
     let options = latency::LatencyOptions { spin: Duration::from_micros(args.spin_us), pin: args.pin };
-    let result = latency::measure(&setup, ticks, options, &stop, |what| eprintln!("running: {what}")).map_err(Failure::Runtime)?;
+    let result = latency::measure(&setup, ticks, options, &stop, |what| eprintln!("running: {what}"))?;
     let machine = Machine::this();
     println!("machine  {}", machine.describe());
     println!(

@@ -35,15 +35,40 @@ impl From<schemas::ConfigError> for Failure {
     }
 }
 
-/// A run that did not finish: a runtime failure.
-impl From<supervisor::run::RunError> for Failure {
-    fn from(error: supervisor::run::RunError) -> Self {
-        Failure::Runtime(error.to_string())
-    }
+/// The error types of the library decide the exit code: what the user asked for is bad input
+/// (2), a run or the machine that failed is a runtime failure (1).
+macro_rules! failure_from {
+    ($variant:ident: $($error:ty),+) => {
+        $(impl From<$error> for Failure {
+            fn from(error: $error) -> Self {
+                Failure::$variant(error.to_string())
+            }
+        })+
+    };
 }
 
-impl From<supervisor::run::supervision::IntensityExceeded> for Failure {
-    fn from(error: supervisor::run::supervision::IntensityExceeded) -> Self {
-        Failure::Runtime(error.to_string())
-    }
+failure_from!(
+    BadInput: supervisor::run::preflight::PreflightError,
+    supervisor::run::faults::ScheduleError,
+    supervisor::sweep::MergeError,
+    supervisor::analyse::report::recording::RecordingError
+);
+failure_from!(Runtime: supervisor::bench::BenchError, supervisor::run::RunError, supervisor::run::supervision::IntensityExceeded, supervisor::run::control::ControlError);
+
+/// Errors that are bad input or a runtime failure by their variant.
+macro_rules! failure_by_variant {
+    ($($error:ty),+) => {
+        $(impl From<$error> for Failure {
+            fn from(error: $error) -> Self {
+                if error.is_bad_input() { Failure::BadInput(error.to_string()) } else { Failure::Runtime(error.to_string()) }
+            }
+        })+
+    };
 }
+
+failure_by_variant!(
+    supervisor::run::registry::RegistryError,
+    supervisor::observe::record::RecordError,
+    supervisor::observe::live::LiveError,
+    supervisor::analyse::report::ReportError
+);

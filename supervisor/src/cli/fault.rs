@@ -41,9 +41,9 @@ pub fn run(command: FaultCommand) -> Result<(), Failure> {
         FaultCommand::Kill(target) => (FaultKind::Kill, target),
         FaultCommand::Stop { target, seconds } => (FaultKind::Stop { seconds }, target),
     };
-    let found = registry::choose_live(target.run.as_deref()).map_err(Failure::BadInput)?;
+    let found = registry::choose_live(target.run.as_deref())?;
     let request = Request::Fault { kind, target: target.agent };
-    let reply = control::ask(&found.paths.control_socket(), request, Duration::from_secs(10)).map_err(Failure::Runtime)?;
+    let reply = control::ask(&found.paths.control_socket(), request, Duration::from_secs(10))?;
     if reply["ok"] != true {
         return Err(Failure::Runtime(format!("run {}: {}", found.info.namespace, reply["error"].as_str().unwrap_or("refused"))));
     }

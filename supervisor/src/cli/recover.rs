@@ -17,7 +17,7 @@ pub struct RecoverArgs {
 
 pub fn run(args: RecoverArgs) -> Result<(), Failure> {
     check_output_path(&args.output)?;
-    let copied = supervisor::observe::record::recover(&args.input, &args.output).map_err(Failure::BadInput)?;
+    let copied = supervisor::observe::record::recover(&args.input, &args.output)?;
     println!("recovered {copied} messages from {} into {}", args.input.display(), args.output.display());
     Ok(())
 }

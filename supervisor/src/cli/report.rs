@@ -31,9 +31,9 @@ pub fn run(args: ReportArgs) -> Result<(), Failure> {
         }
         bar.set_position(read);
     };
-    let recording = Recording::read(&args.recording, &progress).map_err(Failure::BadInput)?;
+    let recording = Recording::read(&args.recording, &progress)?;
     bar.set_message("drawing");
-    let report = write_report(&args.recording, &recording, &args.out).map_err(Failure::Runtime)?;
+    let report = write_report(&args.recording, &recording, &args.out)?;
     bar.finish_and_clear();
     if !recording.robot_recorded {
         eprintln!("warning: {} carries no robot description; the built-in robot was assumed", args.recording.display());

@@ -121,9 +121,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             GaitMode::Periodic(gait) => VelocityProfile::forward(gait.velocity(robot.gait.stride, robot.gait.t_swing)),
         },
     };
-    check_speeds(mode, &profile, &robot, FreeGaitBound::Measured).map_err(Failure::BadInput)?;
-    check_workspace(mode, &profile, &robot).map_err(Failure::BadInput)?;
-    check_terrain_reach(&args.terrain, &profile, args.duration).map_err(Failure::BadInput)?;
+    check_speeds(mode, &profile, &robot, FreeGaitBound::Measured)?;
+    check_workspace(mode, &profile, &robot)?;
+    check_terrain_reach(&args.terrain, &profile, args.duration)?;
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
@@ -131,7 +131,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         check_output_path(path)?;
     }
     let control_period = robot.physics.control_period;
-    let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision).map_err(Failure::BadInput)?;
+    let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision)?;
 
     let switches =
         RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?;
@@ -159,12 +159,12 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         disabled_rules: setup.switches.disabled_names().into_iter().map(String::from).collect(),
     };
     let mut recorder = match &args.record {
-        Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity).map_err(Failure::Runtime)?),
+        Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity)?),
         None => None,
     };
     let mut live = match args.foxglove {
         Some(address) => {
-            let view = LiveView::start(address, &setup.robot, &setup.terrain).map_err(Failure::BadInput)?;
+            let view = LiveView::start(address, &setup.robot, &setup.terrain)?;
             eprintln!(
                 "live view on ws://{} (Foxglove: Open connection > Foxglove WebSocket; layout assets/foxglove/hexapod-layout.json)",
                 view.address()
@@ -208,7 +208,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         return Err(Failure::Runtime(format!("recording failed: {error}")));
     }
     if let Some(recorder) = recorder {
-        let counts = recorder.finish().map_err(Failure::Runtime)?;
+        let counts = recorder.finish()?;
         let lost = lost_messages(&counts, &metrics);
         if lost > 0 {
             eprintln!("warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {ticks} ticks");

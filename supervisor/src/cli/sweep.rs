@@ -110,7 +110,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
         check_workspace(mode, &profile, &robot).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
         for terrain in &args.terrain {
-            check_terrain_reach(terrain, &profile, args.duration).map_err(Failure::BadInput)?;
+            check_terrain_reach(terrain, &profile, args.duration)?;
         }
     }
     let spec = SweepSpec {
@@ -180,7 +180,7 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
             serde_json::from_str::<Value>(&text).map_err(|e| Failure::BadInput(format!("{} is not a sweep's JSON: {e}", path.display())))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let merged = sweep::merge(&documents).map_err(Failure::BadInput)?;
+    let merged = sweep::merge(&documents)?;
     finish(&merged, json, plot_dir)
 }
 

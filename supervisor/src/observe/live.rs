@@ -17,6 +17,23 @@ use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_chan
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
 
+/// Why the live view could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    #[error("live view channel {topic}: {source}")]
+    Channel { topic: String, source: foxglove::FoxgloveError },
+    /// The address is taken or not ours (bad input).
+    #[error("--foxglove {address}: cannot serve the live view: {source}")]
+    Serve { address: SocketAddr, source: foxglove::FoxgloveError },
+}
+
+impl LiveError {
+    /// An address that cannot be served is the user's to change.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, LiveError::Serve { .. })
+    }
+}
+
 /// The address `--foxglove` serves on without one given: Foxglove's default.
 pub const DEFAULT_ADDRESS: &str = "127.0.0.1:8765";
 
@@ -48,7 +65,7 @@ impl std::fmt::Debug for LiveView {
 
 impl LiveView {
     /// Listen on `address` (port 0: any free port, see [`LiveView::address`]).
-    pub fn start(address: SocketAddr, robot: &RobotDescription, terrain: &Terrain) -> Result<LiveView, String> {
+    pub fn start(address: SocketAddr, robot: &RobotDescription, terrain: &Terrain) -> Result<LiveView, LiveError> {
         let context = Context::new();
         let mut channels = BTreeMap::new();
         for channel in all_channels() {
@@ -57,7 +74,7 @@ impl LiveView {
                 .message_encoding(MESSAGE_ENCODING)
                 .schema(channel.schema)
                 .build_raw()
-                .map_err(|e| format!("live view channel {}: {e}", channel.topic))?;
+                .map_err(|source| LiveError::Channel { topic: channel.topic.clone(), source })?;
             channels.insert(channel.topic, raw);
         }
         let server = context
@@ -66,7 +83,7 @@ impl LiveView {
             .bind(address.ip().to_string(), address.port())
             .message_backlog_size(BACKLOG)
             .start_blocking()
-            .map_err(|e| format!("--foxglove {address}: cannot serve the live view: {e}"))?;
+            .map_err(|source| LiveError::Serve { address, source })?;
         let model_every_ticks = ((MODEL_EVERY_S / robot.physics.control_period).round() as u64).max(1);
         let address = SocketAddr::new(address.ip(), server.port());
         Ok(LiveView {

@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mcap::records::MessageHeader;
@@ -50,24 +50,58 @@ impl std::fmt::Debug for Recorder {
     }
 }
 
+/// Why a recording could not be written, or an unfinished one not recovered.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("cannot create {path}: {source}")]
+    Create { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {path}: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    /// The input of a recovery does not even start as an MCAP file.
+    #[error("{path}: not a readable MCAP recording")]
+    NotARecording { path: PathBuf },
+    #[error("{what}: {source}")]
+    Mcap { what: String, source: mcap::McapError },
+    #[error("{what}: {source}")]
+    Io { what: String, source: std::io::Error },
+}
+
+impl RecordError {
+    /// Whether the input named by the user is at fault (bad input) rather than the machine.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, RecordError::Read { .. } | RecordError::NotARecording { .. })
+    }
+
+    fn mcap(what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> RecordError {
+        let what = what.into();
+        move |source| RecordError::Mcap { what, source }
+    }
+}
+
+/// Every MCAP file starts with these bytes.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
 /// Per-topic message counts of a finished recording.
 pub type TopicCounts = BTreeMap<String, u64>;
 
 impl Recorder {
-    pub fn create(path: &Path, robot: &RobotDescription, terrain: &Terrain, run: &RunIdentity) -> Result<Recorder, String> {
-        let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    pub fn create(path: &Path, robot: &RobotDescription, terrain: &Terrain, run: &RunIdentity) -> Result<Recorder, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Create { path: path.to_path_buf(), source })?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(1 << 20))
             .disable_seeking(true)
             .library(format!("hexapod {}", env!("CARGO_PKG_VERSION")));
-        let mut writer =
-            options.create(NoSeek::new(BufWriter::new(file))).map_err(|e| format!("cannot start the recording {}: {e}", path.display()))?;
+        let mut writer = options
+            .create(NoSeek::new(BufWriter::new(file)))
+            .map_err(RecordError::mcap(format!("cannot start the recording {}", path.display())))?;
         let mut channels = BTreeMap::new();
         for channel in all_channels() {
             let schema = &channel.schema;
-            let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
-            let id = writer.add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(|e| e.to_string())?;
+            let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(RecordError::mcap(&schema.name))?;
+            let id = writer
+                .add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .map_err(RecordError::mcap(&channel.topic))?;
             channels.insert(channel.topic, id);
         }
         let mut recorder =
@@ -75,40 +109,40 @@ impl Recorder {
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: BTreeMap::from([
-                (METADATA_RUN.to_string(), serde_json::to_string(run).map_err(|e| e.to_string())?),
+                (METADATA_RUN.to_string(), serde_json::to_string(run).expect("a run identity always serialises")),
                 (METADATA_ROBOT.to_string(), robot.to_toml_string()),
             ]),
         };
-        recorder.writer.write_metadata(&metadata).map_err(|e| format!("write the run's metadata: {e}"))?;
+        recorder.writer.write_metadata(&metadata).map_err(RecordError::mcap("write the run's metadata"))?;
         for message in recorder.encoder.scene(0) {
             recorder.write(&message)?;
         }
         Ok(recorder)
     }
 
-    fn write(&mut self, message: &Outgoing) -> Result<(), String> {
+    fn write(&mut self, message: &Outgoing) -> Result<(), RecordError> {
         let channel_id = self.channels[&message.topic];
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader { channel_id, sequence: self.sequence, log_time: message.log_time, publish_time: message.publish_time };
-        self.writer.write_to_known_channel(&header, &message.data).map_err(|e| format!("write {}: {e}", message.topic))
+        self.writer.write_to_known_channel(&header, &message.data).map_err(RecordError::mcap(format!("write {}", message.topic)))
     }
 
     /// Record every message of one tick, the supervisor's health message of that tick, and
     /// the robot's link frames.
-    pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), String> {
+    pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), RecordError> {
         for message in self.encoder.tick(tick, health) {
             self.write(&message)?;
         }
         if self.last_flush.elapsed() >= FLUSH_EVERY {
-            self.writer.flush().map_err(|e| format!("flush: {e}"))?;
+            self.writer.flush().map_err(RecordError::mcap("flush"))?;
             self.last_flush = Instant::now();
         }
         Ok(())
     }
 
     /// Close the file: the summary section with statistics and indexes.
-    pub fn finish(mut self) -> Result<TopicCounts, String> {
-        let summary = self.writer.finish().map_err(|e| format!("finish the recording: {e}"))?;
+    pub fn finish(mut self) -> Result<TopicCounts, RecordError> {
+        let summary = self.writer.finish().map_err(RecordError::mcap("finish the recording"))?;
         let mut counts = TopicCounts::new();
         if let Some(stats) = &summary.stats {
             for (topic, id) in &self.channels {
@@ -121,32 +155,38 @@ impl Recorder {
 
 /// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata
 /// and every message that reads back (up to where the file was cut) into a new file.
-/// Returns the number of messages copied.
-pub fn recover(input: &Path, output: &Path) -> Result<u64, String> {
-    let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
-    let file = File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
-    let mut writer =
-        WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(std::io::BufWriter::new(file)).map_err(|e| e.to_string())?;
+/// Returns the number of messages copied. An input that is not an MCAP file is refused
+/// before the output is created.
+pub fn recover(input: &Path, output: &Path) -> Result<u64, RecordError> {
+    let bytes = std::fs::read(input).map_err(|source| RecordError::Read { path: input.to_path_buf(), source })?;
+    let not_a_recording = || RecordError::NotARecording { path: input.to_path_buf() };
+    if !bytes.starts_with(MCAP_MAGIC) {
+        return Err(not_a_recording());
+    }
     // The run's metadata record is outside the chunks, ahead of the messages.
-    let records = mcap::read::LinearReader::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
+    let records = mcap::read::LinearReader::new(&bytes).map_err(|_| not_a_recording())?;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|_| not_a_recording())?;
+    let file = File::create(output).map_err(|source| RecordError::Create { path: output.to_path_buf(), source })?;
+    let writing = format!("write {}", output.display());
+    let mut writer =
+        WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(BufWriter::new(file)).map_err(RecordError::mcap(&writing))?;
     for record in records.map_while(Result::ok) {
         if let mcap::records::Record::Metadata(metadata) = record {
-            writer.write_metadata(&metadata).map_err(|e| e.to_string())?;
+            writer.write_metadata(&metadata).map_err(RecordError::mcap(&writing))?;
         }
     }
     let mut copied = 0;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
     for message in stream {
         match message {
             Ok(message) => {
-                writer.write(&message).map_err(|e| e.to_string())?;
+                writer.write(&message).map_err(RecordError::mcap(&writing))?;
                 copied += 1;
             }
             // A cut-off file ends in a partial record: everything before it is kept.
             Err(_) => break,
         }
     }
-    writer.finish().map_err(|e| e.to_string())?;
-    writer.into_inner().flush().map_err(|e| e.to_string())?;
+    writer.finish().map_err(RecordError::mcap(&writing))?;
+    writer.into_inner().flush().map_err(|source| RecordError::Io { what: writing, source })?;
     Ok(copied)
 }

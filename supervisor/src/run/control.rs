@@ -5,12 +5,30 @@
 
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use schemas::AgentId;
 
 use crate::run::faults::FaultKind;
+
+/// Why a control request or its reply failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// A request the supervisor does not understand (the reason is the reply).
+    #[error("{0}")]
+    BadRequest(String),
+    #[error("cannot read the request: {0}")]
+    Unreadable(std::io::Error),
+    #[error("cannot open the control socket {path}: {source}")]
+    Bind { path: PathBuf, source: std::io::Error },
+    #[error("the run is not answering on {path}: {source}")]
+    NotAnswering { path: PathBuf, source: std::io::Error },
+    #[error("no reply from the run within {seconds} s: {source}")]
+    NoReply { seconds: f64, source: std::io::Error },
+    #[error("bad reply {line:?}: {source}")]
+    BadReply { line: String, source: serde_json::Error },
+}
 
 /// What a client asks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,20 +46,20 @@ impl Request {
         }
     }
 
-    pub fn parse(line: &str) -> Result<Request, String> {
+    pub fn parse(line: &str) -> Result<Request, ControlError> {
+        let agent = |text: &str| text.parse::<AgentId>().map_err(ControlError::BadRequest);
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["status"] => Ok(Request::Status),
-            ["kill", target] => Ok(Request::Fault { kind: FaultKind::Kill, target: target.parse()? }),
+            ["kill", target] => Ok(Request::Fault { kind: FaultKind::Kill, target: agent(target)? }),
             ["stop", target, seconds] => {
-                let seconds = seconds
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|s| s.is_finite() && *s > 0.0)
-                    .ok_or_else(|| format!("stop duration {seconds:?} must be a positive number of seconds"))?;
-                Ok(Request::Fault { kind: FaultKind::Stop { seconds }, target: target.parse()? })
+                let seconds =
+                    seconds.parse::<f64>().ok().filter(|s| s.is_finite() && *s > 0.0).ok_or_else(|| {
+                        ControlError::BadRequest(format!("stop duration {seconds:?} must be a positive number of seconds"))
+                    })?;
+                Ok(Request::Fault { kind: FaultKind::Stop { seconds }, target: agent(target)? })
             }
-            _ => Err(format!("unknown request {line:?}: allowed are status, kill AGENT, stop AGENT SECONDS")),
+            _ => Err(ControlError::BadRequest(format!("unknown request {line:?}: allowed are status, kill AGENT, stop AGENT SECONDS"))),
         }
     }
 }
@@ -55,7 +73,7 @@ pub struct ControlSocket {
 /// A request waiting for its reply.
 #[derive(Debug)]
 pub struct Pending {
-    pub request: Result<Request, String>,
+    pub request: Result<Request, ControlError>,
     stream: UnixStream,
 }
 
@@ -67,9 +85,10 @@ impl Pending {
 }
 
 impl ControlSocket {
-    pub fn bind(path: &Path) -> Result<ControlSocket, String> {
-        let listener = UnixListener::bind(path).map_err(|e| format!("cannot open the control socket {}: {e}", path.display()))?;
-        listener.set_nonblocking(true).map_err(|e| e.to_string())?;
+    pub fn bind(path: &Path) -> Result<ControlSocket, ControlError> {
+        let bind_error = |source| ControlError::Bind { path: path.to_path_buf(), source };
+        let listener = UnixListener::bind(path).map_err(bind_error)?;
+        listener.set_nonblocking(true).map_err(bind_error)?;
         Ok(ControlSocket { listener })
     }
 
@@ -82,7 +101,7 @@ impl ControlSocket {
             let mut line = String::new();
             let request = match BufReader::new(&stream).read_line(&mut line) {
                 Ok(_) => Request::parse(line.trim()),
-                Err(e) => Err(format!("cannot read the request: {e}")),
+                Err(e) => Err(ControlError::Unreadable(e)),
             };
             pending.push(Pending { request, stream });
         }
@@ -91,13 +110,14 @@ impl ControlSocket {
 }
 
 /// The client's end: send one request to a run, wait for its reply.
-pub fn ask(socket: &Path, request: Request, timeout: Duration) -> Result<serde_json::Value, String> {
-    let mut stream = UnixStream::connect(socket).map_err(|e| format!("the run is not answering on {}: {e}", socket.display()))?;
-    stream.set_read_timeout(Some(timeout)).map_err(|e| e.to_string())?;
-    writeln!(stream, "{}", request.to_line()).map_err(|e| e.to_string())?;
+pub fn ask(socket: &Path, request: Request, timeout: Duration) -> Result<serde_json::Value, ControlError> {
+    let not_answering = |source| ControlError::NotAnswering { path: socket.to_path_buf(), source };
+    let mut stream = UnixStream::connect(socket).map_err(not_answering)?;
+    stream.set_read_timeout(Some(timeout)).map_err(not_answering)?;
+    writeln!(stream, "{}", request.to_line()).map_err(not_answering)?;
     let mut line = String::new();
-    BufReader::new(&stream).read_line(&mut line).map_err(|e| format!("no reply from the run within {} s: {e}", timeout.as_secs_f64()))?;
-    serde_json::from_str(&line).map_err(|e| format!("bad reply {line:?}: {e}"))
+    BufReader::new(&stream).read_line(&mut line).map_err(|source| ControlError::NoReply { seconds: timeout.as_secs_f64(), source })?;
+    serde_json::from_str(&line).map_err(|source| ControlError::BadReply { line, source })
 }
 
 #[cfg(test)]
@@ -113,11 +133,11 @@ mod tests {
             Request::Fault { kind: FaultKind::Kill, target: AgentId::Leg(LegId::L2) },
             Request::Fault { kind: FaultKind::Stop { seconds: 0.5 }, target: AgentId::Body },
         ] {
-            assert_eq!(Request::parse(&request.to_line()), Ok(request));
+            assert_eq!(Request::parse(&request.to_line()).ok(), Some(request));
         }
-        assert!(Request::parse("kill physics").unwrap_err().contains("clock"));
-        assert!(Request::parse("stop L1 -1").unwrap_err().contains("positive"));
-        assert!(Request::parse("dance").unwrap_err().contains("allowed are"));
+        assert!(Request::parse("kill physics").unwrap_err().to_string().contains("clock"));
+        assert!(Request::parse("stop L1 -1").unwrap_err().to_string().contains("positive"));
+        assert!(Request::parse("dance").unwrap_err().to_string().contains("allowed are"));
     }
 
     #[test]
@@ -135,7 +155,7 @@ mod tests {
             }
             std::thread::sleep(Duration::from_millis(5));
         };
-        assert_eq!(pending.request, Ok(Request::Status));
+        assert_eq!(pending.request.as_ref().ok(), Some(&Request::Status));
         pending.reply(&serde_json::json!({"ok": true}));
         assert_eq!(client.join().unwrap().unwrap()["ok"], true);
     }

@@ -2,6 +2,8 @@
 
 use schemas::bus::BusError;
 
+use crate::run::control::ControlError;
+use crate::run::registry::RegistryError;
 use crate::run::supervision::IntensityExceeded;
 
 /// A run, in-process or multi-process, that did not finish.
@@ -10,6 +12,14 @@ pub enum RunError {
     /// What a run needs could not be set up (its directory, a binary, a socket).
     #[error("{0}")]
     Setup(String),
+    #[error(transparent)]
+    Registry(#[from] RegistryError),
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error("cannot start {name}: {source}")]
+    Spawn { name: String, source: std::io::Error },
+    #[error("{name} (pid {pid}) did not exit within {seconds} s of SIGKILL")]
+    NotReaped { name: String, pid: u32, seconds: f64 },
     #[error("process {name} (pid {pid}) {what}")]
     Child { name: String, pid: u32, what: String },
     /// A fault could not be injected or healed as the supervisor meant to.

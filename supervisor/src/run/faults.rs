@@ -62,11 +62,36 @@ impl fmt::Display for Fault {
     }
 }
 
+/// A fault spec that does not parse, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--fault {spec:?}: {why}")]
+pub struct FaultSpecError {
+    pub spec: String,
+    pub why: String,
+}
+
+/// A fault that does not fit the run it is scheduled in (bad input).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScheduleError {
+    #[error(
+        "--fault {fault}: time {} s is outside the run: allowed are times within (0, {duration}) s (after tick 0, before the last tick)",
+        fault.at
+    )]
+    OutsideRun { fault: Fault, duration: f64 },
+    #[error("--fault {first} and --fault {second}: the same agent twice at the same time")]
+    SameTick { first: Fault, second: Fault },
+    #[error(
+        "--fault {second}: {} is still restarting after --fault {first} (supervision.restart_delay = {restart_delay} s): allowed from {allowed_from} s on",
+        second.target
+    )]
+    RestartPending { first: Fault, second: Fault, restart_delay: f64, allowed_from: f64 },
+}
+
 impl FromStr for Fault {
-    type Err = String;
+    type Err = FaultSpecError;
 
     fn from_str(spec: &str) -> Result<Self, Self::Err> {
-        let bad = |why: String| format!("--fault {spec:?}: {why}");
+        let bad = |why: String| FaultSpecError { spec: spec.to_string(), why };
         let (kind, rest) = spec
             .split_once(':')
             .ok_or_else(|| bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5".into()))?;
@@ -105,32 +130,34 @@ impl FaultSchedule {
 
     /// Check the faults against a run of `duration` s: each inside the run, no agent twice
     /// on one tick, nor again while a restart of it is still pending.
-    pub fn new(mut faults: Vec<Fault>, duration: f64, control_period: f64, supervision: &SupervisionSpec) -> Result<FaultSchedule, String> {
+    pub fn new(
+        mut faults: Vec<Fault>,
+        duration: f64,
+        control_period: f64,
+        supervision: &SupervisionSpec,
+    ) -> Result<FaultSchedule, ScheduleError> {
         faults.sort_by(|a, b| a.at.total_cmp(&b.at));
         let last_tick = (duration / control_period).round() as u64;
         for fault in &faults {
             let tick = fault.tick(control_period);
             if fault.at <= 0.0 || tick == 0 || tick >= last_tick {
-                return Err(format!(
-                    "--fault {fault}: time {} s is outside the run: allowed are times within (0, {duration}) s (after tick 0, before the last tick)",
-                    fault.at
-                ));
+                return Err(ScheduleError::OutsideRun { fault: *fault, duration });
             }
         }
         for (i, a) in faults.iter().enumerate() {
             for b in faults[i + 1..].iter().filter(|b| b.target == a.target) {
                 let (ta, tb) = (a.tick(control_period), b.tick(control_period));
                 if ta == tb {
-                    return Err(format!("--fault {a} and --fault {b}: the same agent twice at the same time"));
+                    return Err(ScheduleError::SameTick { first: *a, second: *b });
                 }
                 let restart_pending = a.kind.takes_agent_down(supervision) && b.at < a.at + supervision.restart_delay + control_period;
                 if restart_pending {
-                    return Err(format!(
-                        "--fault {b}: {} is still restarting after --fault {a} (supervision.restart_delay = {} s): allowed from {} s on",
-                        b.target,
-                        supervision.restart_delay,
-                        a.at + supervision.restart_delay + control_period
-                    ));
+                    return Err(ScheduleError::RestartPending {
+                        first: *a,
+                        second: *b,
+                        restart_delay: supervision.restart_delay,
+                        allowed_from: a.at + supervision.restart_delay + control_period,
+                    });
                 }
             }
         }
@@ -157,8 +184,8 @@ mod tests {
     use super::*;
 
     fn schedule(specs: &[&str], duration: f64) -> Result<FaultSchedule, String> {
-        let faults = specs.iter().map(|s| s.parse()).collect::<Result<Vec<Fault>, _>>()?;
-        FaultSchedule::new(faults, duration, 0.005, &SupervisionSpec::default())
+        let faults = specs.iter().map(|s| s.parse()).collect::<Result<Vec<Fault>, _>>().map_err(|e| e.to_string())?;
+        FaultSchedule::new(faults, duration, 0.005, &SupervisionSpec::default()).map_err(|e| e.to_string())
     }
 
     #[test]
@@ -183,7 +210,7 @@ mod tests {
             ("kill:L1@x", "not a finite number"),
             ("kill:L1", "missing @T"),
         ] {
-            let error = spec.parse::<Fault>().unwrap_err();
+            let error = spec.parse::<Fault>().unwrap_err().to_string();
             assert!(error.contains(spec) && error.contains(says), "{spec}: {error}");
         }
     }

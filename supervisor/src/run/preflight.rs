@@ -15,22 +15,34 @@ use nalgebra::Vector3;
 use physics_agent::terrain::{self, Terrain};
 use schemas::{BodyCommand, LegId, RobotDescription};
 
+/// A command the robot cannot walk: refused before anything starts (bad input).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PreflightError {
+    #[error(
+        "--duration {duration} s at {speed} m/s could walk {:.1} m, off the terrain {terrain} (it covers {} m each way from the start, so at most {:.0} s at this speed)",
+        speed * duration, terrain::EXTENT, (room / speed).floor()
+    )]
+    OffTerrain { duration: f64, speed: f64, terrain: String, room: f64 },
+    #[error(
+        "velocity {velocity} (VX m/s, VY m/s, WZ rad/s) is too fast: the foot of {leg} would move at {speed:.4} m/s; \
+         allowed are foot speeds up to {allowed:.4} m/s ({why})"
+    )]
+    TooFast { velocity: String, leg: LegId, speed: f64, allowed: f64, why: String },
+    #[error("velocity {velocity} (VX m/s, VY m/s, WZ rad/s) does not fit the workspace: {why}")]
+    OutsideWorkspace { velocity: String, why: String },
+}
+
 /// A terrain other than flat ends `terrain::EXTENT` from the start: the body must not be
 /// able to walk off it within `duration` (s) at the profile's fastest body speed (a margin of
 /// half a metre for the legs in front of it).
-pub fn check_terrain_reach(terrain: &Terrain, profile: &VelocityProfile, duration: f64) -> Result<(), String> {
+pub fn check_terrain_reach(terrain: &Terrain, profile: &VelocityProfile, duration: f64) -> Result<(), PreflightError> {
     if terrain.is_flat() {
         return Ok(());
     }
     let fastest = profile.velocities().iter().map(|v| v.forward.hypot(v.lateral)).fold(0.0, f64::max);
     let room = terrain::EXTENT - 0.5;
     if fastest * duration > room {
-        return Err(format!(
-            "--duration {duration} s at {fastest} m/s could walk {:.1} m, off the terrain {terrain} (it covers {} m each way from the start, so at most {:.0} s at this speed)",
-            fastest * duration,
-            terrain::EXTENT,
-            (room / fastest).floor()
-        ));
+        return Err(PreflightError::OffTerrain { duration, speed: fastest, terrain: terrain.to_string(), room });
     }
     Ok(())
 }
@@ -47,7 +59,12 @@ pub enum FreeGaitBound {
 /// Every velocity of `profile` must be walkable by `mode`: each stance foot (at its nominal
 /// position) moves relative to the body at v + w x r, and the fastest foot is held to the
 /// gait's limit. The error names the velocity, the foot, the limit and why.
-pub fn check_speeds(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDescription, bound: FreeGaitBound) -> Result<(), String> {
+pub fn check_speeds(
+    mode: GaitMode,
+    profile: &VelocityProfile,
+    robot: &RobotDescription,
+    bound: FreeGaitBound,
+) -> Result<(), PreflightError> {
     let gait = &robot.gait;
     let (fastest, why) = match mode {
         GaitMode::Free if bound == FreeGaitBound::Theoretical => (
@@ -73,10 +90,7 @@ pub fn check_speeds(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDesc
     for velocity in profile.velocities() {
         let (leg, speed) = velocity.fastest_foot(robot);
         if speed > fastest + 1e-12 {
-            return Err(format!(
-                "velocity {velocity} (VX m/s, VY m/s, WZ rad/s) is too fast: the foot of {leg} would move at {speed:.4} m/s; \
-                 allowed are foot speeds up to {fastest:.4} m/s ({why})"
-            ));
+            return Err(PreflightError::TooFast { velocity: velocity.to_string(), leg, speed, allowed: fastest, why });
         }
     }
     Ok(())
@@ -87,7 +101,7 @@ pub fn check_speeds(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDesc
 /// rule 1 needs to hold the leg back through one neighbour's swing (free gait). Walking
 /// forwards the planned rectangle (checked with the robot) covers this; sideways the body is
 /// in the way. The error names the velocity, the leg and how far it reaches.
-pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDescription) -> Result<(), String> {
+pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotDescription) -> Result<(), PreflightError> {
     let gait = &robot.gait;
     for velocity in profile.velocities() {
         for leg in LegId::ALL {
@@ -101,7 +115,7 @@ pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotD
                 GaitMode::Periodic(periodic) => (speed * periodic.stance_time(gait.t_swing), 0.0),
             };
             stride_fits_along(robot, leg, &(-stance / speed), stride, room)
-                .map_err(|why| format!("velocity {velocity} (VX m/s, VY m/s, WZ rad/s) does not fit the workspace: {why}"))?;
+                .map_err(|why| PreflightError::OutsideWorkspace { velocity: velocity.to_string(), why })?;
         }
     }
     Ok(())
@@ -113,14 +127,14 @@ mod tests {
     use body_agent::velocity::BodyVelocity;
     use leg_agent::gaits::PeriodicGait;
 
-    fn check(mode: GaitMode, velocity: BodyVelocity, bound: FreeGaitBound) -> Result<(), String> {
+    fn check(mode: GaitMode, velocity: BodyVelocity, bound: FreeGaitBound) -> Result<(), PreflightError> {
         check_speeds(mode, &VelocityProfile::Constant(velocity), &RobotDescription::default_robot(), bound)
     }
 
     #[test]
     fn the_free_gait_walks_up_to_its_measured_limit() {
         assert!(check(GaitMode::Free, BodyVelocity::forward(0.15), FreeGaitBound::Measured).is_ok());
-        let error = check(GaitMode::Free, BodyVelocity::forward(0.2), FreeGaitBound::Measured).unwrap_err();
+        let error = check(GaitMode::Free, BodyVelocity::forward(0.2), FreeGaitBound::Measured).unwrap_err().to_string();
         assert!(error.contains("0.2,0.0,0.0") && error.contains("up to 0.1500 m/s") && error.contains("gait.max_speed"), "{error}");
     }
 
@@ -141,7 +155,9 @@ mod tests {
     fn turning_is_limited_by_the_outer_feet() {
         // The nominal feet stand 0.4 m from the body centre: 0.25 rad/s moves them at 0.1 m/s.
         assert!(check(GaitMode::Free, BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.25 }, FreeGaitBound::Measured).is_ok());
-        let error = check(GaitMode::Free, BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.3 }, FreeGaitBound::Measured).unwrap_err();
+        let error = check(GaitMode::Free, BodyVelocity { forward: 0.1, lateral: 0.0, yaw_rate: 0.3 }, FreeGaitBound::Measured)
+            .unwrap_err()
+            .to_string();
         assert!(error.contains("the foot of R"), "{error}");
     }
 
@@ -151,7 +167,7 @@ mod tests {
         let sideways = |v: f64| VelocityProfile::Constant(BodyVelocity { forward: 0.0, lateral: v, yaw_rate: 0.0 });
         assert!(check_workspace(GaitMode::Free, &VelocityProfile::forward(0.15), &robot).is_ok());
         assert!(check_workspace(GaitMode::Free, &sideways(0.05), &robot).is_ok());
-        let error = check_workspace(GaitMode::Free, &sideways(0.15), &robot).unwrap_err();
+        let error = check_workspace(GaitMode::Free, &sideways(0.15), &robot).unwrap_err().to_string();
         assert!(error.contains("does not fit the workspace") && error.contains("reaches"), "{error}");
     }
 
@@ -159,7 +175,7 @@ mod tests {
     fn a_run_may_not_walk_off_its_terrain() {
         let rough: Terrain = "rough:0.02".parse().unwrap();
         assert!(check_terrain_reach(&rough, &VelocityProfile::forward(0.1), 60.0).is_ok());
-        let error = check_terrain_reach(&rough, &VelocityProfile::forward(0.1), 100.0).unwrap_err();
+        let error = check_terrain_reach(&rough, &VelocityProfile::forward(0.1), 100.0).unwrap_err().to_string();
         assert!(error.contains("off the terrain") && error.contains("at most 75 s"), "{error}");
         assert!(check_terrain_reach(&Terrain::flat(), &VelocityProfile::forward(0.1), 1000.0).is_ok(), "flat ground has no edge near");
     }

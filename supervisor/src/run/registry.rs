@@ -32,23 +32,49 @@ pub struct FoundRun {
     pub live: bool,
 }
 
+/// Why a run's registration, or the choice of a live run, failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RegistryError {
+    #[error("cannot create a private run directory in {RUNS_DIR}: {0}")]
+    CannotCreate(std::io::Error),
+    #[error("cannot read this process's start time from /proc")]
+    NoStartTime,
+    #[error("cannot write {path}: {source}")]
+    CannotWrite { path: PathBuf, source: std::io::Error },
+    /// The run named is not live (`live`: the namespaces that are).
+    #[error("run {wanted:?} is not live{}", if live.is_empty() { ": no hexapod run is live on this machine".to_string() } else { format!("; live runs: {}", live.join(", ")) })]
+    NotLive { wanted: String, live: Vec<String> },
+    #[error("no hexapod run is live on this machine (start one with `hexapod run`)")]
+    NoneLive,
+    #[error("{} runs are live: choose one with --run NAMESPACE ({})", live.len(), live.join(", "))]
+    SeveralLive { live: Vec<String> },
+}
+
+impl RegistryError {
+    /// Whether the user asked for a run that is not there (bad input), rather than the
+    /// machine failing.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, RegistryError::NotLive { .. } | RegistryError::NoneLive | RegistryError::SeveralLive { .. })
+    }
+}
+
 /// Create a fresh private directory for a new run and write its `run.json`.
-pub fn create(namespace: &Namespace) -> Result<RunPaths, String> {
+pub fn create(namespace: &Namespace) -> Result<RunPaths, RegistryError> {
     let dir = tempfile::Builder::new()
         .prefix(PREFIX)
         .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o700))
         .tempdir_in(RUNS_DIR)
-        .map_err(|e| format!("cannot create a private run directory in {RUNS_DIR}: {e}"))?
+        .map_err(RegistryError::CannotCreate)?
         .keep();
     let paths = RunPaths::new(namespace.clone(), dir);
     let pid = std::process::id();
     let info = RunInfo {
         namespace: namespace.to_string(),
         supervisor_pid: pid,
-        supervisor_start: process_start(pid).ok_or("cannot read this process's start time from /proc")?,
+        supervisor_start: process_start(pid).ok_or(RegistryError::NoStartTime)?,
     };
     let json = serde_json::to_string_pretty(&info).expect("run info serialises");
-    std::fs::write(paths.info_file(), json).map_err(|e| format!("cannot write {}: {e}", paths.info_file().display()))?;
+    std::fs::write(paths.info_file(), json).map_err(|source| RegistryError::CannotWrite { path: paths.info_file(), source })?;
     Ok(paths)
 }
 
@@ -90,21 +116,19 @@ pub fn clean_stale() -> Vec<String> {
 }
 
 /// The live run a command acts on: the one named by `namespace`, or the only live one.
-pub fn choose_live(namespace: Option<&str>) -> Result<FoundRun, String> {
+pub fn choose_live(namespace: Option<&str>) -> Result<FoundRun, RegistryError> {
     let live: Vec<FoundRun> = find_runs().into_iter().filter(|r| r.live).collect();
-    let names = || live.iter().map(|r| r.info.namespace.as_str()).collect::<Vec<_>>().join(", ");
+    let names = || live.iter().map(|r| r.info.namespace.clone()).collect::<Vec<_>>();
     match namespace {
-        Some(wanted) => live.iter().find(|r| r.info.namespace == wanted).cloned().ok_or_else(|| {
-            if live.is_empty() {
-                format!("run {wanted:?} is not live: no hexapod run is live on this machine")
-            } else {
-                format!("run {wanted:?} is not live; live runs: {}", names())
-            }
-        }),
+        Some(wanted) => live
+            .iter()
+            .find(|r| r.info.namespace == wanted)
+            .cloned()
+            .ok_or_else(|| RegistryError::NotLive { wanted: wanted.to_string(), live: names() }),
         None => match live.len() {
-            0 => Err("no hexapod run is live on this machine (start one with `hexapod run`)".into()),
+            0 => Err(RegistryError::NoneLive),
             1 => Ok(live[0].clone()),
-            _ => Err(format!("{} runs are live: choose one with --run NAMESPACE ({})", live.len(), names())),
+            _ => Err(RegistryError::SeveralLive { live: names() }),
         },
     }
 }

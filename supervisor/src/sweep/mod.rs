@@ -35,19 +35,39 @@ pub struct Shard {
     pub count: u64,
 }
 
+/// A `--shard` that is not I/N with 0 <= I < N.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{text:?}: {why}")]
+pub struct ShardError {
+    pub text: String,
+    pub why: &'static str,
+}
+
 impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(text: &str) -> Result<Shard, String> {
-        let (index, count) = text.split_once('/').ok_or_else(|| format!("{text:?}: expected I/N, e.g. 0/4"))?;
+    type Err = ShardError;
+    fn from_str(text: &str) -> Result<Shard, ShardError> {
+        let bad = |why| ShardError { text: text.to_string(), why };
+        let (index, count) = text.split_once('/').ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
         let (index, count): (u64, u64) = (
-            index.trim().parse().map_err(|_| format!("{text:?}: I is not a whole number"))?,
-            count.trim().parse().map_err(|_| format!("{text:?}: N is not a whole number"))?,
+            index.trim().parse().map_err(|_| bad("I is not a whole number"))?,
+            count.trim().parse().map_err(|_| bad("N is not a whole number"))?,
         );
         if count == 0 || index >= count {
-            return Err(format!("{text:?}: need N >= 1 and 0 <= I < N (shards are numbered from 0)"));
+            return Err(bad("need N >= 1 and 0 <= I < N (shards are numbered from 0)"));
         }
         Ok(Shard { index, count })
     }
+}
+
+/// Shards that do not make one sweep (bad input).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MergeError {
+    #[error("nothing to merge")]
+    Nothing,
+    #[error("the shards differ in {key}: {first} and {other}")]
+    Differ { key: &'static str, first: Value, other: Value },
+    #[error("terrain {terrain} velocity {velocity} seed {seed} is in more than one shard")]
+    Twice { terrain: String, velocity: String, seed: String },
 }
 
 /// What to sweep.
@@ -301,11 +321,11 @@ fn keep_first_of_each<T: PartialEq + Clone>(list: &mut Vec<T>) {
 
 /// Join shard documents into the document of the whole sweep: the same gait, init, duration
 /// and seeds in each; every case exactly once.
-pub fn merge(shards: &[Value]) -> Result<Value, String> {
-    let first = shards.first().ok_or("nothing to merge")?;
+pub fn merge(shards: &[Value]) -> Result<Value, MergeError> {
+    let first = shards.first().ok_or(MergeError::Nothing)?;
     for key in ["gait", "init", "duration_s", "seeds", "seed_base", "disabled_rules"] {
         if let Some(other) = shards.iter().find(|s| s[key] != first[key]) {
-            return Err(format!("the shards differ in {key}: {} and {}", first[key], other[key]));
+            return Err(MergeError::Differ { key, first: first[key].clone(), other: other[key].clone() });
         }
     }
     let mut runs: Vec<Value> = shards.iter().flat_map(|s| s["runs"].as_array().cloned().unwrap_or_default()).collect();
@@ -313,7 +333,8 @@ pub fn merge(shards: &[Value]) -> Result<Value, String> {
     for run in &runs {
         let case = (terrain_of(run).to_string(), velocity_of(run), run["seed"].to_string());
         if !seen.insert(case.clone()) {
-            return Err(format!("terrain {} velocity {} seed {} is in more than one shard", case.0, case.1, case.2));
+            let (terrain, velocity, seed) = case;
+            return Err(MergeError::Twice { terrain, velocity, seed });
         }
     }
     let entries = first["speeds"].as_array().cloned().unwrap_or_default();

@@ -27,6 +27,26 @@ use recording::Recording;
 use schemas::LegId;
 use series::Series;
 
+/// Why a report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("cannot create {path}: {source}")]
+    Create { path: PathBuf, source: std::io::Error },
+    #[error("cannot write {path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+    /// The recording names a ground this build does not know (bad input).
+    #[error("{recording}: the recorded terrain {terrain:?}: {why}")]
+    Terrain { recording: PathBuf, terrain: String, why: String },
+    #[error("cannot draw {path}: {source}")]
+    Draw { path: PathBuf, source: Box<dyn std::error::Error> },
+}
+
+impl ReportError {
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, ReportError::Terrain { .. })
+    }
+}
+
 /// The run's summary as far as a recording can tell it.
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordingSummary {
@@ -58,12 +78,14 @@ pub struct Report {
 }
 
 /// Write the report of `recording` into `out` (created if missing).
-pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, ReportError> {
+    std::fs::create_dir_all(out).map_err(|source| ReportError::Create { path: out.to_path_buf(), source })?;
     let terrain = match &recording.run {
-        Some(run) => {
-            run.terrain.parse::<Terrain>().map_err(|e| format!("{}: the recorded terrain {:?}: {e}", input.display(), run.terrain))?
-        }
+        Some(run) => run.terrain.parse::<Terrain>().map_err(|why| ReportError::Terrain {
+            recording: input.to_path_buf(),
+            terrain: run.terrain.clone(),
+            why: why.to_string(),
+        })?,
         None => Terrain::flat(),
     };
     let mut metrics = Metrics::new(&recording.robot, &terrain);
@@ -78,31 +100,31 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
         incomplete_ticks: recording.incomplete_ticks,
         cut_short: recording.cut_short.clone(),
     };
-    let summary_json = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+    let summary_json = serde_json::to_value(&summary).expect("a summary always serialises");
     let summary_path = out.join("summary.json");
-    write(&summary_path, &(serde_json::to_string_pretty(&summary_json).map_err(|e| e.to_string())? + "\n"))?;
+    write(&summary_path, &(serde_json::to_string_pretty(&summary_json).expect("a summary always serialises") + "\n"))?;
 
     let series = Series::of(recording, &terrain);
     let title = title(&summary);
     let m = &summary.measured;
     let convergence = m.convergence_time_s;
     let has_states = LegId::ALL.iter().any(|&leg| recording.has(&topic_leg(leg, "state")));
-    let no_states = "the recording has no leg state topics (/leg/*/state)".to_string();
+    // A figure is drawn, or skipped for the reason given.
+    let no_states = Some("the recording has no leg state topics (/leg/*/state)".to_string());
     let mut figures = Vec::new();
     let mut skipped = Vec::new();
-    let mut draw =
-        |file: &str, title: &str, caption: String, available: Result<(), String>, plot: &dyn Fn(&Path) -> crate::plot::PlotResult| {
-            match available {
-                Ok(()) => {
-                    let path = out.join(file);
-                    plot(&path).map_err(|e| format!("cannot draw {}: {e}", path.display()))?;
-                    figures.push(Figure { file: file.into(), title: title.into(), caption });
-                }
-                Err(why) => skipped.push((file.to_string(), why)),
+    let mut draw = |file: &str, title: &str, caption: String, skip: Option<String>, plot: &dyn Fn(&Path) -> crate::plot::PlotResult| {
+        match skip {
+            None => {
+                let path = out.join(file);
+                plot(&path).map_err(|source| ReportError::Draw { path, source })?;
+                figures.push(Figure { file: file.into(), title: title.into(), caption });
             }
-            Ok::<(), String>(())
-        };
-    let states = if has_states { Ok(()) } else { Err(no_states.clone()) };
+            Some(why) => skipped.push((file.to_string(), why)),
+        }
+        Ok::<(), ReportError>(())
+    };
+    let states = if has_states { None } else { no_states.clone() };
     let opt = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$}"));
     let faults = if series.any_fault() {
         format!(
@@ -134,7 +156,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
             "Front, middle and rear leg of the left side, from the joint sensors; max joint speed {:.2} rad/s and acceleration {:.0} rad/s^2 after 3 s.",
             m.max_joint_speed_radps, m.max_joint_acceleration_radps2
         ),
-        Ok(()),
+        None,
         &|p| figures::joints(p, &series, &title),
     )?;
     draw(
@@ -148,7 +170,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
             m.min_body_height_m,
             if m.body_ground_contact { ", THE BODY TOUCHED THE GROUND" } else { ", the body never touched the ground" }
         ),
-        Ok(()),
+        None,
         &|p| figures::body_motion(p, &series, recording.robot.standing_body_height(), &title),
     )?;
     draw(
@@ -211,6 +233,6 @@ fn title(summary: &RecordingSummary) -> String {
     }
 }
 
-fn write(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+fn write(path: &Path, text: &str) -> Result<(), ReportError> {
+    std::fs::write(path, text).map_err(|source| ReportError::Write { path: path.to_path_buf(), source })
 }

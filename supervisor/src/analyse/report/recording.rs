@@ -5,10 +5,10 @@
 //! messages read back in full. Ticks are grouped by log time (tick x control period).
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
-use schemas::wire::WireMessage;
+use schemas::wire::{DecodeError, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
 use crate::observe::channels::{BODY_COMMAND_TOPIC, BODY_STATE_TOPIC, HEALTH_TOPIC, topic_leg};
@@ -101,17 +101,35 @@ impl PartialTick {
     }
 }
 
-fn decode<T: WireMessage>(topic: &str, data: &[u8]) -> Result<T, String> {
-    T::decode(data).map_err(|e| format!("{topic}: {e}"))
+/// Why a file could not be read as one of our recordings (bad input: the file is the user's).
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    #[error("cannot read {path}: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not a readable MCAP recording ({why})")]
+    NotMcap { path: PathBuf, why: String },
+    #[error("{topic}: {source}")]
+    Decode { topic: String, source: DecodeError },
+    #[error("{path}: the run's metadata: {source}")]
+    RunMetadata { path: PathBuf, source: serde_json::Error },
+    #[error(transparent)]
+    Robot(#[from] schemas::ConfigError),
+    #[error("{path}: no complete tick (sensors of every leg and the body state) in the recording")]
+    NoCompleteTick { path: PathBuf },
+}
+
+fn decode<T: WireMessage>(topic: &str, data: &[u8]) -> Result<T, RecordingError> {
+    T::decode(data).map_err(|source| RecordingError::Decode { topic: topic.to_string(), source })
 }
 
 impl Recording {
     /// Read `path`; `progress(messages_read, messages_in_file)` is called now and then (the
     /// total is known only when the file has its summary section).
-    pub fn read(path: &Path, progress: &dyn Fn(u64, Option<u64>)) -> Result<Recording, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    pub fn read(path: &Path, progress: &dyn Fn(u64, Option<u64>)) -> Result<Recording, RecordingError> {
+        let bytes = std::fs::read(path).map_err(|source| RecordingError::Read { path: path.to_path_buf(), source })?;
         let total = mcap::Summary::read(&bytes).ok().flatten().and_then(|s| s.stats.map(|stats| stats.message_count));
-        let records = mcap::read::ChunkFlattener::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
+        let records = mcap::read::ChunkFlattener::new(&bytes)
+            .map_err(|e| RecordingError::NotMcap { path: path.to_path_buf(), why: e.to_string() })?;
 
         let mut topics_by_channel: BTreeMap<u16, String> = BTreeMap::new();
         // The metadata record comes first (the recorder writes it before any message); without
@@ -183,9 +201,9 @@ impl Recording {
         progress(read, total);
 
         if ticks.is_empty() {
-            return Err(match &cut_short {
-                Some(why) if read == 0 => format!("{}: not a readable MCAP recording ({why})", path.display()),
-                _ => format!("{}: no complete tick (sensors of every leg and the body state) in the recording", path.display()),
+            return Err(match cut_short {
+                Some(why) if read == 0 => RecordingError::NotMcap { path: path.to_path_buf(), why },
+                _ => RecordingError::NoCompleteTick { path: path.to_path_buf() },
             });
         }
         Ok(Recording { run, robot, robot_recorded, ticks, topics, incomplete_ticks, cut_short })
@@ -201,15 +219,16 @@ impl Recording {
 }
 
 /// The run's identity and robot from the recording's metadata (each may be missing).
-fn read_metadata(metadata: &BTreeMap<String, String>, path: &Path) -> Result<(Option<RunIdentity>, RobotDescription, bool), String> {
+fn read_metadata(
+    metadata: &BTreeMap<String, String>,
+    path: &Path,
+) -> Result<(Option<RunIdentity>, RobotDescription, bool), RecordingError> {
     let run = match metadata.get(METADATA_RUN) {
-        Some(json) => Some(serde_json::from_str(json).map_err(|e| format!("{}: the run's metadata: {e}", path.display()))?),
+        Some(json) => Some(serde_json::from_str(json).map_err(|source| RecordingError::RunMetadata { path: path.to_path_buf(), source })?),
         None => None,
     };
     let (robot, recorded) = match metadata.get(METADATA_ROBOT) {
-        Some(toml) => {
-            (RobotDescription::from_toml_str(toml, &format!("{} (recorded robot)", path.display())).map_err(|e| e.to_string())?, true)
-        }
+        Some(toml) => (RobotDescription::from_toml_str(toml, &format!("{} (recorded robot)", path.display()))?, true),
         None => (RobotDescription::default_robot(), false),
     };
     Ok((run, robot, recorded))

@@ -14,8 +14,31 @@ use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use schemas::bus::{self, EventListener, EventNotifier, Node, Pub, RunPaths, Sub};
+use schemas::bus::{self, BusError, EventListener, EventNotifier, Node, Pub, RunPaths, Sub};
 use schemas::{LegCommand, LegId, LegSensors, LegState, Namespace, Stamp};
+
+/// Why a baseline process could not send or receive.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error("{what}: {source}")]
+    Io { what: String, source: std::io::Error },
+    #[error("cannot poll: {0}")]
+    Poll(nix::errno::Errno),
+    #[error("nothing received for {} s", GIVE_UP.as_secs())]
+    Silent,
+    /// A message this process should not get or cannot send: the baseline is broken.
+    #[error("{0}")]
+    Protocol(String),
+}
+
+impl LinkError {
+    fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> LinkError {
+        let what = what.into();
+        move |source| LinkError::Io { what, source }
+    }
+}
 
 /// How long a receiver waits for anything before it gives the run up.
 const GIVE_UP: Duration = Duration::from_secs(5);
@@ -82,18 +105,18 @@ pub fn observers(leg: LegId) -> Vec<LegId> {
 
 /// One process's end of the baseline's connections.
 pub trait Link {
-    fn send(&mut self, message: Message) -> Result<(), String>;
+    fn send(&mut self, message: Message) -> Result<(), LinkError>;
     /// Wait (by `wait`) until at least one message is in; append all that are.
-    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), String>;
+    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), LinkError>;
 }
 
 /// Poll with `try_receive` under `wait`, blocking with `block` between polls.
 fn wait_with(
     wait: Wait,
     into: &mut Vec<Received>,
-    mut try_receive: impl FnMut(&mut Vec<Received>) -> Result<(), String>,
-    mut block: impl FnMut(Duration) -> Result<(), String>,
-) -> Result<(), String> {
+    mut try_receive: impl FnMut(&mut Vec<Received>) -> Result<(), LinkError>,
+    mut block: impl FnMut(Duration) -> Result<(), LinkError>,
+) -> Result<(), LinkError> {
     let started = Instant::now();
     let before = into.len();
     if let Wait::SpinThenBlock { spin } = wait {
@@ -111,7 +134,7 @@ fn wait_with(
             return Ok(());
         }
         if started.elapsed() > GIVE_UP {
-            return Err(format!("nothing received for {} s", GIVE_UP.as_secs()));
+            return Err(LinkError::Silent);
         }
         block(Duration::from_secs(1))?;
     }
@@ -143,7 +166,7 @@ fn wake_service(namespace: &Namespace, role: Role) -> String {
 }
 
 impl IceoryxLink {
-    pub fn open(run: &RunPaths, role: Role) -> Result<IceoryxLink, String> {
+    pub fn open(run: &RunPaths, role: Role) -> Result<IceoryxLink, LinkError> {
         let ns = &run.namespace;
         let name = match role {
             Role::Clock => "baseline-clock".to_string(),
@@ -185,7 +208,7 @@ impl IceoryxLink {
         Ok(link)
     }
 
-    fn try_receive(&self, into: &mut Vec<Received>) -> Result<(), String> {
+    fn try_receive(&self, into: &mut Vec<Received>) -> Result<(), LinkError> {
         let mut push = |message: Message| into.push(Received { message, received_ns: bus::monotonic_ns() });
         if let Some((leg, sub)) = &self.sensors_in {
             for s in bus::drain(sub)? {
@@ -207,22 +230,25 @@ impl IceoryxLink {
 }
 
 impl Link for IceoryxLink {
-    fn send(&mut self, message: Message) -> Result<(), String> {
+    fn send(&mut self, message: Message) -> Result<(), LinkError> {
         match message {
             Message::Sensors(leg, stamp) => {
-                let (_, publisher, notifier) = self.sensors_out.iter().find(|(l, ..)| *l == leg).ok_or("not the clock")?;
+                let (_, publisher, notifier) =
+                    self.sensors_out.iter().find(|(l, ..)| *l == leg).ok_or(LinkError::Protocol("only the clock sends sensors".into()))?;
                 bus::send(publisher, LegSensors { stamp, ..LegSensors::default() })?;
                 bus::notify(notifier, 0)?;
             }
             Message::State(_, stamp) => {
-                let (_, publisher, observers) = self.state_out.as_ref().ok_or("not a leg")?;
+                let (_, publisher, observers) =
+                    self.state_out.as_ref().ok_or(LinkError::Protocol("only a leg sends states and commands".into()))?;
                 bus::send(publisher, LegState { stamp, ..LegState::default() })?;
                 for notifier in observers {
                     bus::notify(notifier, 0)?;
                 }
             }
             Message::Command(_, stamp) => {
-                let (_, publisher, notifier) = self.command_out.as_ref().ok_or("not a leg")?;
+                let (_, publisher, notifier) =
+                    self.command_out.as_ref().ok_or(LinkError::Protocol("only a leg sends states and commands".into()))?;
                 bus::send(publisher, LegCommand { stamp, ..LegCommand::default() })?;
                 bus::notify(notifier, 0)?;
             }
@@ -230,14 +256,9 @@ impl Link for IceoryxLink {
         Ok(())
     }
 
-    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), String> {
+    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), LinkError> {
         let this = &*self;
-        wait_with(
-            wait,
-            into,
-            |into| this.try_receive(into),
-            |timeout| bus::wait_events(&this.wake, timeout).map(|_| ()).map_err(|e| e.to_string()),
-        )
+        wait_with(wait, into, |into| this.try_receive(into), |timeout| Ok(bus::wait_events(&this.wake, timeout).map(|_| ())?))
     }
 }
 
@@ -287,15 +308,15 @@ pub fn socket_path(dir: &Path, role: Role) -> PathBuf {
 }
 
 impl UdsLink {
-    pub fn open(dir: &Path, role: Role) -> Result<UdsLink, String> {
+    pub fn open(dir: &Path, role: Role) -> Result<UdsLink, LinkError> {
         let path = socket_path(dir, role);
-        let socket = UnixDatagram::bind(&path).map_err(|e| format!("cannot bind {}: {e}", path.display()))?;
-        socket.set_nonblocking(true).map_err(|e| e.to_string())?;
+        let socket = UnixDatagram::bind(&path).map_err(LinkError::io(format!("cannot bind {}", path.display())))?;
+        socket.set_nonblocking(true).map_err(LinkError::io(format!("cannot bind {}", path.display())))?;
         let peers = LegId::ALL.into_iter().map(Role::Leg).chain([Role::Clock]).map(|r| socket_path(dir, r)).collect();
         Ok(UdsLink { socket, peers, role, buffer: vec![0; 4096] })
     }
 
-    fn send_to(&self, to: Role, bytes: &[u8]) -> Result<(), String> {
+    fn send_to(&self, to: Role, bytes: &[u8]) -> Result<(), LinkError> {
         let path = match to {
             Role::Leg(leg) => &self.peers[leg.index()],
             Role::Clock => &self.peers[LegId::COUNT],
@@ -305,38 +326,38 @@ impl UdsLink {
                 Ok(_) => return Ok(()),
                 // The reader's queue is full: it is behind; wait for room.
                 Err(e) if e.kind() == ErrorKind::WouldBlock => std::thread::yield_now(),
-                Err(e) => return Err(format!("cannot send to {}: {e}", path.display())),
+                Err(e) => return Err(LinkError::io(format!("cannot send to {}", path.display()))(e)),
             }
         }
     }
 }
 
-fn try_receive_datagrams(socket: &UnixDatagram, buffer: &mut [u8], into: &mut Vec<Received>) -> Result<(), String> {
+fn try_receive_datagrams(socket: &UnixDatagram, buffer: &mut [u8], into: &mut Vec<Received>) -> Result<(), LinkError> {
     loop {
         match socket.recv(buffer) {
             Ok(n) => {
                 let received_ns = bus::monotonic_ns();
-                let message = decode(&buffer[..n]).ok_or("a datagram that is not ours")?;
+                let message = decode(&buffer[..n]).ok_or(LinkError::Protocol("a datagram that is not ours".into()))?;
                 into.push(Received { message, received_ns });
             }
             Err(e) if e.kind() == ErrorKind::WouldBlock => return Ok(()),
-            Err(e) => return Err(format!("cannot receive: {e}")),
+            Err(e) => return Err(LinkError::io("cannot receive")(e)),
         }
     }
 }
 
 impl Link for UdsLink {
-    fn send(&mut self, message: Message) -> Result<(), String> {
+    fn send(&mut self, message: Message) -> Result<(), LinkError> {
         let bytes = encode(message);
         match (self.role, message) {
             (Role::Clock, Message::Sensors(leg, _)) => self.send_to(Role::Leg(leg), &bytes),
             (Role::Leg(me), Message::State(..)) => observers(me).into_iter().try_for_each(|o| self.send_to(Role::Leg(o), &bytes)),
             (Role::Leg(_), Message::Command(..)) => self.send_to(Role::Clock, &bytes),
-            _ => Err(format!("{:?} does not send {message:?}", self.role)),
+            _ => Err(LinkError::Protocol(format!("{:?} does not send {message:?}", self.role))),
         }
     }
 
-    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), String> {
+    fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), LinkError> {
         let (socket, buffer) = (&self.socket, &mut self.buffer);
         wait_with(
             wait,
@@ -347,7 +368,7 @@ impl Link for UdsLink {
                 let millis = u16::try_from(timeout.as_millis()).unwrap_or(u16::MAX);
                 match nix::poll::poll(&mut fds, nix::poll::PollTimeout::from(millis)) {
                     Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
-                    Err(e) => Err(format!("cannot poll: {e}")),
+                    Err(e) => Err(LinkError::Poll(e)),
                 }
             },
         )

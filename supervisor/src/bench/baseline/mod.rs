@@ -15,6 +15,7 @@ use schemas::bus::{self, RunPaths};
 use schemas::latency::LatencyRecorder;
 
 use self::link::{Role, Transport, Wait};
+use crate::bench::BenchError;
 use crate::run::multi_process::{sibling, unique_namespace};
 use crate::run::registry;
 
@@ -34,7 +35,7 @@ pub struct BaselineSpec {
 const SLACK: Duration = Duration::from_secs(20);
 
 /// Run the seven processes; their histograms merged.
-pub fn run(spec: &BaselineSpec) -> Result<LatencyRecorder, String> {
+pub fn run(spec: &BaselineSpec) -> Result<LatencyRecorder, BenchError> {
     registry::clean_stale();
     let paths = registry::create(&unique_namespace())?;
     let result = run_in(spec, &paths);
@@ -42,8 +43,8 @@ pub fn run(spec: &BaselineSpec) -> Result<LatencyRecorder, String> {
     result
 }
 
-fn run_in(spec: &BaselineSpec, paths: &RunPaths) -> Result<LatencyRecorder, String> {
-    let binary = sibling("latency-baseline").map_err(|e| e.to_string())?;
+fn run_in(spec: &BaselineSpec, paths: &RunPaths) -> Result<LatencyRecorder, BenchError> {
+    let binary = sibling("latency-baseline")?;
     let mut children: Vec<(String, Child)> = Vec::new();
     let roles = LegId::ALL.into_iter().map(Role::Leg).chain([Role::Clock]);
     let outcome = (|| {
@@ -57,19 +58,19 @@ fn run_in(spec: &BaselineSpec, paths: &RunPaths) -> Result<LatencyRecorder, Stri
         let deadline = Instant::now() + Duration::from_secs_f64(spec.ticks as f64 / spec.rate_hz) + SLACK;
         for (name, child) in &mut children {
             let status = loop {
-                if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
+                if let Some(status) = child.try_wait().map_err(|e| process_failed(name, format!("could not be waited for: {e}")))? {
                     break status;
                 }
                 if Instant::now() > deadline {
-                    return Err(format!("baseline process {name} did not finish in time"));
+                    return Err(process_failed(name, "did not finish in time".into()));
                 }
                 std::thread::sleep(Duration::from_millis(20));
             };
             if !status.success() {
-                return Err(format!("baseline process {name} failed ({status})"));
+                return Err(process_failed(name, format!("failed ({status})")));
             }
         }
-        LatencyRecorder::load_dir(&paths.latency_dir())
+        LatencyRecorder::load_dir(&paths.latency_dir()).map_err(BenchError::Histograms)
     })();
     for (_, child) in &mut children {
         let _ = child.kill();
@@ -85,7 +86,11 @@ pub fn role_name(role: Role) -> String {
     }
 }
 
-fn spawn(binary: &Path, spec: &BaselineSpec, paths: &RunPaths, role: Role) -> Result<Child, String> {
+fn process_failed(name: &str, what: String) -> BenchError {
+    BenchError::BaselineProcess { name: name.to_string(), what }
+}
+
+fn spawn(binary: &Path, spec: &BaselineSpec, paths: &RunPaths, role: Role) -> Result<Child, BenchError> {
     let spin_us = match spec.wait {
         Wait::Block => 0,
         Wait::SpinThenBlock { spin } => spin.as_micros() as u64,
@@ -99,14 +104,14 @@ fn spawn(binary: &Path, spec: &BaselineSpec, paths: &RunPaths, role: Role) -> Re
         .env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string())
         .stdin(Stdio::null())
         .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", binary.display()))
+        .map_err(|source| BenchError::Spawn { binary: binary.to_path_buf(), source })
 }
 
 /// Keep process `pid` on `cpu` (or on the last CPU of a smaller machine).
-fn pin(pid: u32, cpu: usize) -> Result<(), String> {
+fn pin(pid: u32, cpu: usize) -> Result<(), BenchError> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut set = nix::sched::CpuSet::new();
-    set.set(cpu.min(cores - 1)).map_err(|e| e.to_string())?;
-    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set)
-        .map_err(|e| format!("cannot pin pid {pid} to CPU {cpu}: {e}"))
+    let pin_error = |source| BenchError::Pin { pid, cpu, source };
+    set.set(cpu.min(cores - 1)).map_err(pin_error)?;
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set).map_err(pin_error)
 }

@@ -11,10 +11,10 @@ use std::time::{Duration, Instant};
 use schemas::latency::{LatencyRecorder, Series};
 use schemas::{LegId, Stamp};
 
-use super::link::{Link, Message, Received, Wait};
+use super::link::{Link, LinkError, Message, Received, Wait};
 
 /// The clock: `ticks` ticks at `rate_hz`; its histograms (`command`, `tick`).
-pub fn run_clock(link: &mut dyn Link, wait: Wait, ticks: u64, rate_hz: f64) -> Result<LatencyRecorder, String> {
+pub fn run_clock(link: &mut dyn Link, wait: Wait, ticks: u64, rate_hz: f64) -> Result<LatencyRecorder, LinkError> {
     let mut latency = LatencyRecorder::new();
     let mut inbox: Vec<Received> = Vec::new();
     let period = Duration::from_secs_f64(1.0 / rate_hz);
@@ -32,7 +32,7 @@ pub fn run_clock(link: &mut dyn Link, wait: Wait, ticks: u64, rate_hz: f64) -> R
             for received in inbox.drain(..) {
                 if let Message::Command(_, stamp) = received.message {
                     if stamp.tick != tick {
-                        return Err(format!("a command of tick {} in tick {tick}", stamp.tick));
+                        return Err(LinkError::Protocol(format!("a command of tick {} in tick {tick}", stamp.tick)));
                     }
                     latency.record_since(Series::Command, stamp.publish_ns, received.received_ns);
                     answered += 1;
@@ -49,7 +49,7 @@ pub fn run_clock(link: &mut dyn Link, wait: Wait, ticks: u64, rate_hz: f64) -> R
 /// One leg: `ticks` ticks; its histograms (`sensors`, `state`, `reaction`). Its sensors
 /// and its neighbours' states of a tick come in any order; nothing of the next tick can
 /// come before this leg's command (the clock waits for it).
-pub fn run_leg(link: &mut dyn Link, leg: LegId, wait: Wait, ticks: u64) -> Result<LatencyRecorder, String> {
+pub fn run_leg(link: &mut dyn Link, leg: LegId, wait: Wait, ticks: u64) -> Result<LatencyRecorder, LinkError> {
     let mut latency = LatencyRecorder::new();
     let observed = leg.observed_legs();
     let mut inbox: Vec<Received> = Vec::new();
@@ -74,7 +74,7 @@ pub fn run_leg(link: &mut dyn Link, leg: LegId, wait: Wait, ticks: u64) -> Resul
                         latency.record_since(Series::State, stamp.publish_ns, received.received_ns);
                         states += 1;
                     }
-                    other => return Err(format!("{leg} in tick {tick} received {other:?}")),
+                    other => return Err(LinkError::Protocol(format!("{leg} in tick {tick} received {other:?}"))),
                 }
             }
         }

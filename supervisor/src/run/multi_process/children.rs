@@ -13,6 +13,8 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use schemas::bus;
 
+use crate::run::RunError;
+
 pub enum Event {
     /// A child was reaped, at `at_ns` (`CLOCK_MONOTONIC`).
     Exited { name: String, pid: u32, status: std::io::Result<ExitStatus>, at_ns: u64 },
@@ -39,11 +41,11 @@ impl Children {
     }
 
     /// Start a child; a thread waits for it, so it is reaped the moment it exits.
-    pub fn spawn(&mut self, name: &str, mut command: Command, read_stdout: bool) -> Result<u32, String> {
+    pub fn spawn(&mut self, name: &str, mut command: Command, read_stdout: bool) -> Result<u32, RunError> {
         command.env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
         command.stdin(Stdio::null());
         command.stdout(if read_stdout { Stdio::piped() } else { Stdio::null() });
-        let mut child: Child = command.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
+        let mut child: Child = command.spawn().map_err(|source| RunError::Spawn { name: name.to_string(), source })?;
         let pid = child.id();
         if let Some(stdout) = child.stdout.take() {
             let sender = self.sender.clone();
@@ -90,7 +92,7 @@ impl Children {
 
     /// Wait until the child `name` with `pid` has been reaped; the time it was (ns). Other
     /// events that arrive meanwhile are kept for later.
-    pub fn await_exit(&mut self, name: &str, pid: u32, timeout: Duration) -> Result<u64, String> {
+    pub fn await_exit(&mut self, name: &str, pid: u32, timeout: Duration) -> Result<u64, RunError> {
         let waiting = self.backlog.iter().position(|e| matches!(e, Event::Exited { pid: p, .. } if *p == pid));
         if let Some(Event::Exited { at_ns, .. }) = waiting.and_then(|at| self.backlog.remove(at)) {
             self.reaped(name, pid);
@@ -107,7 +109,7 @@ impl Children {
                 Err(_) => {}
             }
         }
-        Err(format!("{name} (pid {pid}) did not exit within {} s of SIGKILL", timeout.as_secs_f64()))
+        Err(RunError::NotReaped { name: name.to_string(), pid, seconds: timeout.as_secs_f64() })
     }
 
     /// SIGTERM every running child, wait for them (SIGKILL after a grace period).

@@ -45,7 +45,7 @@ impl Supervisor<'_> {
             FaultKind::Kill => {
                 let pid = self.children.signal(&name, Signal::SIGKILL).ok_or_else(not_running)?;
                 self.killed.insert(pid);
-                let reaped_ns = self.children.await_exit(&name, pid, REAP_TIMEOUT).map_err(RunError::Supervision)?;
+                let reaped_ns = self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
                 Ok((signal_ns, Some(reaped_ns)))
             }
             FaultKind::Stop { seconds } => {
@@ -64,7 +64,7 @@ impl Supervisor<'_> {
         if let Some(pid) = self.children.signal(&name, Signal::SIGKILL) {
             self.killed.insert(pid);
             self.continues.retain(|(_, _, p)| *p != pid);
-            self.children.await_exit(&name, pid, REAP_TIMEOUT).map_err(RunError::Supervision)?;
+            self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
         }
         self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
         let incarnation = self.liveness.newest_incarnation(window.agent);

@@ -100,7 +100,7 @@ pub fn run(
 ) -> Result<ProcessFacts, RunError> {
     registry::clean_stale();
     let namespace = unique_namespace();
-    let paths = registry::create(&namespace).map_err(RunError::Setup)?;
+    let paths = registry::create(&namespace)?;
     let mut children = Children::new();
     let result =
         Supervisor::start(setup, clock, ticks, &paths, &mut children).and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
@@ -154,7 +154,7 @@ impl<'a> Supervisor<'a> {
         let config = paths.robot_config();
         std::fs::write(&config, setup.robot.to_toml_string())
             .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
-        let control = ControlSocket::bind(&paths.control_socket()).map_err(RunError::Setup)?;
+        let control = ControlSocket::bind(&paths.control_socket())?;
         let namespace = &paths.namespace;
         let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
         let hold_ticks: Vec<String> = setup.faults.hold_ticks().iter().map(u64::to_string).collect();
@@ -164,7 +164,7 @@ impl<'a> Supervisor<'a> {
         if !hold_ticks.is_empty() {
             physics.arg("--hold-ticks").arg(hold_ticks.join(","));
         }
-        children.spawn("physics-agent", physics, true).map_err(RunError::Setup)?;
+        children.spawn("physics-agent", physics, true)?;
         wait_for_physics_line(children, "ready")?;
 
         let node = bus::open_node(paths, "supervisor")?;
@@ -218,7 +218,7 @@ impl<'a> Supervisor<'a> {
                 command
             }
         };
-        self.children.spawn(&agent.process_name(), command, false).map_err(RunError::Setup)
+        self.children.spawn(&agent.process_name(), command, false)
     }
 
     fn tell_physics(&self, kind: NoteKind, tick: u64, agents: u8) -> Result<(), BusError> {

@@ -10,7 +10,7 @@ impl Supervisor<'_> {
     /// A request on the control socket: the run's status, or a live fault.
     pub(super) fn answer(&mut self, pending: Pending) {
         let reply = match pending.request {
-            Err(ref error) => serde_json::json!({"ok": false, "error": error}),
+            Err(ref error) => serde_json::json!({"ok": false, "error": error.to_string()}),
             Ok(Request::Status) => self.status(),
             Ok(Request::Fault { kind, target }) => {
                 let name = target.process_name();
