@@ -7,8 +7,10 @@
 //! - [`workspace`]: the reachable set and the stride x lift rectangle;
 //! - [`gaits`]: the periodic gaits and the paper's speed relations;
 //! - [`trajectory`]: the buffered foot trajectory;
-//! - [`rules`]: the local coordination rules 1-3;
-//! - [`controller`]: the leg's state machine.
+//! - [`rules`]: the local coordination rules 1-10 (the paper's, as we read them, and ours),
+//!   each a [`rules::Rule`] that can be switched off;
+//! - [`controller`]: the leg's state machine: its API types, lift-off decisions, swing and
+//!   search, outputs.
 
 pub mod controller;
 pub mod gaits;

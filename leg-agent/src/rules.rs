@@ -110,91 +110,145 @@
 
 use schemas::{LegId, LegPhase, LegState, Travel};
 
-/// Which rules are on. Rule 4 (velocity matching) lives in the trajectory's buffers; turning
-/// it off means swings without buffers.
+/// A rule that can be switched off (`--disable-rule NAME`): the readings above say what
+/// each does. Its name, number and one-line description all come from here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Rule {
+    Inhibition,
+    LiftOffPromotion,
+    TouchDownPromotion,
+    /// Rule 4 lives in the trajectory's buffers: off means swings without buffers.
+    VelocityMatching,
+    SearchInhibition,
+    LoadSeeking,
+    Elevator,
+    FirstStepJoin,
+    FirstStepWait,
+    FirstStepYield,
+}
+
+impl Rule {
+    pub const ALL: [Rule; 10] = [
+        Rule::Inhibition,
+        Rule::LiftOffPromotion,
+        Rule::TouchDownPromotion,
+        Rule::VelocityMatching,
+        Rule::SearchInhibition,
+        Rule::LoadSeeking,
+        Rule::Elevator,
+        Rule::FirstStepJoin,
+        Rule::FirstStepWait,
+        Rule::FirstStepYield,
+    ];
+
+    /// The rule's number in the readings above (1-10).
+    pub fn number(self) -> usize {
+        self as usize + 1
+    }
+
+    /// The name `--disable-rule` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Rule::Inhibition => "inhibition",
+            Rule::LiftOffPromotion => "lift-off-promotion",
+            Rule::TouchDownPromotion => "touch-down-promotion",
+            Rule::VelocityMatching => "velocity-matching",
+            Rule::SearchInhibition => "search-inhibition",
+            Rule::LoadSeeking => "load-seeking",
+            Rule::Elevator => "elevator",
+            Rule::FirstStepJoin => "first-step-join",
+            Rule::FirstStepWait => "first-step-wait",
+            Rule::FirstStepYield => "first-step-yield",
+        }
+    }
+
+    /// What the rule does, in one line (for help texts).
+    pub fn summary(self) -> &'static str {
+        match self {
+            Rule::Inhibition => "a swinging neighbour holds my lift-off back (and the stability guard)",
+            Rule::LiftOffPromotion => "a neighbour lifting off moves my PEP forward",
+            Rule::TouchDownPromotion => "a neighbour touching down moves my PEP forward",
+            Rule::VelocityMatching => "the swing's buffers match the foot's speed to the ground's",
+            Rule::SearchInhibition => "a neighbour searching for the ground is no support",
+            Rule::LoadSeeking => "a stance foot that feels no ground presses down",
+            Rule::Elevator => "a swinging foot stopped by a riser rises over it",
+            Rule::FirstStepJoin => "a first step joins my half's swing",
+            Rule::FirstStepWait => "a first step waits while the other half swings",
+            Rule::FirstStepYield => "of two diagonal first steps at once, the front one yields",
+        }
+    }
+
+    fn bit(self) -> u16 {
+        1 << self as u16
+    }
+}
+
+impl std::fmt::Display for Rule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A rule name that is none of [`Rule::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown rule {name:?}: allowed are {}", Rule::ALL.map(Rule::name).join(", "))]
+pub struct UnknownRule {
+    pub name: String,
+}
+
+impl std::str::FromStr for Rule {
+    type Err = UnknownRule;
+
+    fn from_str(name: &str) -> Result<Rule, UnknownRule> {
+        let name = name.trim();
+        Rule::ALL.into_iter().find(|rule| rule.name() == name).ok_or_else(|| UnknownRule { name: name.to_string() })
+    }
+}
+
+/// Which rules are on (all, normally; switching one off is an experiment).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RuleSwitches {
-    pub inhibition: bool,
-    pub lift_off_promotion: bool,
-    pub touch_down_promotion: bool,
-    pub velocity_matching: bool,
-    pub search_inhibition: bool,
-    pub load_seeking: bool,
-    pub elevator: bool,
-    pub first_step_join: bool,
-    pub first_step_wait: bool,
-    pub first_step_yield: bool,
+    /// One bit per [`Rule`] that is off.
+    off: u16,
 }
 
 impl RuleSwitches {
-    pub const ALL_ON: RuleSwitches = RuleSwitches {
-        inhibition: true,
-        lift_off_promotion: true,
-        touch_down_promotion: true,
-        velocity_matching: true,
-        search_inhibition: true,
-        load_seeking: true,
-        elevator: true,
-        first_step_join: true,
-        first_step_wait: true,
-        first_step_yield: true,
-    };
+    pub const ALL_ON: RuleSwitches = RuleSwitches { off: 0 };
 
-    /// The rules' names, as `--disable-rule` takes them.
-    pub const NAMES: [&str; 10] = [
-        "inhibition",
-        "lift-off-promotion",
-        "touch-down-promotion",
-        "velocity-matching",
-        "search-inhibition",
-        "load-seeking",
-        "elevator",
-        "first-step-join",
-        "first-step-wait",
-        "first-step-yield",
-    ];
-
-    fn switch(&mut self, name: &str) -> Option<&mut bool> {
-        Some(match name {
-            "inhibition" => &mut self.inhibition,
-            "lift-off-promotion" => &mut self.lift_off_promotion,
-            "touch-down-promotion" => &mut self.touch_down_promotion,
-            "velocity-matching" => &mut self.velocity_matching,
-            "search-inhibition" => &mut self.search_inhibition,
-            "load-seeking" => &mut self.load_seeking,
-            "elevator" => &mut self.elevator,
-            "first-step-join" => &mut self.first_step_join,
-            "first-step-wait" => &mut self.first_step_wait,
-            "first-step-yield" => &mut self.first_step_yield,
-            _ => return None,
-        })
+    pub fn is_on(self, rule: Rule) -> bool {
+        self.off & rule.bit() == 0
     }
 
-    /// Turn off the rule called `name` (one of [`Self::NAMES`]).
-    pub fn disable(&mut self, name: &str) -> Result<(), String> {
-        let switch = self.switch(name.trim()).ok_or_else(|| format!("unknown rule {name:?}: allowed are {}", Self::NAMES.join(", ")))?;
-        *switch = false;
-        Ok(())
+    /// These switches with `rule` off.
+    pub fn without(self, rule: Rule) -> RuleSwitches {
+        RuleSwitches { off: self.off | rule.bit() }
+    }
+
+    /// These switches with `rule` on or off.
+    pub fn with(self, rule: Rule, on: bool) -> RuleSwitches {
+        if on { RuleSwitches { off: self.off & !rule.bit() } } else { self.without(rule) }
+    }
+
+    /// The rules that are off, in their order.
+    pub fn disabled_rules(self) -> Vec<Rule> {
+        Rule::ALL.into_iter().filter(|&rule| !self.is_on(rule)).collect()
     }
 
     /// The names of the rules that are off.
-    pub fn disabled_names(&self) -> Vec<&'static str> {
-        let mut copy = *self;
-        Self::NAMES.into_iter().filter(|name| copy.switch(name).is_some_and(|on| !*on)).collect()
+    pub fn disabled_names(self) -> Vec<&'static str> {
+        self.disabled_rules().into_iter().map(Rule::name).collect()
     }
 
     /// The names of the rules that are off, comma-separated (empty when all are on).
-    pub fn disabled(&self) -> String {
+    pub fn disabled(self) -> String {
         self.disabled_names().join(",")
     }
 
     /// All rules on except the comma-separated names in `text` (empty: all on).
-    pub fn all_on_except(text: &str) -> Result<RuleSwitches, String> {
-        let mut switches = RuleSwitches::ALL_ON;
-        for name in text.split(',').filter(|n| !n.trim().is_empty()) {
-            switches.disable(name)?;
-        }
-        Ok(switches)
+    pub fn all_on_except(text: &str) -> Result<RuleSwitches, UnknownRule> {
+        text.split(',')
+            .filter(|n| !n.trim().is_empty())
+            .try_fold(RuleSwitches::ALL_ON, |switches, name| Ok(switches.without(name.parse()?)))
     }
 }
 
@@ -341,10 +395,10 @@ pub fn promotion(me: LegId, seen: &Observations, switches: RuleSwitches, lift_of
     let mut shift = 0.0;
     for (promoter, my_priority) in me.promoters(seen.travel) {
         let chosen = || chosen_target(promoter, seen, my_priority);
-        if switches.lift_off_promotion && seen.started_swing(promoter) && chosen() {
+        if switches.is_on(Rule::LiftOffPromotion) && seen.started_swing(promoter) && chosen() {
             shift += lift_off_shift;
         }
-        if switches.touch_down_promotion && seen.touched_down(promoter) && chosen() {
+        if switches.is_on(Rule::TouchDownPromotion) && seen.touched_down(promoter) && chosen() {
             shift += touch_down_shift;
         }
     }
@@ -480,12 +534,23 @@ mod tests {
     }
 
     #[test]
+    fn every_rule_is_known_by_its_name_and_numbered_in_order() {
+        for (i, rule) in Rule::ALL.into_iter().enumerate() {
+            assert_eq!(rule.number(), i + 1);
+            assert_eq!(rule.name().parse::<Rule>(), Ok(rule));
+            assert!(!rule.summary().is_empty());
+            assert!(RuleSwitches::ALL_ON.is_on(rule) && !RuleSwitches::ALL_ON.without(rule).is_on(rule));
+            assert_eq!(RuleSwitches::ALL_ON.without(rule).with(rule, true), RuleSwitches::ALL_ON);
+        }
+    }
+
+    #[test]
     fn rules_are_switched_off_by_name() {
         let switches = RuleSwitches::all_on_except("search-inhibition, load-seeking").unwrap();
-        assert!(!switches.search_inhibition && !switches.load_seeking && switches.inhibition);
+        assert!(!switches.is_on(Rule::SearchInhibition) && !switches.is_on(Rule::LoadSeeking) && switches.is_on(Rule::Inhibition));
         assert_eq!(switches.disabled(), "search-inhibition,load-seeking");
         assert_eq!(RuleSwitches::all_on_except("").unwrap(), RuleSwitches::ALL_ON);
-        assert!(RuleSwitches::all_on_except("rule-9").unwrap_err().contains("allowed are inhibition"));
+        assert!(RuleSwitches::all_on_except("rule-9").unwrap_err().to_string().contains("allowed are inhibition"));
     }
 
     #[test]
@@ -513,7 +578,7 @@ mod tests {
     fn rule_3_fires_on_touch_down() {
         let o = seen(&[(R2, LegPhase::Stance), (R1, LegPhase::Stance)], &[(R2, LegPhase::TouchDown)]);
         assert_eq!(promotion(R1, &o, RuleSwitches::ALL_ON, 0.03, 0.02), 0.02);
-        let off = RuleSwitches { touch_down_promotion: false, ..RuleSwitches::ALL_ON };
+        let off = RuleSwitches::ALL_ON.without(Rule::TouchDownPromotion);
         assert_eq!(promotion(R1, &o, off, 0.03, 0.02), 0.0);
     }
 

@@ -5,7 +5,7 @@
 mod support;
 
 use body_agent::gait_analysis::GaitPattern;
-use leg_agent::rules::RuleSwitches;
+use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::{ControllerConfig, GaitMode};
 use schemas::{LegId, RobotDescription};
 use support::{IdealGround, distribution, walking};
@@ -111,7 +111,7 @@ fn slower_than(times: &[f64], seconds: f64) -> usize {
 #[test]
 fn without_rule_8_the_halves_form_only_in_later_steps() {
     let (on, _) = first_steps_all_on();
-    let (off, _) = first_steps(RuleSwitches { first_step_join: false, ..RuleSwitches::ALL_ON }, 100);
+    let (off, _) = first_steps(RuleSwitches::ALL_ON.without(Rule::FirstStepJoin), 100);
     let ((on_median, on_p95, on_max), (off_median, off_p95, off_max)) = (distribution(on.clone()), distribution(off));
     eprintln!(
         "convergence median/p95/max: {on_median:.2}/{on_p95:.2}/{on_max:.2} s with rule 8, \
@@ -126,7 +126,7 @@ fn without_rule_8_the_halves_form_only_in_later_steps() {
 #[test]
 fn without_rule_9_first_steps_swing_into_the_other_half() {
     let (on, _) = first_steps_all_on();
-    let (off, _) = first_steps(RuleSwitches { first_step_wait: false, ..RuleSwitches::ALL_ON }, 100);
+    let (off, _) = first_steps(RuleSwitches::ALL_ON.without(Rule::FirstStepWait), 100);
     let (on_late, off_late) = (slower_than(on, 3.0), slower_than(&off, 3.0));
     eprintln!("starts converging after 3 s: {on_late}/100 with rule 9, {off_late}/100 without");
     assert!(on_late == 0 && off_late >= 3);
@@ -138,7 +138,7 @@ fn without_rule_9_first_steps_swing_into_the_other_half() {
 #[test]
 fn rule_10_settles_a_same_tick_clash_of_diagonal_first_steps() {
     let (on, yielded) = first_steps_all_on();
-    let (off, none) = first_steps(RuleSwitches { first_step_yield: false, ..RuleSwitches::ALL_ON }, 100);
+    let (off, none) = first_steps(RuleSwitches::ALL_ON.without(Rule::FirstStepYield), 100);
     let (on_late, off_late) = (slower_than(on, 4.0), slower_than(&off, 4.0));
     eprintln!("rule 10 took back {yielded} first swings in 100 starts; starts converging after 4 s: {on_late} with it, {off_late} without");
     assert_eq!(none, 0);
@@ -148,7 +148,7 @@ fn rule_10_settles_a_same_tick_clash_of_diagonal_first_steps() {
 
 #[test]
 fn without_rule_1_adjacent_legs_swing_together_and_the_body_tips() {
-    let off = RuleSwitches { inhibition: false, ..RuleSwitches::ALL_ON };
+    let off = RuleSwitches::ALL_ON.without(Rule::Inhibition);
     let mut overlapping = 0;
     let mut tipping = 0;
     for seed in 0..50 {
@@ -166,7 +166,7 @@ fn without_rule_1_adjacent_legs_swing_together_and_the_body_tips() {
 /// period.
 #[test]
 fn rules_2_and_3_propagate_a_rear_to_front_wave() {
-    let off = RuleSwitches { lift_off_promotion: false, touch_down_promotion: false, ..RuleSwitches::ALL_ON };
+    let off = RuleSwitches::ALL_ON.without(Rule::LiftOffPromotion).without(Rule::TouchDownPromotion);
     let (mut lag_on, mut lag_off, mut irregular_off) = (0.0, 0.0, 0);
     for seed in 0..30 {
         let on = run_at_max_stride(seed, RuleSwitches::ALL_ON, 60.0);
@@ -197,7 +197,7 @@ fn convergence(switches: RuleSwitches, seeds: u64) -> (f64, f64) {
 #[test]
 fn rule_3_speeds_up_convergence() {
     let (on, on_p95) = convergence(RuleSwitches::ALL_ON, 50);
-    let (off, off_p95) = convergence(RuleSwitches { touch_down_promotion: false, ..RuleSwitches::ALL_ON }, 50);
+    let (off, off_p95) = convergence(RuleSwitches::ALL_ON.without(Rule::TouchDownPromotion), 50);
     eprintln!("convergence median/p95: {on:.1}/{on_p95:.1} s with rule 3, {off:.1}/{off_p95:.1} s without");
     assert!(off > 1.5 * on && off_p95 > 1.5 * on_p95);
 }
@@ -208,7 +208,7 @@ fn rule_3_speeds_up_convergence() {
 #[test]
 fn rule_2_shortens_convergence_a_little() {
     let (on, _) = convergence(RuleSwitches::ALL_ON, 50);
-    let (off, _) = convergence(RuleSwitches { lift_off_promotion: false, ..RuleSwitches::ALL_ON }, 50);
+    let (off, _) = convergence(RuleSwitches::ALL_ON.without(Rule::LiftOffPromotion), 50);
     eprintln!("convergence median: {on:.2} s with rule 2, {off:.2} s without");
     assert!(off > on);
 }
@@ -222,7 +222,7 @@ fn rule_4_lands_the_foot_at_ground_speed() {
         // Constant body speed: the buffers are planned for the speed at lift-off.
         robot.body_control.governor = false;
         let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
-        config.switches.velocity_matching = velocity_matching;
+        config.switches = config.switches.with(Rule::VelocityMatching, velocity_matching);
         let body = walking(SPEED, &robot, DT, true);
         let mut h = IdealGround::new(robot, config, body, [0.1, 0.0, -0.1, -0.1, 0.1, 0.0]);
         h.keep_history = true;

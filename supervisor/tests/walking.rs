@@ -6,6 +6,7 @@ mod support;
 use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::PeriodicGait;
+use leg_agent::rules::Rule;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use supervisor::run::in_process::InProcess;
 use supervisor::run::setup::{InitialPose, RunSetup};
@@ -110,8 +111,8 @@ fn the_free_gait_from_random_phases_converges_at_constant_speed() {
 fn buffers_keep_the_joints_smooth() {
     let mut with = setup(GaitMode::Free, 0.1, InitialPose::Random, 1);
     let mut without = with.clone();
-    without.switches.velocity_matching = false;
-    with.switches.velocity_matching = true;
+    without.switches = without.switches.with(Rule::VelocityMatching, false);
+    with.switches = with.switches.with(Rule::VelocityMatching, true);
     let (smooth, jerky) = (walk(&with, 20.0).max_joint_acceleration(), walk(&without, 20.0).max_joint_acceleration());
     eprintln!("max joint acceleration: {smooth:.0} rad/s^2 with buffers, {jerky:.0} rad/s^2 without");
     assert!(jerky > 1.5 * smooth);

@@ -12,7 +12,7 @@ use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
-use leg_agent::rules::RuleSwitches;
+use leg_agent::rules::Rule;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use physics_agent::Terrain;
 use schemas::Health;
@@ -66,12 +66,10 @@ pub struct RunArgs {
     /// ground without its own SEED is made with --seed.
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Terrain,
-    /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode):
-    /// inhibition, lift-off-promotion, touch-down-promotion, velocity-matching,
-    /// search-inhibition, load-seeking, elevator, first-step-join, first-step-wait,
-    /// first-step-yield (see leg-agent/src/rules.rs).
-    #[arg(long, value_name = "RULE", value_delimiter = ',')]
-    disable_rule: Vec<String>,
+    /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode; the
+    /// readings are in leg-agent/src/rules.rs).
+    #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = values::rule())]
+    disable_rule: Vec<Rule>,
     /// Simulated duration (s).
     #[arg(long, default_value_t = 20.0, value_parser = values::positive)]
     duration: f64,
@@ -133,8 +131,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let control_period = robot.physics.control_period;
     let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision)?;
 
-    let switches =
-        RuleSwitches::all_on_except(&args.disable_rule.join(",")).map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?;
+    let switches = values::switches_without(&args.disable_rule);
     let setup = RunSetup {
         robot,
         mode,
@@ -269,14 +266,14 @@ fn progress_bar(ticks: u64) -> ProgressBar {
 #[cfg(test)]
 mod tests {
     use clap::{Args, Command};
-    use leg_agent::rules::RuleSwitches;
+    use leg_agent::rules::Rule;
 
     use super::RunArgs;
 
     #[test]
     fn the_help_names_every_rule_that_can_be_switched_off() {
         let help = RunArgs::augment_args(Command::new("run")).render_long_help().to_string().replace('\n', " ");
-        for name in RuleSwitches::NAMES {
+        for name in Rule::ALL.map(Rule::name) {
             assert!(help.contains(name), "--help does not name rule {name}");
         }
     }

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use leg_agent::rules::RuleSwitches;
+use leg_agent::rules::Rule;
 use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
 use rayon::prelude::*;
@@ -69,8 +69,8 @@ pub struct SweepRun {
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Vec<Terrain>,
     /// Switch a local rule off in every run (see `hexapod run --help`).
-    #[arg(long, value_name = "RULE", value_delimiter = ',')]
-    disable_rule: Vec<String>,
+    #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = crate::cli::values::rule())]
+    disable_rule: Vec<Rule>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::positive)]
     duration: f64,
@@ -125,8 +125,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
         velocities: velocities.clone(),
         shard: args.shard,
         terrains: args.terrain.clone(),
-        switches: RuleSwitches::all_on_except(&args.disable_rule.join(","))
-            .map_err(|e| Failure::BadInput(format!("--disable-rule: {e}")))?,
+        switches: crate::cli::values::switches_without(&args.disable_rule),
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);

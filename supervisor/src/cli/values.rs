@@ -1,5 +1,8 @@
 //! Parsers for command-line values.
 
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use leg_agent::rules::{Rule, RuleSwitches};
+
 /// Three comma-separated finite numbers, e.g. `0.1,0.4,-1.2`.
 pub fn triple(text: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -24,6 +27,18 @@ pub fn positive(text: &str) -> Result<f64, String> {
         value if value > 0.0 => Ok(value),
         value => Err(format!("{value} must be greater than 0")),
     }
+}
+
+/// A local rule's name (`--disable-rule`): every rule of `Rule::ALL`, each listed in the help
+/// with its number and what it does.
+pub fn rule() -> impl clap::builder::TypedValueParser<Value = Rule> {
+    let names = Rule::ALL.map(|rule| PossibleValue::new(rule.name()).help(format!("rule {}: {}", rule.number(), rule.summary())));
+    PossibleValuesParser::new(names).map(|name| name.parse::<Rule>().expect("a possible value is a rule's name"))
+}
+
+/// The rules on, all but those listed.
+pub fn switches_without(disabled: &[Rule]) -> RuleSwitches {
+    disabled.iter().fold(RuleSwitches::ALL_ON, |switches, &rule| switches.without(rule))
 }
 
 #[cfg(test)]

@@ -1,0 +1,179 @@
+//! When a leg's stance ends. Free gait: past its PEP (moved by rules 1-3), through rule 1's
+//! handshake, or earlier or later for a first step (rules 8-10); periodic gaits: at the phase
+//! table's tick. See [`crate::rules`] for each rule and our reading of it.
+
+use nalgebra::Vector3;
+use schemas::{BodyCommand, LegPhase};
+
+use super::{GaitMode, LegController};
+use crate::gaits::PeriodicGait;
+use crate::rules::{self, Observations, Rule};
+use crate::trajectory::stance_velocity;
+use crate::workspace::reach_along;
+
+/// An inhibited leg becomes urgent when its room to the rear limit is less than this many
+/// neighbour swings' worth of stance travel (a little more than one, for the handshake ticks).
+const URGENCY_MARGIN: f64 = 1.2;
+
+impl LegController {
+    /// Where this stance should end along the stride axis without inhibition: the nominal
+    /// PEP moved forwards by the promotions, never before the minimum stance stroke, never
+    /// behind the rear limit.
+    pub(super) fn pep_threshold(&self, axis: &Vector3<f64>) -> f64 {
+        let promoted = self.nominal_pep() + self.forward_shift;
+        let threshold = match &self.touch_down_foot {
+            Some(start) => promoted.min(self.along(start, axis) - self.config.rules.min_stance_stroke),
+            None => promoted,
+        };
+        threshold.max(self.rear_limit())
+    }
+
+    pub(super) fn nominal_pep(&self) -> f64 {
+        -self.stride / 2.0
+    }
+
+    /// Rule 1 can hold a leg back at most this far (along the stride axis).
+    pub(super) fn rear_limit(&self) -> f64 {
+        self.nominal_pep() - self.rule1_room.room
+    }
+
+    /// Recompute the room behind the PEP when the stride axis or the stride changed.
+    pub(super) fn update_rule1_room(&mut self, axis: Vector3<f64>) {
+        let unchanged = self.rule1_room.computed_for.is_some_and(|(a, stride)| (a - axis).norm() < 1e-9 && stride == self.stride);
+        if unchanged {
+            return;
+        }
+        let mut pep = self.nominal_foot + axis * self.nominal_pep();
+        pep.z = self.nominal_foot.z;
+        let shift = self.config.rules.inhibition_shift;
+        let room = reach_along(&self.kinematics, &pep, &-axis, shift, self.config.gait.lift);
+        self.rule1_room = Rule1Room { room, computed_for: Some((axis, self.stride)) };
+    }
+
+    /// Rule 8: a first step joins the swing of my half of the legs, wherever my foot is.
+    pub(super) fn joins_my_half(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && rules::my_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 9: a first step does not lift off into the other half's swing.
+    pub(super) fn waits_for_the_other_half(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::FirstStepWait) && self.first_step() && rules::other_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 10: a first swing that clashes with the other half's, from the front leg of the two.
+    pub(super) fn must_yield_first_swing(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::FirstStepYield)
+            && self.config.mode == GaitMode::Free
+            && self.may_yield
+            && self.phase == LegPhase::LiftOff
+            && rules::yields_in_a_clash(self.leg, seen.travel)
+            && rules::other_half_swinging(self.leg, seen)
+    }
+
+    /// Rule 10's way back: the foot, barely raised (the clash is seen within a few ticks of
+    /// lift-off), is set back down to the height it lifted off from and stands again. That
+    /// was no step, so the stance goes on as a first step, without a minimum stroke.
+    pub(super) fn put_foot_back(&mut self, body: &BodyCommand) {
+        if let Some(swing) = self.swing.take() {
+            self.foot.z = swing.start.z;
+        }
+        self.may_yield = false;
+        self.phase = LegPhase::Stance;
+        self.foot_velocity = stance_velocity(body, &self.foot);
+        self.yielded_first_swings += 1;
+    }
+
+    pub(super) fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::Inhibition)
+            && rules::neighbour_not_supporting(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
+    }
+
+    /// Rule 1's stability guard: lifting off now would leave the centre of mass too close
+    /// to the edge of the support.
+    pub(super) fn would_destabilise(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::Inhibition)
+            && rules::support_margin_without(self.leg, self.foot.into(), seen)
+                .is_some_and(|margin| margin < self.config.rules.min_stability_margin)
+    }
+
+    /// Free gait. Past its PEP a leg requests to lift off (the handshake of
+    /// [`rules::must_yield`]) and lifts off on the next tick unless an adjacent leg swings or
+    /// an adjacent leg with priority requests too. An inhibited leg requests only when it is
+    /// *urgent*: so close to its rear limit that one more neighbour's swing would carry it
+    /// past. Its request then makes the other neighbours wait for it, so a leg is never held
+    /// back by a chain of swings. At the rear limit it lifts off even if an adjacent leg
+    /// swings: the workspace ends there (counted in [`Self::forced_lift_offs`]).
+    ///
+    /// A first step may also lift off before its PEP to join its half (rule 8), and waits
+    /// while the other half swings (rule 9).
+    pub(super) fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
+        let along = self.along(&self.foot, &axis);
+        if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) {
+            return LiftOff::Stay;
+        }
+        if !self.config.switches.is_on(Rule::Inhibition) {
+            return LiftOff::Now { duration: self.planned_swing() };
+        }
+        let room = along - self.rear_limit();
+        let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
+        let urgent = room <= one_swing;
+        let inhibited = self.neighbour_not_supporting(seen);
+        if !urgent && (inhibited || self.waits_for_the_other_half(seen) || self.would_destabilise(seen)) {
+            // Wait without requesting: a neighbour will step first.
+            return LiftOff::Stay;
+        }
+        let requested_before = self.last_state.swing_request && self.last_state.phase() == LegPhase::Stance;
+        let clear = !inhibited || room <= 0.0;
+        if requested_before && clear && !rules::must_yield(self.leg, &self.last_state, seen) {
+            if inhibited {
+                self.forced_lift_offs += 1;
+            }
+            LiftOff::Now { duration: self.planned_swing() }
+        } else {
+            LiftOff::Request
+        }
+    }
+
+    /// A swing is planned one control period shorter than t_swing: contact is sensed one
+    /// tick after the foot reaches the ground (sensors report the previous tick), so the leg
+    /// is back in stance exactly t_swing after lift-off.
+    pub(super) fn planned_swing(&self) -> f64 {
+        (self.config.gait.t_swing - self.config.dt).max(self.config.dt)
+    }
+
+    pub(super) fn periodic_lift_off(&mut self, gait: PeriodicGait, tick: u64) -> LiftOff {
+        let t_swing = self.config.gait.t_swing;
+        let cycle_time = gait.cycle_time(t_swing);
+        let cycles = tick as f64 * self.config.dt / cycle_time + gait.phase_offset(self.leg);
+        let cycle = cycles.floor() as i64;
+        let phase = cycles - cycles.floor();
+        let swing_fraction = gait.swing_fraction();
+        if gait.swings_at(phase) && self.last_lift_off_cycle != Some(cycle) {
+            self.last_lift_off_cycle = Some(cycle);
+            // Joining mid-window (at start-up or after a restart): swing for what is left.
+            let remaining = (swing_fraction - phase) * cycle_time;
+            LiftOff::Now { duration: (remaining - self.config.dt).max(self.config.dt) }
+        } else {
+            LiftOff::Stay
+        }
+    }
+}
+
+/// How far behind its PEP rule 1 may hold a leg along its current stride axis (m):
+/// `rules.inhibition_shift`, or less where the workspace ends sooner (walking sideways the
+/// body is in the way); kept with the axis and stride it was computed for.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Rule1Room {
+    pub(super) room: f64,
+    pub(super) computed_for: Option<(Vector3<f64>, f64)>,
+}
+
+/// The outcome of a stance tick's lift-off decision.
+pub(super) enum LiftOff {
+    Stay,
+    /// Past the PEP: ask the neighbours (rule 1's handshake), lift off next tick.
+    Request,
+    Now {
+        duration: f64,
+    },
+}

@@ -1,0 +1,115 @@
+//! A leg's foot through its step: stance with the ground, the buffered swing to its AEP
+//! (rule 4; rule 7 rises over a riser), touch-down where it meets the ground, and the search
+//! for ground that was not where it was expected.
+
+use nalgebra::Vector3;
+use schemas::{BodyCommand, LegPhase, LegSensors};
+
+use super::{GaitMode, LegController};
+use crate::rules::{self, Rule};
+use crate::trajectory::{SwingTrajectory, stance_step, stance_velocity};
+
+impl LegController {
+    /// Stance: move with the ground as the body moves, including the body agent's posture
+    /// correction, which holds the body at its height over the stance feet and parallel to
+    /// their ground (`body_agent::posture`): every stance foot moves by the same rigid motion.
+    /// A stance foot that does not feel the ground presses down until it does (rule 6, see
+    /// [`crate::rules`]).
+    pub(super) fn stance_tick(&mut self, body: &BodyCommand, dt: f64, contact: bool) {
+        self.foot_velocity = stance_velocity(body, &self.foot);
+        self.foot = stance_step(body, &self.foot, dt);
+        if !contact && self.config.switches.is_on(Rule::LoadSeeking) {
+            let press = self.config.gait.stance_height_rate;
+            self.foot.z -= press * dt;
+            self.foot_velocity.z -= press;
+        }
+    }
+
+    /// The AEP this leg swings to: the stride centred on the nominal foot (free mode), or
+    /// the stroke the periodic gait needs at the commanded speed.
+    pub(super) fn aep(&self, body: &BodyCommand, axis: &Vector3<f64>, ground_z: f64) -> Vector3<f64> {
+        let half_stroke = match self.config.mode {
+            GaitMode::Free => self.stride / 2.0,
+            GaitMode::Periodic(gait) => stance_velocity(body, &self.nominal_foot).norm() * gait.stance_time(self.config.gait.t_swing) / 2.0,
+        };
+        let mut aep = self.nominal_foot + axis * half_stroke;
+        aep.z = ground_z;
+        aep
+    }
+
+    pub(super) fn start_swing(&mut self, body: &BodyCommand, axis: Vector3<f64>, duration: f64, ground_z: f64) {
+        let target = self.aep(body, &axis, ground_z);
+        let buffers = if self.config.switches.is_on(Rule::VelocityMatching) {
+            (self.config.gait.buffer_lift_off, self.config.gait.buffer_touch_down)
+        } else {
+            (0.0, 0.0)
+        };
+        let swing = SwingTrajectory::new(
+            self.foot,
+            target,
+            stance_velocity(body, &self.foot),
+            stance_velocity(body, &target),
+            duration,
+            buffers,
+            self.config.gait.lift,
+        );
+        self.swing = Some(swing);
+        self.swing_time = 0.0;
+        self.forward_shift = 0.0;
+        self.phase = swing.phase_at(0.0);
+    }
+
+    pub(super) fn continue_swing(&mut self, sensors: &LegSensors, body: &BodyCommand, dt: f64) {
+        let Some(swing) = self.swing.as_mut() else {
+            self.phase = LegPhase::Search;
+            return;
+        };
+        self.swing_time += dt;
+        let descending = self.swing_time >= swing.duration / 2.0;
+        let contact = sensors.contact;
+        if contact
+            && self.config.switches.is_on(Rule::Elevator)
+            && !swing.is_raised()
+            && rules::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction())
+        {
+            // Rule 7: something in the way (a step's riser): rise over it and carry on.
+            swing.raise(self.swing_time, self.config.rules.elevator_height);
+        } else if contact && descending {
+            // Touch-down, at AEP or early: the foot stays where it met the ground.
+            self.touch_down(body);
+            return;
+        }
+        let swing = *swing;
+        if self.swing_time >= swing.duration {
+            self.foot = swing.end();
+            self.foot_velocity = swing.target_velocity;
+            self.phase = LegPhase::Search;
+        } else {
+            self.foot = swing.position(self.swing_time);
+            self.foot_velocity = swing.velocity(self.swing_time);
+            self.phase = swing.phase_at(self.swing_time);
+        }
+    }
+
+    pub(super) fn continue_search(&mut self, contact: bool, body: &BodyCommand, dt: f64, ground_z: f64) {
+        let deepest = ground_z - self.config.rules.search_depth;
+        if contact || self.foot.z <= deepest {
+            // No ground within reach: stand on what the search found rather than fall through.
+            self.touch_down(body);
+            return;
+        }
+        let speed = self.config.rules.search_speed;
+        self.foot = stance_step(body, &self.foot, dt);
+        self.foot.z = (self.foot.z - speed * dt).max(deepest);
+        self.foot_velocity = stance_velocity(body, &self.foot) - Vector3::z() * speed;
+    }
+
+    pub(super) fn touch_down(&mut self, body: &BodyCommand) {
+        self.phase = LegPhase::Stance;
+        // After a swing, the stance lasts at least the minimum stroke. A new incarnation that
+        // searched for the ground (its foot, held or limp while it was down, carried too little
+        // load to feel contact) did not swing: it may lift off as soon as it is past its PEP.
+        self.touch_down_foot = self.swing.take().map(|_| self.foot);
+        self.foot_velocity = stance_velocity(body, &self.foot);
+    }
+}
