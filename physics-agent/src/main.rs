@@ -178,6 +178,14 @@ impl Misses {
 
 /// Lockstep: the commands of `tick` from every agent that takes part in it; an agent that
 /// has not answered by the hang deadline is hung, down from this tick.
+///
+/// An agent has answered when its command is in *and* its wake-up of physics' inbox is: an
+/// agent notifies only after its send returned, and a send delivers the sample to one reader
+/// after another. The body command has other readers (the legs read it at their next tick):
+/// counting the sample alone, physics could publish the next sensors while the body agent,
+/// preempted mid-send, had not yet delivered its command to every leg, and a leg would then
+/// take the body command of the tick before (seen in 3 of 17 runs with the 50 ms hang
+/// deadline: a digest other than the in-process run's).
 fn lockstep_commands(
     inputs: &Inputs,
     clock: &mut SupervisedClock,
@@ -187,19 +195,23 @@ fn lockstep_commands(
     latency: &mut LatencyRecorder,
 ) -> Result<[Option<LegCommand>; 6], String> {
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
-    let mut answered = 0u8;
+    // Agents whose command of this tick is in, and agents whose wake-up physics has seen.
+    let (mut sent, mut notified) = (0u8, 0u8);
+    let mut events = bus::take_events(&inputs.inbox)?;
     let started = Instant::now();
     loop {
+        notified |= events.iter().filter_map(|&id| AgentId::from_index(id)).fold(0, |mask, agent| mask | agent.bit());
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
             if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
                 latency.record_since(Series::Command, command.stamp.publish_ns, bus::monotonic_ns());
                 commands[leg.index()] = Some(command);
-                answered |= AgentId::Leg(leg).bit();
+                sent |= AgentId::Leg(leg).bit();
             }
         }
         if bus::drain(&inputs.body_command)?.iter().any(|c| c.stamp.tick == tick) {
-            answered |= AgentId::Body.bit();
+            sent |= AgentId::Body.bit();
         }
+        let answered = sent & notified;
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
         let missing = expected & !answered;
@@ -212,7 +224,7 @@ fn lockstep_commands(
             clock.mark_down(missing, tick, DownCause::Hung)?;
             break;
         }
-        bus::wait_events(&inputs.inbox, left)?;
+        events = bus::wait_events(&inputs.inbox, left)?;
     }
     // Only the commands of agents that take part (a dead agent's late command is dropped).
     Ok(std::array::from_fn(|i| commands[i].filter(|_| clock.liveness.is_up(AgentId::Leg(LegId::ALL[i]), tick))))

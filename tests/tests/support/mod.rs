@@ -8,24 +8,57 @@ pub mod python;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// The target directory's profile folder (`target/debug`): test executables live in its
+/// The target directory's profile folder (`target/release`): test executables live in its
 /// `deps/`.
 pub fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("the test knows its own path");
     exe.parent().and_then(Path::parent).expect("test executables live in target/<profile>/deps").to_path_buf()
 }
 
-/// The `hexapod` binary of this build.
+/// The binaries these tests launch (`hexapod` finds the others next to itself).
+const BINARIES: [&str; 5] = ["hexapod", "physics-agent", "body-agent", "leg-agent", "latency-baseline"];
+
+/// What the binaries are built from: a change to any of these makes them stale.
+const SOURCES: [&str; 8] =
+    ["schemas/src", "leg-agent/src", "body-agent/src", "physics-agent/src", "supervisor/src", "config", "assets/fonts", "assets/foxglove"];
+
+/// The `hexapod` binary of this build, checked once to exist and to be newer than every
+/// source it is built from (`cargo test -p tests` does not build the other packages'
+/// binaries, and would otherwise test stale ones).
 pub fn hexapod() -> Command {
-    let path = profile_dir().join("hexapod");
-    assert!(
-        path.is_file(),
-        "{} is missing: build the workspace first (cargo build --workspace, or cargo test --workspace)",
-        path.display()
-    );
-    Command::new(path)
+    static CHECKED: OnceLock<()> = OnceLock::new();
+    CHECKED.get_or_init(assert_binaries_fresh);
+    Command::new(profile_dir().join("hexapod"))
+}
+
+fn assert_binaries_fresh() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the tests crate is in the workspace");
+    let (newest, source) = SOURCES
+        .iter()
+        .flat_map(|dir| files_under(&root.join(dir)))
+        .filter_map(|file| Some((std::fs::metadata(&file).ok()?.modified().ok()?, file)))
+        .max()
+        .expect("the workspace has sources");
+    for name in BINARIES {
+        let path = profile_dir().join(name);
+        let built = std::fs::metadata(&path).and_then(|m| m.modified()).unwrap_or_else(|_| {
+            panic!("{} is missing: build the workspace first (cargo build --release --workspace, or cargo test --release --workspace)", path.display())
+        });
+        assert!(
+            built >= newest,
+            "{} is older than {}: rebuild the workspace first (cargo build --release --workspace, or cargo test --release --workspace)",
+            path.display(),
+            source.display()
+        );
+    }
+}
+
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    entries.flatten().map(|e| e.path()).flat_map(|p| if p.is_dir() { files_under(&p) } else { vec![p] }).collect()
 }
 
 pub fn scratch() -> tempfile::TempDir {

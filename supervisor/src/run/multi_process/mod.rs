@@ -79,7 +79,7 @@ pub fn unique_namespace() -> Namespace {
 pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
     let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
     let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
-    // Test binaries live one level deeper (target/debug/deps).
+    // Test binaries live one level deeper (target/<profile>/deps).
     [directory.join(name), directory.join("..").join(name)].into_iter().find(|p| p.is_file()).ok_or_else(|| {
         RunError::Setup(format!(
             "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
