@@ -84,7 +84,7 @@ fn a_sweep_refuses_bad_input_before_running() {
         (vec!["sweep", "--seeds", "0"], "--seeds"),
         (vec!["sweep", "--seeds", "2", "--shard", "3/3"], "0 <= I < N"),
         (vec!["sweep", "--seeds", "2", "--terrain", "rough:0.5"], "0.5 m is outside the allowed 0 to 0.1 m"),
-        (vec!["sweep", "--seeds", "2", "--disable-rule", "rule-9"], "allowed are inhibition"),
+        (vec!["sweep", "--seeds", "2", "--disable-rule", "rule-9"], "possible values: inhibition"),
     ] {
         let mut args = args;
         args.extend(["--json", json.to_str().unwrap()]);

@@ -18,12 +18,28 @@ pub fn profile_dir() -> PathBuf {
     exe.parent().and_then(Path::parent).expect("test executables live in target/<profile>/deps").to_path_buf()
 }
 
-/// The binaries these tests launch (`hexapod` finds the others next to itself).
-const BINARIES: [&str; 5] = ["hexapod", "physics-agent", "body-agent", "leg-agent", "latency-baseline"];
-
-/// What the binaries are built from: a change to any of these makes them stale.
-const SOURCES: [&str; 8] =
-    ["schemas/src", "leg-agent/src", "body-agent/src", "physics-agent/src", "supervisor/src", "config", "assets/fonts", "assets/foxglove"];
+/// The binaries these tests launch (`hexapod` finds the others next to itself), each with
+/// what it is built from (its crate and the crates it depends on): a change to any of these
+/// makes it stale.
+const BINARIES: [(&str, &[&str]); 5] = [
+    (
+        "hexapod",
+        &[
+            "schemas/src",
+            "leg-agent/src",
+            "body-agent/src",
+            "physics-agent/src",
+            "supervisor/src",
+            "config",
+            "assets/fonts",
+            "assets/foxglove",
+        ],
+    ),
+    ("latency-baseline", &["schemas/src", "leg-agent/src", "body-agent/src", "physics-agent/src", "supervisor/src", "config"]),
+    ("physics-agent", &["schemas/src", "physics-agent/src", "config"]),
+    ("body-agent", &["schemas/src", "body-agent/src", "config"]),
+    ("leg-agent", &["schemas/src", "leg-agent/src", "config"]),
+];
 
 /// The `hexapod` binary of this build, checked once to exist and to be newer than every
 /// source it is built from (`cargo test -p tests` does not build the other packages'
@@ -36,16 +52,19 @@ pub fn hexapod() -> Command {
 
 fn assert_binaries_fresh() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the tests crate is in the workspace");
-    let (newest, source) = SOURCES
-        .iter()
-        .flat_map(|dir| files_under(&root.join(dir)))
-        .filter_map(|file| Some((std::fs::metadata(&file).ok()?.modified().ok()?, file)))
-        .max()
-        .expect("the workspace has sources");
-    for name in BINARIES {
+    for (name, sources) in BINARIES {
+        let (newest, source) = sources
+            .iter()
+            .flat_map(|dir| files_under(&root.join(dir)))
+            .filter_map(|file| Some((std::fs::metadata(&file).ok()?.modified().ok()?, file)))
+            .max()
+            .expect("the workspace has sources");
         let path = profile_dir().join(name);
         let built = std::fs::metadata(&path).and_then(|m| m.modified()).unwrap_or_else(|_| {
-            panic!("{} is missing: build the workspace first (cargo build --release --workspace, or cargo test --release --workspace)", path.display())
+            panic!(
+                "{} is missing: build the workspace first (cargo build --release --workspace, or cargo test --release --workspace)",
+                path.display()
+            )
         });
         assert!(
             built >= newest,
