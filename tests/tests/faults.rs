@@ -256,8 +256,9 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     // median of each quarter: at any instant a killed agent's resources may not be cleaned
     // up yet while its new incarnation already holds its own, and how many such overlaps a
     // quarter's maximum catches depends on the machine's load (the maximum flaked by +3 on
-    // a loaded 2-core machine). A leak raises the level itself: one item per kill would put
-    // the late median 25 to 100 above the early one.
+    // a loaded 2-core machine, and so did the median, 2 of 6 runs). A leak raises the level
+    // itself: one item per kill would put the late median 25 to 100 above the early one, so
+    // the bound is a third of that.
     assert!(samples.len() >= 20, "{} samples", samples.len());
     let quarter = samples.len() / 4;
     let median = |values: &[Holdings], f: fn(&Holdings) -> usize| {
@@ -270,7 +271,7 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     for (what, f) in
         [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
     {
-        assert!(late(f) <= early(f) + 2, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
+        assert!(late(f) <= early(f) + 8, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
     }
     // And after it: nothing.
     assert_nothing_left(&pids_of(&summary));
