@@ -11,8 +11,8 @@ use std::time::Duration;
 use body_agent::command::BodyController;
 use body_agent::velocity::VelocityProfile;
 use clap::Parser;
-use schemas::bus::{self, BusError};
-use schemas::launch::AgentLaunch;
+use runtime::bus::{self, BusError};
+use runtime::launch::AgentLaunch;
 use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace};
 
 #[derive(Debug, Parser)]
@@ -35,7 +35,7 @@ fn main() -> ExitCode {
     bus::run_agent("body-agent", || run(&args))
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let launch = &args.launch;
     let run = launch.run_paths()?;
     let robot = launch.robot(&run)?;
@@ -48,9 +48,9 @@ fn run(args: &Args) -> Result<(), String> {
     let legs: Vec<_> =
         LegId::ALL.into_iter().map(|leg| bus::subscriber::<LegState>(&node, &namespace.leg_state(leg))).collect::<Result<_, BusError>>()?;
     let command_out = bus::publisher::<BodyCommand>(&node, &namespace.body_command())?;
-    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
+    let finish = bus::listener(&node, &namespace.finish())?;
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
-    bus::notify(&bus::notifier(&node, &bus::ready_service(namespace))?, bus::READY_BODY)?;
+    bus::notify(&bus::notifier(&node, &namespace.ready())?, schemas::services::READY_BODY)?;
 
     let mut states: [Vec<LegState>; 6] = Default::default();
     loop {
@@ -66,7 +66,7 @@ fn run(args: &Args) -> Result<(), String> {
             let mut command = controller.command(tick, &observed);
             command.stamp.publish_ns = bus::monotonic_ns();
             bus::send(&command_out, command)?;
-            bus::notify(&inbox, bus::READY_BODY)?;
+            bus::notify(&inbox, schemas::services::READY_BODY)?;
             if tick + 1 >= launch.ticks {
                 // Stay until the supervisor has read everything (or gives up on us).
                 bus::wait_events(&finish, Duration::from_secs(30))?;

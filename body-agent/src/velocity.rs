@@ -48,14 +48,19 @@ impl From<BodyVelocity> for BodyCommand {
     }
 }
 
+/// A velocity or schedule that does not parse, and why (bad input).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct VelocityParseError(String);
+
 impl FromStr for BodyVelocity {
-    type Err = String;
+    type Err = VelocityParseError;
 
     /// `VX,VY,WZ` (m/s, m/s, rad/s), e.g. `0.1,0,0.2`.
     fn from_str(text: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = text.split(',').collect();
         let [forward, lateral, yaw_rate] = parts[..] else {
-            return Err(format!("{text:?} is not VX,VY,WZ (three numbers: m/s, m/s, rad/s, e.g. 0.1,0,0.2)"));
+            return Err(VelocityParseError(format!("{text:?} is not VX,VY,WZ (three numbers: m/s, m/s, rad/s, e.g. 0.1,0,0.2)")));
         };
         Ok(BodyVelocity {
             forward: number(forward, "VX", text)?,
@@ -104,28 +109,32 @@ impl VelocityProfile {
     }
 
     /// A schedule of forward speeds, `0:0.05,10:0.1,20:0.15` (seconds:m/s; `--speed-profile`).
-    pub fn forward_schedule(text: &str) -> Result<VelocityProfile, String> {
+    pub fn forward_schedule(text: &str) -> Result<VelocityProfile, VelocityParseError> {
         let steps = text
             .split(',')
             .map(|part| {
-                let (time, speed) = part.split_once(':').ok_or_else(|| format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)"))?;
+                let (time, speed) =
+                    part.split_once(':').ok_or_else(|| VelocityParseError(format!("{part:?} is not time:speed (e.g. 0:0.05,10:0.1)")))?;
                 Ok((number(time, "time", part)?, BodyVelocity::forward(number(speed, "speed", part)?)))
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, VelocityParseError>>()?;
         schedule(steps)
     }
 }
 
-fn number(text: &str, what: &str, part: &str) -> Result<f64, String> {
-    text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("{what} {text:?} in {part:?} is not a finite number"))
+fn number(text: &str, what: &str, part: &str) -> Result<f64, VelocityParseError> {
+    let finite = text.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+    finite.ok_or_else(|| VelocityParseError(format!("{what} {text:?} in {part:?} is not a finite number")))
 }
 
 /// Steps must start at 0 s and their times increase.
-fn schedule(steps: Vec<(f64, BodyVelocity)>) -> Result<VelocityProfile, String> {
+fn schedule(steps: Vec<(f64, BodyVelocity)>) -> Result<VelocityProfile, VelocityParseError> {
     for (i, &(time, _)) in steps.iter().enumerate() {
         match i.checked_sub(1).map(|j| steps[j].0) {
-            None if time != 0.0 => return Err(format!("the schedule must start at time 0, not {time} s")),
-            Some(previous) if time <= previous => return Err(format!("times must increase: {time} s follows {previous} s")),
+            None if time != 0.0 => return Err(VelocityParseError(format!("the schedule must start at time 0, not {time} s"))),
+            Some(previous) if time <= previous => {
+                return Err(VelocityParseError(format!("times must increase: {time} s follows {previous} s")));
+            }
             _ => {}
         }
     }
@@ -133,7 +142,7 @@ fn schedule(steps: Vec<(f64, BodyVelocity)>) -> Result<VelocityProfile, String> 
 }
 
 impl FromStr for VelocityProfile {
-    type Err = String;
+    type Err = VelocityParseError;
 
     /// `0:0.1,0,0;8:0.05,0,0.2` (seconds:VX,VY,WZ steps separated by `;`), or one `VX,VY,WZ`.
     fn from_str(text: &str) -> Result<Self, Self::Err> {
@@ -143,11 +152,12 @@ impl FromStr for VelocityProfile {
         let steps = text
             .split(';')
             .map(|part| {
-                let (time, velocity) =
-                    part.split_once(':').ok_or_else(|| format!("{part:?} is not time:VX,VY,WZ (e.g. 0:0.1,0,0;8:0.05,0,0.2)"))?;
+                let (time, velocity) = part
+                    .split_once(':')
+                    .ok_or_else(|| VelocityParseError(format!("{part:?} is not time:VX,VY,WZ (e.g. 0:0.1,0,0;8:0.05,0,0.2)")))?;
                 Ok((number(time, "time", part)?, velocity.parse::<BodyVelocity>()?))
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, VelocityParseError>>()?;
         schedule(steps)
     }
 }

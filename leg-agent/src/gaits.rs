@@ -132,14 +132,20 @@ impl fmt::Display for PeriodicGait {
     }
 }
 
+/// A gait name that is none of ours.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown gait {name:?}: allowed are {allowed}")]
+pub struct UnknownGait {
+    pub name: String,
+    pub allowed: &'static str,
+}
+
 impl FromStr for PeriodicGait {
-    type Err = String;
+    type Err = UnknownGait;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        PeriodicGait::ALL
-            .into_iter()
-            .find(|g| g.name() == s)
-            .ok_or_else(|| format!("unknown periodic gait {s:?}: allowed are tripod, tetrapod, pentapod"))
+        let unknown = || UnknownGait { name: s.to_string(), allowed: "tripod, tetrapod, pentapod" };
+        PeriodicGait::ALL.into_iter().find(|g| g.name() == s).ok_or_else(unknown)
     }
 }
 

@@ -20,9 +20,9 @@ use std::time::Duration;
 use clap::Parser;
 use leg_agent::rules::RuleSwitches;
 use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
-use schemas::bus::{self, BusError};
-use schemas::latency::{LatencyRecorder, Series};
-use schemas::launch::AgentLaunch;
+use runtime::bus::{self, BusError};
+use runtime::latency::{LatencyRecorder, Series};
+use runtime::launch::AgentLaunch;
 use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
 
 #[derive(Debug, Parser)]
@@ -47,7 +47,7 @@ fn main() -> ExitCode {
     bus::run_agent(&format!("leg-agent {}", args.leg), || run(&args))
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let leg = args.leg;
     let launch = &args.launch;
     let run = launch.run_paths()?;
@@ -64,9 +64,9 @@ fn run(args: &Args) -> Result<(), String> {
         .collect::<Result<_, BusError>>()?;
     let state_out = bus::publisher::<LegState>(&node, &namespace.leg_state(leg))?;
     let command_out = bus::publisher::<LegCommand>(&node, &namespace.leg_command(leg))?;
-    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
+    let finish = bus::listener(&node, &namespace.finish())?;
     let inbox = bus::notifier(&node, &namespace.physics_inbox())?;
-    bus::notify(&bus::notifier(&node, &bus::ready_service(namespace))?, leg.index())?;
+    bus::notify(&bus::notifier(&node, &namespace.ready())?, leg.index())?;
 
     let mut config = ControllerConfig::new(&robot, robot.physics.control_period, args.gait);
     config.switches = RuleSwitches::all_on_except(&args.disable_rules).map_err(|e| format!("--disable-rules: {e}"))?;
@@ -99,7 +99,7 @@ fn run(args: &Args) -> Result<(), String> {
             // Tick 0 has no previous body command: stand (zero speed, nominal height).
             // The newest from before this tick: of tick k-1 while the body agent is alive
             // (lockstep guarantees it is in), the last one it sent while it is down.
-            let command = bus::newest_before(&commands, tick, |c| c.stamp.tick).unwrap_or_default();
+            let command = schemas::clock::newest_before(&commands, tick, |c| c.stamp.tick).unwrap_or_default();
             let controller =
                 controller.get_or_insert_with(|| LegController::new(leg, &robot, config.clone(), launch.incarnation, &reading));
             let mut output = controller.step(&LegInputs { tick, sensors: &reading, body: &command, observed: &observed_states });

@@ -181,22 +181,36 @@ pub fn reach_along(kinematics: &LegKinematics, start: &Vector3<f64>, direction: 
     limit
 }
 
+/// A stride (plus rule 1's room) that a leg cannot reach along its stride axis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "leg {leg} would need {needed:.3} m along its stride axis ({:.2}, {:.2}) from its AEP (stride {stride:.3} m plus {room:.3} m of rule-1 room) but reaches {reached:.3} m",
+    axis[0], axis[1]
+)]
+pub struct StrideOutOfReach {
+    pub leg: LegId,
+    pub axis: [f64; 2],
+    pub stride: f64,
+    pub room: f64,
+    pub needed: f64,
+    pub reached: f64,
+}
+
 /// Whether `leg` can walk a stride of `stride` (m) centred on its nominal foot along the
 /// horizontal unit `axis` (its swing direction), with `room` (m) behind the PEP for rule 1
 /// to hold it back; the error says how far it reaches.
-pub fn stride_fits_along(robot: &RobotDescription, leg: LegId, axis: &Vector3<f64>, stride: f64, room: f64) -> Result<(), String> {
+pub fn stride_fits_along(
+    robot: &RobotDescription,
+    leg: LegId,
+    axis: &Vector3<f64>,
+    stride: f64,
+    room: f64,
+) -> Result<(), StrideOutOfReach> {
     let kinematics = LegKinematics::new(robot, leg);
     let aep = Vector3::from(robot.nominal_foot(leg)) + axis * (stride / 2.0);
     let needed = stride + room;
     let reached = reach_along(&kinematics, &aep, &-axis, needed, robot.gait.lift);
-    if reached >= needed {
-        Ok(())
-    } else {
-        Err(format!(
-            "leg {leg} would need {needed:.3} m along its stride axis ({:.2}, {:.2}) from its AEP (stride {stride:.3} m plus {room:.3} m of rule-1 room) but reaches {reached:.3} m",
-            axis.x, axis.y
-        ))
-    }
+    if reached >= needed { Ok(()) } else { Err(StrideOutOfReach { leg, axis: [axis.x, axis.y], stride, room, needed, reached }) }
 }
 
 /// Load a robot description (or the built-in one) and check everything, including the
@@ -248,7 +262,7 @@ mod tests {
             assert!(room < shift, "{leg}: {room}");
         }
         assert!(stride_fits_along(&robot, LegId::L1, &Vector3::x(), 0.1, 0.1).is_ok());
-        let error = stride_fits_along(&robot, LegId::L1, &-Vector3::y(), 0.2, 0.2).unwrap_err();
+        let error = stride_fits_along(&robot, LegId::L1, &-Vector3::y(), 0.2, 0.2).unwrap_err().to_string();
         assert!(error.contains("leg L1 would need 0.400 m"), "{error}");
     }
 

@@ -16,7 +16,7 @@
 
 use std::time::{Duration, Instant};
 
-use schemas::bus::{self, BusError, EventListener, EventNotifier, Pub, Sub};
+use runtime::bus::{self, BusError, EventListener, EventNotifier, Pub, Sub};
 use schemas::{AgentId, DownCause, Liveness, NoteKind, SupervisionNote};
 
 /// How long physics waits for the supervisor or a restarted agent before giving up.
@@ -59,17 +59,17 @@ impl SupervisedClock {
     fn tell_supervisor(&self, mut note: SupervisionNote) -> Result<(), BusError> {
         note.stamp.publish_ns = bus::monotonic_ns();
         bus::send(&self.notes_out, note)?;
-        bus::notify(&self.supervisor_wake, bus::SUPERVISOR_WAKE_NOTE)
+        bus::notify(&self.supervisor_wake, schemas::services::SUPERVISOR_WAKE_NOTE)
     }
 
     /// Physics published the messages of a tick: the supervisor may read them.
     pub fn tick_published(&self) -> Result<(), BusError> {
-        bus::notify(&self.supervisor_wake, bus::SUPERVISOR_WAKE_TICK)
+        bus::notify(&self.supervisor_wake, schemas::services::SUPERVISOR_WAKE_TICK)
     }
 
     /// Start barrier: wait until every leg, the body and the supervisor have their ports.
-    pub fn await_start(&mut self, timeout: Duration) -> Result<(), String> {
-        let everyone = (1u16 << (bus::READY_SUPERVISOR + 1)) - 1;
+    pub fn await_start(&mut self, timeout: Duration) -> Result<(), Box<dyn std::error::Error>> {
+        let everyone = (1u16 << (schemas::services::READY_SUPERVISOR + 1)) - 1;
         let started = Instant::now();
         let mut connected = 0u16;
         while connected != everyone {
@@ -77,7 +77,7 @@ impl SupervisedClock {
                 connected |= 1 << id;
             }
             if started.elapsed() > timeout {
-                return Err(format!("agents not connected after {} s (mask {connected:#b})", timeout.as_secs_f64()));
+                return Err(format!("agents not connected after {} s (mask {connected:#b})", timeout.as_secs_f64()).into());
             }
         }
         Ok(())
@@ -128,7 +128,7 @@ impl SupervisedClock {
 
     /// Hold the clock at `tick` until the supervisor has sent its faults; the agents it
     /// killed are down from this tick.
-    pub fn hold(&mut self, tick: u64, inbox: &EventListener) -> Result<(), String> {
+    pub fn hold(&mut self, tick: u64, inbox: &EventListener) -> Result<(), Box<dyn std::error::Error>> {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Holding, tick, 0))?;
         let started = Instant::now();
         loop {
@@ -142,14 +142,14 @@ impl SupervisedClock {
                 return Ok(());
             }
             if started.elapsed() > SUPERVISOR_TIMEOUT {
-                return Err(format!("the supervisor did not release tick {tick} within {} s", SUPERVISOR_TIMEOUT.as_secs()));
+                return Err(format!("the supervisor did not release tick {tick} within {} s", SUPERVISOR_TIMEOUT.as_secs()).into());
             }
             bus::wait_events(inbox, Duration::from_millis(100))?;
         }
     }
 
     /// Lockstep: wait until the new incarnations that join at `tick + 1` are connected.
-    pub fn await_joining(&mut self, tick: u64) -> Result<(), String> {
+    pub fn await_joining(&mut self, tick: u64) -> Result<(), Box<dyn std::error::Error>> {
         let joining = self.liveness.joining_at(tick + 1);
         let started = Instant::now();
         while self.announced & joining != joining {
@@ -161,7 +161,7 @@ impl SupervisedClock {
             self.take_deaths(tick, [tick; 7])?;
             if started.elapsed() > SUPERVISOR_TIMEOUT {
                 let missing: Vec<String> = AgentId::in_mask(joining & !self.announced).map(|a| a.to_string()).collect();
-                return Err(format!("restarted {} not connected within {} s", missing.join(", "), SUPERVISOR_TIMEOUT.as_secs()));
+                return Err(format!("restarted {} not connected within {} s", missing.join(", "), SUPERVISOR_TIMEOUT.as_secs()).into());
             }
         }
         Ok(())

@@ -5,12 +5,14 @@
 //! - [`terrain`]: the ground's shape from its description (flat, rough, slope, step);
 //! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
 //! - [`core`]: one control tick (apply commands, step, report);
-//! - [`schedule`]: when each tick is due on the realtime clock.
+//! - [`schedule`]: when each tick is due on the realtime clock;
+//! - [`tick_policy`]: whom the clock waits for at a tick, and when an agent is late or hung.
 
 pub mod core;
 pub mod schedule;
 pub mod sensors;
 pub mod terrain;
+pub mod tick_policy;
 pub mod world;
 
 pub use crate::core::{Applied, Observation, PhysicsCore};

@@ -24,10 +24,11 @@ use std::time::{Duration, Instant};
 use clap::Parser;
 use clock::SupervisedClock;
 use physics_agent::schedule::Schedule;
+use physics_agent::tick_policy::{Answers, Heard, LockstepNext, RealtimeLedger, lockstep_next};
 use physics_agent::{PhysicsCore, Terrain};
-use schemas::bus::{self, BusError, EventListener, Sub};
-use schemas::latency::{LatencyRecorder, Series};
-use schemas::launch::AgentLaunch;
+use runtime::bus::{self, BusError, EventListener, Sub};
+use runtime::latency::{LatencyRecorder, Series};
+use runtime::launch::AgentLaunch;
 use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
 
 #[derive(Debug, Parser)]
@@ -72,7 +73,7 @@ struct Inputs {
     inbox: EventListener,
 }
 
-fn run(args: &Args) -> Result<u64, String> {
+fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     let launch = &args.launch;
     let run = launch.run_paths()?;
     let robot = launch.robot(&run)?;
@@ -103,10 +104,10 @@ fn run(args: &Args) -> Result<u64, String> {
         bus::publisher(&node, &namespace.physics_notes())?,
         bus::subscriber(&node, &namespace.supervisor_notes())?,
         bus::notifier(&node, &namespace.supervisor_inbox())?,
-        bus::listener(&node, &bus::ready_service(namespace))?,
-        (launch.clock == bus::Clock::Lockstep).then_some(restart_delay_ticks),
+        bus::listener(&node, &namespace.ready())?,
+        (launch.clock == schemas::Clock::Lockstep).then_some(restart_delay_ticks),
     );
-    let finish = bus::listener(&node, &bus::finish_service(namespace))?;
+    let finish = bus::listener(&node, &namespace.finish())?;
     // Tell the supervisor our listeners exist: now the other agents may start and announce.
     println!("ready");
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
@@ -114,7 +115,7 @@ fn run(args: &Args) -> Result<u64, String> {
 
     let mut core = PhysicsCore::new(&robot, &terrain, angles, robot.standing_body_height());
     let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
-    let mut realtime = RealtimeState::new(robot.supervision.hang_periods);
+    let mut realtime = RealtimeLedger::new(robot.supervision.hang_periods);
     let mut misses = Misses::default();
     let mut latency = LatencyRecorder::new();
     let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
@@ -123,11 +124,11 @@ fn run(args: &Args) -> Result<u64, String> {
             clock.hold(tick, &inputs.inbox)?;
         }
         clock.take_deaths(tick, [tick; 7])?;
-        if launch.clock == bus::Clock::Lockstep {
+        if launch.clock == schemas::Clock::Lockstep {
             clock.await_joining(tick)?;
         }
         let observation = core.observe();
-        if launch.clock == bus::Clock::Realtime {
+        if launch.clock == schemas::Clock::Realtime {
             latency.record(Series::TickStart, schedule.start(tick, Instant::now()).as_nanos() as u64);
         }
         let tick_published_ns = bus::monotonic_ns();
@@ -143,12 +144,12 @@ fn run(args: &Args) -> Result<u64, String> {
         clock.tick_published()?;
 
         let commands = match launch.clock {
-            bus::Clock::Lockstep => {
+            schemas::Clock::Lockstep => {
                 let commands = lockstep_commands(&inputs, &mut clock, tick, hang_deadline, &mut misses, &mut latency)?;
                 latency.record_since(Series::Tick, tick_published_ns, bus::monotonic_ns());
                 commands
             }
-            bus::Clock::Realtime => realtime.commands(&inputs, &mut clock, tick, schedule.end(tick), &mut misses)?,
+            schemas::Clock::Realtime => realtime_commands(&mut realtime, &inputs, &mut clock, tick, schedule.end(tick), &mut misses)?,
         };
         core.apply_and_step(&commands);
     }
@@ -176,16 +177,9 @@ impl Misses {
     }
 }
 
-/// Lockstep: the commands of `tick` from every agent that takes part in it; an agent that
-/// has not answered by the hang deadline is hung, down from this tick.
-///
-/// An agent has answered when its command is in *and* its wake-up of physics' inbox is: an
-/// agent notifies only after its send returned, and a send delivers the sample to one reader
-/// after another. The body command has other readers (the legs read it at their next tick):
-/// counting the sample alone, physics could publish the next sensors while the body agent,
-/// preempted mid-send, had not yet delivered its command to every leg, and a leg would then
-/// take the body command of the tick before (seen in 3 of 17 runs with the 50 ms hang
-/// deadline: a digest other than the in-process run's).
+/// Lockstep: the commands of `tick` from every agent that takes part in it (see
+/// `physics_agent::tick_policy`); an agent that has not answered by the hang deadline is
+/// hung, down from this tick.
 fn lockstep_commands(
     inputs: &Inputs,
     clock: &mut SupervisedClock,
@@ -193,137 +187,79 @@ fn lockstep_commands(
     hang_deadline: Duration,
     misses: &mut Misses,
     latency: &mut LatencyRecorder,
-) -> Result<[Option<LegCommand>; 6], String> {
+) -> Result<[Option<LegCommand>; 6], Box<dyn std::error::Error>> {
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
-    // Agents whose command of this tick is in, and agents whose wake-up physics has seen.
-    let (mut sent, mut notified) = (0u8, 0u8);
+    let mut answers = Answers::default();
     let mut events = bus::take_events(&inputs.inbox)?;
     let started = Instant::now();
     loop {
-        notified |= events.iter().filter_map(|&id| AgentId::from_index(id)).fold(0, |mask, agent| mask | agent.bit());
+        answers.woke(&events);
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
             if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
                 latency.record_since(Series::Command, command.stamp.publish_ns, bus::monotonic_ns());
                 commands[leg.index()] = Some(command);
-                sent |= AgentId::Leg(leg).bit();
+                answers.command_in(AgentId::Leg(leg));
             }
         }
         if bus::drain(&inputs.body_command)?.iter().any(|c| c.stamp.tick == tick) {
-            sent |= AgentId::Body.bit();
+            answers.command_in(AgentId::Body);
         }
-        let answered = sent & notified;
+        let answered = answers.answered();
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
-        let missing = expected & !answered;
-        if missing == 0 {
-            break;
+        match lockstep_next(expected, answered, started.elapsed(), hang_deadline) {
+            LockstepNext::Step => break,
+            LockstepNext::Hung(missing) => {
+                misses.add(missing);
+                clock.mark_down(missing, tick, DownCause::Hung)?;
+                break;
+            }
+            LockstepNext::Wait(left) => events = bus::wait_events(&inputs.inbox, left)?,
         }
-        let left = hang_deadline.saturating_sub(started.elapsed());
-        if left.is_zero() {
-            misses.add(missing);
-            clock.mark_down(missing, tick, DownCause::Hung)?;
-            break;
-        }
-        events = bus::wait_events(&inputs.inbox, left)?;
     }
     // Only the commands of agents that take part (a dead agent's late command is dropped).
     Ok(std::array::from_fn(|i| commands[i].filter(|_| clock.liveness.is_up(AgentId::Leg(LegId::ALL[i]), tick))))
 }
 
-/// The realtime clock's memory: each leg's newest command, the newest tick each agent
-/// commanded, and how long each agent has been silent.
-struct RealtimeState {
-    latest: [Option<LegCommand>; 6],
-    /// Per agent: one past the newest tick it sent a command of.
-    commanded_until: [u64; 7],
-    /// Ticks in a row in which an agent sent no command at all (not even a late one).
-    silent: [u32; 7],
-    hang_periods: u32,
-}
-
-impl RealtimeState {
-    fn new(hang_periods: u32) -> RealtimeState {
-        RealtimeState { latest: [None; 6], commanded_until: [0; 7], silent: [0; 7], hang_periods }
-    }
-
-    /// Sleep to the tick's end collecting whatever arrives; the newest command of each live
-    /// leg (possibly an older tick's) is applied.
-    fn commands(
-        &mut self,
-        inputs: &Inputs,
-        clock: &mut SupervisedClock,
-        tick: u64,
-        tick_end: Instant,
-        misses: &mut Misses,
-    ) -> Result<[Option<LegCommand>; 6], String> {
-        // Agents whose command of this tick is in, and agents heard from at all.
-        let (mut fresh, mut heard) = (0u8, 0u8);
-        loop {
-            for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
-                let agent = AgentId::Leg(leg);
-                for command in bus::drain(subscriber)? {
-                    // A late command of an incarnation that is down is dropped; the first of
-                    // the next incarnation ends the down window.
-                    if command.incarnation < clock.liveness.newest_incarnation(agent) {
-                        continue;
-                    }
-                    if clock.liveness.is_down_open(agent) {
-                        clock.mark_joined(agent, tick)?;
-                    }
-                    fresh |= if command.stamp.tick == tick { agent.bit() } else { 0 };
-                    heard |= agent.bit();
-                    let until = &mut self.commanded_until[agent.index()];
-                    *until = (*until).max(command.stamp.tick + 1);
-                    if self.latest[leg.index()].is_none_or(|l| l.stamp.tick <= command.stamp.tick) {
-                        self.latest[leg.index()] = Some(command);
-                    }
+/// Realtime: sleep to the tick's end collecting whatever arrives; the newest command of each
+/// live leg (possibly an older tick's) is applied (see `physics_agent::tick_policy`).
+fn realtime_commands(
+    ledger: &mut RealtimeLedger,
+    inputs: &Inputs,
+    clock: &mut SupervisedClock,
+    tick: u64,
+    tick_end: Instant,
+    misses: &mut Misses,
+) -> Result<[Option<LegCommand>; 6], Box<dyn std::error::Error>> {
+    loop {
+        for subscriber in &inputs.commands {
+            for command in bus::drain(subscriber)? {
+                if let Heard::Counted { joins: true } = ledger.leg_command(command, tick, &clock.liveness) {
+                    clock.mark_joined(AgentId::Leg(LegId::ALL[command.leg as usize]), tick)?;
                 }
             }
-            for command in bus::drain(&inputs.body_command)? {
-                // The dead incarnation sent nothing from the first tick it missed on.
-                let down_since = clock.liveness.down_at(AgentId::Body, tick).filter(|w| w.join.is_none()).map(|w| w.from);
-                if down_since.is_some_and(|from| command.stamp.tick >= from) {
-                    clock.mark_joined(AgentId::Body, tick)?;
-                }
-                fresh |= if command.stamp.tick == tick { AgentId::Body.bit() } else { 0 };
-                heard |= AgentId::Body.bit();
-                let until = &mut self.commanded_until[AgentId::Body.index()];
-                *until = (*until).max(command.stamp.tick + 1);
-            }
-            clock.take_deaths(tick, self.commanded_until)?;
-            let left = tick_end.saturating_duration_since(Instant::now());
-            if left.is_zero() {
-                break;
-            }
-            // Sleep, do not wait on the inbox: a listener's timed wait is a socket receive
-            // timeout, which Linux rounds up to whole jiffies (asked 0.09 ms, slept 5.9 ms),
-            // and that overshoot made one tick in ten start late. Commands are only applied
-            // at the tick's end anyway.
-            std::thread::sleep(left);
-            bus::take_events(&inputs.inbox)?;
         }
-        for agent in AgentId::ALL {
-            let silent = &mut self.silent[agent.index()];
-            if !clock.liveness.is_up(agent, tick) || clock.liveness.is_down_open(agent) {
-                *silent = 0;
-                continue;
-            }
-            if fresh & agent.bit() == 0 {
-                misses.add(agent.bit());
-            }
-            // Late is not hung: an agent that still sends (older ticks' commands) is alive.
-            *silent = if heard & agent.bit() != 0 { 0 } else { *silent + 1 };
-            if *silent >= self.hang_periods {
-                *silent = 0;
-                // Down from the first tick it sent no command of.
-                clock.mark_down(agent.bit(), self.commanded_until[agent.index()], DownCause::Hung)?;
+        for command in bus::drain(&inputs.body_command)? {
+            if let Heard::Counted { joins: true } = ledger.body_command(command.stamp.tick, tick, &clock.liveness) {
+                clock.mark_joined(AgentId::Body, tick)?;
             }
         }
-        for leg in LegId::ALL {
-            if clock.liveness.is_down_open(AgentId::Leg(leg)) {
-                self.latest[leg.index()] = None;
-            }
+        clock.take_deaths(tick, ledger.commanded_until())?;
+        let left = tick_end.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            break;
         }
-        Ok(self.latest)
+        // Sleep, do not wait on the inbox: a listener's timed wait is a socket receive
+        // timeout, which Linux rounds up to whole jiffies (asked 0.09 ms, slept 5.9 ms),
+        // and that overshoot made one tick in ten start late. Commands are only applied
+        // at the tick's end anyway.
+        std::thread::sleep(left);
+        bus::take_events(&inputs.inbox)?;
     }
+    let end = ledger.end_tick(tick, &clock.liveness);
+    misses.add(end.missed);
+    for (agent, from) in end.hung {
+        clock.mark_down(agent.bit(), from, DownCause::Hung)?;
+    }
+    Ok(ledger.commands(&clock.liveness))
 }

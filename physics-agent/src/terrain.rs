@@ -198,23 +198,38 @@ impl fmt::Display for Terrain {
     }
 }
 
+/// A terrain description that does not parse, and why (bad input).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct TerrainParseError(String);
+
+impl From<String> for TerrainParseError {
+    fn from(why: String) -> TerrainParseError {
+        TerrainParseError(why)
+    }
+}
+
 const FORMS: &str = "flat, rough:AMPLITUDE[,WAVELENGTH][,SEED], slope:DEGREES, step:HEIGHT@X, or features joined by '+'";
 
-fn number(field: &str, text: &str, allowed: std::ops::RangeInclusive<f64>, unit: &str) -> Result<f64, String> {
-    let value: f64 = text.trim().parse().map_err(|_| format!("{field} {text:?} is not a number"))?;
+fn number(field: &str, text: &str, allowed: std::ops::RangeInclusive<f64>, unit: &str) -> Result<f64, TerrainParseError> {
+    let value: f64 = text.trim().parse().map_err(|_| TerrainParseError(format!("{field} {text:?} is not a number")))?;
     if !value.is_finite() || !allowed.contains(&value) {
-        return Err(format!("{field} {value} {unit} is outside the allowed {} to {} {unit}", allowed.start(), allowed.end()));
+        return Err(TerrainParseError::from(format!(
+            "{field} {value} {unit} is outside the allowed {} to {} {unit}",
+            allowed.start(),
+            allowed.end()
+        )));
     }
     Ok(value)
 }
 
-fn parse_feature(text: &str) -> Result<Feature, String> {
+fn parse_feature(text: &str) -> Result<Feature, TerrainParseError> {
     let (kind, values) = text.split_once(':').ok_or_else(|| format!("{text:?} is not a terrain feature: allowed are {FORMS}"))?;
     match kind.trim() {
         "rough" => {
             let parts: Vec<&str> = values.split(',').collect();
             if parts.len() > 3 {
-                return Err(format!("rough:{values}: at most AMPLITUDE,WAVELENGTH,SEED"));
+                return Err(format!("rough:{values}: at most AMPLITUDE,WAVELENGTH,SEED").into());
             }
             let amplitude = number("rough amplitude", parts[0], 0.0..=0.1, "m")?;
             let wavelength = parts.get(1).map_or(Ok(DEFAULT_WAVELENGTH), |w| number("rough wavelength", w, 0.05..=5.0, "m"))?;
@@ -235,24 +250,24 @@ fn parse_feature(text: &str) -> Result<Feature, String> {
             })?;
             Ok(Feature::Step { height, at_x })
         }
-        other => Err(format!("unknown terrain feature {other:?}: allowed are {FORMS}")),
+        other => Err(format!("unknown terrain feature {other:?}: allowed are {FORMS}").into()),
     }
 }
 
 impl FromStr for Terrain {
-    type Err = String;
+    type Err = TerrainParseError;
 
-    fn from_str(text: &str) -> Result<Terrain, String> {
+    fn from_str(text: &str) -> Result<Terrain, TerrainParseError> {
         let text = text.trim();
         if text == "flat" {
             return Ok(Terrain::flat());
         }
         if text.is_empty() {
-            return Err(format!("empty terrain: allowed are {FORMS}"));
+            return Err(format!("empty terrain: allowed are {FORMS}").into());
         }
         let features = text.split('+').map(parse_feature).collect::<Result<Vec<_>, _>>()?;
         if features.iter().filter(|f| matches!(f, Feature::Slope { .. })).count() > 1 {
-            return Err("at most one slope per terrain".into());
+            return Err(TerrainParseError("at most one slope per terrain".into()));
         }
         Ok(Terrain::from_features(features))
     }
@@ -276,7 +291,7 @@ mod tests {
 
     #[test]
     fn bad_descriptions_name_the_value_and_what_is_allowed() {
-        let error = |text: &str| text.parse::<Terrain>().unwrap_err();
+        let error = |text: &str| text.parse::<Terrain>().unwrap_err().to_string();
         assert!(error("rough:0.5").contains("0.5 m is outside the allowed 0 to 0.1 m"), "{}", error("rough:0.5"));
         assert!(error("slope:45").contains("45 degrees"));
         assert!(error("step:0.03@0.1").contains("step position 0.1"));

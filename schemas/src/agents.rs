@@ -67,19 +67,27 @@ impl fmt::Display for AgentId {
     }
 }
 
+/// A name that is no restartable agent, and why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AgentParseError {
+    #[error("physics is the world and the clock: killing it ends the run, it is not a fault to heal")]
+    Physics,
+    #[error("the supervisor is what heals the others: kill its process to test that its children die with it")]
+    Supervisor,
+    #[error("unknown agent {0:?}: allowed are L1, L2, L3, R1, R2, R3 and body")]
+    Unknown(String),
+}
+
 impl FromStr for AgentId {
-    type Err = String;
+    type Err = AgentParseError;
 
     /// `L1` ... `R3` or `body`; physics and the supervisor are refused with the reason.
     fn from_str(text: &str) -> Result<Self, Self::Err> {
         match text {
             "body" => Ok(AgentId::Body),
-            "physics" => Err("physics is the world and the clock: killing it ends the run, it is not a fault to heal".into()),
-            "supervisor" => Err("the supervisor is what heals the others: kill its process to test that its children die with it".into()),
-            other => other
-                .parse::<LegId>()
-                .map(AgentId::Leg)
-                .map_err(|_| format!("unknown agent {other:?}: allowed are L1, L2, L3, R1, R2, R3 and body")),
+            "physics" => Err(AgentParseError::Physics),
+            "supervisor" => Err(AgentParseError::Supervisor),
+            other => other.parse::<LegId>().map(AgentId::Leg).map_err(|_| AgentParseError::Unknown(other.to_string())),
         }
     }
 }
@@ -101,8 +109,8 @@ mod tests {
 
     #[test]
     fn physics_and_the_supervisor_are_no_fault_targets() {
-        assert!("physics".parse::<AgentId>().unwrap_err().contains("clock"));
-        assert!("supervisor".parse::<AgentId>().unwrap_err().contains("children"));
-        assert!("L7".parse::<AgentId>().unwrap_err().contains("allowed are"));
+        assert!("physics".parse::<AgentId>().unwrap_err().to_string().contains("clock"));
+        assert!("supervisor".parse::<AgentId>().unwrap_err().to_string().contains("children"));
+        assert!("L7".parse::<AgentId>().unwrap_err().to_string().contains("allowed are"));
     }
 }

@@ -1,28 +1,26 @@
-//! The contract between Hexapod processes.
+//! The contract between Hexapod processes: what every process agrees on, and nothing about
+//! how bytes move (that is the `runtime` crate beside this one, `schemas/runtime`).
 //!
 //! - [`agents`]: the restartable agents (six legs and the body);
-//! - [`launch`]: the arguments every agent binary takes;
-//! - [`latency`]: in-band latency histograms, recorded by receivers, merged per run;
+//! - [`clock`]: how a run keeps time (lockstep or realtime), and which sample of a history an
+//!   agent acting at a tick uses;
+//! - [`config`]: the robot description and gait parameters, with validation;
 //! - [`legs`]: leg ids, the neighbour topology and the promotion hierarchy of the paper;
 //! - [`liveness`]: which agents take part in which ticks (down windows, health);
-//! - [`messages`]: the fixed-size shared-memory payloads;
-//! - [`services`]: service names within a run namespace;
-//! - [`config`]: the robot description and gait parameters, with validation;
-//! - [`bus`]: opening a run's iceoryx2 node and services, with the same limits everywhere;
-//! - [`wire`]: the messages as protobuf outside shared memory (schemas named `hexapod.*`, decoding).
+//! - [`messages`]: the fixed-size shared-memory payloads (`#[repr(C)]`, iceoryx2's
+//!   `ZeroCopySend`, protobuf field order by `foxglove::Encode`);
+//! - [`services`]: every service name within a run namespace, and the event ids on them.
 
 pub mod agents;
-pub mod bus;
+pub mod clock;
 pub mod config;
-pub mod latency;
-pub mod launch;
 pub mod legs;
 pub mod liveness;
 pub mod messages;
 pub mod services;
-pub mod wire;
 
 pub use agents::AgentId;
+pub use clock::Clock;
 pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec};
 pub use legs::{LegId, Segment, Side, Travel};
 pub use liveness::{DownWindow, Liveness};

@@ -5,6 +5,15 @@ use std::fmt;
 
 use crate::legs::LegId;
 
+/// Event ids on a run's `system/ready` service and on physics' inbox: legs by index, then
+/// these.
+pub const READY_BODY: usize = 6;
+pub const READY_SUPERVISOR: usize = 7;
+/// Event ids on the supervisor's inbox: physics stepped (new messages to read), physics
+/// wrote a supervision note.
+pub const SUPERVISOR_WAKE_TICK: usize = 0;
+pub const SUPERVISOR_WAKE_NOTE: usize = 1;
+
 /// A run's namespace: the `<run-id>` part of every service name.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Namespace(String);
@@ -77,6 +86,18 @@ impl Namespace {
     /// supervisor -> all: [`crate::Health`].
     pub fn health(&self) -> String {
         self.name("system/health")
+    }
+
+    /// The event service of the run's start barrier: every agent announces here that its
+    /// ports exist; physics starts tick 0 when all have.
+    pub fn ready(&self) -> String {
+        self.name("system/ready")
+    }
+
+    /// The event service of the run's end barrier: agents that ran their last tick wait here
+    /// until the supervisor has read everything they sent, then exit.
+    pub fn finish(&self) -> String {
+        self.name("system/finish")
     }
 
     /// The companion event service of a pub-sub service, used for WaitSet wake-ups.

@@ -63,3 +63,36 @@ fn lib_rs_declares_exactly_the_layered_modules() {
     layered.sort_unstable();
     assert_eq!(declared, layered);
 }
+
+/// The modules a crate's `lib.rs` declares (`pub mod NAME;`), as their source files.
+fn library_files(krate: &Path) -> Vec<std::path::PathBuf> {
+    let src = krate.join("src");
+    let lib = std::fs::read_to_string(src.join("lib.rs")).unwrap();
+    let mut files = vec![src.join("lib.rs")];
+    for module in lib.lines().filter_map(|l| l.strip_prefix("pub mod ")).map(|m| m.trim_end_matches(';')) {
+        let dir = src.join(module);
+        if dir.is_dir() {
+            rust_files(&dir, &mut files);
+        } else {
+            files.push(src.join(format!("{module}.rs")));
+        }
+    }
+    files
+}
+
+#[test]
+fn the_agents_libraries_use_only_the_contract() {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let mut violations = Vec::new();
+    for krate in ["leg-agent", "body-agent", "physics-agent"] {
+        for file in library_files(&workspace.join(krate)) {
+            let source = std::fs::read_to_string(&file).unwrap();
+            for runtime in ["runtime::", "iceoryx2::"] {
+                if source.contains(runtime) {
+                    violations.push(format!("{} uses {runtime}", file.strip_prefix(workspace).unwrap().display()));
+                }
+            }
+        }
+    }
+    assert!(violations.is_empty(), "the agents' pure libraries reach past the contract:\n{}", violations.join("\n"));
+}

@@ -8,7 +8,7 @@ use std::net::TcpStream;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use schemas::wire::WireMessage;
+use runtime::wire::WireMessage;
 use schemas::{LegId, LegState};
 use serde_json::{Value, json};
 use support::{hexapod, run_summary, scratch};

@@ -3,7 +3,7 @@
 use schemas::config::{GaitSpec, RuleSpec};
 use schemas::{BodyCommand, LegCommand, LegSensors, LegState};
 
-use crate::gaits::PeriodicGait;
+use crate::gaits::{PeriodicGait, UnknownGait};
 use crate::rules::RuleSwitches;
 
 /// How lift-off is decided.
@@ -16,7 +16,7 @@ pub enum GaitMode {
 }
 
 impl std::str::FromStr for GaitMode {
-    type Err = String;
+    type Err = UnknownGait;
 
     /// `free`, `tripod`, `tetrapod` or `pentapod`.
     fn from_str(text: &str) -> Result<Self, Self::Err> {
@@ -25,7 +25,7 @@ impl std::str::FromStr for GaitMode {
             other => other
                 .parse::<PeriodicGait>()
                 .map(GaitMode::Periodic)
-                .map_err(|_| format!("unknown gait {other:?}: allowed are free, tripod, tetrapod, pentapod")),
+                .map_err(|_| UnknownGait { name: other.to_string(), allowed: "free, tripod, tetrapod, pentapod" }),
         }
     }
 }

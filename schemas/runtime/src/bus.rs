@@ -15,7 +15,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-use crate::services::Namespace;
+use schemas::Namespace;
 
 /// Nodes of a run: physics, body, six legs (and restarted incarnations), the supervisor.
 pub const MAX_NODES: usize = 32;
@@ -26,15 +26,6 @@ pub const MAX_SUBSCRIBERS: usize = 16;
 /// Samples a subscriber can hold unread: lockstep readers take one a tick; the recorder may
 /// fall behind by this many ticks (1.3 s at 200 Hz) before it loses data.
 pub const SUBSCRIBER_BUFFER: usize = 256;
-
-/// Event ids on a run's `system/ready` service and on physics' inbox: legs by index, then
-/// these.
-pub const READY_BODY: usize = 6;
-pub const READY_SUPERVISOR: usize = 7;
-/// Event ids on the supervisor's inbox: physics stepped (new messages to read), physics
-/// wrote a supervision note.
-pub const SUPERVISOR_WAKE_TICK: usize = 0;
-pub const SUPERVISOR_WAKE_NOTE: usize = 1;
 
 /// Where one run lives: its namespace and its private directory (created fresh with mode
 /// 0700 by the supervisor), which holds the robot description the agents read, the iceoryx2
@@ -72,9 +63,14 @@ impl RunPaths {
 
     /// Write one process's latency histograms into [`RunPaths::latency_dir`]; each
     /// incarnation its own file.
-    pub fn save_latency(&self, process: &str, incarnation: u32, recorder: &crate::latency::LatencyRecorder) -> Result<(), String> {
+    pub fn save_latency(
+        &self,
+        process: &str,
+        incarnation: u32,
+        recorder: &crate::latency::LatencyRecorder,
+    ) -> Result<(), crate::latency::LatencyFileError> {
         let dir = self.latency_dir();
-        std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(&dir).map_err(|source| crate::latency::LatencyFileError::Io { path: dir.clone(), source })?;
         recorder.save(&dir.join(format!("{process}-{incarnation}.hdr")))
     }
 
@@ -85,64 +81,10 @@ impl RunPaths {
     }
 }
 
-/// How a run keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Clock {
-    /// Physics waits for every agent's command of a tick before stepping: deterministic.
-    Lockstep,
-    /// Physics steps on the wall clock; a late command is applied at the next step.
-    Realtime,
-}
-
-impl Clock {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Clock::Lockstep => "lockstep",
-            Clock::Realtime => "realtime",
-        }
-    }
-
-    /// From a history of samples (oldest first), the one an agent acting at `tick` uses: in
-    /// lockstep exactly the previous tick's (it is always there); on the wall clock the newest
-    /// from before this tick, since a late publisher may not have sent the previous one yet.
-    pub fn select_previous<T: Copy>(self, history: &[T], tick: u64, tick_of: impl Fn(&T) -> u64) -> Option<T> {
-        match self {
-            Clock::Lockstep => {
-                let previous = tick.checked_sub(1)?;
-                history.iter().rev().find(|s| tick_of(s) == previous).copied()
-            }
-            Clock::Realtime => newest_before(history, tick, tick_of),
-        }
-    }
-}
-
-/// From a history of samples (oldest first), the newest from before `tick`.
-pub fn newest_before<T: Copy>(history: &[T], tick: u64, tick_of: impl Fn(&T) -> u64) -> Option<T> {
-    history.iter().rev().find(|s| tick_of(s) < tick).copied()
-}
-
-impl std::str::FromStr for Clock {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Self, Self::Err> {
-        match text {
-            "lockstep" => Ok(Clock::Lockstep),
-            "realtime" => Ok(Clock::Realtime),
-            other => Err(format!("unknown clock {other:?}: allowed are lockstep, realtime")),
-        }
-    }
-}
-
 /// A failure of the bus, with what was being done.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("iceoryx2: {0}")]
 pub struct BusError(pub String);
-
-impl From<BusError> for String {
-    fn from(error: BusError) -> String {
-        error.to_string()
-    }
-}
 
 fn bus_error(what: &str, error: impl Debug) -> BusError {
     BusError(format!("{what}: {error:?}"))
@@ -246,7 +188,7 @@ pub fn die_with_parent(expected_parent: Option<i32>) {
 
 /// An agent binary's `main` after argument parsing: die with the supervisor, run, and turn
 /// the outcome into the exit code (failures are printed as `<who>: <error>`).
-pub fn run_agent<T>(who: &str, run: impl FnOnce() -> Result<T, String>) -> std::process::ExitCode {
+pub fn run_agent<T, E: std::fmt::Display>(who: &str, run: impl FnOnce() -> Result<T, E>) -> std::process::ExitCode {
     die_with_parent(std::env::var(SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse().ok()));
     match run() {
         Ok(_) => std::process::ExitCode::SUCCESS,
@@ -331,18 +273,6 @@ pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Resu
         Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
         Err(e) => Err(bus_error("listen", e)),
     }
-}
-
-/// The event service of the run's start barrier: every agent announces here that its ports
-/// exist; physics starts tick 0 when all have.
-pub fn ready_service(namespace: &Namespace) -> String {
-    format!("hexapod/{namespace}/system/ready")
-}
-
-/// The event service of the run's end barrier: agents that ran their last tick wait here
-/// until the supervisor has read everything they sent, then exit.
-pub fn finish_service(namespace: &Namespace) -> String {
-    format!("hexapod/{namespace}/system/finish")
 }
 
 /// Remove the iceoryx2 resources of the run's dead nodes (a killed agent leaves its node,

@@ -1,6 +1,6 @@
 //! In-band latency: how long messages take between processes, measured by their receivers.
 //!
-//! Every message carries its publish time ([`crate::Stamp::publish_ns`], `CLOCK_MONOTONIC`,
+//! Every message carries its publish time ([`schemas::Stamp::publish_ns`], `CLOCK_MONOTONIC`,
 //! one clock for all processes on the machine); the receiver takes `receive - publish`
 //! when its read returns. The hops:
 //!
@@ -128,24 +128,24 @@ impl LatencyRecorder {
     }
 
     /// Write the histograms to `path` (the file is replaced).
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), LatencyFileError> {
         let mut bytes = Vec::new();
         for (series, histogram) in &self.series {
             let mut encoded = Vec::new();
             V2Serializer::new()
                 .serialize(histogram, &mut encoded)
-                .map_err(|e| format!("cannot encode the {} histogram: {e:?}", series.name()))?;
+                .map_err(|e| LatencyFileError::Encode { series: series.name(), why: format!("{e:?}") })?;
             bytes.push(series.name().len() as u8);
             bytes.extend_from_slice(series.name().as_bytes());
             bytes.extend_from_slice(&(encoded.len() as u32).to_le_bytes());
             bytes.extend_from_slice(&encoded);
         }
-        std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+        std::fs::write(path, bytes).map_err(|source| LatencyFileError::Io { path: path.to_path_buf(), source })
     }
 
-    pub fn load(path: &Path) -> Result<LatencyRecorder, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let corrupt = || format!("{} is not a latency file", path.display());
+    pub fn load(path: &Path) -> Result<LatencyRecorder, LatencyFileError> {
+        let bytes = std::fs::read(path).map_err(|source| LatencyFileError::Io { path: path.to_path_buf(), source })?;
+        let corrupt = || LatencyFileError::Corrupt { path: path.to_path_buf() };
         let mut recorder = LatencyRecorder::new();
         let mut rest = bytes.as_slice();
         while let Some((&name_len, after)) = rest.split_first() {
@@ -162,7 +162,7 @@ impl LatencyRecorder {
     }
 
     /// Every `*.hdr` file in `dir` merged (none: empty).
-    pub fn load_dir(dir: &Path) -> Result<LatencyRecorder, String> {
+    pub fn load_dir(dir: &Path) -> Result<LatencyRecorder, LatencyFileError> {
         let mut merged = LatencyRecorder::new();
         let Ok(entries) = std::fs::read_dir(dir) else { return Ok(merged) };
         for entry in entries.flatten() {
@@ -172,6 +172,17 @@ impl LatencyRecorder {
         }
         Ok(merged)
     }
+}
+
+/// A latency file that could not be written or read back.
+#[derive(Debug, thiserror::Error)]
+pub enum LatencyFileError {
+    #[error("{path}: {source}")]
+    Io { path: std::path::PathBuf, source: std::io::Error },
+    #[error("cannot encode the {series} histogram: {why}")]
+    Encode { series: &'static str, why: String },
+    #[error("{path} is not a latency file")]
+    Corrupt { path: std::path::PathBuf },
 }
 
 #[cfg(test)]
@@ -213,7 +224,7 @@ mod tests {
         let dir = tempfile_dir();
         let path = dir.join("junk.hdr");
         std::fs::write(&path, [5, b'x']).unwrap();
-        assert!(LatencyRecorder::load(&path).unwrap_err().contains("junk.hdr"));
+        assert!(LatencyRecorder::load(&path).unwrap_err().to_string().contains("junk.hdr"));
         std::fs::remove_dir_all(dir).unwrap();
     }
 

@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use crate::bus::{Clock, RunPaths};
-use crate::config::RobotDescription;
-use crate::services::Namespace;
+use schemas::{Clock, Namespace, RobotDescription};
+
+use crate::bus::RunPaths;
 
 /// Where the run lives, how it keeps time, and which incarnation this process is.
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -31,14 +31,13 @@ pub struct AgentLaunch {
 }
 
 impl AgentLaunch {
-    pub fn run_paths(&self) -> Result<RunPaths, String> {
-        let namespace = Namespace::new(&self.namespace).map_err(|e| e.to_string())?;
-        Ok(RunPaths::new(namespace, &self.run_dir))
+    pub fn run_paths(&self) -> Result<RunPaths, schemas::services::InvalidNamespace> {
+        Ok(RunPaths::new(Namespace::new(&self.namespace)?, &self.run_dir))
     }
 
     /// The run's robot description.
-    pub fn robot(&self, run: &RunPaths) -> Result<RobotDescription, String> {
-        RobotDescription::load(&run.robot_config()).map_err(|e| e.to_string())
+    pub fn robot(&self, run: &RunPaths) -> Result<RobotDescription, schemas::ConfigError> {
+        RobotDescription::load(&run.robot_config())
     }
 
     /// The command-line arguments that parse back into `self`.

@@ -17,7 +17,7 @@ use foxglove::Schema;
 use foxglove::prost_types::FileDescriptorSet;
 use prost::Message;
 
-use crate::messages::{BodyCommand, BodyState, Health, LegCommand, LegSensors, LegState, Stamp};
+use schemas::{BodyCommand, BodyState, Health, LegCommand, LegSensors, LegState, Stamp};
 
 /// The protobuf package of our message types.
 pub const PACKAGE: &str = "hexapod";

@@ -27,7 +27,7 @@ pub enum BenchError {
     #[error("baseline process {name} {what}")]
     BaselineProcess { name: String, what: String },
     #[error("the latency histograms: {0}")]
-    Histograms(String),
+    Histograms(#[from] runtime::latency::LatencyFileError),
     /// The benchmark's own WebSocket client of the live view.
     #[error("the benchmark's client {0}")]
     Client(String),

@@ -12,8 +12,8 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use schemas::bus::Clock;
-use schemas::latency::{LatencyRecorder, Percentiles, Series};
+use runtime::latency::{LatencyRecorder, Percentiles, Series};
+use schemas::Clock;
 use serde::Serialize;
 
 use crate::bench::BenchError;

@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use schemas::bus::Clock;
+use schemas::Clock;
 use serde::Serialize;
 use serde_json::{Value, json};
 use tungstenite::client::IntoClientRequest;

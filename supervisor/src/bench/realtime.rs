@@ -1,6 +1,6 @@
 //! The realtime clock's figures: how many leg commands miss their tick (per 10,000
 //! leg-ticks), how late physics starts its ticks against the schedule (measured by physics
-//! itself, `tick_start` in [`schemas::latency`]), how often that schedule slipped because
+//! itself, `tick_start` in [`runtime::latency`]), how often that schedule slipped because
 //! physics was not run for more than half a period, and how much CPU time the hypervisor
 //! took from the VM meanwhile (steal time: a stall of the VM is not a fault of ours, but it
 //! is in the figures).
@@ -8,8 +8,8 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use schemas::bus::Clock;
-use schemas::latency::Series;
+use runtime::latency::Series;
+use schemas::Clock;
 use serde::Serialize;
 
 use crate::bench::BenchError;

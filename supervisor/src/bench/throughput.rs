@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use schemas::bus::Clock;
+use schemas::Clock;
 use serde::Serialize;
 
 use crate::bench::BenchError;

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use schemas::bus::{self, RunPaths};
+use runtime::bus::{self, RunPaths};
 use schemas::{LegId, Namespace};
 use supervisor::bench::baseline::link::{IceoryxLink, Link, Role, Transport, UdsLink, Wait};
 use supervisor::bench::baseline::{node, role_name};
@@ -45,7 +45,7 @@ fn main() -> ExitCode {
     bus::run_agent(&format!("latency-baseline {}", args.role), || run(&args))
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let role = match args.role.as_str() {
         "clock" => Role::Clock,
         leg => Role::Leg(leg.parse::<LegId>().map_err(|e| e.to_string())?),
@@ -53,30 +53,30 @@ fn run(args: &Args) -> Result<(), String> {
     let wait = match args.wait.as_str() {
         "block" => Wait::Block,
         "spin-block" => Wait::SpinThenBlock { spin: Duration::from_micros(args.spin_us) },
-        other => return Err(format!("--wait {other:?}: expected block or spin-block")),
+        other => return Err(format!("--wait {other:?}: expected block or spin-block").into()),
     };
-    let namespace = Namespace::new(&args.namespace).map_err(|e| e.to_string())?;
+    let namespace = Namespace::new(&args.namespace)?;
     let run = RunPaths::new(namespace, &args.run_dir);
     let mut link: Box<dyn Link> = match args.transport {
-        Transport::Iceoryx2 => Box::new(IceoryxLink::open(&run, role).map_err(|e| e.to_string())?),
-        Transport::Uds => Box::new(UdsLink::open(&run.dir, role).map_err(|e| e.to_string())?),
+        Transport::Iceoryx2 => Box::new(IceoryxLink::open(&run, role)?),
+        Transport::Uds => Box::new(UdsLink::open(&run.dir, role)?),
     };
     let latency = match role {
         Role::Leg(leg) => {
             let ready = run.dir.join(format!("{}.ready", role_name(role)));
             std::fs::write(&ready, "").map_err(|e| format!("cannot write {}: {e}", ready.display()))?;
-            node::run_leg(link.as_mut(), leg, wait, args.ticks).map_err(|e| e.to_string())?
+            node::run_leg(link.as_mut(), leg, wait, args.ticks)?
         }
         Role::Clock => {
             await_legs(&run)?;
-            node::run_clock(link.as_mut(), wait, args.ticks, args.rate_hz).map_err(|e| e.to_string())?
+            node::run_clock(link.as_mut(), wait, args.ticks, args.rate_hz)?
         }
     };
-    run.save_latency(&format!("baseline-{}", role_name(role)), 0, &latency)
+    Ok(run.save_latency(&format!("baseline-{}", role_name(role)), 0, &latency)?)
 }
 
 /// Wait until all six legs have announced themselves.
-fn await_legs(run: &RunPaths) -> Result<(), String> {
+fn await_legs(run: &RunPaths) -> Result<(), Box<dyn std::error::Error>> {
     let started = Instant::now();
     while !LegId::ALL.iter().all(|leg| run.dir.join(format!("{leg}.ready")).exists()) {
         if started.elapsed() > Duration::from_secs(20) {

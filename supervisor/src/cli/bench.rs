@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
-use schemas::latency::Series;
+use runtime::latency::Series;
 use serde_json::json;
 use supervisor::bench::figures::{CdfCurve, latency_cdf_figure};
 use supervisor::bench::machine::Machine;

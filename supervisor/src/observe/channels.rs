@@ -2,7 +2,7 @@
 //! The recording (`record`) and the live Foxglove view (`live`) carry the same channels:
 //!
 //! - per leg `/leg/<id>/sensors`, `/state`, `/command` and `/body/state`, `/body/command`,
-//!   `/system/health`: our messages as protobuf, schemas named `hexapod.*` (`schemas::wire`);
+//!   `/system/health`: our messages as protobuf, schemas named `hexapod.*` (`runtime::wire`);
 //! - `/tf` (`foxglove.FrameTransforms`): one tree rooted at `world`: world -> body from the
 //!   ground truth, body -> every D-H frame of every leg from its sensed joint angles;
 //! - `/robot` (`foxglove.SceneUpdate`): the robot as primitives attached to those frames
@@ -18,7 +18,7 @@ use foxglove::messages::{
 use foxglove::{Encode, Schema};
 use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
-use schemas::wire::{self, WireMessage};
+use runtime::wire::{self, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
 use crate::observe::ground_view::ground_scene;

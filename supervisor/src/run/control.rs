@@ -47,7 +47,7 @@ impl Request {
     }
 
     pub fn parse(line: &str) -> Result<Request, ControlError> {
-        let agent = |text: &str| text.parse::<AgentId>().map_err(ControlError::BadRequest);
+        let agent = |text: &str| text.parse::<AgentId>().map_err(|e| ControlError::BadRequest(e.to_string()));
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["status"] => Ok(Request::Status),

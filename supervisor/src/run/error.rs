@@ -1,6 +1,6 @@
 //! Why a run stopped before its end (exit code 1: the run was valid, the system failed).
 
-use schemas::bus::BusError;
+use runtime::bus::BusError;
 
 use crate::run::control::ControlError;
 use crate::run::registry::RegistryError;
@@ -27,6 +27,8 @@ pub enum RunError {
     Supervision(String),
     #[error(transparent)]
     RestartIntensity(#[from] IntensityExceeded),
+    #[error("the run's latency histograms: {0}")]
+    Latency(#[from] runtime::latency::LatencyFileError),
     #[error("interrupted by a signal; all processes stopped")]
     Interrupted,
     #[error(transparent)]

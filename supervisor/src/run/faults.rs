@@ -96,7 +96,7 @@ impl FromStr for Fault {
             .split_once(':')
             .ok_or_else(|| bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5".into()))?;
         let (target, time) = rest.split_once('@').ok_or_else(|| bad("missing @T (simulation time, s)".into()))?;
-        let target: AgentId = target.parse().map_err(bad)?;
+        let target: AgentId = target.parse().map_err(|e: schemas::agents::AgentParseError| bad(e.to_string()))?;
         let number = |text: &str, what: &str| {
             text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| bad(format!("{what} {text:?} is not a finite number")))
         };

@@ -115,7 +115,7 @@ pub fn check_workspace(mode: GaitMode, profile: &VelocityProfile, robot: &RobotD
                 GaitMode::Periodic(periodic) => (speed * periodic.stance_time(gait.t_swing), 0.0),
             };
             stride_fits_along(robot, leg, &(-stance / speed), stride, room)
-                .map_err(|why| PreflightError::OutsideWorkspace { velocity: velocity.to_string(), why })?;
+                .map_err(|why| PreflightError::OutsideWorkspace { velocity: velocity.to_string(), why: why.to_string() })?;
         }
     }
     Ok(())

@@ -6,8 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use runtime::bus::{self, RunPaths};
 use schemas::Namespace;
-use schemas::bus::{self, RunPaths};
 use serde::{Deserialize, Serialize};
 
 /// Where run directories are made.

@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
-use schemas::wire::{DecodeError, WireMessage};
+use runtime::wire::{DecodeError, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
 use crate::observe::channels::{BODY_COMMAND_TOPIC, BODY_STATE_TOPIC, HEALTH_TOPIC, topic_leg};

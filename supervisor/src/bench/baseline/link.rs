@@ -1,6 +1,6 @@
 //! How a baseline process talks to the others: the same three messages as the robot
 //! (`LegSensors`, `LegState`, `LegCommand`, at their real sizes), over iceoryx2 (the robot's
-//! own services and wake-up events, [`schemas::bus`]) or over Unix datagram sockets (one
+//! own services and wake-up events, [`runtime::bus`]) or over Unix datagram sockets (one
 //! socket per process; a message to several readers is sent to each).
 //!
 //! A receiver waits with one of two strategies: `block` sleeps in the kernel until woken;
@@ -14,7 +14,7 @@ use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use schemas::bus::{self, BusError, EventListener, EventNotifier, Node, Pub, RunPaths, Sub};
+use runtime::bus::{self, BusError, EventListener, EventNotifier, Node, Pub, RunPaths, Sub};
 use schemas::{LegCommand, LegId, LegSensors, LegState, Namespace, Stamp};
 
 /// Why a baseline process could not send or receive.

@@ -10,9 +10,9 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use runtime::bus::{self, RunPaths};
+use runtime::latency::LatencyRecorder;
 use schemas::LegId;
-use schemas::bus::{self, RunPaths};
-use schemas::latency::LatencyRecorder;
 
 use self::link::{Role, Transport, Wait};
 use crate::bench::BenchError;
@@ -70,7 +70,7 @@ fn run_in(spec: &BaselineSpec, paths: &RunPaths) -> Result<LatencyRecorder, Benc
                 return Err(process_failed(name, format!("failed ({status})")));
             }
         }
-        LatencyRecorder::load_dir(&paths.latency_dir()).map_err(BenchError::Histograms)
+        Ok(LatencyRecorder::load_dir(&paths.latency_dir())?)
     })();
     for (_, child) in &mut children {
         let _ = child.kill();

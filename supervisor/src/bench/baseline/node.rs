@@ -4,11 +4,11 @@
 //! observes (of tick k: unlike the robot's lockstep, which reads tick k-1, so that the
 //! `state` hop here is a real wake-up), then sends its command; the clock waits for all six
 //! commands, then waits for the next tick's due time (the rate of the robot's run).
-//! Every receiver records its hops as the robot's processes do ([`schemas::latency`]).
+//! Every receiver records its hops as the robot's processes do ([`runtime::latency`]).
 
 use std::time::{Duration, Instant};
 
-use schemas::latency::{LatencyRecorder, Series};
+use runtime::latency::{LatencyRecorder, Series};
 use schemas::{LegId, Stamp};
 
 use super::link::{Link, LinkError, Message, Received, Wait};
@@ -22,9 +22,9 @@ pub fn run_clock(link: &mut dyn Link, wait: Wait, ticks: u64, rate_hz: f64) -> R
     for tick in 0..ticks {
         let due = start + period.mul_f64(tick as f64);
         std::thread::sleep(due.saturating_duration_since(Instant::now()));
-        let published_ns = schemas::bus::monotonic_ns();
+        let published_ns = runtime::bus::monotonic_ns();
         for leg in LegId::ALL {
-            link.send(Message::Sensors(leg, Stamp { tick, publish_ns: schemas::bus::monotonic_ns() }))?;
+            link.send(Message::Sensors(leg, Stamp { tick, publish_ns: runtime::bus::monotonic_ns() }))?;
         }
         let mut answered = 0;
         while answered < LegId::COUNT {
@@ -57,7 +57,7 @@ pub fn run_leg(link: &mut dyn Link, leg: LegId, wait: Wait, ticks: u64) -> Resul
         let (mut sensed_ns, mut states, mut state_sent) = (None, 0, false);
         loop {
             if sensed_ns.is_some() && !state_sent {
-                link.send(Message::State(leg, Stamp { tick, publish_ns: schemas::bus::monotonic_ns() }))?;
+                link.send(Message::State(leg, Stamp { tick, publish_ns: runtime::bus::monotonic_ns() }))?;
                 state_sent = true;
             }
             if state_sent && states == observed.len() {
@@ -78,7 +78,7 @@ pub fn run_leg(link: &mut dyn Link, leg: LegId, wait: Wait, ticks: u64) -> Resul
                 }
             }
         }
-        let publish_ns = schemas::bus::monotonic_ns();
+        let publish_ns = runtime::bus::monotonic_ns();
         link.send(Message::Command(leg, Stamp { tick, publish_ns }))?;
         latency.record_since(Series::Reaction, sensed_ns.expect("its state is sent only once it has sensed"), publish_ns);
     }

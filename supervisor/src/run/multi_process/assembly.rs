@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use schemas::bus::{self, BusError, Node, Sub};
+use runtime::bus::{self, BusError, Node, Sub};
 use schemas::{AgentId, BodyCommand, BodyState, LegCommand, LegId, LegSensors, LegState, Liveness, Namespace};
 
 use crate::tick::TickMessages;

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use schemas::bus;
+use runtime::bus;
 
 use crate::run::RunError;
 

@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use nix::sys::signal::Signal;
-use schemas::bus;
+use runtime::bus;
 use schemas::{AgentId, DownWindow, NoteKind};
 
 use super::{REAP_TIMEOUT, RunError, Supervisor};

@@ -31,9 +31,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use schemas::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
-use schemas::latency::LatencyRecorder;
-use schemas::launch::AgentLaunch;
+use runtime::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
+use runtime::latency::LatencyRecorder;
+use runtime::launch::AgentLaunch;
 use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
 
 use self::assembly::{Assembler, Subscriptions};
@@ -93,7 +93,7 @@ pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
 /// resources are removed on every way out.
 pub fn run(
     setup: &RunSetup,
-    clock: bus::Clock,
+    clock: schemas::Clock,
     ticks: u64,
     stop: &Arc<AtomicBool>,
     mut on_tick: impl FnMut(&TickMessages, &Health),
@@ -110,14 +110,14 @@ pub fn run(
     bus::remove_run_resources(&paths);
     let mut facts = result?;
     facts.pids = children.pids.clone();
-    facts.latency = latency.map_err(RunError::Setup)?;
+    facts.latency = latency?;
     Ok(facts)
 }
 
 /// One multi-process run in progress.
 struct Supervisor<'a> {
     setup: &'a RunSetup,
-    clock: bus::Clock,
+    clock: schemas::Clock,
     ticks: u64,
     paths: &'a RunPaths,
     children: &'a mut Children,
@@ -146,7 +146,7 @@ struct Supervisor<'a> {
 impl<'a> Supervisor<'a> {
     fn start(
         setup: &'a RunSetup,
-        clock: bus::Clock,
+        clock: schemas::Clock,
         ticks: u64,
         paths: &'a RunPaths,
         children: &'a mut Children,
@@ -175,7 +175,7 @@ impl<'a> Supervisor<'a> {
             paths,
             subscriptions: Subscriptions::new(&node, namespace)?,
             wake: bus::listener(&node, &namespace.supervisor_inbox())?,
-            finish: bus::notifier(&node, &bus::finish_service(namespace))?,
+            finish: bus::notifier(&node, &namespace.finish())?,
             health_out: bus::publisher::<Health>(&node, &namespace.health())?,
             notes_out: bus::publisher(&node, &namespace.supervisor_notes())?,
             notes_in: bus::subscriber(&node, &namespace.physics_notes())?,
@@ -195,7 +195,7 @@ impl<'a> Supervisor<'a> {
         for agent in AgentId::ALL {
             supervisor.spawn_agent(agent, 1, 0)?;
         }
-        bus::notify(&bus::notifier(&supervisor.node, &bus::ready_service(namespace))?, bus::READY_SUPERVISOR)?;
+        bus::notify(&bus::notifier(&supervisor.node, &namespace.ready())?, schemas::services::READY_SUPERVISOR)?;
         Ok(supervisor)
     }
 
@@ -225,7 +225,7 @@ impl<'a> Supervisor<'a> {
         let mut note = SupervisionNote::new(kind, tick, agents);
         note.stamp.publish_ns = bus::monotonic_ns();
         bus::send(&self.notes_out, note)?;
-        bus::notify(&self.physics_inbox, bus::READY_SUPERVISOR)
+        bus::notify(&self.physics_inbox, schemas::services::READY_SUPERVISOR)
     }
 
     /// Read everything until the last tick is assembled and every child has exited.
@@ -360,7 +360,7 @@ impl<'a> Supervisor<'a> {
 }
 
 /// The launch arguments of an agent of this run.
-fn launch(paths: &RunPaths, ticks: u64, clock: bus::Clock, incarnation: u32, join_tick: u64) -> AgentLaunch {
+fn launch(paths: &RunPaths, ticks: u64, clock: schemas::Clock, incarnation: u32, join_tick: u64) -> AgentLaunch {
     AgentLaunch { namespace: paths.namespace.to_string(), run_dir: paths.dir.clone(), ticks, clock, incarnation, join_tick }
 }
 
