@@ -1,6 +1,6 @@
 //! The run summary: one JSON object (SI units) and a readable table.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use body_agent::stability::StabilityRecord;
 
@@ -99,7 +99,7 @@ pub struct Summary {
 /// One stability figure of a run: the least margin of the centre of mass (body origin) in
 /// the support polygon over the ticks that had one (m, `null` if none did), the fraction of
 /// ticks below zero or without a polygon, and the ticks with fewer than three feet.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StabilityFigure {
     pub min_margin_m: Option<f64>,
     pub below_zero_fraction: f64,
@@ -127,7 +127,7 @@ impl StabilityFigure {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeasuredStability {
     #[serde(flatten)]
     pub support: StabilityFigure,

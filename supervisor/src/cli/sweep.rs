@@ -11,9 +11,8 @@ use leg_agent::rules::Rule;
 use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
 use rayon::prelude::*;
-use serde_json::Value;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
-use supervisor::sweep::{self, Shard, SweepSpec};
+use supervisor::sweep::{self, Shard, SweepDocument, SweepRun, SweepSpec};
 
 use crate::cli::choices::{GaitChoice, InitChoice};
 use crate::cli::failure::Failure;
@@ -25,7 +24,7 @@ pub struct SweepArgs {
     #[command(subcommand)]
     merge: Option<SweepCommand>,
     #[command(flatten)]
-    sweep: Option<SweepRun>,
+    sweep: Option<SweepRunArgs>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -44,7 +43,7 @@ pub enum SweepCommand {
 }
 
 #[derive(Debug, Args)]
-pub struct SweepRun {
+pub struct SweepRunArgs {
     /// How many seeds per speed.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     seeds: u64,
@@ -96,7 +95,7 @@ pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
     }
 }
 
-fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
+fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let robot = load_checked_robot(config)?;
     check_output_path(&args.json)?;
     let mode = args.gait.mode();
@@ -151,7 +150,7 @@ fn run_sweep(args: &SweepRun, config: Option<&Path>) -> Result<(), Failure> {
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| Failure::Runtime(e.to_string()))?;
     let failure: Mutex<Option<String>> = Mutex::new(None);
-    let runs: Vec<Value> = pool.install(|| {
+    let runs: Vec<SweepRun> = pool.install(|| {
         cases
             .par_iter()
             .filter_map(|&case| {
@@ -176,7 +175,8 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
         .iter()
         .map(|path| {
             let text = std::fs::read_to_string(path).map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
-            serde_json::from_str::<Value>(&text).map_err(|e| Failure::BadInput(format!("{} is not a sweep's JSON: {e}", path.display())))
+            serde_json::from_str::<SweepDocument>(&text)
+                .map_err(|e| Failure::BadInput(format!("{} is not a sweep's JSON: {e}", path.display())))
         })
         .collect::<Result<Vec<_>, _>>()?;
     let merged = sweep::merge(&documents)?;
@@ -184,7 +184,7 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 }
 
 /// Print the per-speed table, write the JSON, draw the figures.
-fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
+fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
         "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  patterns",
         "terrain",
@@ -200,25 +200,24 @@ fn finish(document: &Value, json: &Path, plot_dir: Option<&Path>) -> Result<(), 
         "adj swing",
         "speed CV"
     );
-    for s in document["speeds"].as_array().into_iter().flatten() {
-        let f = |v: &Value, digits: usize| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
-        let t = &s["convergence_s"];
-        let d = &s["duty_factor"];
+    let f = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
+    for s in &document.speeds {
+        let (t, d) = (s.convergence_s, s.duty_factor);
         println!(
             "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  {}",
-            s["terrain"].as_str().unwrap_or("flat"),
-            sweep::velocity_of(s),
-            f(&s["speed_mps"], 3),
-            s["runs"].as_u64().unwrap_or(0),
-            s["success_fraction"].as_f64().unwrap_or(0.0) * 100.0,
-            s["converged_fraction"].as_f64().unwrap_or(0.0) * 100.0,
-            format!("{}/{}/{} s", f(&t["median"], 2), f(&t["p95"], 2), f(&t["max"], 2)),
-            format!("{} [{}, {}]", f(&d["median"], 3), f(&d["min"], 3), f(&d["max"], 3)),
-            f(&s["stride_m"], 3),
-            s["body_ground_contacts"].as_u64().unwrap_or(0),
-            s["adjacent_swing_ticks"].as_u64().unwrap_or(0),
-            f(&s["speed_cv_median"], 3),
-            s["patterns"],
+            s.terrain(),
+            s.velocity(),
+            f(s.speed_mps, 3),
+            s.runs,
+            s.success_fraction * 100.0,
+            s.converged_fraction * 100.0,
+            format!("{}/{}/{} s", f(t.map(|t| t.median), 2), f(t.map(|t| t.p95), 2), f(t.map(|t| t.max), 2)),
+            format!("{} [{}, {}]", f(d.map(|d| d.median), 3), f(d.map(|d| d.min), 3), f(d.map(|d| d.max), 3)),
+            f(s.stride_m, 3),
+            s.body_ground_contacts,
+            s.adjacent_swing_ticks,
+            f(s.speed_cv_median, 3),
+            serde_json::to_string(&s.patterns).expect("counts serialise"),
         );
     }
     std::fs::write(json, serde_json::to_string_pretty(document).expect("serialises") + "\n")

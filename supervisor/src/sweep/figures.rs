@@ -5,24 +5,17 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::plot::{legend_box, register_font};
-use crate::sweep::{terrain_of, velocity_of};
+use crate::sweep::{SweepDocument, SweepEntry, SweepRun};
 
 /// A sweep's figures from its JSON document: `convergence.png` (a histogram of the
 /// convergence times per speed) and `duty_factor.png` (each run's emergent duty factor
 /// against its speed, with the paper's beta = S / (S + v t_swing) for the stride used).
 /// Draw a sweep's figures into `dir`; returns the files written.
-pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
+pub fn sweep_figures(dir: &Path, sweep: &SweepDocument) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
     register_font();
-    let runs = sweep["runs"].as_array().cloned().unwrap_or_default();
-    let entries = sweep["speeds"].as_array().cloned().unwrap_or_default();
-    let several_terrains = entries.iter().any(|e| terrain_of(e) != terrain_of(&entries[0]));
-    let title = format!(
-        "{} gait, init {}, {} seeds, {} s runs",
-        sweep["gait"].as_str().unwrap_or("?"),
-        sweep["init"].as_str().unwrap_or("?"),
-        sweep["seeds"],
-        sweep["duration_s"]
-    );
+    let (runs, entries) = (&sweep.runs, &sweep.speeds);
+    let several_terrains = entries.iter().any(|e| e.terrain() != entries[0].terrain());
+    let title = format!("{} gait, init {}, {} seeds, {} s runs", sweep.gait, sweep.init, sweep.seeds, sweep.duration_s);
 
     let convergence_path = dir.join("convergence.png");
     let root = BitMapBackend::new(&convergence_path, (1500, 900)).into_drawing_area();
@@ -31,12 +24,12 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
     let cells = root.split_evenly((entries.len().div_ceil(3).max(2), 3));
     let bin = 0.5;
     for (entry, cell) in entries.iter().zip(&cells) {
-        let (velocity, terrain) = (velocity_of(entry), terrain_of(entry));
-        let at: Vec<&serde_json::Value> = runs.iter().filter(|r| velocity_of(r) == velocity && terrain_of(r) == terrain).collect();
-        let straight = entry["velocity"].as_str().is_none_or(|v| v.ends_with(",0.0,0.0"));
-        let walk = if straight { format!("{} m/s", entry["speed_mps"].as_f64().unwrap_or(0.0)) } else { format!("velocity {velocity}") };
+        let (velocity, terrain) = (entry.velocity(), entry.terrain());
+        let at: Vec<&SweepRun> = runs.iter().filter(|r| r.velocity() == velocity && r.terrain_case() == terrain).collect();
+        let straight = entry.velocity.as_deref().is_none_or(|v| v.ends_with(",0.0,0.0"));
+        let walk = if straight { format!("{} m/s", entry.speed_mps.unwrap_or(0.0)) } else { format!("velocity {velocity}") };
         let caption = if several_terrains { format!("{terrain}, {walk}") } else { walk };
-        let times: Vec<f64> = at.iter().filter_map(|r| r["convergence_time_s"].as_f64()).collect();
+        let times: Vec<f64> = at.iter().filter_map(|r| r.convergence_time_s).collect();
         let never = at.len() - times.len();
         let top = times.iter().copied().fold(4.0, f64::max) + bin;
         let bins = (top / bin).ceil() as usize;
@@ -71,7 +64,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
     let duty_path = dir.join("duty_factor.png");
     let root = BitMapBackend::new(&duty_path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE)?;
-    let fastest = entries.iter().filter_map(|e| e["speed_mps"].as_f64()).fold(0.0, f64::max) * 1.1 + 1e-3;
+    let fastest = entries.iter().filter_map(|e| e.speed_mps).fold(0.0, f64::max) * 1.1 + 1e-3;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("Emergent duty factor against speed: {title}"), ("sans-serif", 22))
         .margin(20)
@@ -79,11 +72,7 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..fastest, 0.3..1.0)?;
     chart.configure_mesh().x_desc("commanded speed (m/s)").y_desc("duty factor beta").label_style(("sans-serif", 15)).draw()?;
-    let (t_swing, nominal, longest) = (
-        sweep["t_swing_s"].as_f64().unwrap_or(1.0),
-        sweep["stride_nominal_m"].as_f64().unwrap_or(0.1),
-        sweep["stride_max_m"].as_f64().unwrap_or(0.2),
-    );
+    let (t_swing, nominal, longest) = (sweep.t_swing_s, sweep.stride_nominal_m, sweep.stride_max_m);
     let beta = |v: f64| {
         let stride = (v * t_swing).max(nominal).min(longest);
         stride / (stride + v * t_swing)
@@ -93,39 +82,29 @@ pub fn sweep_figures(dir: &Path, sweep: &serde_json::Value) -> Result<Vec<std::p
         .label(format!("paper: beta = S / (S + v t_swing), S = {nominal} m lengthened up to {longest} m"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], RED.stroke_width(2)));
     chart
-        .draw_series(
-            runs.iter()
-                .filter_map(|r| Some((r["speed_mps"].as_f64()?, r["duty_factor"].as_f64()?)))
-                .map(|p| Circle::new(p, 4, BLUE.mix(0.5).filled())),
-        )?
+        .draw_series(runs.iter().filter_map(|r| Some((r.speed_mps, r.duty_factor?))).map(|p| Circle::new(p, 4, BLUE.mix(0.5).filled())))?
         .label("one run (after convergence)")
         .legend(|(x, y)| Circle::new((x + 9, y), 4, BLUE.filled()));
     legend_box(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     root.present()?;
     let mut written = vec![convergence_path.clone(), duty_path.clone()];
-    written.extend(success_figure(dir, &entries, &title)?);
+    written.extend(success_figure(dir, entries, &title)?);
     Ok(written)
 }
 
 /// Success rate against the amplitude of rough ground, one line per speed, when the sweep
 /// walked on flat ground (amplitude 0) and on rough grounds of more than one amplitude.
-fn success_figure(
-    dir: &Path,
-    entries: &[serde_json::Value],
-    title: &str,
-) -> Result<Option<std::path::PathBuf>, Box<dyn std::error::Error>> {
-    let amplitude = |entry: &serde_json::Value| -> Option<f64> {
-        let terrain: physics_agent::Terrain = terrain_of(entry).parse().ok()?;
+fn success_figure(dir: &Path, entries: &[SweepEntry], title: &str) -> Result<Option<std::path::PathBuf>, Box<dyn std::error::Error>> {
+    let amplitude = |entry: &SweepEntry| -> Option<f64> {
+        let terrain: physics_agent::Terrain = entry.terrain().parse().ok()?;
         match terrain.features() {
             [] => Some(0.0),
             [physics_agent::terrain::Feature::Rough { amplitude, .. }] => Some(*amplitude),
             _ => None,
         }
     };
-    let points: Vec<(f64, f64, f64)> = entries
-        .iter()
-        .filter_map(|e| Some((e["speed_mps"].as_f64()?, amplitude(e)? * 100.0, e["success_fraction"].as_f64()? * 100.0)))
-        .collect();
+    let points: Vec<(f64, f64, f64)> =
+        entries.iter().filter_map(|e| Some((e.speed_mps?, amplitude(e)? * 100.0, e.success_fraction * 100.0))).collect();
     let mut amplitudes: Vec<f64> = points.iter().map(|p| p.1).collect();
     amplitudes.sort_by(f64::total_cmp);
     amplitudes.dedup();

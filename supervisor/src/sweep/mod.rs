@@ -9,8 +9,6 @@
 //! so a sweep split into shards (`--shard I/N`: every N-th case) and merged afterwards
 //! ([`merge`]) gives exactly the figures of the unsplit sweep.
 
-use serde_json::{Value, json};
-
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use leg_agent::GaitMode;
 use leg_agent::gaits::free_gait_stride;
@@ -19,13 +17,16 @@ use physics_agent::Terrain;
 use schemas::RobotDescription;
 
 use crate::analyse::metrics::Metrics;
-use crate::analyse::summary::{RunFacts, Summary};
+use crate::analyse::summary::{MeasuredStability, RunFacts, StabilityFigure, Summary};
 use crate::run::identity::RunIdentity;
 use crate::run::in_process;
 use crate::run::setup::{InitialPose, RunSetup};
 use crate::run::supervision::IntensityExceeded;
 
+mod document;
 pub mod figures;
+
+pub use document::{MeasuredOverRuns, Range, Spread, SpreadWithin, StabilityOverRuns, SweepDocument, SweepEntry, SweepRun};
 
 /// Which part of a sweep this invocation runs: the cases whose index is `index` modulo
 /// `count` (`0/1`: all of them).
@@ -65,7 +66,7 @@ pub enum MergeError {
     #[error("nothing to merge")]
     Nothing,
     #[error("the shards differ in {key}: {first} and {other}")]
-    Differ { key: &'static str, first: Value, other: Value },
+    Differ { key: &'static str, first: String, other: String },
     #[error("terrain {terrain} velocity {velocity} seed {seed} is in more than one shard")]
     Twice { terrain: String, velocity: String, seed: String },
 }
@@ -132,7 +133,7 @@ impl SweepSpec {
     /// One run: its summary, with `seed`, `velocity`, `speed_mps`, `stride_m`, the sweep's
     /// description of its ground `terrain_case` (the summary's `terrain` is the seeded one it
     /// walked on), `walked_fraction` of the commanded distance and `success`.
-    pub fn run_case(&self, case: Case) -> Result<Value, IntensityExceeded> {
+    pub fn run_case(&self, case: Case) -> Result<SweepRun, IntensityExceeded> {
         let Case { velocity, seed, .. } = case;
         let speed = speed_of(&velocity, &self.robot);
         let terrain = self.terrains[case.terrain].with_default_seed(seed);
@@ -160,15 +161,16 @@ impl SweepSpec {
             pids: Default::default(),
             restarts: Vec::new(),
         };
-        let mut run = serde_json::to_value(Summary::new(facts, &metrics)).expect("a summary always serialises");
-        run["velocity"] = json!(velocity.to_string());
-        run["speed_mps"] = json!(speed);
-        run["stride_m"] = json!(self.stride_at(speed));
-        run["terrain_case"] = json!(self.terrains[case.terrain].to_string());
+        let summary = serde_json::to_value(Summary::new(facts, &metrics)).expect("a summary always serialises");
+        let mut run: SweepRun = serde_json::from_value(summary).expect("a summary has every field of a sweep's run");
         let walked = walked_fraction(&velocity, &metrics, self.duration);
-        run["walked_fraction"] = json!(walked);
         let upright = !metrics.body_ground_contact() && metrics.max_tilt_deg() < UPRIGHT_DEG;
-        run["success"] = json!(upright && walked.is_none_or(|w| w >= SUCCESS_DISTANCE));
+        run.velocity = Some(velocity.to_string());
+        run.speed_mps = speed;
+        run.stride_m = Some(self.stride_at(speed));
+        run.terrain_case = Some(self.terrains[case.terrain].to_string());
+        run.walked_fraction = walked;
+        run.success = upright && walked.is_none_or(|w| w >= SUCCESS_DISTANCE);
         Ok(run)
     }
 
@@ -181,22 +183,22 @@ impl SweepSpec {
     }
 
     /// The sweep's document from its runs.
-    pub fn document(&self, runs: Vec<Value>) -> Value {
-        json!({
-            "gait": self.gait,
-            "init": self.init_name,
-            "duration_s": self.duration,
-            "seeds": self.seeds,
-            "seed_base": self.seed_base,
-            "shard": format!("{}/{}", self.shard.index, self.shard.count),
-            "t_swing_s": self.robot.gait.t_swing,
-            "stride_nominal_m": self.robot.gait.stride,
-            "stride_max_m": self.robot.gait.max_stride,
-            "terrains": self.terrains.iter().map(Terrain::to_string).collect::<Vec<_>>(),
-            "disabled_rules": self.switches.disabled_names(),
-            "speeds": aggregate(&self.terrain_names(), &self.velocity_names(), &runs),
-            "runs": runs,
-        })
+    pub fn document(&self, runs: Vec<SweepRun>) -> SweepDocument {
+        SweepDocument {
+            gait: self.gait.clone(),
+            init: self.init_name.to_string(),
+            duration_s: self.duration,
+            seeds: self.seeds,
+            seed_base: self.seed_base,
+            shard: format!("{}/{}", self.shard.index, self.shard.count),
+            t_swing_s: self.robot.gait.t_swing,
+            stride_nominal_m: self.robot.gait.stride,
+            stride_max_m: self.robot.gait.max_stride,
+            terrains: self.terrain_names(),
+            disabled_rules: self.switches.disabled_names().into_iter().map(String::from).collect(),
+            speeds: aggregate(&self.terrain_names(), &self.velocity_names(), &runs),
+            runs,
+        }
     }
 }
 
@@ -213,99 +215,75 @@ fn walked_fraction(velocity: &BodyVelocity, metrics: &Metrics, duration: f64) ->
     Some(along / (speed * duration))
 }
 
-/// The sweep's description of the ground a run walked (its `terrain_case`; the summary's own
-/// `terrain` is the seeded one) or an entry is for (its `terrain`). Documents from before
-/// terrains existed have neither: flat ground.
-pub fn terrain_of(document: &Value) -> &str {
-    document["terrain_case"].as_str().or(document["terrain"].as_str()).unwrap_or("flat")
-}
-
-/// The velocity a run of a sweep walked: its `velocity`, or (documents from before velocities)
-/// straight ahead at its `speed_mps`.
-pub fn velocity_of(run: &Value) -> String {
-    match run["velocity"].as_str() {
-        Some(velocity) => velocity.to_string(),
-        None => BodyVelocity::forward(run["speed_mps"].as_f64().unwrap_or(0.0)).to_string(),
-    }
-}
-
 /// Median, 95th percentile (nearest rank) and maximum; `None` for no values.
-fn spread(mut values: Vec<f64>) -> Option<(f64, f64, f64)> {
+fn spread(mut values: Vec<f64>) -> Option<Spread> {
     if values.is_empty() {
         return None;
     }
     values.sort_by(f64::total_cmp);
     let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
-    Some((at(0.5), at(0.95), values[values.len() - 1]))
+    Some(Spread { median: at(0.5), p95: at(0.95), max: values[values.len() - 1] })
 }
 
-fn numbers<'a>(runs: &'a [&Value], key: &'a str) -> impl Iterator<Item = f64> + 'a {
-    runs.iter().filter_map(move |r| r[key].as_f64())
+fn least(values: impl Iterator<Item = f64>) -> Option<f64> {
+    values.reduce(f64::min)
+}
+
+/// One stability figure over runs.
+fn over_runs(figures: &[&StabilityFigure]) -> StabilityOverRuns {
+    StabilityOverRuns {
+        min_margin_m: least(figures.iter().filter_map(|f| f.min_margin_m)),
+        below_zero_fraction_mean: figures.iter().map(|f| f.below_zero_fraction).sum::<f64>() / figures.len().max(1) as f64,
+        fewer_than_three_feet_ticks: figures.iter().map(|f| f.fewer_than_three_feet_ticks).sum(),
+    }
 }
 
 /// The figures per terrain and velocity of `runs`, in the order of `terrains`, then
 /// `velocities` ("VX,VY,WZ"). Runs of documents from before terrains existed (no
 /// `terrain_case`) were on flat ground.
-pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[Value]) -> Vec<Value> {
+pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[SweepRun]) -> Vec<SweepEntry> {
     let cases = terrains.iter().flat_map(|terrain| velocities.iter().map(move |velocity| (terrain, velocity)));
-    cases
-        .map(|(terrain, velocity)| {
-            let on = |r: &&Value| terrain_of(r) == terrain && velocity_of(r) == *velocity;
-            let mut at: Vec<&Value> = runs.iter().filter(on).collect();
-            let speed = at.first().and_then(|r| r["speed_mps"].as_f64());
-            at.sort_by_key(|r| r["seed"].as_u64());
-            let converged: Vec<f64> = numbers(&at, "convergence_time_s").collect();
-            let duty: Vec<f64> = numbers(&at, "duty_factor").collect();
-            let mut patterns = serde_json::Map::new();
-            for run in &at {
-                let name = run["gait_pattern"].as_str().unwrap_or("unknown").to_string();
-                let n = patterns.get(&name).and_then(Value::as_u64).unwrap_or(0);
-                patterns.insert(name, json!(n + 1));
-            }
-            let stability = |key: &str| {
-                let figures: Vec<&Value> = at.iter().map(|r| &r[key]).collect();
-                let least = |field: &str| figures.iter().filter_map(|f| f[field].as_f64()).reduce(f64::min);
-                let mut figure = json!({
-                    "min_margin_m": least("min_margin_m"),
-                    "below_zero_fraction_mean": figures.iter().filter_map(|f| f["below_zero_fraction"].as_f64()).sum::<f64>() / figures.len().max(1) as f64,
-                    "fewer_than_three_feet_ticks": figures.iter().filter_map(|f| f["fewer_than_three_feet_ticks"].as_u64()).sum::<u64>(),
-                });
-                if key == "stability_measured" {
-                    figure["centre_of_pressure_min_margin_m"] = json!(least("centre_of_pressure_min_margin_m"));
-                }
-                figure
-            };
-            let (c, d) = (spread(converged.clone()), spread(duty.clone()));
-            let walked: Vec<f64> = numbers(&at, "walked_fraction").collect();
-            json!({
-                "terrain": terrain,
-                "velocity": velocity,
-                "speed_mps": speed,
-                "runs": at.len(),
-                "success_fraction": if at.is_empty() { 0.0 } else {
-                    at.iter().filter(|r| r["success"].as_bool() == Some(true)).count() as f64 / at.len() as f64
-                },
-                "walked_fraction": spread(walked.clone()).map(|(median, _, _)| json!({
-                    "median": median,
-                    "min": walked.iter().copied().fold(f64::INFINITY, f64::min),
-                })),
-                "converged_fraction": if at.is_empty() { 0.0 } else { converged.len() as f64 / at.len() as f64 },
-                "convergence_s": c.map(|(median, p95, max)| json!({"median": median, "p95": p95, "max": max})),
-                "duty_factor": d.map(|(median, _, _)| json!({
-                    "median": median,
-                    "min": duty.iter().copied().fold(f64::INFINITY, f64::min),
-                    "max": duty.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                })),
-                "patterns": patterns,
-                "stride_m": at.first().and_then(|r| r["stride_m"].as_f64()),
-                "body_ground_contacts": at.iter().filter(|r| r["body_ground_contact"].as_bool() == Some(true)).count(),
-                "adjacent_swing_ticks": at.iter().filter_map(|r| r["adjacent_swing_ticks"].as_u64()).sum::<u64>(),
-                "speed_cv_median": spread(numbers(&at, "speed_cv").collect()).map(|s| s.0),
-                "stability_planned": stability("stability_planned"),
-                "stability_measured": stability("stability_measured"),
-            })
-        })
-        .collect()
+    cases.map(|(terrain, velocity)| entry(terrain, velocity, runs)).collect()
+}
+
+fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
+    let mut at: Vec<&SweepRun> = runs.iter().filter(|r| r.terrain_case() == terrain && r.velocity() == velocity).collect();
+    at.sort_by_key(|r| r.seed);
+    let fraction = |n: usize| if at.is_empty() { 0.0 } else { n as f64 / at.len() as f64 };
+    let converged: Vec<f64> = at.iter().filter_map(|r| r.convergence_time_s).collect();
+    let duty: Vec<f64> = at.iter().filter_map(|r| r.duty_factor).collect();
+    let walked: Vec<f64> = at.iter().filter_map(|r| r.walked_fraction).collect();
+    let mut patterns = std::collections::BTreeMap::new();
+    for run in &at {
+        *patterns.entry(run.gait_pattern.clone()).or_insert(0) += 1;
+    }
+    let measured: Vec<&MeasuredStability> = at.iter().map(|r| &r.stability_measured).collect();
+    SweepEntry {
+        terrain: Some(terrain.to_string()),
+        velocity: Some(velocity.to_string()),
+        speed_mps: at.first().map(|r| r.speed_mps),
+        runs: at.len(),
+        success_fraction: fraction(at.iter().filter(|r| r.success).count()),
+        walked_fraction: spread(walked.clone())
+            .map(|s| Range { median: s.median, min: walked.iter().copied().fold(f64::INFINITY, f64::min) }),
+        converged_fraction: fraction(converged.len()),
+        convergence_s: spread(converged),
+        duty_factor: spread(duty.clone()).map(|s| SpreadWithin {
+            median: s.median,
+            min: duty.iter().copied().fold(f64::INFINITY, f64::min),
+            max: duty.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }),
+        patterns,
+        stride_m: at.first().and_then(|r| r.stride_m),
+        body_ground_contacts: at.iter().filter(|r| r.body_ground_contact).count(),
+        adjacent_swing_ticks: at.iter().map(|r| r.adjacent_swing_ticks).sum(),
+        speed_cv_median: spread(at.iter().filter_map(|r| r.speed_cv).collect()).map(|s| s.median),
+        stability_planned: over_runs(&at.iter().map(|r| &r.stability_planned).collect::<Vec<_>>()),
+        stability_measured: MeasuredOverRuns {
+            support: over_runs(&measured.iter().map(|m| &m.support).collect::<Vec<_>>()),
+            centre_of_pressure_min_margin_m: least(measured.iter().filter_map(|m| m.centre_of_pressure_min_margin_m)),
+        },
+    }
 }
 
 /// Drop every element equal to an earlier one, keeping the order.
@@ -319,40 +297,42 @@ fn keep_first_of_each<T: PartialEq + Clone>(list: &mut Vec<T>) {
     *list = kept;
 }
 
+/// One value that every shard of a sweep must share, as text.
+type DocumentKey = fn(&SweepDocument) -> String;
+
 /// Join shard documents into the document of the whole sweep: the same gait, init, duration
 /// and seeds in each; every case exactly once.
-pub fn merge(shards: &[Value]) -> Result<Value, MergeError> {
+pub fn merge(shards: &[SweepDocument]) -> Result<SweepDocument, MergeError> {
     let first = shards.first().ok_or(MergeError::Nothing)?;
-    for key in ["gait", "init", "duration_s", "seeds", "seed_base", "disabled_rules"] {
-        if let Some(other) = shards.iter().find(|s| s[key] != first[key]) {
-            return Err(MergeError::Differ { key, first: first[key].clone(), other: other[key].clone() });
-        }
+    let differ = |key: &'static str, of: DocumentKey| {
+        shards.iter().find(|s| of(s) != of(first)).map(|other| MergeError::Differ { key, first: of(first), other: of(other) })
+    };
+    let checks: [(&'static str, DocumentKey); 6] = [
+        ("gait", |d| d.gait.clone()),
+        ("init", |d| d.init.clone()),
+        ("duration_s", |d| d.duration_s.to_string()),
+        ("seeds", |d| d.seeds.to_string()),
+        ("seed_base", |d| d.seed_base.to_string()),
+        ("disabled_rules", |d| d.disabled_rules.join(",")),
+    ];
+    if let Some(error) = checks.into_iter().find_map(|(key, of)| differ(key, of)) {
+        return Err(error);
     }
-    let mut runs: Vec<Value> = shards.iter().flat_map(|s| s["runs"].as_array().cloned().unwrap_or_default()).collect();
+    let mut runs: Vec<SweepRun> = shards.iter().flat_map(|s| s.runs.iter().cloned()).collect();
     let mut seen = std::collections::BTreeSet::new();
     for run in &runs {
-        let case = (terrain_of(run).to_string(), velocity_of(run), run["seed"].to_string());
+        let case = (run.terrain_case().to_string(), run.velocity(), run.seed.to_string());
         if !seen.insert(case.clone()) {
             let (terrain, velocity, seed) = case;
             return Err(MergeError::Twice { terrain, velocity, seed });
         }
     }
-    let entries = first["speeds"].as_array().cloned().unwrap_or_default();
-    let mut velocities: Vec<String> = entries.iter().map(velocity_of).collect();
-    let mut terrains: Vec<String> = entries.iter().map(|s| terrain_of(s).to_string()).collect();
+    let mut velocities: Vec<String> = first.speeds.iter().map(SweepEntry::velocity).collect();
+    let mut terrains: Vec<String> = first.speeds.iter().map(|e| e.terrain().to_string()).collect();
     keep_first_of_each(&mut velocities);
     keep_first_of_each(&mut terrains);
-    runs.sort_by(|a, b| {
-        let key = |r: &Value| {
-            (terrains.iter().position(|t| *t == terrain_of(r)), velocities.iter().position(|v| *v == velocity_of(r)), r["seed"].as_u64())
-        };
-        key(a).cmp(&key(b))
-    });
-    let mut merged = first.clone();
-    merged["shard"] = json!("0/1");
-    merged["speeds"] = json!(aggregate(&terrains, &velocities, &runs));
-    merged["runs"] = json!(runs);
-    Ok(merged)
+    runs.sort_by_key(|r| (terrains.iter().position(|t| t == r.terrain_case()), velocities.iter().position(|v| *v == r.velocity()), r.seed));
+    Ok(SweepDocument { shard: "0/1".into(), speeds: aggregate(&terrains, &velocities, &runs), runs, ..first.clone() })
 }
 
 #[cfg(test)]
@@ -393,19 +373,23 @@ mod tests {
 
     #[test]
     fn figures_per_speed_count_runs_patterns_and_convergence() {
-        let run = |seed: u64, t: Option<f64>, pattern: &str| {
-            json!({"seed": seed, "speed_mps": 0.1, "stride_m": 0.1, "convergence_time_s": t, "duty_factor": 0.53,
+        let run = |seed: u64, t: Option<f64>, pattern: &str| -> SweepRun {
+            serde_json::from_value(
+                serde_json::json!({"seed": seed, "speed_mps": 0.1, "stride_m": 0.1, "convergence_time_s": t, "duty_factor": 0.53,
                    "gait_pattern": pattern, "body_ground_contact": false, "speed_cv": 0.05,
                    "stability_planned": {"min_margin_m": 0.02, "below_zero_fraction": 0.0, "fewer_than_three_feet_ticks": 0},
                    "stability_measured": {"min_margin_m": 0.01, "below_zero_fraction": 0.0, "fewer_than_three_feet_ticks": 1,
-                                          "centre_of_pressure_min_margin_m": 0.012}})
+                                          "centre_of_pressure_min_margin_m": 0.012}}),
+            )
+            .unwrap()
         };
         let runs = [run(0, Some(3.0), "tripod-like"), run(1, Some(4.0), "tripod-like"), run(2, None, "irregular")];
         let figures = &aggregate(&["flat".to_string()], &[BodyVelocity::forward(0.1).to_string()], &runs)[0];
-        assert_eq!(figures["runs"], 3);
-        assert!((figures["converged_fraction"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
-        assert_eq!(figures["convergence_s"]["max"], 4.0);
-        assert_eq!(figures["patterns"]["tripod-like"], 2);
-        assert_eq!(figures["stability_measured"]["fewer_than_three_feet_ticks"], 3);
+        assert_eq!(figures.runs, 3);
+        assert!((figures.converged_fraction - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(figures.convergence_s.map(|c| c.max), Some(4.0));
+        assert_eq!(figures.patterns["tripod-like"], 2);
+        assert_eq!(figures.stability_measured.support.fewer_than_three_feet_ticks, 3);
+        assert_eq!(figures.stability_measured.centre_of_pressure_min_margin_m, Some(0.012));
     }
 }
