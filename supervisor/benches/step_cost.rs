@@ -55,8 +55,7 @@ fn step_cost(c: &mut Criterion) {
     let directory = tempfile::tempdir().unwrap();
     let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot, &Terrain::flat());
     let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot, &Terrain::flat(), &identity).unwrap();
-    let health = harness.health(tick.tick);
-    c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick, &health).unwrap()));
+    c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick).unwrap()));
 }
 
 criterion_group! {

@@ -1,7 +1,7 @@
 //! One control tick's messages, the unit every layer above works in: the runners produce
 //! them, the observers record and serve them, the analysis measures them.
 
-use schemas::{BodyCommand, BodyState, LegCommand, LegSensors, LegState};
+use schemas::{BodyCommand, BodyState, Health, LegCommand, LegSensors, LegState};
 
 /// Messages every tick holds whoever is down: six legs' sensors and the body state.
 const ALWAYS_PRESENT: u64 = 7;
@@ -16,6 +16,9 @@ pub struct TickMessages {
     pub body_command: Option<BodyCommand>,
     pub leg_states: [Option<LegState>; 6],
     pub leg_commands: [Option<LegCommand>; 6],
+    /// The supervisor's health message of this tick (`None` only in a recording made
+    /// without it). Not counted in [`TickMessages::message_count`]: the agents' messages.
+    pub health: Option<Health>,
 }
 
 impl TickMessages {
@@ -48,6 +51,7 @@ mod tests {
             body_command: Some(BodyCommand::default()),
             leg_states: [Some(LegState::default()); 6],
             leg_commands: [Some(LegCommand::default()); 6],
+            health: Some(Health::default()),
         };
         assert_eq!(full.message_count(), expected_message_count(6, true));
         let body_and_l1_down = TickMessages {

@@ -177,7 +177,7 @@ fn run_refuses_bad_input_before_starting() {
     let cases: &[(&[&str], &str)] = &[
         (&["run", "--in-process", "--gait", "crawl"], "crawl"),
         (&["run", "--in-process", "--duration", "-3"], "-3"),
-        (&["run", "--in-process", "--duration", "0"], "greater than 0"),
+        (&["run", "--in-process", "--duration", "0"], "outside the allowed (0, 3600] s"),
         (&["run", "--in-process", "--config", "/nonexistent/robot.toml"], "cannot read"),
         (&["run", "--in-process", "--summary", "/nonexistent/dir/s.json"], "does not exist"),
         (&["run", "--in-process", "--gait", "tripod", "--speed", "0.5"], "stroke"),
@@ -195,6 +195,19 @@ fn run_refuses_bad_input_before_starting() {
         (&["run", "--record", "/nonexistent/dir/walk.mcap"], "does not exist"),
         (&["run", "--in-process", "--clock", "realtime"], "separate processes"),
         (&["run", "--clock", "sundial"], "sundial"),
+        // Outputs that cannot be written are refused before the run, not after it.
+        (&["run", "--in-process", "--summary", "/proc/x.json"], "cannot write /proc/x.json"),
+        (&["run", "--record", "/proc/x.mcap"], "cannot write /proc/x.mcap"),
+        (&["sweep", "--seeds", "1", "--json", "/proc/x.json"], "cannot write /proc/x.json"),
+        (&["bench", "throughput", "--json", "/proc/x.json"], "cannot write /proc/x.json"),
+        (&["report", "/etc/passwd", "--out", "/proc/report"], "cannot write into /proc/report"),
+        // Durations have one bound everywhere.
+        (&["run", "--in-process", "--duration", "1e12"], "outside the allowed (0, 3600] s"),
+        (&["bench", "throughput", "--duration", "1e12"], "outside the allowed (0, 3600] s"),
+        (&["bench", "realtime", "--duration", "1e12"], "outside the allowed (0, 3600] s"),
+        (&["bench", "latency", "--duration", "1e12"], "outside the allowed (0, 3600] s"),
+        (&["bench", "live", "--duration", "1e12"], "outside the allowed (0, 3600] s"),
+        (&["sweep", "--seeds", "1", "--duration", "1e12", "--json", "x.json"], "outside the allowed (0, 3600] s"),
     ];
     for (args, expected) in cases {
         let output = hexapod(args);
@@ -202,4 +215,14 @@ fn run_refuses_bad_input_before_starting() {
         assert!(stderr(&output).contains(expected), "{args:?}: {}", stderr(&output));
         assert!(output.stdout.is_empty(), "{args:?} started anyway");
     }
+}
+
+#[test]
+fn recovering_a_file_that_is_not_a_recording_is_refused_and_writes_nothing() {
+    let dir = scratch();
+    let out = dir.path().join("out.mcap");
+    let output = hexapod(&["recover", "/etc/passwd", out.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(stderr(&output).contains("not a readable MCAP recording"), "{}", stderr(&output));
+    assert!(!out.exists(), "it wrote {}", out.display());
 }

@@ -109,11 +109,20 @@ fn a_sweep_over_terrains_reports_the_success_on_each() {
     assert_eq!(document["terrains"], serde_json::json!(["flat", "rough:0.02,0.3"]));
     let entries = document["speeds"].as_array().unwrap();
     assert_eq!(entries.len(), 2);
+    let runs = document["runs"].as_array().unwrap();
+    // A run succeeds when it walked 90 % of the commanded distance, upright, body off the
+    // ground; an entry's success fraction is that of its runs.
+    for run in runs {
+        let walked = run["walked_fraction"].as_f64().unwrap();
+        let upright = run["body_ground_contact"] == false && run["max_body_tilt_deg"].as_f64().unwrap() < 45.0;
+        assert_eq!(run["success"].as_bool(), Some(upright && walked >= 0.9), "{run}");
+    }
     for (entry, terrain) in entries.iter().zip(["flat", "rough:0.02,0.3"]) {
         assert_eq!(entry["terrain"], terrain);
         assert_eq!(entry["runs"], 2);
-        let success = entry["success_fraction"].as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&success), "{entry}");
+        let on_it: Vec<&serde_json::Value> = runs.iter().filter(|r| r["terrain_case"] == terrain).collect();
+        let succeeded = on_it.iter().filter(|r| r["success"] == true).count() as f64 / on_it.len() as f64;
+        assert_eq!(entry["success_fraction"].as_f64(), Some(succeeded), "{entry}");
         assert!(entry["walked_fraction"]["median"].as_f64().is_some(), "{entry}");
     }
     let grounds: Vec<&str> = document["runs"].as_array().unwrap().iter().map(|r| r["terrain"].as_str().unwrap()).collect();

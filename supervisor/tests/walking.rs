@@ -71,6 +71,18 @@ fn periodic_gaits_walk_at_table_2_speeds_in_physics() {
     }
 }
 
+/// The headline, guarded: the paper's experiment (0.1 m/s, t_swing 1 s, random starts) locks
+/// within 2.5 s of simulated time on ten fixed starts in physics (over 100 starts the README
+/// gives p95 1.35 s, max 2.10 s). Deterministic: a failure here is a slower gait, not noise.
+#[test]
+fn the_papers_experiment_converges_within_2_5_s_from_ten_fixed_random_starts() {
+    let slow: Vec<(u64, Option<f64>)> = (100..110)
+        .map(|seed| (seed, walk(&setup(GaitMode::Free, 0.1, InitialPose::Random, seed), 20.0).convergence_time()))
+        .filter(|(_, t_c)| t_c.is_none_or(|t| t > 2.5))
+        .collect();
+    assert!(slow.is_empty(), "seeds whose convergence time exceeds 2.5 s (None: did not converge): {slow:?}");
+}
+
 #[test]
 fn the_free_gait_from_random_phases_converges_at_constant_speed() {
     for seed in 0..3 {

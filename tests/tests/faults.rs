@@ -133,7 +133,15 @@ fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
     let mut in_process_args = args.to_vec();
     in_process_args.push("--in-process");
     let (_, reference) = run_summary(&in_process_args, &dir, "in-process.json");
-    assert_eq!(restarts(&first).len(), 3, "{first}");
+    // Each fault healed as it should: the kills and the stop past the 0.5 s deadline restarted.
+    let healed: Vec<(String, String, String)> = restarts(&first)
+        .iter()
+        .map(|r| (r["leg"].as_str().unwrap().into(), r["fault"].as_str().unwrap().into(), r["outcome"].as_str().unwrap().into()))
+        .collect();
+    let expected = [("L2", "kill"), ("body", "kill"), ("R3", "stop")].map(|(a, f)| (a.to_string(), f.to_string(), "restarted".to_string()));
+    assert_eq!(healed, expected, "{first}");
+    // And the robot walked through them (0.1 m/s for 4 s from a random start).
+    assert!(first["distance_m"].as_f64().unwrap() > 0.25, "{first}");
     assert_eq!(deterministic(&first), deterministic(&second));
     assert_eq!(deterministic(&first), deterministic(&reference));
     assert_eq!(first["messages"]["dropped"], 0);
@@ -334,6 +342,9 @@ fn a_fault_from_a_second_shell_is_healed_and_ps_shows_the_run() {
 
 #[test]
 fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
+    // A run that starts creates its recording first: a refused one leaves none.
+    let dir = scratch();
+    let recording = dir.path().join("never.mcap");
     for (spec, says) in [
         ("kill:physics@1", "clock"),
         ("kill:supervisor@1", "children"),
@@ -341,10 +352,11 @@ fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
         ("kill:L2@9", "outside the run"),
         ("stop:R1@1+-0.5", "must be positive"),
     ] {
-        let output = hexapod().args(["run", "--duration", "2", "--fault", spec]).output().unwrap();
+        let output = hexapod().args(["run", "--duration", "2", "--fault", spec, "--record"]).arg(&recording).output().unwrap();
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert_eq!(output.status.code(), Some(2), "{spec}: {stderr}");
         assert!(stderr.contains(spec) && stderr.contains(says), "{spec}: {stderr}");
+        assert!(!recording.exists(), "{spec}: the run started");
     }
     let twice = hexapod().args(["run", "--duration", "2", "--fault", "kill:L2@1", "--fault", "stop:L2@1+0.1"]).output().unwrap();
     assert_eq!(twice.status.code(), Some(2));

@@ -89,7 +89,9 @@ fn subscribe(client: &mut Client, channels: &[u64]) {
 
 #[test]
 fn a_foxglove_client_gets_the_channels_and_messages_of_a_live_run() {
-    let (run, address) = start_live_run(&["run", "--duration", "8", "--init", "random"]);
+    let dir = scratch();
+    let config = support::patient_config(&dir);
+    let (run, address) = start_live_run(&["run", "--duration", "8", "--init", "random", "--config", config.to_str().unwrap()]);
     let mut client = connect(&address);
     let topics = ["/tf", "/leg/L1/state", "/robot", "/body/state"];
     let channels = advertised(&mut client, &topics);
@@ -123,8 +125,12 @@ fn a_foxglove_client_gets_the_channels_and_messages_of_a_live_run() {
 #[test]
 fn a_client_that_never_reads_does_not_hold_the_run_up() {
     let dir = scratch();
+    let config = support::patient_config(&dir);
+    let args = ["run", "--duration", "12", "--config", config.to_str().unwrap()];
+    // The same run without the live view: what the served one is compared with.
+    let (_, plain) = run_summary(&args, &dir, "plain.json");
     let summary = dir.path().join("run.json");
-    let (run, address) = start_live_run(&["run", "--duration", "12", "--summary", summary.to_str().unwrap()]);
+    let (run, address) = start_live_run(&[&args[..], &["--summary", summary.to_str().unwrap()]].concat());
     let mut client = connect(&address);
     let channels = advertised(&mut client, &["/tf"]);
     subscribe(&mut client, &channels.values().copied().collect::<Vec<_>>());
@@ -133,6 +139,11 @@ fn a_client_that_never_reads_does_not_hold_the_run_up() {
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(summary["messages"]["dropped"], 0);
     assert_eq!(summary["deadline_misses"], 0);
+    // The stalled client changed nothing of the run and did not stall it: the same messages,
+    // and (a generous bound on a shared 2-core machine) not much slower than without it.
+    assert_eq!(summary["message_digest"], plain["message_digest"]);
+    let (served, alone) = (summary["wall_time_s"].as_f64().unwrap(), plain["wall_time_s"].as_f64().unwrap());
+    assert!(served < 3.0 * alone + 5.0, "served {served} s against {alone} s without the live view");
     drop(client);
 }
 

@@ -47,7 +47,13 @@ fn assert_complete(found: &serde_json::Value, ticks: u64) {
 fn multi_process_recording_is_complete_and_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("walk.mcap");
-    let output = hexapod().args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--record"]).arg(&path).output().unwrap();
+    // Exact counts: a patient hang deadline, so a loaded machine cannot restart a healthy agent.
+    let config = support::patient_config(&dir);
+    let output = hexapod()
+        .args(["run", "--gait", "free", "--init", "random", "--duration", "2", "--config", config.to_str().unwrap(), "--record"])
+        .arg(&path)
+        .output()
+        .unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     assert!(String::from_utf8_lossy(&output.stdout).contains("0 dropped"));
     assert_complete(&read_with_python(&path, true), 400);
@@ -56,10 +62,29 @@ fn multi_process_recording_is_complete_and_readable() {
 #[test]
 fn in_process_recording_is_the_same_file_content() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("walk.mcap");
-    let output = hexapod().args(["run", "--in-process", "--gait", "tripod", "--duration", "1", "--record"]).arg(&path).output().unwrap();
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    assert_complete(&read_with_python(&path, true), 200);
+    let config = support::patient_config(&dir);
+    let record = |name: &str, extra: &[&str]| {
+        let (path, summary) = (dir.path().join(format!("{name}.mcap")), dir.path().join(format!("{name}.json")));
+        let output = hexapod()
+            .args(["run", "--gait", "tripod", "--duration", "1", "--config", config.to_str().unwrap(), "--record"])
+            .arg(&path)
+            .arg("--summary")
+            .arg(&summary)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        (read_with_python(&path, true), summary)
+    };
+    let (in_process, in_process_summary) = record("in-process", &["--in-process"]);
+    let (multi_process, multi_process_summary) = record("multi-process", &[]);
+    assert_complete(&in_process, 200);
+    // The same channels, schemas and counts as the multi-process file, and the same messages.
+    for key in ["counts", "schemas", "decoded", "first_log_time", "last_log_time"] {
+        assert_eq!(in_process[key], multi_process[key], "{key}");
+    }
+    assert_eq!(in_process_summary["message_digest"], multi_process_summary["message_digest"]);
 }
 
 #[test]
@@ -84,14 +109,11 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
     for (pid, command) in &agents {
         assert!(!alive(u64::from(*pid)), "{command} (pid {pid}) outlived its supervisor");
     }
-    // ... and what a killed supervisor could not remove, `hexapod ps --clean` does (or the
-    // next run's start, if another test started one meanwhile).
-    let left = resources_of(supervisor);
+    // ... and what a killed supervisor could not remove, `hexapod ps --clean` does. Tests run
+    // in parallel and every run's start cleans stale runs machine-wide, so another test may
+    // have removed them first: what counts is that this run's are gone.
     let clean = hexapod().args(["ps", "--clean"]).output().unwrap();
     assert!(clean.status.success(), "{}", String::from_utf8_lossy(&clean.stderr));
-    if !left.is_empty() {
-        assert!(String::from_utf8_lossy(&clean.stderr).contains("removed the leftovers of dead run"), "{left:?}");
-    }
     assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
     let fixed = dir.path().join("fixed.mcap");
     let output = hexapod().arg("recover").arg(&path).arg(&fixed).output().unwrap();

@@ -109,7 +109,21 @@ fn the_report_of_a_walk_up_a_slope_measures_height_above_the_slope() {
 fn the_report_of_a_multi_process_run_with_a_kill_marks_the_fault() {
     let dir = scratch();
     let recording = dir.path().join("walk.mcap");
-    let args = ["run", "--duration", "6", "--init", "random", "--fault", "kill:L2@2.5", "--record", recording.to_str().unwrap()];
+    // One down window exactly: a patient hang deadline, so a loaded machine restarts nothing else.
+    let config = support::patient_config(&dir);
+    let args = [
+        "run",
+        "--duration",
+        "6",
+        "--init",
+        "random",
+        "--config",
+        config.to_str().unwrap(),
+        "--fault",
+        "kill:L2@2.5",
+        "--record",
+        recording.to_str().unwrap(),
+    ];
     let (_, run) = run_summary(&args, &dir, "run.json");
     let out = dir.path().join("report");
     report(&recording, &out);

@@ -1,8 +1,10 @@
-//! A digest of every message of a run (FNV-1a over each field's bits, publish timestamps
+//! A digest of every message of a run (FNV-1a over every field's bits, publish timestamps
 //! left out): two runs with the same digest exchanged the same messages, bit for bit. This
-//! is how the multi-process run is checked against the in-process one.
+//! is how the multi-process run is checked against the in-process one. Every field of every
+//! message type a run exchanges counts (a test changes each in turn), the supervisor's
+//! health included.
 
-use schemas::{BodyCommand, BodyState, LegCommand, LegSensors, LegState, Stamp};
+use schemas::{BodyCommand, BodyState, Health, LegCommand, LegSensors, LegState, Stamp};
 
 use crate::tick::TickMessages;
 
@@ -66,7 +68,19 @@ impl Digest {
 
     fn body_command(&mut self, m: &BodyCommand) {
         self.stamp(&m.stamp);
-        self.floats(&[m.forward_velocity, m.lateral_velocity, m.yaw_rate, m.height]);
+        self.floats(&[m.forward_velocity, m.lateral_velocity, m.yaw_rate, m.height, m.vertical_velocity, m.roll_rate, m.pitch_rate]);
+    }
+
+    fn health(&mut self, m: &Health) {
+        self.stamp(&m.stamp);
+        for leg in 0..6 {
+            self.u64(u64::from(m.incarnation[leg]));
+            self.u64(u64::from(m.restarts[leg]));
+            self.bytes(&[u8::from(m.alive[leg]), m.status[leg]]);
+        }
+        self.u64(u64::from(m.body_incarnation));
+        self.u64(u64::from(m.body_restarts));
+        self.bytes(&[m.body_status]);
     }
 
     fn body_state(&mut self, m: &BodyState) {
@@ -104,9 +118,186 @@ impl Digest {
                 self.command(m);
             }
         }
+        if let (true, Some(m)) = (self.present(&tick.health), &tick.health) {
+            self.health(m);
+        }
     }
 
     pub fn hex(&self) -> String {
         format!("{:016x}", self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use foxglove::prost_types::FileDescriptorSet;
+    use prost::Message;
+    use runtime::wire::WireMessage;
+
+    use super::*;
+
+    /// One change to one field of one message of a tick.
+    type Change = fn(&mut TickMessages);
+
+    fn full_tick() -> TickMessages {
+        TickMessages {
+            tick: 7,
+            sensors: [LegSensors::default(); 6],
+            body_state: BodyState::default(),
+            body_command: Some(BodyCommand::default()),
+            leg_states: [Some(LegState::default()); 6],
+            leg_commands: [Some(LegCommand::default()); 6],
+            health: Some(Health::default()),
+        }
+    }
+
+    fn digest_of(tick: &TickMessages) -> Digest {
+        let mut digest = Digest::default();
+        digest.add(tick);
+        digest
+    }
+
+    /// The fields of a message type, by its protobuf schema (what the recording holds).
+    fn field_count<T: WireMessage>() -> usize {
+        let set = FileDescriptorSet::decode(T::schema().data.as_ref()).unwrap();
+        let name = T::schema().name.rsplit('.').next().unwrap().to_string();
+        let message = set.file.iter().flat_map(|f| &f.message_type).find(|m| m.name.as_deref() == Some(&name)).unwrap();
+        message.field.len()
+    }
+
+    /// One change per field of each message type (the stamp: its tick; its publish time is
+    /// left out on purpose).
+    fn changes() -> Vec<(&'static str, usize, Vec<Change>)> {
+        fn sensors(t: &mut TickMessages) -> &mut LegSensors {
+            &mut t.sensors[2]
+        }
+        fn state(t: &mut TickMessages) -> &mut LegState {
+            t.leg_states[3].as_mut().unwrap()
+        }
+        fn command(t: &mut TickMessages) -> &mut LegCommand {
+            t.leg_commands[4].as_mut().unwrap()
+        }
+        fn body(t: &mut TickMessages) -> &mut BodyCommand {
+            t.body_command.as_mut().unwrap()
+        }
+        fn health(t: &mut TickMessages) -> &mut Health {
+            t.health.as_mut().unwrap()
+        }
+        vec![
+            (
+                "LegSensors",
+                field_count::<LegSensors>(),
+                vec![
+                    |t| sensors(t).stamp.tick = 1,
+                    |t| sensors(t).joint_angle[1] = 0.1,
+                    |t| sensors(t).joint_velocity[2] = 0.1,
+                    |t| sensors(t).joint_torque[0] = 0.1,
+                    |t| sensors(t).foot_force[2] = 0.1,
+                    |t| sensors(t).contact = true,
+                    |t| sensors(t).leg = 5,
+                ],
+            ),
+            (
+                "LegState",
+                field_count::<LegState>(),
+                vec![
+                    |t| state(t).stamp.tick = 1,
+                    |t| state(t).progress = 0.5,
+                    |t| state(t).pep[0] = 0.1,
+                    |t| state(t).aep[1] = 0.1,
+                    |t| state(t).foot[2] = 0.1,
+                    |t| state(t).incarnation = 2,
+                    |t| state(t).phase = 2,
+                    |t| state(t).contact = true,
+                    |t| state(t).swing_request = true,
+                    |t| state(t).leg = 5,
+                    |t| state(t).held_by_swing = true,
+                ],
+            ),
+            (
+                "LegCommand",
+                field_count::<LegCommand>(),
+                vec![
+                    |t| command(t).stamp.tick = 1,
+                    |t| command(t).joint_target[0] = 0.1,
+                    |t| command(t).joint_velocity[1] = 0.1,
+                    |t| command(t).incarnation = 2,
+                    |t| command(t).leg = 5,
+                ],
+            ),
+            (
+                "BodyCommand",
+                field_count::<BodyCommand>(),
+                vec![
+                    |t| body(t).stamp.tick = 1,
+                    |t| body(t).forward_velocity = 0.1,
+                    |t| body(t).lateral_velocity = 0.1,
+                    |t| body(t).yaw_rate = 0.1,
+                    |t| body(t).height = 0.1,
+                    |t| body(t).vertical_velocity = 0.1,
+                    |t| body(t).roll_rate = 0.1,
+                    |t| body(t).pitch_rate = 0.1,
+                ],
+            ),
+            (
+                "BodyState",
+                field_count::<BodyState>(),
+                vec![
+                    |t| t.body_state.stamp.tick = 1,
+                    |t| t.body_state.position[0] = 0.1,
+                    |t| t.body_state.orientation[3] = 0.1,
+                    |t| t.body_state.linear_velocity[1] = 0.1,
+                    |t| t.body_state.angular_velocity[2] = 0.1,
+                    |t| t.body_state.imu_acceleration[0] = 0.1,
+                    |t| t.body_state.imu_angular_rate[1] = 0.1,
+                    |t| t.body_state.body_ground_contact = true,
+                ],
+            ),
+            (
+                "Health",
+                field_count::<Health>(),
+                vec![
+                    |t| health(t).stamp.tick = 1,
+                    |t| health(t).incarnation[1] = 2,
+                    |t| health(t).alive[2] = true,
+                    |t| health(t).status[3] = 2,
+                    |t| health(t).restarts[4] = 1,
+                    |t| health(t).body_status = 2,
+                    |t| health(t).body_incarnation = 2,
+                    |t| health(t).body_restarts = 1,
+                ],
+            ),
+        ]
+    }
+
+    #[test]
+    fn changing_any_single_field_of_any_message_changes_the_digest() {
+        let reference = digest_of(&full_tick());
+        for (message, fields, changes) in changes() {
+            assert_eq!(changes.len(), fields, "{message}: one change per field of its schema");
+            for (i, change) in changes.into_iter().enumerate() {
+                let mut tick = full_tick();
+                change(&mut tick);
+                assert_ne!(digest_of(&tick), reference, "{message}: changing field {i} left the digest as it was");
+            }
+        }
+    }
+
+    #[test]
+    fn a_missing_message_and_a_publish_time_are_told_apart_from_the_rest() {
+        let reference = digest_of(&full_tick());
+        let mut late = full_tick();
+        late.sensors[0].stamp.publish_ns = 123;
+        assert_eq!(digest_of(&late), reference, "publish times are wall clock: left out");
+        for missing in [
+            (|t: &mut TickMessages| t.body_command = None) as Change,
+            |t| t.leg_states[1] = None,
+            |t| t.leg_commands[1] = None,
+            |t| t.health = None,
+        ] {
+            let mut tick = full_tick();
+            missing(&mut tick);
+            assert_ne!(digest_of(&tick), reference);
+        }
     }
 }

@@ -326,6 +326,7 @@ mod tests {
             body_command: None,
             leg_states,
             leg_commands: [None::<LegCommand>; 6],
+            health: None,
         }
     }
 

@@ -102,7 +102,7 @@ pub fn measure(
     progress(&format!("hexapod: 9 processes, lockstep, {ticks} ticks"));
     let mut first_tick: Option<Instant> = None;
     let mut last_tick = Instant::now();
-    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {
+    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {
         let now = Instant::now();
         first_tick.get_or_insert(now);
         last_tick = now;

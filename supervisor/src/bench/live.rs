@@ -108,9 +108,9 @@ fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool
         _ => None,
     };
     let started = Instant::now();
-    multi_process::run(setup, Clock::Lockstep, ticks, stop, |tick, health| {
+    multi_process::run(setup, Clock::Lockstep, ticks, stop, |tick| {
         if let Some(live) = live.as_mut() {
-            live.publish(tick, health);
+            live.publish(tick);
         }
     })?;
     let wall = started.elapsed().as_secs_f64();

@@ -43,7 +43,7 @@ pub struct Realtime {
 /// Run `setup` for `ticks` on the realtime clock.
 pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, BenchError> {
     let steal_before = steal_ms();
-    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_, _| {})?;
+    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_| {})?;
     let vm_steal_ms = steal_before.zip(steal_ms()).map(|(before, after)| after - before);
     let start = facts.latency.percentiles(Series::TickStart).ok_or(BenchError::NoData("physics recorded no tick starts"))?;
     let leg_ticks = 6 * ticks;

@@ -36,12 +36,12 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");
     let started = Instant::now();
-    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_, _| {})?;
+    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?;
     let multi_wall = started.elapsed().as_secs_f64();
 
     progress("in-process run");
     let started = Instant::now();
-    let costs = in_process::run(setup, ticks, |_, _| {})?.costs;
+    let costs = in_process::run(setup, ticks, |_| {})?.costs;
     let in_wall = started.elapsed().as_secs_f64();
     let steps = costs.ticks * u64::from(setup.robot.physics.substeps());
     let (multi_process_rtf, in_process_rtf) = (sim_time / multi_wall, sim_time / in_wall);

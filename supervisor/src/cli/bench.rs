@@ -40,7 +40,7 @@ pub enum BenchCommand {
 #[derive(Debug, Args)]
 pub struct LiveArgs {
     /// Simulated duration of each run (s).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = values::positive)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = values::duration)]
     duration: f64,
     /// Runs of each configuration, in turn.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=100))]
@@ -56,7 +56,7 @@ pub struct LiveArgs {
 pub struct LatencyArgs {
     /// Simulated duration of the robot's run (s); each baseline runs as many ticks. The
     /// default gives >= 10^5 samples of every per-leg hop (the tick hop has one per tick).
-    #[arg(long, default_value_t = 85.0, allow_negative_numbers = true, value_parser = values::positive)]
+    #[arg(long, default_value_t = 85.0, allow_negative_numbers = true, value_parser = values::duration)]
     duration: f64,
     /// Seed of the random start.
     #[arg(long, default_value_t = 0)]
@@ -78,7 +78,7 @@ pub struct LatencyArgs {
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Simulated duration of each run (s).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = values::positive)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true, value_parser = values::duration)]
     duration: f64,
     /// Seed of the random start.
     #[arg(long, default_value_t = 0)]

@@ -9,6 +9,7 @@ use supervisor::analyse::report::recording::Recording;
 use supervisor::analyse::report::write_report;
 
 use crate::cli::failure::Failure;
+use crate::cli::output::check_output_dir;
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
@@ -21,9 +22,7 @@ pub struct ReportArgs {
 }
 
 pub fn run(args: ReportArgs) -> Result<(), Failure> {
-    if args.out.exists() && !args.out.is_dir() {
-        return Err(Failure::BadInput(format!("--out {}: exists and is not a directory", args.out.display())));
-    }
+    check_output_dir(&args.out)?;
     let bar = progress_bar();
     let progress = |read: u64, total: Option<u64>| {
         if let Some(total) = total {

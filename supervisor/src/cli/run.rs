@@ -16,7 +16,6 @@ use leg_agent::rules::Rule;
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use physics_agent::Terrain;
 use schemas::Clock;
-use schemas::Health;
 use supervisor::analyse::metrics::Metrics;
 use supervisor::analyse::restarts::restart_entries;
 use supervisor::analyse::summary::{RunFacts, Summary};
@@ -71,7 +70,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = values::rule())]
     disable_rule: Vec<Rule>,
     /// Simulated duration (s).
-    #[arg(long, default_value_t = 20.0, value_parser = values::positive)]
+    #[arg(long, default_value_t = 20.0, value_parser = values::duration)]
     duration: f64,
     /// Seed for the random initial pose.
     #[arg(long, default_value_t = 0)]
@@ -171,20 +170,20 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         None => None,
     };
     let mut record_error = None;
-    let mut record = |tick: &TickMessages, health: &Health| {
+    let mut record = |tick: &TickMessages| {
         if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
-            record_error = recorder.record(tick, health).err();
+            record_error = recorder.record(tick).err();
         }
         if let Some(live) = live.as_mut() {
-            live.publish(tick, health);
+            live.publish(tick);
         }
     };
     let progress = progress_bar(ticks);
     let started = Instant::now();
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    let mut observe = |tick: &TickMessages, health: &Health| {
+    let mut observe = |tick: &TickMessages| {
         metrics.record(tick);
-        record(tick, health);
+        record(tick);
         if tick.tick.is_multiple_of(100) {
             progress.set_position(tick.tick);
         }

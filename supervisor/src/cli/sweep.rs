@@ -16,7 +16,7 @@ use supervisor::sweep::{self, Shard, SweepDocument, SweepRun, SweepSpec};
 
 use crate::cli::choices::{GaitChoice, InitChoice};
 use crate::cli::failure::Failure;
-use crate::cli::output::check_output_path;
+use crate::cli::output::{check_output_dir, check_output_path};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -71,7 +71,7 @@ pub struct SweepRunArgs {
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = crate::cli::values::rule())]
     disable_rule: Vec<Rule>,
     /// Simulated duration of each run (s).
-    #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::positive)]
+    #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::duration)]
     duration: f64,
     /// Runs at once [default: the number of CPUs].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
@@ -98,6 +98,9 @@ pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
 fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let robot = load_checked_robot(config)?;
     check_output_path(&args.json)?;
+    if let Some(dir) = &args.plot {
+        check_output_dir(dir)?;
+    }
     let mode = args.gait.mode();
     let (velocities, flag) = if args.velocity.is_empty() {
         (args.speeds.iter().map(|&v| BodyVelocity::forward(v)).collect::<Vec<_>>(), "--speeds")
@@ -171,6 +174,9 @@ fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> 
 
 fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     check_output_path(json)?;
+    if let Some(dir) = plot_dir {
+        check_output_dir(dir)?;
+    }
     let documents = shards
         .iter()
         .map(|path| {

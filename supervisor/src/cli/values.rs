@@ -29,6 +29,18 @@ pub fn positive(text: &str) -> Result<f64, String> {
     }
 }
 
+/// The longest simulated duration a command accepts (s): an hour of simulation, about a
+/// quarter of an hour of wall time at the in-process speed.
+pub const MAX_DURATION_S: f64 = 3600.0;
+
+/// A simulated duration (s): greater than 0, at most [`MAX_DURATION_S`].
+pub fn duration(text: &str) -> Result<f64, String> {
+    match finite(text)? {
+        value if value > 0.0 && value <= MAX_DURATION_S => Ok(value),
+        value => Err(format!("{value} s is outside the allowed (0, {MAX_DURATION_S}] s of simulation")),
+    }
+}
+
 /// A local rule's name (`--disable-rule`): every rule of `Rule::ALL`, each listed in the help
 /// with its number and what it does.
 pub fn rule() -> impl clap::builder::TypedValueParser<Value = Rule> {

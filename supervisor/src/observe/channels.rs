@@ -108,7 +108,7 @@ impl TickEncoder {
 
     /// Every message of one tick, the supervisor's health message of that tick, and the
     /// robot's frames, in channel order.
-    pub fn tick(&self, tick: &TickMessages, health: &Health) -> Vec<Outgoing> {
+    pub fn tick(&self, tick: &TickMessages) -> Vec<Outgoing> {
         let log_time = self.log_time(tick.tick);
         let mut out = Vec::with_capacity(23);
         for leg in LegId::ALL {
@@ -125,7 +125,9 @@ impl TickEncoder {
         if let Some(command) = &tick.body_command {
             out.push(outgoing(BODY_COMMAND_TOPIC.into(), log_time, command.stamp.publish_ns, command));
         }
-        out.push(outgoing(HEALTH_TOPIC.into(), log_time, health.stamp.publish_ns, health));
+        if let Some(health) = &tick.health {
+            out.push(outgoing(HEALTH_TOPIC.into(), log_time, health.stamp.publish_ns, health));
+        }
         let transforms = self.frame_transforms(tick, log_time);
         out.push(outgoing(TF_TOPIC.into(), log_time, tick.body_state.stamp.publish_ns, &transforms));
         out
@@ -302,6 +304,7 @@ mod tests {
             body_command: None,
             leg_states: [None; 6],
             leg_commands: [None; 6],
+            health: None,
         };
         let transforms = encoder.frame_transforms(&tick, 0).transforms;
         let parents: std::collections::BTreeMap<&str, &str> =

@@ -11,7 +11,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 
 use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServerHandle};
-use schemas::{Health, RobotDescription};
+use schemas::RobotDescription;
 
 use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
 use crate::tick::TickMessages;
@@ -109,7 +109,7 @@ impl LiveView {
     }
 
     /// Serve one tick to the subscribed clients.
-    pub fn publish(&mut self, tick: &TickMessages, health: &Health) {
+    pub fn publish(&mut self, tick: &TickMessages) {
         if !self.has_subscribers() {
             return;
         }
@@ -119,7 +119,7 @@ impl LiveView {
                 self.send(&message);
             }
         }
-        for message in self.encoder.tick(tick, health) {
+        for message in self.encoder.tick(tick) {
             self.send(&message);
         }
     }

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use mcap::records::MessageHeader;
 use mcap::write::{NoSeek, WriteOptions};
-use schemas::{Health, RobotDescription};
+use schemas::RobotDescription;
 
 use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
 use crate::run::identity::RunIdentity;
@@ -129,8 +129,8 @@ impl Recorder {
 
     /// Record every message of one tick, the supervisor's health message of that tick, and
     /// the robot's link frames.
-    pub fn record(&mut self, tick: &TickMessages, health: &Health) -> Result<(), RecordError> {
-        for message in self.encoder.tick(tick, health) {
+    pub fn record(&mut self, tick: &TickMessages) -> Result<(), RecordError> {
+        for message in self.encoder.tick(tick) {
             self.write(&message)?;
         }
         if self.last_flush.elapsed() >= FLUSH_EVERY {

@@ -18,7 +18,7 @@
 use body_agent::command::BodyController;
 use leg_agent::{ControllerConfig, LegController, LegInputs};
 use physics_agent::PhysicsCore;
-use schemas::{AgentId, BodyCommand, DownCause, Health, LegId, LegState, Liveness, RobotDescription};
+use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotDescription};
 
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
@@ -42,11 +42,11 @@ impl InProcessFacts {
 
 /// Run `ticks` control ticks of `setup` in this process; `on_tick` sees every tick's
 /// messages and health in order, as it does for a multi-process run.
-pub fn run(setup: &RunSetup, ticks: u64, mut on_tick: impl FnMut(&TickMessages, &Health)) -> Result<InProcessFacts, IntensityExceeded> {
+pub fn run(setup: &RunSetup, ticks: u64, mut on_tick: impl FnMut(&TickMessages)) -> Result<InProcessFacts, IntensityExceeded> {
     let mut harness = InProcess::new(setup);
     for _ in 0..ticks {
         let messages = harness.step()?;
-        on_tick(&messages, &harness.health(messages.tick));
+        on_tick(&messages);
     }
     Ok(InProcessFacts { faults: harness.fault_log().clone(), ik_failures: harness.ik_failures(), costs: harness.costs() })
 }
@@ -171,12 +171,9 @@ impl InProcess {
         if let Some(command) = body_command {
             self.body_command = command;
         }
-        Ok(TickMessages { tick, sensors: observation.legs, body_state: observation.body, body_command, leg_states, leg_commands })
-    }
-
-    /// The supervisor's health message of a tick this harness ran.
-    pub fn health(&self, tick: u64) -> Health {
-        self.liveness.health(tick)
+        // The supervisor's health of the tick, as the multi-process supervisor publishes it.
+        let health = Some(self.liveness.health(tick));
+        Ok(TickMessages { tick, sensors: observation.legs, body_state: observation.body, body_command, leg_states, leg_commands, health })
     }
 
     /// Where the wall time of the ticks so far went.

@@ -148,7 +148,7 @@ impl SweepSpec {
         };
         let started = std::time::Instant::now();
         let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-        let ran = in_process::run(&setup, setup.ticks_for(self.duration), |tick, _| metrics.record(tick))?;
+        let ran = in_process::run(&setup, setup.ticks_for(self.duration), |tick| metrics.record(tick))?;
         let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
         let facts = RunFacts {

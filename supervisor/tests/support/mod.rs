@@ -38,7 +38,7 @@ pub fn default_setup() -> RunSetup {
 /// Walk `setup` for `seconds` in this process; `each_tick` sees every tick's messages.
 pub fn walk_watching(setup: &RunSetup, seconds: f64, mut each_tick: impl FnMut(&TickMessages)) -> Metrics {
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    in_process::run(setup, setup.ticks_for(seconds), |tick, _| {
+    in_process::run(setup, setup.ticks_for(seconds), |tick| {
         each_tick(tick);
         metrics.record(tick);
     })

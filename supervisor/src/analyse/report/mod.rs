@@ -90,7 +90,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     };
     let mut metrics = Metrics::new(&recording.robot, &terrain);
     for tick in &recording.ticks {
-        metrics.record(&tick.messages);
+        metrics.record(tick);
     }
     let summary = RecordingSummary {
         recording: input.display().to_string(),

@@ -16,13 +16,6 @@ use crate::observe::record::{METADATA_NAME, METADATA_ROBOT, METADATA_RUN};
 use crate::run::identity::RunIdentity;
 use crate::tick::TickMessages;
 
-/// One tick of a recording.
-#[derive(Debug, Clone)]
-pub struct RecordedTick {
-    pub messages: TickMessages,
-    pub health: Option<Health>,
-}
-
 #[derive(Debug, Clone)]
 pub struct Recording {
     /// The run's identity, if the recording carries it (recordings made before it did not).
@@ -30,7 +23,8 @@ pub struct Recording {
     pub robot: RobotDescription,
     /// Whether `robot` came from the recording (otherwise it is the built-in robot).
     pub robot_recorded: bool,
-    pub ticks: Vec<RecordedTick>,
+    /// Its complete ticks (with the health message where the recording has it).
+    pub ticks: Vec<TickMessages>,
     /// Every topic with at least one message.
     pub topics: BTreeSet<String>,
     /// Ticks dropped because a message they need (sensors of every leg, body state) was missing.
@@ -82,20 +76,18 @@ struct PartialTick {
 }
 
 impl PartialTick {
-    fn finish(self, tick: u64) -> Option<RecordedTick> {
+    fn finish(self, tick: u64) -> Option<TickMessages> {
         let sensors = self.sensors;
         if sensors.iter().any(Option::is_none) {
             return None;
         }
-        Some(RecordedTick {
-            messages: TickMessages {
-                tick,
-                sensors: sensors.map(|s| s.unwrap_or_default()),
-                body_state: self.body_state?,
-                body_command: self.body_command,
-                leg_states: self.states,
-                leg_commands: self.commands,
-            },
+        Some(TickMessages {
+            tick,
+            sensors: sensors.map(|s| s.unwrap_or_default()),
+            body_state: self.body_state?,
+            body_command: self.body_command,
+            leg_states: self.states,
+            leg_commands: self.commands,
             health: self.health,
         })
     }
@@ -139,7 +131,7 @@ impl Recording {
         let (mut ticks, mut incomplete_ticks, mut read) = (Vec::new(), 0u64, 0u64);
         let mut cut_short = None;
         let mut current: Option<(u64, PartialTick)> = None;
-        let mut finish = |tick: u64, partial: PartialTick, ticks: &mut Vec<RecordedTick>| match partial.finish(tick) {
+        let mut finish = |tick: u64, partial: PartialTick, ticks: &mut Vec<TickMessages>| match partial.finish(tick) {
             Some(done) => ticks.push(done),
             None => incomplete_ticks += 1,
         };

@@ -41,7 +41,7 @@ impl Series {
         let mut leg_down_since: [Option<f64>; 6] = [None; 6];
         let mut body_down_since = None;
         for tick in &recording.ticks {
-            let m = &tick.messages;
+            let m = tick;
             let time = m.tick as f64 * period;
             series.time.push(time);
             for leg in LegId::ALL {
@@ -56,7 +56,7 @@ impl Series {
             let [x, y, z] = m.body_state.position;
             series.height.push(z - terrain.height_at(x, y));
             series.stability.push(TickStability::of(m, &kinematics));
-            if let Some(health) = &tick.health {
+            if let Some(health) = &m.health {
                 series.has_health = true;
                 for ((status, since), windows) in health.status.iter().zip(&mut leg_down_since).zip(&mut series.leg_down) {
                     track_down(since, windows, AgentStatus::from(*status) == AgentStatus::Alive, time);

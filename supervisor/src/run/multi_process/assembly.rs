@@ -108,6 +108,8 @@ impl Assembler {
             leg_commands: only_up(self.commands.remove(&tick).unwrap_or_default(), leg_up),
             body_state: self.body_states.remove(&tick)?,
             body_command: self.body_commands.remove(&tick).filter(|_| body_up),
+            // The supervisor adds its own when it publishes it.
+            health: None,
         };
         self.forget_up_to(tick);
         Some(messages)

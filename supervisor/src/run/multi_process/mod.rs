@@ -96,7 +96,7 @@ pub fn run(
     clock: schemas::Clock,
     ticks: u64,
     stop: &Arc<AtomicBool>,
-    mut on_tick: impl FnMut(&TickMessages, &Health),
+    mut on_tick: impl FnMut(&TickMessages),
 ) -> Result<ProcessFacts, RunError> {
     registry::clean_stale();
     let namespace = unique_namespace();
@@ -229,7 +229,7 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Read everything until the last tick is assembled and every child has exited.
-    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<ProcessFacts, RunError> {
+    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages)) -> Result<ProcessFacts, RunError> {
         let mut messages = 0;
         let mut assembler = Assembler::default();
         let mut finish_sent = false;
@@ -271,7 +271,7 @@ impl<'a> Supervisor<'a> {
         expected_message_count(up_legs, self.liveness.is_up(AgentId::Body, tick))
     }
 
-    fn assembled(&mut self, tick: &TickMessages, on_tick: &mut dyn FnMut(&TickMessages, &Health)) -> Result<(), BusError> {
+    fn assembled(&mut self, tick: &TickMessages, on_tick: &mut dyn FnMut(&TickMessages)) -> Result<(), BusError> {
         // A new incarnation's first command ends its restart's accounting.
         for agent in AgentId::in_mask(self.liveness.joining_at(tick.tick)) {
             let command = match agent {
@@ -285,7 +285,7 @@ impl<'a> Supervisor<'a> {
         let mut health = self.liveness.health(tick.tick);
         health.stamp.publish_ns = bus::monotonic_ns();
         bus::send(&self.health_out, health)?;
-        on_tick(tick, &health);
+        on_tick(&TickMessages { health: Some(health), ..*tick });
         self.next += 1;
         Ok(())
     }
