@@ -188,7 +188,8 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
 #[test]
 fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
     let dir = scratch();
-    let config = robot_config(&dir, "strict.toml", &[("max_restarts = 5", "max_restarts = 2")]);
+    let config =
+        robot_config(&dir, "strict.toml", &[("max_restarts = 5", "max_restarts = 2"), ("hang_deadline = 0.05", "hang_deadline = 2.0")]);
     let child = hexapod()
         .args(["run", "--duration", "5", "--config"])
         .arg(&config)
