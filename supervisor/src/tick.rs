@@ -38,21 +38,27 @@ pub fn expected_message_count(legs_up: usize, body_up: bool) -> u64 {
     ALWAYS_PRESENT + 2 * legs_up as u64 + u64::from(body_up)
 }
 
+/// A tick with every message there (all defaults), for tests.
+#[cfg(test)]
+pub(crate) fn every_message_of(tick: u64) -> TickMessages {
+    TickMessages {
+        tick,
+        sensors: [LegSensors::default(); 6],
+        body_state: BodyState::default(),
+        body_command: Some(BodyCommand::default()),
+        leg_states: [Some(LegState::default()); 6],
+        leg_commands: [Some(LegCommand::default()); 6],
+        health: Some(Health::default()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn a_full_tick_holds_what_is_expected_of_it() {
-        let full = TickMessages {
-            tick: 3,
-            sensors: [LegSensors::default(); 6],
-            body_state: BodyState::default(),
-            body_command: Some(BodyCommand::default()),
-            leg_states: [Some(LegState::default()); 6],
-            leg_commands: [Some(LegCommand::default()); 6],
-            health: Some(Health::default()),
-        };
+        let full = every_message_of(3);
         assert_eq!(full.message_count(), expected_message_count(6, true));
         let body_and_l1_down = TickMessages {
             body_command: None,

@@ -140,15 +140,7 @@ mod tests {
     type Change = fn(&mut TickMessages);
 
     fn full_tick() -> TickMessages {
-        TickMessages {
-            tick: 7,
-            sensors: [LegSensors::default(); 6],
-            body_state: BodyState::default(),
-            body_command: Some(BodyCommand::default()),
-            leg_states: [Some(LegState::default()); 6],
-            leg_commands: [Some(LegCommand::default()); 6],
-            health: Some(Health::default()),
-        }
+        crate::tick::every_message_of(7)
     }
 
     fn digest_of(tick: &TickMessages) -> Digest {
