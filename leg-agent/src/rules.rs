@@ -244,11 +244,15 @@ impl RuleSwitches {
         self.disabled_names().join(",")
     }
 
+    /// All rules on except `off`.
+    pub fn all_on_but(off: &[Rule]) -> RuleSwitches {
+        off.iter().fold(RuleSwitches::ALL_ON, |switches, &rule| switches.without(rule))
+    }
+
     /// All rules on except the comma-separated names in `text` (empty: all on).
     pub fn all_on_except(text: &str) -> Result<RuleSwitches, UnknownRule> {
-        text.split(',')
-            .filter(|n| !n.trim().is_empty())
-            .try_fold(RuleSwitches::ALL_ON, |switches, name| Ok(switches.without(name.parse()?)))
+        let off = text.split(',').filter(|n| !n.trim().is_empty()).map(str::parse).collect::<Result<Vec<Rule>, _>>()?;
+        Ok(RuleSwitches::all_on_but(&off))
     }
 }
 

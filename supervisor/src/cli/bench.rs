@@ -232,12 +232,9 @@ fn prepare(
     for path in outputs.iter().copied().flatten() {
         check_output_path(path)?;
     }
-    let ticks = (duration / robot.physics.control_period).round().max(1.0) as u64;
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
-    }
-    Ok((RunSetup::paper_experiment(robot, seed), ticks, stop))
+    let setup = RunSetup::paper_experiment(robot, seed);
+    let ticks = setup.ticks_for(duration).max(1);
+    Ok((setup, ticks, values::stop_on_signals()?))
 }
 
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.

@@ -4,15 +4,13 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::GaitMode;
-use leg_agent::rules::Rule;
+use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use physics_agent::Terrain;
 use schemas::Clock;
@@ -130,7 +128,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let control_period = robot.physics.control_period;
     let faults = FaultSchedule::new(args.faults.clone(), args.duration, control_period, &robot.supervision)?;
 
-    let switches = values::switches_without(&args.disable_rule);
+    let switches = RuleSwitches::all_on_but(&args.disable_rule);
     let setup = RunSetup {
         robot,
         mode,
@@ -141,7 +139,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         faults,
         terrain: args.terrain.with_default_seed(args.seed),
     };
-    let ticks = (args.duration / control_period).round() as u64;
+    let ticks = setup.ticks_for(args.duration);
     let identity = RunIdentity {
         mode: if args.in_process { "in-process" } else { "multi-process" }.into(),
         clock: args.clock.as_str().into(),
@@ -192,11 +190,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         let ran = in_process::run(&setup, ticks, observe)?;
         RanFacts { deadline_misses: ran.deadline_misses(), faults: ran.faults, ik_failures: ran.ik_failures, ..RanFacts::default() }
     } else {
-        let stop = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
-        }
-        let ran = multi_process::run(&setup, args.clock, ticks, &stop, &mut observe)?;
+        let ran = multi_process::run(&setup, args.clock, ticks, &values::stop_on_signals()?, &mut observe)?;
         RanFacts { deadline_misses: ran.deadline_misses, faults: ran.faults, dropped: ran.dropped, pids: ran.pids, ik_failures: 0 }
     };
     progress.finish_and_clear();

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use leg_agent::rules::Rule;
+use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
 use rayon::prelude::*;
@@ -127,7 +127,7 @@ fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> 
         velocities: velocities.clone(),
         shard: args.shard,
         terrains: args.terrain.clone(),
-        switches: crate::cli::values::switches_without(&args.disable_rule),
+        switches: RuleSwitches::all_on_but(&args.disable_rule),
     };
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);

@@ -1,7 +1,12 @@
 //! Parsers for command-line values.
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use leg_agent::rules::{Rule, RuleSwitches};
+use leg_agent::rules::Rule;
+
+use crate::cli::failure::Failure;
 
 /// Three comma-separated finite numbers, e.g. `0.1,0.4,-1.2`.
 pub fn triple(text: &str) -> Result<[f64; 3], String> {
@@ -48,9 +53,13 @@ pub fn rule() -> impl clap::builder::TypedValueParser<Value = Rule> {
     PossibleValuesParser::new(names).map(|name| name.parse::<Rule>().expect("a possible value is a rule's name"))
 }
 
-/// The rules on, all but those listed.
-pub fn switches_without(disabled: &[Rule]) -> RuleSwitches {
-    disabled.iter().fold(RuleSwitches::ALL_ON, |switches, &rule| switches.without(rule))
+/// A flag that SIGINT and SIGTERM set: a run or benchmark stops at it and cleans up.
+pub fn stop_on_signals() -> Result<Arc<AtomicBool>, Failure> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+    }
+    Ok(stop)
 }
 
 #[cfg(test)]
