@@ -134,9 +134,16 @@ impl GaitRecorder {
     /// This needs no reference pattern: after a fault the legs may lock into the same
     /// pattern or another one. `None` if some leg is not steady again before `until`.
     pub fn reconvergence_time(&self, from: f64, until: f64) -> Option<f64> {
-        let steady_period = self.median_period()?;
-        let mut settled_at = from;
-        for lift_offs in &self.lift_offs {
+        last_steady_again(&self.legs_steady_again(from, until))
+    }
+
+    /// For each leg, when it stepped steadily again after a disturbance at `from` (as time
+    /// since `from`), by the rule of [`Self::reconvergence_time`]; `None` for a leg that was
+    /// not steady again before `until`.
+    pub fn legs_steady_again(&self, from: f64, until: f64) -> [Option<f64>; 6] {
+        let Some(steady_period) = self.median_period() else { return [None; 6] };
+        std::array::from_fn(|leg| {
+            let lift_offs = &self.lift_offs[leg];
             // From the last lift-off before the disturbance: a leg whose step across it was
             // steady was not disturbed at all.
             let first = lift_offs.iter().rposition(|&t| t < from).unwrap_or(0);
@@ -159,9 +166,8 @@ impl GaitRecorder {
             while settled > 0 && steady_step(settled) {
                 settled -= 1;
             }
-            settled_at = settled_at.max(window[settled]);
-        }
-        Some(settled_at - from)
+            Some((window[settled] - from).max(0.0))
+        })
     }
 
     /// When the gait converged (see the module docs); `None` if it did not.
@@ -207,6 +213,12 @@ impl GaitRecorder {
             Some(beta) => GaitPattern::from_duty_factor(beta),
         }
     }
+}
+
+/// When the last of the legs was steady again (as [`GaitRecorder::legs_steady_again`] gives
+/// them); `None` if one was not.
+pub fn last_steady_again(legs: &[Option<f64>; 6]) -> Option<f64> {
+    legs.iter().try_fold(0.0_f64, |latest, leg| leg.map(|t| latest.max(t)))
 }
 
 /// The periodic gait a converged free gait resembles.
@@ -310,6 +322,10 @@ mod tests {
         }
         let after = recorder.reconvergence_time(10.0, 30.0).unwrap();
         assert!((3.0..6.5).contains(&after), "{after}");
+        // R2 was the last leg steady again; the others never lost their step.
+        let legs = recorder.legs_steady_again(10.0, 30.0);
+        assert_eq!(legs[4], Some(after));
+        assert!(legs.iter().enumerate().all(|(leg, t)| leg == 4 || *t == Some(0.0)), "{legs:?}");
     }
 
     #[test]

@@ -241,6 +241,11 @@ impl Metrics {
         self.gait.convergence_time()
     }
 
+    /// The convergence time in steady step periods P*: how many cycles the legs took.
+    pub fn convergence_cycles(&self) -> Option<f64> {
+        self.convergence_time().zip(self.gait.steady_period()).map(|(t, period)| t / period)
+    }
+
     pub fn pattern(&self) -> GaitPattern {
         self.gait.pattern()
     }

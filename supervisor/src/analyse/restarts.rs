@@ -1,14 +1,18 @@
 //! The summary's `restarts`: every fault of a run's fault log and how the gait healed from it.
 //! The log says when each agent went down and came back; the gait record says when the legs
-//! stepped steadily again.
+//! stepped steadily again, measured from the new incarnation's first command (a restart) or
+//! from the fault itself (a stop too short to take the agent down).
 
-use body_agent::gait_analysis::GaitRecorder;
-use serde::Serialize;
+use std::collections::BTreeMap;
+
+use body_agent::gait_analysis::{GaitRecorder, last_steady_again};
+use schemas::LegId;
+use serde::{Deserialize, Serialize};
 
 use crate::run::supervision::{FaultCause, FaultLog, FaultRecord};
 
 /// How a fault ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Outcome {
     /// Down, then a new incarnation.
@@ -36,7 +40,7 @@ impl std::fmt::Display for Outcome {
 }
 
 /// One fault, as the summary reports it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RestartEntry {
     /// The agent: `L1` ... `R3` or `body`.
     pub leg: String,
@@ -50,14 +54,22 @@ pub struct RestartEntry {
     pub restarted_after_ms: Option<f64>,
     /// Simulation time without a command from that agent (s).
     pub down_s: f64,
-    /// Simulation time from the new incarnation's first command until the gait was steady
-    /// again (s), `None` if it was not before the next fault or the end.
+    /// Simulation time from the new incarnation's first command (a delay: from the fault)
+    /// until the gait was steady again (s), `None` if it was not before the next fault or
+    /// the end.
     pub reconverged_after_s: Option<f64>,
+    /// The same in steady step periods (the run's median step period).
+    #[serde(default)]
+    pub reconverged_after_cycles: Option<f64>,
+    /// Per leg, when it stepped steadily again, on the same clock (`None`: not before the
+    /// next fault or the end).
+    #[serde(default)]
+    pub legs_steady_again_s: BTreeMap<String, Option<f64>>,
 }
 
 /// One entry per fault of `log`, for a run of `end_s` seconds whose gait `gait` recorded.
-/// Reconvergence is measured from the new incarnation's first command to the next fault's
-/// tick (or the end of the run).
+/// Reconvergence is measured from the new incarnation's first command (or, for a delay, the
+/// fault's tick) to the next fault's tick (or the end of the run).
 pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_period: f64) -> Vec<RestartEntry> {
     let mut fault_times: Vec<f64> = log.records().iter().filter_map(|r| r.at_tick).map(|t| t as f64 * control_period).collect();
     fault_times.sort_by(f64::total_cmp);
@@ -65,16 +77,27 @@ pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_
         .iter()
         .map(|record| {
             let join_s = record.window.and_then(|w| w.join).map(|j| j as f64 * control_period);
-            let reconverged_after_s = join_s.and_then(|join| {
-                let until = fault_times.iter().copied().find(|&t| t > join).unwrap_or(end_s);
-                gait.reconvergence_time(join, until)
+            let healing_from = match record.window {
+                Some(_) => join_s,
+                None => record.at_tick.map(|t| t as f64 * control_period),
+            };
+            let legs = healing_from.map_or([None; 6], |from| {
+                let until = fault_times.iter().copied().find(|&t| t > from).unwrap_or(end_s);
+                gait.legs_steady_again(from, until)
             });
-            entry(record, join_s, end_s, control_period, reconverged_after_s)
+            entry(record, join_s, end_s, control_period, Healing { legs, period: gait.median_period() })
         })
         .collect()
 }
 
-fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: f64, reconverged_after_s: Option<f64>) -> RestartEntry {
+/// When each leg was steady again after a fault, and the steady step period.
+struct Healing {
+    legs: [Option<f64>; 6],
+    period: Option<f64>,
+}
+
+fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: f64, healing: Healing) -> RestartEntry {
+    let reconverged_after_s = last_steady_again(&healing.legs);
     let ms = |from: Option<u64>, to: Option<u64>| match (from, to) {
         (Some(from), Some(to)) if to >= from => Some((to - from) as f64 / 1e6),
         _ => None,
@@ -96,6 +119,8 @@ fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: 
             (None, _) => 0.0,
         },
         reconverged_after_s,
+        reconverged_after_cycles: reconverged_after_s.zip(healing.period).map(|(s, period)| s / period),
+        legs_steady_again_s: LegId::ALL.into_iter().map(|leg| (leg.to_string(), healing.legs[leg.index()])).collect(),
     }
 }
 

@@ -27,6 +27,11 @@ pub struct Measured {
     pub mean_speed_mps: Option<f64>,
     pub speed_cv: Option<f64>,
     pub convergence_time_s: Option<f64>,
+    /// The convergence time in steady step periods P* (a cycle is ~6 s at 0.02 m/s, ~2 s
+    /// at 0.1 m/s).
+    pub convergence_cycles: Option<f64>,
+    /// The steady step period P* (s): the median over the last third of the run.
+    pub steady_period_s: Option<f64>,
     pub gait_pattern: &'static str,
     pub duty_factor: Option<f64>,
     /// Ticks on which two adjacent legs were both off the ground by their published phases
@@ -61,6 +66,8 @@ impl Measured {
             mean_speed_mps: metrics.mean_speed(),
             speed_cv: metrics.speed_cv(),
             convergence_time_s: metrics.convergence_time(),
+            convergence_cycles: metrics.convergence_cycles(),
+            steady_period_s: metrics.gait().steady_period(),
             gait_pattern: metrics.pattern().as_str(),
             duty_factor: metrics.duty_factor(),
             adjacent_swing_ticks: metrics.gait().adjacent_overlap_ticks(),
@@ -168,20 +175,24 @@ pub struct ReactionTime {
 fn restart_row(r: &RestartEntry) -> String {
     let opt = |v: Option<f64>, unit: &str, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$} {unit}"));
     let at = opt(r.at_s, "s", 3);
+    let reconverged = format!(
+        "reconverged after {}{}",
+        opt(r.reconverged_after_s, "s", 2),
+        r.reconverged_after_cycles.map_or(String::new(), |c| format!(" ({c:.2} cycles)"))
+    );
     if r.outcome == Outcome::Delay {
-        return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart", r.fault, r.leg);
+        return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart, {reconverged}", r.fault, r.leg);
     }
     let latencies = match (r.detected_after_ms, r.restarted_after_ms) {
         (None, None) => String::new(),
         (detected, restarted) => format!(", detected after {}, restarted after {}", opt(detected, "ms", 1), opt(restarted, "ms", 1)),
     };
     format!(
-        "{} {} at {at}: {}{latencies}, down {:.3} s, reconverged after {}",
+        "{} {} at {at}: {}{latencies}, down {:.3} s, {reconverged}",
         r.fault,
         r.leg,
         r.outcome,
         r.down_s,
-        opt(r.reconverged_after_s, "s", 2)
     )
 }
 
@@ -228,7 +239,13 @@ impl Summary {
             ("odometry", format!("{:.3} m forward from the stance legs", self.measured.odometry_distance_m)),
             ("mean speed (after 3 s)", opt(self.measured.mean_speed_mps, "m/s", 4)),
             ("speed CV (after convergence)", opt(self.measured.speed_cv, "", 3)),
-            ("convergence time", opt(self.measured.convergence_time_s, "s", 2)),
+            (
+                "convergence time",
+                match self.measured.convergence_cycles {
+                    Some(cycles) => format!("{} ({cycles:.2} cycles of {})", opt(self.measured.convergence_time_s, "s", 2), opt(self.measured.steady_period_s, "s", 2)),
+                    None => opt(self.measured.convergence_time_s, "s", 2),
+                },
+            ),
             ("gait pattern", format!("{} (duty factor {})", self.measured.gait_pattern, opt(self.measured.duty_factor, "", 3))),
             ("adjacent legs off the ground together", format!("{} ticks", self.measured.adjacent_swing_ticks)),
             ("stability (stance phases)", self.measured.stability_planned.describe("legs in stance")),

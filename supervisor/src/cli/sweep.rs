@@ -11,6 +11,7 @@ use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
 use rayon::prelude::*;
+use supervisor::run::faults::FaultSpec;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::sweep::{self, Shard, SweepDocument, SweepRun, SweepSpec};
 
@@ -70,6 +71,12 @@ pub struct SweepRunArgs {
     /// Switch a local rule off in every run (see `hexapod run --help`).
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = crate::cli::values::rule())]
     disable_rule: Vec<Rule>,
+    /// A fault sweep: inject this fault too (repeatable), and run every seed without the
+    /// faults as well. As in `hexapod run` (kill:L2@5, stop:R1@9+0.3, kill:body@6), or drawn
+    /// from each run's seed: kill:random@4..8 (a random leg at a uniform time in [4, 8] s),
+    /// stop:random@4..8+0.3, kill:body@4..8.
+    #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<FaultSpec>())]
+    faults: Vec<FaultSpec>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::duration)]
     duration: f64,
@@ -128,16 +135,19 @@ fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> 
         shard: args.shard,
         terrains: args.terrain.clone(),
         switches: RuleSwitches::all_on_but(&args.disable_rule),
+        faults: args.faults.clone(),
     };
+    spec.check_faults().map_err(|e| Failure::BadInput(e.to_string()))?;
     let cases = spec.cases();
     let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     eprintln!(
-        "sweep: {} runs of {} s ({} seeds x {} velocities x {} terrains, shard {}/{}), {jobs} at once",
+        "sweep: {} runs of {} s ({} seeds x {} velocities x {} terrains{}, shard {}/{}), {jobs} at once",
         cases.len(),
         args.duration,
         args.seeds,
         velocities.len(),
         args.terrain.len(),
+        if args.faults.is_empty() { "" } else { " x without and with the faults" },
         args.shard.index,
         args.shard.count
     );
@@ -192,7 +202,7 @@ fn merge(shards: &[PathBuf], json: &Path, plot_dir: Option<&Path>) -> Result<(),
 /// Print the per-speed table, write the JSON, draw the figures.
 fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Result<(), Failure> {
     println!(
-        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  patterns",
+        "{:>18} {:>16} {:>8} {:>5} {:>8} {:>10} {:>22} {:>20} {:>20} {:>8} {:>9} {:>9} {:>9}  patterns",
         "terrain",
         "velocity",
         "speed",
@@ -200,6 +210,7 @@ fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Res
         "success",
         "converged",
         "t_c median/p95/max",
+        "t_c in cycles",
         "duty median [min,max]",
         "stride",
         "contacts",
@@ -210,7 +221,7 @@ fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Res
     for s in &document.speeds {
         let (t, d) = (s.convergence_s, s.duty_factor);
         println!(
-            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>8} {:>9} {:>9} {:>9}  {}",
+            "{:>18} {:>16} {:>8} {:>5} {:>7.0}% {:>9.0}% {:>22} {:>20} {:>20} {:>8} {:>9} {:>9} {:>9}  {}",
             s.terrain(),
             s.velocity(),
             f(s.speed_mps, 3),
@@ -218,6 +229,10 @@ fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Res
             s.success_fraction * 100.0,
             s.converged_fraction * 100.0,
             format!("{}/{}/{} s", f(t.map(|t| t.median), 2), f(t.map(|t| t.p95), 2), f(t.map(|t| t.max), 2)),
+            {
+                let c = s.convergence_cycles;
+                format!("{}/{}/{}", f(c.map(|c| c.median), 2), f(c.map(|c| c.p95), 2), f(c.map(|c| c.max), 2))
+            },
             format!("{} [{}, {}]", f(d.map(|d| d.median), 3), f(d.map(|d| d.min), 3), f(d.map(|d| d.max), 3)),
             f(s.stride_m, 3),
             s.body_ground_contacts,
@@ -226,6 +241,7 @@ fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Res
             serde_json::to_string(&s.patterns).expect("counts serialise"),
         );
     }
+    print_healing(document);
     std::fs::write(json, serde_json::to_string_pretty(document).expect("serialises") + "\n")
         .map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", json.display())))?;
     if let Some(dir) = plot_dir {
@@ -235,4 +251,48 @@ fn finish(document: &SweepDocument, json: &Path, plot_dir: Option<&Path>) -> Res
         eprintln!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     Ok(())
+}
+
+/// A fault sweep's second table: how the faulted runs healed, per terrain and velocity.
+fn print_healing(document: &SweepDocument) {
+    if document.faults.is_empty() {
+        return;
+    }
+    println!("\nwith faults {}:", document.faults.join(" "));
+    println!(
+        "{:>18} {:>16} {:>5} {:>6} {:>30} {:>24} {:>20} {:>9} {:>10} {:>12}",
+        "terrain",
+        "velocity",
+        "runs",
+        "faults",
+        "reconverged median/p95/max",
+        "in cycles",
+        "walked vs unfaulted",
+        "contacts",
+        "min height",
+        "<3 loaded"
+    );
+    let f = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
+    let with_nulls = |s: Option<supervisor::sweep::SpreadWithNulls>, unit: &str| {
+        s.map_or("n/a".to_string(), |s| {
+            format!("{}/{}/{}{unit} ({} null)", f(s.median, 2), f(s.p95, 2), f(s.max, 2), s.null)
+        })
+    };
+    for s in &document.speeds {
+        let Some(faulted) = s.faulted_runs else { continue };
+        let walked = s.walked_fraction_of_unfaulted;
+        println!(
+            "{:>18} {:>16} {:>5} {:>6} {:>30} {:>24} {:>20} {:>9} {:>10} {:>12}",
+            s.terrain(),
+            s.velocity(),
+            faulted.runs,
+            faulted.faults,
+            with_nulls(s.reconverged_after_s, " s"),
+            with_nulls(s.reconverged_after_cycles, ""),
+            walked.map_or("n/a".to_string(), |w| format!("{:.3} [min {:.3}]", w.median, w.min)),
+            faulted.body_ground_contacts,
+            faulted.min_body_height_m.map_or("n/a".to_string(), |h| format!("{h:.3} m")),
+            faulted.fewer_than_three_loaded_feet_ticks,
+        );
+    }
 }

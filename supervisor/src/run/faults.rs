@@ -2,6 +2,10 @@
 //! `stop:R1@9.0+0.5` (SIGSTOP at 9 s, SIGCONT 0.5 s of wall time later), for any leg or the
 //! body. A scheduled fault acts at the boundary of the tick its time falls on.
 //!
+//! A sweep's [`FaultSpec`] may leave the agent and the time to each run's seed:
+//! `kill:random@4..8` (a leg drawn at random, at a time drawn uniformly from [4, 8] s),
+//! `stop:random@4..8+0.3`, `kill:body@4..8`; a fixed spec is a [`Fault`].
+//!
 //! How a stop ends is decided by the hang deadline: longer than it, the agent is found hung
 //! and restarted like a killed one; shorter, it is only a delay. The in-process harness
 //! simulates the same rule (it has no wall clock to miss).
@@ -90,18 +94,111 @@ pub enum ScheduleError {
 impl FromStr for Fault {
     type Err = FaultSpecError;
 
+    /// A fixed spec: `kill:AGENT@T` or `stop:AGENT@T+D`.
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        match spec.parse::<FaultSpec>()? {
+            FaultSpec { kind, target: FaultTarget::Agent(target), time: FaultTime::At(at) } => Ok(Fault { kind, target, at }),
+            _ => Err(FaultSpecError {
+                spec: spec.to_string(),
+                why: "a random agent or time range is drawn per seed, in hexapod sweep only: here name the agent and the time".into(),
+            }),
+        }
+    }
+}
+
+/// Mixed into a run's seed for the draws of its fault specs.
+const FAULT_STREAMS: u64 = 0xfa17_0000_0000_0000;
+
+/// Which agent a [`FaultSpec`] hits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultTarget {
+    Agent(AgentId),
+    /// One of the six legs, drawn from the run's seed.
+    RandomLeg,
+}
+
+/// When a [`FaultSpec`] acts (simulation time, s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultTime {
+    At(f64),
+    /// Uniformly in [from, to], drawn from the run's seed.
+    Between { from: f64, to: f64 },
+}
+
+impl FaultTime {
+    /// The latest time it can act at.
+    pub fn latest(self) -> f64 {
+        match self {
+            FaultTime::At(at) => at,
+            FaultTime::Between { to, .. } => to,
+        }
+    }
+}
+
+/// A fault whose agent and time may be drawn per run: `kill:random@4..8`,
+/// `stop:random@4..8+0.3`, `kill:body@4..8`, or fixed as a [`Fault`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultSpec {
+    pub kind: FaultKind,
+    pub target: FaultTarget,
+    pub time: FaultTime,
+}
+
+impl FaultSpec {
+    /// The fault this spec gives the run with `seed`; `index` (the spec's place on the
+    /// command line) keeps two random specs of one run from drawing the same values.
+    pub fn draw(&self, seed: u64, index: usize) -> Fault {
+        use rand::{Rng, SeedableRng};
+        // A stream of its own per spec, apart from the one the initial pose draws from `seed`.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ FAULT_STREAMS.wrapping_add(index as u64));
+        let target = match self.target {
+            FaultTarget::Agent(agent) => agent,
+            FaultTarget::RandomLeg => AgentId::Leg(schemas::LegId::ALL[rng.random_range(0..6)]),
+        };
+        let at = match self.time {
+            FaultTime::At(at) => at,
+            FaultTime::Between { from, to } => rng.random_range(from..=to),
+        };
+        Fault { kind: self.kind, target, at }
+    }
+}
+
+impl fmt::Display for FaultSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.kind.as_str())?;
+        match self.target {
+            FaultTarget::Agent(agent) => write!(f, ":{agent}")?,
+            FaultTarget::RandomLeg => f.write_str(":random")?,
+        }
+        match self.time {
+            FaultTime::At(at) => write!(f, "@{at}")?,
+            FaultTime::Between { from, to } => write!(f, "@{from}..{to}")?,
+        }
+        match self.kind {
+            FaultKind::Stop { seconds } => write!(f, "+{seconds}"),
+            FaultKind::Kill => Ok(()),
+        }
+    }
+}
+
+impl FromStr for FaultSpec {
+    type Err = FaultSpecError;
+
     fn from_str(spec: &str) -> Result<Self, Self::Err> {
         let bad = |why: String| FaultSpecError { spec: spec.to_string(), why };
-        let (kind, rest) = spec
-            .split_once(':')
-            .ok_or_else(|| bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5".into()))?;
+        let (kind, rest) = spec.split_once(':').ok_or_else(|| {
+            bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5 (in a sweep also kill:random@4..8)".into())
+        })?;
         let (target, time) = rest.split_once('@').ok_or_else(|| bad("missing @T (simulation time, s)".into()))?;
-        let target: AgentId = target.parse().map_err(|e: schemas::agents::AgentParseError| bad(e.to_string()))?;
+        let target = match target.trim() {
+            "random" => FaultTarget::RandomLeg,
+            name => FaultTarget::Agent(name.parse().map_err(|e: schemas::agents::AgentParseError| bad(e.to_string()))?),
+        };
         let number = |text: &str, what: &str| {
             text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| bad(format!("{what} {text:?} is not a finite number")))
         };
-        match kind {
-            "kill" => Ok(Fault { kind: FaultKind::Kill, target, at: number(time, "time")? }),
+        let (kind, time) = match kind {
+            "kill" => (FaultKind::Kill, time),
             "stop" => {
                 let (at, seconds) =
                     time.split_once('+').ok_or_else(|| bad("a stop needs its wall-clock duration: stop:AGENT@T+D".into()))?;
@@ -109,10 +206,21 @@ impl FromStr for Fault {
                 if seconds <= 0.0 {
                     return Err(bad(format!("duration {seconds} s must be positive")));
                 }
-                Ok(Fault { kind: FaultKind::Stop { seconds }, target, at: number(at, "time")? })
+                (FaultKind::Stop { seconds }, at)
             }
-            other => Err(bad(format!("unknown fault {other:?}: allowed are kill and stop"))),
-        }
+            other => return Err(bad(format!("unknown fault {other:?}: allowed are kill and stop"))),
+        };
+        let time = match time.split_once("..") {
+            None => FaultTime::At(number(time, "time")?),
+            Some((from, to)) => {
+                let (from, to) = (number(from, "time")?, number(to, "time")?);
+                if from > to {
+                    return Err(bad(format!("time range {from}..{to} runs backwards: allowed is FROM..TO with FROM <= TO")));
+                }
+                FaultTime::Between { from, to }
+            }
+        };
+        Ok(FaultSpec { kind, target, time })
     }
 }
 
@@ -169,6 +277,11 @@ impl FaultSchedule {
         self.faults.iter().filter(move |f| f.tick(self.control_period) == tick)
     }
 
+    /// The faults, in time order.
+    pub fn faults(&self) -> &[Fault] {
+        &self.faults
+    }
+
     /// The ticks at which the clock must hold for faults, ascending, each once.
     pub fn hold_ticks(&self) -> Vec<u64> {
         let mut ticks: Vec<u64> = self.faults.iter().map(|f| f.tick(self.control_period)).collect();
@@ -209,10 +322,30 @@ mod tests {
             ("pause:R1@5", "allowed are kill and stop"),
             ("kill:L1@x", "not a finite number"),
             ("kill:L1", "missing @T"),
+            ("kill:random@5", "in hexapod sweep only"),
+            ("kill:L1@4..8", "in hexapod sweep only"),
         ] {
             let error = spec.parse::<Fault>().unwrap_err().to_string();
             assert!(error.contains(spec) && error.contains(says), "{spec}: {error}");
         }
+    }
+
+    #[test]
+    fn a_sweep_spec_draws_its_leg_and_time_from_the_seed() {
+        let spec: FaultSpec = "stop:random@4..8+0.3".parse().unwrap();
+        assert_eq!(spec.to_string(), "stop:random@4..8+0.3");
+        let drawn: Vec<Fault> = (0..200).map(|seed| spec.draw(seed, 0)).collect();
+        assert!(drawn.iter().all(|f| (4.0..=8.0).contains(&f.at) && f.kind == FaultKind::Stop { seconds: 0.3 }));
+        assert_eq!(spec.draw(7, 0), spec.draw(7, 0), "the same seed draws the same fault");
+        assert_ne!(spec.draw(7, 0), spec.draw(7, 1), "another spec of the same run draws anew");
+        for leg in schemas::LegId::ALL {
+            assert!(drawn.iter().any(|f| f.target == AgentId::Leg(leg)), "{leg} is never drawn");
+        }
+        let body: FaultSpec = "kill:body@4..8".parse().unwrap();
+        assert_eq!(body.draw(3, 0).target, AgentId::Body);
+        let fixed: FaultSpec = "kill:L2@5".parse().unwrap();
+        assert_eq!(fixed.draw(3, 0), "kill:L2@5".parse::<Fault>().unwrap());
+        assert!("kill:random@8..4".parse::<FaultSpec>().unwrap_err().to_string().contains("runs backwards"));
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! summary's `restarts`).
 
 use schemas::{AgentId, DownCause, DownWindow, Liveness, SupervisionSpec};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::run::faults::FaultKind;
 
@@ -56,7 +56,7 @@ pub struct IntensityExceeded {
 }
 
 /// What happened to an agent: a fault injected on purpose or one nobody asked for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FaultCause {
     /// SIGKILL, injected.

@@ -9,6 +9,7 @@ use body_agent::velocity::BodyVelocity;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::analyse::restarts::RestartEntry;
 use crate::analyse::summary::{MeasuredStability, StabilityFigure};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -30,6 +31,9 @@ pub struct SweepDocument {
     pub terrains: Vec<String>,
     #[serde(default)]
     pub disabled_rules: Vec<String>,
+    /// The `--fault` specs of a fault sweep (each seed then runs with and without them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
     /// The figures per terrain and velocity (named for when there were only speeds).
     pub speeds: Vec<SweepEntry>,
     pub runs: Vec<SweepRun>,
@@ -70,6 +74,8 @@ pub struct SweepRun {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terrain: Option<String>,
     pub convergence_time_s: Option<f64>,
+    #[serde(default)]
+    pub convergence_cycles: Option<f64>,
     pub duty_factor: Option<f64>,
     pub gait_pattern: String,
     /// Walked at least `SUCCESS_DISTANCE` of the commanded distance, upright, body off the
@@ -81,10 +87,18 @@ pub struct SweepRun {
     pub walked_fraction: Option<f64>,
     pub body_ground_contact: bool,
     #[serde(default)]
+    pub min_body_height_m: Option<f64>,
+    #[serde(default)]
     pub adjacent_swing_ticks: u64,
     pub speed_cv: Option<f64>,
     pub stability_planned: StabilityFigure,
     pub stability_measured: MeasuredStability,
+    /// The faults drawn for this run (`kill:L2@5.31`); empty for a run without faults.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
+    /// Every fault and how the gait healed from it.
+    #[serde(default)]
+    pub restarts: Vec<RestartEntry>,
     #[serde(flatten)]
     pub rest: serde_json::Map<String, Value>,
 }
@@ -98,6 +112,11 @@ impl SweepRun {
     /// The velocity it walked (`VX,VY,WZ`).
     pub fn velocity(&self) -> String {
         self.velocity.clone().unwrap_or_else(|| BodyVelocity::forward(self.speed_mps).to_string())
+    }
+
+    /// A fault sweep's faulted run (its twin without faults has the same seed).
+    pub fn faulted(&self) -> bool {
+        !self.faults.is_empty()
     }
 }
 
@@ -116,15 +135,57 @@ pub struct SweepEntry {
     pub walked_fraction: Option<Range>,
     pub converged_fraction: f64,
     pub convergence_s: Option<Spread>,
+    /// The convergence times in each run's steady step periods P*.
+    #[serde(default)]
+    pub convergence_cycles: Option<Spread>,
     pub duty_factor: Option<SpreadWithin>,
     pub patterns: BTreeMap<String, u64>,
     pub stride_m: Option<f64>,
     pub body_ground_contacts: usize,
+    /// The least height of the body above the ground in any run (m).
+    #[serde(default)]
+    pub min_body_height_m: Option<f64>,
     #[serde(default)]
     pub adjacent_swing_ticks: u64,
     pub speed_cv_median: Option<f64>,
     pub stability_planned: StabilityOverRuns,
     pub stability_measured: MeasuredOverRuns,
+    /// A fault sweep's faulted runs: when the gait was steady again after each fault (s),
+    /// over every fault of every run (`null`: how many never were before the next fault or
+    /// the end)...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reconverged_after_s: Option<SpreadWithNulls>,
+    /// ...the same in steady step periods of the faulted run...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reconverged_after_cycles: Option<SpreadWithNulls>,
+    /// ...how far each walked against its twin without faults...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walked_fraction_of_unfaulted: Option<Range>,
+    /// ...and their body contacts, body height and loaded feet. (All other figures of the
+    /// entry are of the runs without faults.)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faulted_runs: Option<FaultedRuns>,
+}
+
+/// What the faulted runs of an entry did to the body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FaultedRuns {
+    pub runs: usize,
+    pub faults: usize,
+    pub body_ground_contacts: usize,
+    pub min_body_height_m: Option<f64>,
+    pub adjacent_swing_ticks: u64,
+    /// Ticks with fewer than three loaded feet, over all faulted runs.
+    pub fewer_than_three_loaded_feet_ticks: u64,
+}
+
+/// Median, 95th percentile and greatest of the values that exist, and how many do not.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SpreadWithNulls {
+    pub median: Option<f64>,
+    pub p95: Option<f64>,
+    pub max: Option<f64>,
+    pub null: usize,
 }
 
 impl SweepEntry {

@@ -8,6 +8,11 @@
 //! figures are computed from those entries alone ([`aggregate`]),
 //! so a sweep split into shards (`--shard I/N`: every N-th case) and merged afterwards
 //! ([`merge`]) gives exactly the figures of the unsplit sweep.
+//!
+//! A *fault sweep* (`--fault SPEC`, see [`FaultSpec`]) runs every seed twice, without and
+//! with the faults its specs draw from the seed: the figures of a terrain and velocity are
+//! those of the runs without faults, plus how the faulted runs healed and how far they
+//! walked against their twins.
 
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
 use leg_agent::GaitMode;
@@ -17,7 +22,9 @@ use physics_agent::Terrain;
 use schemas::RobotDescription;
 
 use crate::analyse::metrics::Metrics;
+use crate::analyse::restarts::restart_entries;
 use crate::analyse::summary::{MeasuredStability, RunFacts, StabilityFigure, Summary};
+use crate::run::faults::{FaultSchedule, FaultSpec, ScheduleError};
 use crate::run::identity::RunIdentity;
 use crate::run::in_process;
 use crate::run::setup::{InitialPose, RunSetup};
@@ -26,7 +33,9 @@ use crate::run::supervision::IntensityExceeded;
 mod document;
 pub mod figures;
 
-pub use document::{MeasuredOverRuns, Range, Spread, SpreadWithin, StabilityOverRuns, SweepDocument, SweepEntry, SweepRun};
+pub use document::{
+    FaultedRuns, MeasuredOverRuns, Range, Spread, SpreadWithNulls, SpreadWithin, StabilityOverRuns, SweepDocument, SweepEntry, SweepRun,
+};
 
 /// Which part of a sweep this invocation runs: the cases whose index is `index` modulo
 /// `count` (`0/1`: all of them).
@@ -67,8 +76,18 @@ pub enum MergeError {
     Nothing,
     #[error("the shards differ in {key}: {first} and {other}")]
     Differ { key: &'static str, first: String, other: String },
-    #[error("terrain {terrain} velocity {velocity} seed {seed} is in more than one shard")]
-    Twice { terrain: String, velocity: String, seed: String },
+    #[error("terrain {terrain} velocity {velocity} seed {seed} (faults: {faults}) is in more than one shard")]
+    Twice { terrain: String, velocity: String, seed: String, faults: String },
+}
+
+/// Why one run of a sweep could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CaseError {
+    #[error(transparent)]
+    Intensity(#[from] IntensityExceeded),
+    /// The faults drawn for a seed do not fit its run (bad input: [`SweepSpec::check_faults`]).
+    #[error("seed {seed}: {error}")]
+    Schedule { seed: u64, error: ScheduleError },
 }
 
 /// What to sweep.
@@ -88,6 +107,8 @@ pub struct SweepSpec {
     pub terrains: Vec<Terrain>,
     /// Which local rules are on (all, normally).
     pub switches: RuleSwitches,
+    /// A fault sweep's fault specs (none: a sweep without faults).
+    pub faults: Vec<FaultSpec>,
 }
 
 /// One run of a sweep.
@@ -97,6 +118,8 @@ pub struct Case {
     pub terrain: usize,
     pub velocity: BodyVelocity,
     pub seed: u64,
+    /// With the faults its seed draws (a fault sweep's twin of the run without).
+    pub faulted: bool,
 }
 
 /// A velocity's `speed_mps` (see the module's documentation).
@@ -110,14 +133,30 @@ pub const SUCCESS_DISTANCE: f64 = 0.9;
 pub const UPRIGHT_DEG: f64 = 45.0;
 
 impl SweepSpec {
-    /// This shard's cases: terrain-major, then velocity, then seed.
+    /// This shard's cases: terrain-major, then velocity, then seed (in a fault sweep each
+    /// seed without, then with its faults).
     pub fn cases(&self) -> Vec<Case> {
         let seeds = self.seed_base..self.seed_base + self.seeds;
+        let twins: &[bool] = if self.faults.is_empty() { &[false] } else { &[false, true] };
         let all = (0..self.terrains.len()).flat_map(|terrain| {
             let seeds = seeds.clone();
-            self.velocities.iter().flat_map(move |&velocity| seeds.clone().map(move |seed| Case { terrain, velocity, seed }))
+            self.velocities.iter().flat_map(move |&velocity| {
+                seeds.clone().flat_map(move |seed| twins.iter().map(move |&faulted| Case { terrain, velocity, seed, faulted }))
+            })
         });
         all.enumerate().filter(|(i, _)| *i as u64 % self.shard.count == self.shard.index).map(|(_, c)| c).collect()
+    }
+
+    /// The faults the sweep's specs draw for the run with `seed`, checked against the run.
+    pub fn fault_schedule(&self, seed: u64) -> Result<FaultSchedule, ScheduleError> {
+        let faults = self.faults.iter().enumerate().map(|(index, spec)| spec.draw(seed, index)).collect();
+        FaultSchedule::new(faults, self.duration, self.robot.physics.control_period, &self.robot.supervision)
+    }
+
+    /// Whether every seed's faults fit its run (before anything runs).
+    pub fn check_faults(&self) -> Result<(), CaseError> {
+        (self.seed_base..self.seed_base + self.seeds)
+            .try_for_each(|seed| self.fault_schedule(seed).map(drop).map_err(|error| CaseError::Schedule { seed, error }))
     }
 
     /// The stride the gait walks `speed` (of the fastest foot) with (m).
@@ -133,11 +172,17 @@ impl SweepSpec {
     /// One run: its summary, with `seed`, `velocity`, `speed_mps`, `stride_m`, the sweep's
     /// description of its ground `terrain_case` (the summary's `terrain` is the seeded one it
     /// walked on), `walked_fraction` of the commanded distance and `success`.
-    pub fn run_case(&self, case: Case) -> Result<SweepRun, IntensityExceeded> {
+    pub fn run_case(&self, case: Case) -> Result<SweepRun, CaseError> {
         let Case { velocity, seed, .. } = case;
         let speed = speed_of(&velocity, &self.robot);
         let terrain = self.terrains[case.terrain].with_default_seed(seed);
+        let faults = if case.faulted {
+            self.fault_schedule(seed).map_err(|error| CaseError::Schedule { seed, error })?
+        } else {
+            FaultSchedule::none()
+        };
         let setup = RunSetup {
+            faults,
             mode: self.mode,
             profile: VelocityProfile::Constant(velocity),
             init: self.init,
@@ -151,15 +196,16 @@ impl SweepSpec {
         let ran = in_process::run(&setup, setup.ticks_for(self.duration), |tick| metrics.record(tick))?;
         let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
+        let control_period = setup.robot.physics.control_period;
         let facts = RunFacts {
             run: identity,
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
-            deadline_misses: 0,
+            deadline_misses: ran.deadline_misses(),
             ik_failures: ran.ik_failures,
             record: None,
             pids: Default::default(),
-            restarts: Vec::new(),
+            restarts: restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), control_period),
         };
         let summary = serde_json::to_value(Summary::new(facts, &metrics)).expect("a summary always serialises");
         let mut run: SweepRun = serde_json::from_value(summary).expect("a summary has every field of a sweep's run");
@@ -171,6 +217,7 @@ impl SweepSpec {
         run.terrain_case = Some(self.terrains[case.terrain].to_string());
         run.walked_fraction = walked;
         run.success = upright && walked.is_none_or(|w| w >= SUCCESS_DISTANCE);
+        run.faults = setup.faults.faults().iter().map(ToString::to_string).collect();
         Ok(run)
     }
 
@@ -196,6 +243,7 @@ impl SweepSpec {
             stride_max_m: self.robot.gait.max_stride,
             terrains: self.terrain_names(),
             disabled_rules: self.switches.disabled_names().into_iter().map(String::from).collect(),
+            faults: self.faults.iter().map(ToString::to_string).collect(),
             speeds: aggregate(&self.terrain_names(), &self.velocity_names(), &runs),
             runs,
         }
@@ -225,6 +273,22 @@ fn spread(mut values: Vec<f64>) -> Option<Spread> {
     Some(Spread { median: at(0.5), p95: at(0.95), max: values[values.len() - 1] })
 }
 
+/// Median and least; `None` for no values.
+fn range(values: Vec<f64>) -> Option<Range> {
+    let least = least(values.iter().copied());
+    spread(values).zip(least).map(|(s, min)| Range { median: s.median, min })
+}
+
+/// The spread of the values that exist, and how many do not; `None` for no values at all.
+fn spread_with_nulls(values: Vec<Option<f64>>) -> Option<SpreadWithNulls> {
+    if values.is_empty() {
+        return None;
+    }
+    let null = values.iter().filter(|v| v.is_none()).count();
+    let spread = spread(values.into_iter().flatten().collect());
+    Some(SpreadWithNulls { median: spread.map(|s| s.median), p95: spread.map(|s| s.p95), max: spread.map(|s| s.max), null })
+}
+
 fn least(values: impl Iterator<Item = f64>) -> Option<f64> {
     values.reduce(f64::min)
 }
@@ -247,27 +311,30 @@ pub fn aggregate(terrains: &[String], velocities: &[String], runs: &[SweepRun]) 
 }
 
 fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
-    let mut at: Vec<&SweepRun> = runs.iter().filter(|r| r.terrain_case() == terrain && r.velocity() == velocity).collect();
-    at.sort_by_key(|r| r.seed);
+    let mut here: Vec<&SweepRun> = runs.iter().filter(|r| r.terrain_case() == terrain && r.velocity() == velocity).collect();
+    here.sort_by_key(|r| r.seed);
+    let (faulted, at): (Vec<&SweepRun>, Vec<&SweepRun>) = here.into_iter().partition(|r| r.faulted());
     let fraction = |n: usize| if at.is_empty() { 0.0 } else { n as f64 / at.len() as f64 };
     let converged: Vec<f64> = at.iter().filter_map(|r| r.convergence_time_s).collect();
     let duty: Vec<f64> = at.iter().filter_map(|r| r.duty_factor).collect();
     let walked: Vec<f64> = at.iter().filter_map(|r| r.walked_fraction).collect();
+    let cycles: Vec<f64> = at.iter().filter_map(|r| r.convergence_cycles).collect();
     let mut patterns = std::collections::BTreeMap::new();
     for run in &at {
         *patterns.entry(run.gait_pattern.clone()).or_insert(0) += 1;
     }
     let measured: Vec<&MeasuredStability> = at.iter().map(|r| &r.stability_measured).collect();
+    let healing = healing(&faulted, &at);
     SweepEntry {
         terrain: Some(terrain.to_string()),
         velocity: Some(velocity.to_string()),
         speed_mps: at.first().map(|r| r.speed_mps),
         runs: at.len(),
         success_fraction: fraction(at.iter().filter(|r| r.success).count()),
-        walked_fraction: spread(walked.clone())
-            .map(|s| Range { median: s.median, min: walked.iter().copied().fold(f64::INFINITY, f64::min) }),
+        walked_fraction: range(walked),
         converged_fraction: fraction(converged.len()),
         convergence_s: spread(converged),
+        convergence_cycles: spread(cycles),
         duty_factor: spread(duty.clone()).map(|s| SpreadWithin {
             median: s.median,
             min: duty.iter().copied().fold(f64::INFINITY, f64::min),
@@ -276,6 +343,7 @@ fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
         patterns,
         stride_m: at.first().and_then(|r| r.stride_m),
         body_ground_contacts: at.iter().filter(|r| r.body_ground_contact).count(),
+        min_body_height_m: least(at.iter().filter_map(|r| r.min_body_height_m)),
         adjacent_swing_ticks: at.iter().map(|r| r.adjacent_swing_ticks).sum(),
         speed_cv_median: spread(at.iter().filter_map(|r| r.speed_cv).collect()).map(|s| s.median),
         stability_planned: over_runs(&at.iter().map(|r| &r.stability_planned).collect::<Vec<_>>()),
@@ -283,6 +351,45 @@ fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
             support: over_runs(&measured.iter().map(|m| &m.support).collect::<Vec<_>>()),
             centre_of_pressure_min_margin_m: least(measured.iter().filter_map(|m| m.centre_of_pressure_min_margin_m)),
         },
+        reconverged_after_s: healing.reconverged_after_s,
+        reconverged_after_cycles: healing.reconverged_after_cycles,
+        walked_fraction_of_unfaulted: healing.walked_fraction_of_unfaulted,
+        faulted_runs: healing.faulted_runs,
+    }
+}
+
+/// The figures of a fault sweep's faulted runs (see [`SweepEntry`]).
+#[derive(Debug, Default)]
+struct HealingFigures {
+    reconverged_after_s: Option<SpreadWithNulls>,
+    reconverged_after_cycles: Option<SpreadWithNulls>,
+    walked_fraction_of_unfaulted: Option<Range>,
+    faulted_runs: Option<FaultedRuns>,
+}
+
+/// The fault figures of an entry from its `faulted` runs and their `twins` without faults
+/// (the same seeds); none for a sweep without faults.
+fn healing(faulted: &[&SweepRun], twins: &[&SweepRun]) -> HealingFigures {
+    if faulted.is_empty() {
+        return HealingFigures::default();
+    }
+    let restarts = || faulted.iter().flat_map(|r| &r.restarts);
+    let walked_against_twin = faulted.iter().filter_map(|run| {
+        let twin = twins.iter().find(|t| t.seed == run.seed)?;
+        Some(run.walked_fraction? / twin.walked_fraction.filter(|&w| w != 0.0)?)
+    });
+    HealingFigures {
+        reconverged_after_s: spread_with_nulls(restarts().map(|r| r.reconverged_after_s).collect()),
+        reconverged_after_cycles: spread_with_nulls(restarts().map(|r| r.reconverged_after_cycles).collect()),
+        walked_fraction_of_unfaulted: range(walked_against_twin.collect()),
+        faulted_runs: Some(FaultedRuns {
+            runs: faulted.len(),
+            faults: restarts().count(),
+            body_ground_contacts: faulted.iter().filter(|r| r.body_ground_contact).count(),
+            min_body_height_m: least(faulted.iter().filter_map(|r| r.min_body_height_m)),
+            adjacent_swing_ticks: faulted.iter().map(|r| r.adjacent_swing_ticks).sum(),
+            fewer_than_three_loaded_feet_ticks: faulted.iter().map(|r| r.stability_measured.support.fewer_than_three_feet_ticks).sum(),
+        }),
     }
 }
 
@@ -307,13 +414,14 @@ pub fn merge(shards: &[SweepDocument]) -> Result<SweepDocument, MergeError> {
     let differ = |key: &'static str, of: DocumentKey| {
         shards.iter().find(|s| of(s) != of(first)).map(|other| MergeError::Differ { key, first: of(first), other: of(other) })
     };
-    let checks: [(&'static str, DocumentKey); 6] = [
+    let checks: [(&'static str, DocumentKey); 7] = [
         ("gait", |d| d.gait.clone()),
         ("init", |d| d.init.clone()),
         ("duration_s", |d| d.duration_s.to_string()),
         ("seeds", |d| d.seeds.to_string()),
         ("seed_base", |d| d.seed_base.to_string()),
         ("disabled_rules", |d| d.disabled_rules.join(",")),
+        ("faults", |d| d.faults.join(" ")),
     ];
     if let Some(error) = checks.into_iter().find_map(|(key, of)| differ(key, of)) {
         return Err(error);
@@ -321,17 +429,19 @@ pub fn merge(shards: &[SweepDocument]) -> Result<SweepDocument, MergeError> {
     let mut runs: Vec<SweepRun> = shards.iter().flat_map(|s| s.runs.iter().cloned()).collect();
     let mut seen = std::collections::BTreeSet::new();
     for run in &runs {
-        let case = (run.terrain_case().to_string(), run.velocity(), run.seed.to_string());
+        let case = (run.terrain_case().to_string(), run.velocity(), run.seed.to_string(), run.faults.join(" "));
         if !seen.insert(case.clone()) {
-            let (terrain, velocity, seed) = case;
-            return Err(MergeError::Twice { terrain, velocity, seed });
+            let (terrain, velocity, seed, faults) = case;
+            return Err(MergeError::Twice { terrain, velocity, seed, faults });
         }
     }
     let mut velocities: Vec<String> = first.speeds.iter().map(SweepEntry::velocity).collect();
     let mut terrains: Vec<String> = first.speeds.iter().map(|e| e.terrain().to_string()).collect();
     keep_first_of_each(&mut velocities);
     keep_first_of_each(&mut terrains);
-    runs.sort_by_key(|r| (terrains.iter().position(|t| t == r.terrain_case()), velocities.iter().position(|v| *v == r.velocity()), r.seed));
+    runs.sort_by_key(|r| {
+        (terrains.iter().position(|t| t == r.terrain_case()), velocities.iter().position(|v| *v == r.velocity()), r.seed, r.faulted())
+    });
     Ok(SweepDocument { shard: "0/1".into(), speeds: aggregate(&terrains, &velocities, &runs), runs, ..first.clone() })
 }
 
@@ -354,6 +464,7 @@ mod tests {
             shard,
             terrains: vec![Terrain::flat(), "rough:0.02".parse().unwrap()],
             switches: RuleSwitches::ALL_ON,
+            faults: Vec::new(),
         };
         let all = spec(Shard { index: 0, count: 1 }).cases();
         assert_eq!(all.len(), 12);
