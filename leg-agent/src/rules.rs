@@ -83,7 +83,10 @@
 //!   - **Rule 8, join my half** (`first-step-join`): when a neighbour is held back by a swing,
 //!     the swinging leg is two steps away, in my half: I lift off too, at once, from wherever
 //!     my foot is (not waiting for my PEP; rule 1, its handshake and the stability guard
-//!     still apply).
+//!     still apply). Only when I saw that swing begin, within [`JOIN_WINDOW`] of a swing's
+//!     duration: a leg that joins a swing late (a new incarnation finding its half already
+//!     in the air) swings on into the other half's turn and its neighbours wait through both
+//!     swings; it waits for its half's next swing instead.
 //!   - **Rule 9, not into the other half's swing** (`first-step-wait`): while a leg two steps
 //!     away is held back by a swing, the swinging leg is in the other half (not me, and not a
 //!     neighbour of mine, or rule 1 would hold me too): I do not lift off, even past my PEP
@@ -101,6 +104,28 @@
 //!
 //!   In the steady gait no leg makes a first step, so the rules leave it as it was; they also
 //!   serve a restarted leg's new incarnation rejoining a walk.
+//! - **Rule 11, re-coordinate after a disturbance** (`recoordination`, ours): a disturbance
+//!   makes the next step of the legs it disturbed a first step again, so that rules 8-10 form
+//!   the halves anew in one step instead of the rules handing the lags on from leg to leg.
+//!   A leg sees a disturbance locally: an observed leg *comes back* (a new incarnation, or a
+//!   state again after none: while it was down its neighbours waited for it, so they are out
+//!   of step with each other and with it); or the body command changes the walk's direction
+//!   (a reversal of the travel, or the stride axis at my foot turned by more than
+//!   [`RECOORDINATION_TURN_DEG`]): every leg receives the command, so all of them start anew
+//!   together. A change of speed alone is no new walk: the body agent's stability governor
+//!   scales the commanded speed all the time, and the legs cannot tell its changes from the
+//!   profile's. The first step then ends as any first step does, at the leg's next
+//!   touch-down after a swing.
+//! - **Rule 12, a half waits for its legs** (`wait-for-my-half`, ours): a leg past its PEP
+//!   that rule 1 holds back because a neighbour gives no support without swinging (it is
+//!   missing, restarting, or searching for the ground) publishes it
+//!   (`LegState::waiting_for_support`); a leg that sees a leg two steps away, in its half,
+//!   waiting so does not lift off either (unless urgent). Without it a fault splits a half:
+//!   measured, R3 killed mid-swing, its neighbours R2 and L3 waited 0.34 s for its new
+//!   incarnation to land while their half-mate L1 stepped on time, and the gait was steady
+//!   again only 2.4 s (1.2 cycles) after the new incarnation's first command; the half
+//!   that steps together after the wait is steady at once. In the steady gait no leg waits
+//!   for a missing or searching neighbour, so the rule changes nothing there.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -125,10 +150,12 @@ pub enum Rule {
     FirstStepJoin,
     FirstStepWait,
     FirstStepYield,
+    Recoordination,
+    WaitForMyHalf,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 10] = [
+    pub const ALL: [Rule; 12] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -139,9 +166,11 @@ impl Rule {
         Rule::FirstStepJoin,
         Rule::FirstStepWait,
         Rule::FirstStepYield,
+        Rule::Recoordination,
+        Rule::WaitForMyHalf,
     ];
 
-    /// The rule's number in the readings above (1-10).
+    /// The rule's number in the readings above (1-12).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -159,6 +188,8 @@ impl Rule {
             Rule::FirstStepJoin => "first-step-join",
             Rule::FirstStepWait => "first-step-wait",
             Rule::FirstStepYield => "first-step-yield",
+            Rule::Recoordination => "recoordination",
+            Rule::WaitForMyHalf => "wait-for-my-half",
         }
     }
 
@@ -175,6 +206,8 @@ impl Rule {
             Rule::FirstStepJoin => "a first step joins my half's swing",
             Rule::FirstStepWait => "a first step waits while the other half swings",
             Rule::FirstStepYield => "of two diagonal first steps at once, the front one yields",
+            Rule::Recoordination => "a leg coming back or a new command makes the next step a first step",
+            Rule::WaitForMyHalf => "a leg of my half waiting for a missing or searching neighbour holds me back",
         }
     }
 
@@ -263,13 +296,17 @@ pub struct Observations {
     pub latest: [Option<LegState>; 6],
     /// Phase of each leg one observation earlier (`Unknown` when missing).
     pub before: [LegPhase; 6],
+    /// How long each leg has been held back by a swing (`LegState::held_by_swing`), since
+    /// this leg saw the hold begin (s); `None` when it is not held, or this leg did not see
+    /// the hold begin (the other was missing, or this leg is new).
+    pub held_for: [Option<f64>; 6],
     /// Which way the body travels (from the body command): the hierarchy runs along it.
     pub travel: Travel,
 }
 
 impl Observations {
     pub fn none() -> Observations {
-        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6], travel: Travel::Forward }
+        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6], held_for: [None; 6], travel: Travel::Forward }
     }
 
     pub fn phase(&self, leg: LegId) -> LegPhase {
@@ -301,10 +338,36 @@ pub fn held_by_swing(me: LegId, seen: &Observations) -> bool {
     me.neighbours().into_iter().any(|n| matches!(seen.phase(n), LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown))
 }
 
-/// Rule 8: is a neighbour held back by a swing? The swinging leg is then two steps from me,
-/// in my half of the legs.
-pub fn my_half_swinging(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| published_held_by_swing(n, seen))
+/// Rule 8 joins a swing of my half only this soon after it began, as a fraction of a swing's
+/// duration (a tenth: the halves of the tripod-like gait lift off about that far apart).
+pub const JOIN_WINDOW: f64 = 0.1;
+
+/// Rule 8: did a neighbour begin to be held back by a swing at most `window` (s) ago? The
+/// swinging leg is then two steps from me, in my half of the legs, and has just lifted off.
+pub fn my_half_began_to_swing(me: LegId, seen: &Observations, window: f64) -> bool {
+    me.neighbours().into_iter().any(|n| seen.held_for[n.index()].is_some_and(|held| held <= window))
+}
+
+/// Is `leg` in stance and held back by a swing, by its published state?
+pub fn published_held_by_swing(leg: LegId, seen: &Observations) -> bool {
+    seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.held_by_swing)
+}
+
+/// Rule 12: is a neighbour not supporting without swinging: missing, or (with rule 5)
+/// searching for the ground? If I am past my PEP, I publish that I wait for it.
+pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool) -> bool {
+    me.neighbours().into_iter().any(|n| match seen.phase(n) {
+        LegPhase::Unknown => true,
+        LegPhase::Search => search_inhibits,
+        _ => false,
+    })
+}
+
+/// Rule 12: does a leg two steps away, in my half, wait for a neighbour's support?
+pub fn my_half_waiting(me: LegId, seen: &Observations) -> bool {
+    two_steps_away(me)
+        .into_iter()
+        .any(|leg| seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.waiting_for_support))
 }
 
 /// Rules 9 and 10: is a leg two steps away held back by a swing? The swinging leg is then in
@@ -319,10 +382,6 @@ pub fn yields_in_a_clash(me: LegId, travel: Travel) -> bool {
     me.hindmost_rank(travel) == 1
 }
 
-fn published_held_by_swing(leg: LegId, seen: &Observations) -> bool {
-    seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.held_by_swing)
-}
-
 /// The legs two steps from `me` (a neighbour's neighbours, neither `me` nor my neighbours):
 /// my half of the legs. Only those I observe; they suffice (see the module docs).
 fn two_steps_away(me: LegId) -> Vec<LegId> {
@@ -331,6 +390,33 @@ fn two_steps_away(me: LegId) -> Vec<LegId> {
         .into_iter()
         .filter(|leg| !neighbours.contains(leg) && leg.neighbours().iter().any(|n| neighbours.contains(n)))
         .collect()
+}
+
+/// Rule 11: the stride axis turning by more than this (deg) is a new walk.
+pub const RECOORDINATION_TURN_DEG: f64 = 45.0;
+
+/// Rule 11: has an observed leg come back since the previous tick: a state with another
+/// incarnation than before, or a state where there was none? `incarnations_before` holds the
+/// incarnation each leg published the tick before (`None`: no state).
+pub fn a_leg_came_back(seen: &Observations, incarnations_before: &[Option<u32>; 6]) -> bool {
+    seen.latest.iter().zip(incarnations_before).any(|(now, before)| match (now, before) {
+        (Some(state), Some(incarnation)) => state.incarnation != *incarnation,
+        (Some(_), None) => true,
+        (None, _) => false,
+    })
+}
+
+/// The direction of a walk at one foot: its unit stride axis and the body's travel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkDirection {
+    pub axis: nalgebra::Vector3<f64>,
+    pub travel: Travel,
+}
+
+/// Rule 11: is the walk commanded `now` another walk than `before`: the travel reversed, or
+/// the stride axis turned by more than [`RECOORDINATION_TURN_DEG`]?
+pub fn a_new_walk(before: WalkDirection, now: WalkDirection) -> bool {
+    now.travel != before.travel || before.axis.dot(&now.axis) < RECOORDINATION_TURN_DEG.to_radians().cos()
 }
 
 /// Rule 7: does the ground reaction `force` on a swinging foot (body frame) push it back
@@ -499,11 +585,23 @@ mod tests {
         let mut o = Observations::none();
         o.latest[L2.index()] = Some(held(L2));
         o.latest[R1.index()] = Some(held(R1));
-        assert!(my_half_swinging(L3, &o));
-        assert!(my_half_swinging(R2, &o));
+        o.held_for[L2.index()] = Some(0.01);
+        o.held_for[R1.index()] = Some(0.01);
+        assert!(my_half_began_to_swing(L3, &o, 0.1));
+        assert!(my_half_began_to_swing(R2, &o, 0.1));
         assert!(!other_half_swinging(L3, &o) && !other_half_swinging(R2, &o));
         // R3 is in the other half: its neighbours L3 and R2 are not held.
-        assert!(!my_half_swinging(R3, &o));
+        assert!(!my_half_began_to_swing(R3, &o, 0.1));
+    }
+
+    #[test]
+    fn a_swing_of_my_half_that_began_long_ago_or_unseen_is_not_joined() {
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(held(L2));
+        o.held_for[L2.index()] = Some(0.3);
+        assert!(!my_half_began_to_swing(L3, &o, 0.1), "too late to join");
+        o.held_for[L2.index()] = None;
+        assert!(!my_half_began_to_swing(L3, &o, 0.1), "not seen to begin");
     }
 
     #[test]
@@ -515,10 +613,24 @@ mod tests {
         o.latest[L2.index()] = Some(state(L2, LegPhase::Stance));
         o.latest[R1.index()] = Some(state(R1, LegPhase::Stance));
         assert!(other_half_swinging(L1, &o));
-        assert!(!my_half_swinging(L1, &o));
+        assert!(!my_half_began_to_swing(L1, &o, 0.1));
         // A leg held by a swing only counts while it stands.
         o.latest[R2.index()] = Some(LegState { held_by_swing: true, ..state(R2, LegPhase::Swing) });
         assert!(!other_half_swinging(L1, &o));
+    }
+
+    #[test]
+    fn a_leg_of_my_half_waiting_for_a_missing_neighbour_holds_me_back() {
+        // R3 is down: R2 waits for it. L1, two steps from R2, sees its half wait.
+        let mut o = Observations::none();
+        for leg in [L1, L2, L3, R1, R2] {
+            o.latest[leg.index()] = Some(state(leg, LegPhase::Stance));
+        }
+        assert!(waiting_for_support(R2, &o, true), "R3 is missing");
+        assert!(!waiting_for_support(R1, &o, true), "R1's neighbours are all there");
+        o.latest[R2.index()] = Some(LegState { waiting_for_support: true, ..state(R2, LegPhase::Stance) });
+        assert!(my_half_waiting(L1, &o));
+        assert!(!my_half_waiting(R1, &o), "R2 is R1's neighbour, in the other half");
     }
 
     #[test]
@@ -527,6 +639,30 @@ mod tests {
         assert!(!yields_in_a_clash(R3, Travel::Forward) && !yields_in_a_clash(L3, Travel::Forward));
         // Walking backwards the rear legs are in front.
         assert!(yields_in_a_clash(R3, Travel::Backward) && !yields_in_a_clash(L1, Travel::Backward));
+    }
+
+    #[test]
+    fn a_leg_comes_back_with_a_new_incarnation_or_a_state_after_none() {
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(LegState { incarnation: 2, ..state(L2, LegPhase::Stance) });
+        let mut before = [None; 6];
+        assert!(a_leg_came_back(&o, &before), "a state where there was none");
+        before[L2.index()] = Some(1);
+        assert!(a_leg_came_back(&o, &before), "another incarnation");
+        before[L2.index()] = Some(2);
+        assert!(!a_leg_came_back(&o, &before), "the same incarnation goes on");
+        o.latest[L2.index()] = None;
+        assert!(!a_leg_came_back(&o, &before), "going down is no coming back");
+    }
+
+    #[test]
+    fn a_reversal_or_a_turn_is_a_new_walk_and_a_curve_is_not() {
+        let ahead = WalkDirection { axis: nalgebra::Vector3::x(), travel: Travel::Forward };
+        assert!(a_new_walk(ahead, WalkDirection { axis: -nalgebra::Vector3::x(), travel: Travel::Backward }));
+        assert!(a_new_walk(ahead, WalkDirection { axis: -nalgebra::Vector3::y(), ..ahead }), "sideways now");
+        let a_little_right = nalgebra::Vector3::new(30_f64.to_radians().cos(), -30_f64.to_radians().sin(), 0.0);
+        assert!(!a_new_walk(ahead, WalkDirection { axis: a_little_right, ..ahead }), "30 deg is a curve");
+        assert!(!a_new_walk(ahead, ahead));
     }
 
     #[test]

@@ -141,8 +141,13 @@ pub struct LegState {
     /// In stance and held back by rule 1 because an adjacent leg swings (a missing or
     /// searching neighbour does not count). The legs two steps away read it: the swinging
     /// leg is in their half of the legs, their neighbours in the other (rules 8-10, see
-    /// `leg_agent::rules`). Last, so that recordings made before it still read.
+    /// `leg_agent::rules`).
     pub held_by_swing: bool,
+    /// In stance, past its PEP, and held back by rule 1 because an adjacent leg gives no
+    /// support without swinging (it is missing or searching for the ground). The legs of its
+    /// half wait for it (rule 12, see `leg_agent::rules`). Fields are added last, so that
+    /// recordings made before them still read.
+    pub waiting_for_support: bool,
 }
 
 impl LegState {

@@ -50,9 +50,11 @@ impl LegController {
         self.rule1_room = Rule1Room { room, computed_for: Some((axis, self.stride)) };
     }
 
-    /// Rule 8: a first step joins the swing of my half of the legs, wherever my foot is.
+    /// Rule 8: a first step joins the swing of my half of the legs that just began, wherever
+    /// my foot is.
     pub(super) fn joins_my_half(&self, seen: &Observations) -> bool {
-        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && rules::my_half_swinging(self.leg, seen)
+        let window = rules::JOIN_WINDOW * self.config.gait.t_swing;
+        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && rules::my_half_began_to_swing(self.leg, seen, window)
     }
 
     /// Rule 9: a first step does not lift off into the other half's swing.
@@ -81,6 +83,19 @@ impl LegController {
         self.phase = LegPhase::Stance;
         self.foot_velocity = stance_velocity(body, &self.foot);
         self.yielded_first_swings += 1;
+    }
+
+    /// Rule 12: a leg of my half waits for a neighbour's support; I wait with it.
+    pub(super) fn waits_with_my_half(&self, seen: &Observations) -> bool {
+        self.config.switches.is_on(Rule::WaitForMyHalf) && rules::my_half_waiting(self.leg, seen)
+    }
+
+    /// Rule 12: past my PEP, held back by a neighbour that gives no support without swinging.
+    pub(super) fn waiting_for_support(&self, seen: &Observations, axis: &Vector3<f64>) -> bool {
+        self.phase == LegPhase::Stance
+            && self.config.switches.is_on(Rule::Inhibition)
+            && self.along(&self.foot, axis) <= self.pep_threshold(axis)
+            && rules::waiting_for_support(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
     }
 
     pub(super) fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
@@ -118,7 +133,8 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        if !urgent && (inhibited || self.waits_for_the_other_half(seen) || self.would_destabilise(seen)) {
+        let waits = self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
+        if !urgent && (inhibited || waits) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;
         }

@@ -15,13 +15,15 @@
 //! which is how a restarted incarnation rejoins a walk.
 //!
 //! Modules: `api` (configuration, inputs, outputs), `lift_off` (when a stance ends: the
-//! local rules in free mode, the phase table in periodic mode), `swing` (stance, swing,
-//! touch-down and search), `outputs` (the joint command through IK, the published state);
-//! this file is the controller's state and its tick.
+//! local rules in free mode, the phase table in periodic mode), `recoordination` (rule 11:
+//! when a step becomes a first step again), `swing` (stance, swing, touch-down and search),
+//! `outputs` (the joint command through IK, the published state); this file is the
+//! controller's state and its tick.
 
 mod api;
 mod lift_off;
 mod outputs;
+mod recoordination;
 mod swing;
 
 use nalgebra::Vector3;
@@ -29,6 +31,7 @@ use schemas::{BodyCommand, LegId, LegPhase, LegSensors, LegState, Travel};
 
 pub use self::api::{ControllerConfig, GaitMode, LegInputs, LegOutputs};
 use self::lift_off::{LiftOff, Rule1Room};
+use self::recoordination::Recoordination;
 use crate::gaits::free_gait_stride;
 use crate::kinematics::{JointAngles, LegKinematics};
 use crate::rules::{self, Observations};
@@ -54,15 +57,26 @@ pub struct LegController {
     foot_velocity: Vector3<f64>,
     swing: Option<SwingTrajectory>,
     swing_time: f64,
+    /// A new incarnation that started with its foot in the air is still lowering it to the
+    /// expected ground (at the swing's descent speed, then it searches as usual).
+    landing: bool,
     /// Where the current stance began; `None` if this incarnation has not touched down
     /// yet (it started standing): then there is no minimum stroke to complete.
     touch_down_foot: Option<Vector3<f64>>,
+    /// The next lift-off is a first step: this incarnation has not touched down after a swing
+    /// yet, or a disturbance made it one again (rule 11). Rules 8-10 apply.
+    first_step: bool,
+    recoordination: Recoordination,
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
     /// Periodic mode: the cycle in which this leg last lifted off.
     last_lift_off_cycle: Option<i64>,
     joint_reference: JointAngles,
     observed_before: [LegPhase; 6],
+    /// The tick on which each observed leg began to be held back by a swing, if I saw it
+    /// begin; and whether it was held on the tick before (`None`: no state).
+    held_since: [Option<u64>; 6],
+    held_before: [Option<bool>; 6],
     last_state: LegState,
     ik_failures: u64,
     forced_lift_offs: u64,
@@ -98,11 +112,16 @@ impl LegController {
             foot_velocity: Vector3::zeros(),
             swing: None,
             swing_time: 0.0,
+            landing: !sensors.contact,
             touch_down_foot: None,
+            first_step: true,
+            recoordination: Recoordination::new(),
             forward_shift: 0.0,
             last_lift_off_cycle: None,
             joint_reference: sensors.joint_angle,
             observed_before: [LegPhase::Unknown; 6],
+            held_since: [None; 6],
+            held_before: [None; 6],
             last_state: LegState::default(),
             ik_failures: 0,
             forced_lift_offs: 0,
@@ -135,8 +154,13 @@ impl LegController {
         self.yielded_first_swings
     }
 
+    /// Disturbances that made the next step a first step again (rule 11).
+    pub fn recoordinations(&self) -> u64 {
+        self.recoordination.count()
+    }
+
     pub fn step(&mut self, input: &LegInputs<'_>) -> LegOutputs {
-        let seen = self.observe(input.observed, input.body);
+        let seen = self.observe(input.tick, input.observed, input.body);
         let body = input.body;
         let dt = self.config.dt;
         let axis = self.stride_axis(body);
@@ -145,6 +169,7 @@ impl LegController {
         if let Some(axis) = axis {
             self.update_rule1_room(axis);
         }
+        self.notice_disturbances(&seen, body);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
 
@@ -189,15 +214,25 @@ impl LegController {
         LegOutputs { command, state }
     }
 
-    /// Keep only what this leg may see: its observed legs' states.
-    fn observe(&self, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
-        let mut latest = [None; 6];
-        let mut before = [LegPhase::Unknown; 6];
+    /// Keep only what this leg may see: its observed legs' states; and remember when each
+    /// began to be held back by a swing.
+    fn observe(&mut self, tick: u64, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
+        let mut seen = Observations::none();
+        seen.travel = Travel::of(body.forward_velocity);
         for leg in self.leg.observed_legs() {
-            latest[leg.index()] = all[leg.index()];
-            before[leg.index()] = self.observed_before[leg.index()];
+            let i = leg.index();
+            seen.latest[i] = all[i];
+            seen.before[i] = self.observed_before[i];
+            let held = seen.latest[i].map(|_| rules::published_held_by_swing(leg, &seen));
+            self.held_since[i] = match (self.held_before[i], held) {
+                (Some(false), Some(true)) => Some(tick),
+                (_, Some(true)) => self.held_since[i],
+                _ => None,
+            };
+            self.held_before[i] = held;
+            seen.held_for[i] = self.held_since[i].map(|since| tick.saturating_sub(since) as f64 * self.config.dt);
         }
-        Observations { latest, before, travel: Travel::of(body.forward_velocity) }
+        seen
     }
 
     /// Unit horizontal direction of the foot's swing (opposite to its stance motion) at the
@@ -221,10 +256,11 @@ impl LegController {
         (point - self.nominal_foot).dot(axis)
     }
 
-    /// This incarnation has not touched down after a swing yet: its foot stands wherever the
-    /// start (or its previous incarnation) left it. Rules 8-10 apply (see [`crate::rules`]).
+    /// The next lift-off is a first step: this incarnation has not touched down after a
+    /// swing yet (its foot stands wherever the start or its previous incarnation left it), or
+    /// rule 11 saw a disturbance since. Rules 8-10 apply (see [`crate::rules`]).
     fn first_step(&self) -> bool {
-        self.touch_down_foot.is_none()
+        self.first_step
     }
 }
 

@@ -98,7 +98,11 @@ impl LegController {
             self.touch_down(body);
             return;
         }
-        let speed = self.config.rules.search_speed;
+        // A new incarnation whose foot is in the air (its predecessor died mid-swing) lowers it
+        // to the expected ground as a swing would, not at the careful search speed: 5 cm at
+        // the search's 5 cm/s is a second during which its neighbours wait for it (rule 5).
+        self.landing &= self.foot.z > ground_z;
+        let speed = if self.landing { self.config.gait.lift / (self.config.gait.t_swing / 2.0) } else { self.config.rules.search_speed };
         self.foot = stance_step(body, &self.foot, dt);
         self.foot.z = (self.foot.z - speed * dt).max(deepest);
         self.foot_velocity = stance_velocity(body, &self.foot) - Vector3::z() * speed;
@@ -110,6 +114,8 @@ impl LegController {
         // searched for the ground (its foot, held or limp while it was down, carried too little
         // load to feel contact) did not swing: it may lift off as soon as it is past its PEP.
         self.touch_down_foot = self.swing.take().map(|_| self.foot);
+        let after_a_swing = self.touch_down_foot.is_some();
+        self.first_step = (self.first_step && !after_a_swing) || self.recoordination.take_after_touch_down();
         self.foot_velocity = stance_velocity(body, &self.foot);
     }
 }

@@ -247,6 +247,7 @@ impl WireMessage for LegState {
             swing_request: f.bool(9)?,
             leg: f.u8(10)?,
             held_by_swing: f.bool(11)?,
+            waiting_for_support: f.bool(12)?,
         })
     }
 }
@@ -336,6 +337,7 @@ mod tests {
             swing_request: true,
             leg: 4,
             held_by_swing: true,
+            waiting_for_support: true,
         });
         round_trip(BodyCommand {
             stamp: stamp(),

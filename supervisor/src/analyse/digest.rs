@@ -55,7 +55,14 @@ impl Digest {
         self.floats(&m.aep);
         self.floats(&m.foot);
         self.u64(u64::from(m.incarnation));
-        self.bytes(&[m.phase, u8::from(m.contact), u8::from(m.swing_request), m.leg, u8::from(m.held_by_swing)]);
+        self.bytes(&[
+            m.phase,
+            u8::from(m.contact),
+            u8::from(m.swing_request),
+            m.leg,
+            u8::from(m.held_by_swing),
+            u8::from(m.waiting_for_support),
+        ]);
     }
 
     fn command(&mut self, m: &LegCommand) {
@@ -204,6 +211,7 @@ mod tests {
                     |t| state(t).swing_request = true,
                     |t| state(t).leg = 5,
                     |t| state(t).held_by_swing = true,
+                    |t| state(t).waiting_for_support = true,
                 ],
             ),
             (

@@ -1,0 +1,61 @@
+//! Rule 11: when a disturbance makes a leg's next step a first step again (see
+//! [`crate::rules`] for the rule and our reading of it).
+
+use schemas::{BodyCommand, LegPhase};
+
+use super::{GaitMode, LegController};
+use crate::rules::{self, Observations, Rule, WalkDirection};
+
+/// What rule 11 compares each tick with: the incarnations the observed legs published the
+/// tick before, and the walk the legs last formed their gait for.
+#[derive(Debug, Clone)]
+pub(super) struct Recoordination {
+    incarnations_before: [Option<u32>; 6],
+    walk: Option<WalkDirection>,
+    /// A disturbance seen during a swing: the stance after its touch-down is a first step.
+    after_touch_down: bool,
+    count: u64,
+}
+
+impl Recoordination {
+    pub(super) fn new() -> Recoordination {
+        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, count: 0 }
+    }
+
+    pub(super) fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// At touch-down: whether a disturbance during the swing makes the new stance a first
+    /// step (and forget it).
+    pub(super) fn take_after_touch_down(&mut self) -> bool {
+        std::mem::take(&mut self.after_touch_down)
+    }
+}
+
+impl LegController {
+    /// Rule 11: an observed leg came back, or the command is another walk: the next step is
+    /// a first step (if I am swinging, the one after this swing's touch-down: the swing in
+    /// the air cannot be taken back). A standing body has no walk; its first command sets the
+    /// reference.
+    pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) {
+        let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
+        self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
+        let now = self.stride_axis(body).map(|axis| WalkDirection { axis, travel: seen.travel });
+        let new_walk = match (self.recoordination.walk, now) {
+            (Some(before), Some(now)) => rules::a_new_walk(before, now),
+            _ => false,
+        };
+        if self.recoordination.walk.is_none() || new_walk {
+            self.recoordination.walk = now;
+        }
+        let applies = self.config.switches.is_on(Rule::Recoordination) && self.config.mode == GaitMode::Free;
+        if applies && (came_back || new_walk) {
+            match self.phase {
+                LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.recoordination.after_touch_down = true,
+                _ => self.first_step = true,
+            }
+            self.recoordination.count += 1;
+        }
+    }
+}
