@@ -124,8 +124,13 @@
 //!   measured, R3 killed mid-swing, its neighbours R2 and L3 waited 0.34 s for its new
 //!   incarnation to land while their half-mate L1 stepped on time, and the gait was steady
 //!   again only 2.4 s (1.2 cycles) after the new incarnation's first command; the half
-//!   that steps together after the wait is steady at once. In the steady gait no leg waits
-//!   for a missing or searching neighbour, so the rule changes nothing there.
+//!   that steps together after the wait is steady at once. And the leg they waited for lets
+//!   them go first: a first step does not lift off (unless urgent) while a neighbour waits
+//!   for support. Otherwise a new incarnation that lands past its PEP requests on its first
+//!   tick in stance, one tick before its waiting neighbours can see it stand, wins the
+//!   handshake, and they wait through its swing too (measured: L3 killed mid-swing, the
+//!   other half stepped a whole swing late). In the steady gait no leg waits for a missing
+//!   or searching neighbour, so the rule changes nothing there.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -361,6 +366,11 @@ pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool
         LegPhase::Search => search_inhibits,
         _ => false,
     })
+}
+
+/// Rule 12: does a neighbour wait for support (perhaps mine: I was missing or searching)?
+pub fn a_neighbour_waiting(me: LegId, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| seen.latest[n.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.waiting_for_support))
 }
 
 /// Rule 12: does a leg two steps away, in my half, wait for a neighbour's support?

@@ -85,9 +85,11 @@ impl LegController {
         self.yielded_first_swings += 1;
     }
 
-    /// Rule 12: a leg of my half waits for a neighbour's support; I wait with it.
+    /// Rule 12: a leg of my half waits for a neighbour's support, I wait with it; a first
+    /// step lets a neighbour that waits for support go first.
     pub(super) fn waits_with_my_half(&self, seen: &Observations) -> bool {
-        self.config.switches.is_on(Rule::WaitForMyHalf) && rules::my_half_waiting(self.leg, seen)
+        self.config.switches.is_on(Rule::WaitForMyHalf)
+            && (rules::my_half_waiting(self.leg, seen) || (self.first_step() && rules::a_neighbour_waiting(self.leg, seen)))
     }
 
     /// Rule 12: past my PEP, held back by a neighbour that gives no support without swinging.

@@ -102,7 +102,7 @@ impl LegController {
         // to the expected ground as a swing would, not at the careful search speed: 5 cm at
         // the search's 5 cm/s is a second during which its neighbours wait for it (rule 5).
         self.landing &= self.foot.z > ground_z;
-        let speed = if self.landing { self.config.gait.lift / (self.config.gait.t_swing / 2.0) } else { self.config.rules.search_speed };
+        let speed = if self.landing { self.config.gait.lift / (self.config.gait.t_swing / 4.0) } else { self.config.rules.search_speed };
         self.foot = stance_step(body, &self.foot, dt);
         self.foot.z = (self.foot.z - speed * dt).max(deepest);
         self.foot_velocity = stance_velocity(body, &self.foot) - Vector3::z() * speed;
