@@ -114,8 +114,16 @@
 //!   [`RECOORDINATION_TURN_DEG`]): every leg receives the command, so all of them start anew
 //!   together. A change of speed alone is no new walk: the body agent's stability governor
 //!   scales the commanded speed all the time, and the legs cannot tell its changes from the
-//!   profile's. The first step then ends as any first step does, at the leg's next
-//!   touch-down after a swing.
+//!   profile's. The news spreads: each leg publishes the number of the latest disturbance it
+//!   knows of (`LegState::disturbance`; a leg that sees one raises it past every number it
+//!   heard of, every leg takes over the highest its observed legs publish), and a higher
+//!   number than before makes the next step a first step too. A leg far from a restarted one
+//!   would otherwise step on in the old rhythm while its half waits for the newcomer
+//!   (measured: R3 killed, L1 lifted off 0.3 s before its half-mates R2 and L3, and the
+//!   gait was steady again only after 2 cycles). A number, not a flag: it spreads in a few
+//!   ticks and never comes back, where a flag's rising edges would echo between legs
+//!   entering and leaving their first steps. The first step then ends as any first step
+//!   does, at the leg's next touch-down after a swing.
 //! - **Rule 12, a half waits for its legs** (`wait-for-my-half`, ours): a leg past its PEP
 //!   that rule 1 holds back because a neighbour gives no support without swinging (it is
 //!   missing, restarting, or searching for the ground) publishes it
@@ -416,6 +424,15 @@ pub fn a_leg_came_back(seen: &Observations, incarnations_before: &[Option<u32>; 
     })
 }
 
+/// Rule 11: the latest disturbance I know of after this tick: the highest number I or my
+/// observed legs published, raised by one if I `saw` a disturbance myself. Legs that see
+/// the same disturbance see it on the same tick (a new state or command reaches them all at
+/// once), so they raise it to the same number.
+pub fn latest_disturbance(mine: u32, seen: &Observations, saw: bool) -> u32 {
+    let heard = seen.latest.iter().flatten().map(|s| s.disturbance).fold(mine, u32::max);
+    if saw { heard + 1 } else { heard }
+}
+
 /// The direction of a walk at one foot: its unit stride axis and the body's travel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WalkDirection {
@@ -663,6 +680,16 @@ mod tests {
         assert!(!a_leg_came_back(&o, &before), "the same incarnation goes on");
         o.latest[L2.index()] = None;
         assert!(!a_leg_came_back(&o, &before), "going down is no coming back");
+    }
+
+    #[test]
+    fn news_of_a_disturbance_spreads_and_a_new_one_is_numbered_past_it() {
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(LegState { disturbance: 4, ..state(L2, LegPhase::Stance) });
+        o.latest[R1.index()] = Some(LegState { disturbance: 2, ..state(R1, LegPhase::Stance) });
+        assert_eq!(latest_disturbance(2, &o, false), 4, "heard of from L2");
+        assert_eq!(latest_disturbance(5, &o, false), 5, "I knew of a later one");
+        assert_eq!(latest_disturbance(2, &o, true), 5, "seen myself: past every one heard of");
     }
 
     #[test]

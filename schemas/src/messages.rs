@@ -148,6 +148,11 @@ pub struct LegState {
     /// half wait for it (rule 12, see `leg_agent::rules`). Fields are added last, so that
     /// recordings made before them still read.
     pub waiting_for_support: bool,
+    /// The latest disturbance this leg knows of (rule 11, see `leg_agent::rules`): a number
+    /// that a leg seeing a disturbance raises past every one it heard of, and every leg
+    /// takes over from its observed legs. A higher number than before makes the next step a
+    /// first step.
+    pub disturbance: u32,
 }
 
 impl LegState {

@@ -68,6 +68,7 @@ impl LegController {
                 && self.config.switches.is_on(Rule::Inhibition)
                 && rules::held_by_swing(self.leg, seen),
             waiting_for_support: axis.is_some_and(|axis| self.waiting_for_support(seen, &axis)),
+            disturbance: self.recoordination.disturbance(),
         }
     }
 }

@@ -14,16 +14,22 @@ pub(super) struct Recoordination {
     walk: Option<WalkDirection>,
     /// A disturbance seen during a swing: the stance after its touch-down is a first step.
     after_touch_down: bool,
+    /// The latest disturbance this leg knows of (published).
+    disturbance: u32,
     count: u64,
 }
 
 impl Recoordination {
     pub(super) fn new() -> Recoordination {
-        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, count: 0 }
+        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, disturbance: 0, count: 0 }
     }
 
     pub(super) fn count(&self) -> u64 {
         self.count
+    }
+
+    pub(super) fn disturbance(&self) -> u32 {
+        self.disturbance
     }
 
     /// At touch-down: whether a disturbance during the swing makes the new stance a first
@@ -34,10 +40,10 @@ impl Recoordination {
 }
 
 impl LegController {
-    /// Rule 11: an observed leg came back, or the command is another walk: the next step is
-    /// a first step (if I am swinging, the one after this swing's touch-down: the swing in
-    /// the air cannot be taken back). A standing body has no walk; its first command sets the
-    /// reference.
+    /// Rule 11: an observed leg came back, or the command is another walk, or an observed
+    /// leg tells of a disturbance I did not know of: the next step is a first step (if I am
+    /// swinging, the one after this swing's touch-down: the swing in the air cannot be taken
+    /// back). A standing body has no walk; its first command sets the reference.
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) {
         let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
@@ -50,7 +56,12 @@ impl LegController {
             self.recoordination.walk = now;
         }
         let applies = self.config.switches.is_on(Rule::Recoordination) && self.config.mode == GaitMode::Free;
-        if applies && (came_back || new_walk) {
+        if !applies {
+            return;
+        }
+        let latest = rules::latest_disturbance(self.recoordination.disturbance, seen, came_back || new_walk);
+        if latest > self.recoordination.disturbance {
+            self.recoordination.disturbance = latest;
             match self.phase {
                 LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.recoordination.after_touch_down = true,
                 _ => self.first_step = true,

@@ -248,6 +248,7 @@ impl WireMessage for LegState {
             leg: f.u8(10)?,
             held_by_swing: f.bool(11)?,
             waiting_for_support: f.bool(12)?,
+            disturbance: f.u32(13)?,
         })
     }
 }
@@ -338,6 +339,7 @@ mod tests {
             leg: 4,
             held_by_swing: true,
             waiting_for_support: true,
+            disturbance: 7,
         });
         round_trip(BodyCommand {
             stamp: stamp(),

@@ -63,6 +63,7 @@ impl Digest {
             u8::from(m.held_by_swing),
             u8::from(m.waiting_for_support),
         ]);
+        self.u64(u64::from(m.disturbance));
     }
 
     fn command(&mut self, m: &LegCommand) {
@@ -212,6 +213,7 @@ mod tests {
                     |t| state(t).leg = 5,
                     |t| state(t).held_by_swing = true,
                     |t| state(t).waiting_for_support = true,
+                    |t| state(t).disturbance = 3,
                 ],
             ),
             (
