@@ -81,23 +81,48 @@ pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_
                 Some(_) => join_s,
                 None => record.at_tick.map(|t| t as f64 * control_period),
             };
-            let legs = healing_from.map_or([None; 6], |from| {
-                let until = fault_times.iter().copied().find(|&t| t > from).unwrap_or(end_s);
-                gait.legs_steady_again(from, until)
-            });
-            entry(record, join_s, end_s, control_period, Healing { legs, period: gait.median_period() })
+            let healing = match healing_from {
+                Some(from) => Healing::after(gait, from, fault_times.iter().copied().find(|&t| t > from).unwrap_or(end_s)),
+                None => Healing { legs: [None; 6], period: gait.median_period() },
+            };
+            entry(record, join_s, end_s, control_period, healing)
         })
         .collect()
 }
 
-/// When each leg was steady again after a fault, and the steady step period.
-struct Healing {
-    legs: [Option<f64>; 6],
-    period: Option<f64>,
+/// When each leg was steady again after a disturbance, and the steady step period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Healing {
+    /// Per leg, when it stepped steadily again (s after the disturbance).
+    pub legs: [Option<f64>; 6],
+    pub period: Option<f64>,
+}
+
+impl Healing {
+    /// How the gait `gait` recorded healed from a disturbance at `from`, before `until` (the
+    /// next disturbance or the end).
+    pub fn after(gait: &GaitRecorder, from: f64, until: f64) -> Healing {
+        Healing { legs: gait.legs_steady_again(from, until), period: gait.median_period() }
+    }
+
+    /// When the last leg was steady again (s); `None` if one was not.
+    pub fn reconverged_after(&self) -> Option<f64> {
+        last_steady_again(&self.legs)
+    }
+
+    /// The same in steady step periods.
+    pub fn reconverged_after_cycles(&self) -> Option<f64> {
+        self.reconverged_after().zip(self.period).map(|(s, period)| s / period)
+    }
+
+    /// Per leg by name, as the summary's `legs_steady_again_s`.
+    pub fn legs_by_name(&self) -> BTreeMap<String, Option<f64>> {
+        LegId::ALL.into_iter().map(|leg| (leg.to_string(), self.legs[leg.index()])).collect()
+    }
 }
 
 fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: f64, healing: Healing) -> RestartEntry {
-    let reconverged_after_s = last_steady_again(&healing.legs);
+    let reconverged_after_s = healing.reconverged_after();
     let ms = |from: Option<u64>, to: Option<u64>| match (from, to) {
         (Some(from), Some(to)) if to >= from => Some((to - from) as f64 / 1e6),
         _ => None,
@@ -119,8 +144,8 @@ fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: 
             (None, _) => 0.0,
         },
         reconverged_after_s,
-        reconverged_after_cycles: reconverged_after_s.zip(healing.period).map(|(s, period)| s / period),
-        legs_steady_again_s: LegId::ALL.into_iter().map(|leg| (leg.to_string(), healing.legs[leg.index()])).collect(),
+        reconverged_after_cycles: healing.reconverged_after_cycles(),
+        legs_steady_again_s: healing.legs_by_name(),
     }
 }
 

@@ -30,6 +30,8 @@ const LEG_COLOURS: [RGBColor; 6] = [
 const JOINT_COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44)];
 const JOINT_NAMES: [&str; 3] = ["body-coxa (yaw)", "coxa-femur (pitch)", "femur-tibia (pitch)"];
 const DOWN: RGBColor = RGBColor(230, 60, 60);
+/// Where a leg stepped steadily again after a fault.
+const STEADY: RGBColor = RGBColor(20, 160, 60);
 /// Lines of series with steps (velocities, margins) are drawn 1 px wide: plotters joins wider
 /// strokes with mitres, which spike far out of the chart at sharp turns.
 const STEP_LINE: u32 = 1;
@@ -53,8 +55,9 @@ fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, Box<dyn 
 }
 
 /// Stance/swing bars per leg over time (stance dark, the buffers B1/B2 light, swing blank),
-/// faults shaded red, the convergence time marked.
-pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, title: &str) -> PlotResult {
+/// faults shaded red, where each leg stepped steadily again after a fault (`steady_again`,
+/// absolute times) as green crosses, the convergence time marked.
+pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, steady_again: &[(LegId, f64)], title: &str) -> PlotResult {
     let root = canvas(path)?;
     let end = series.duration().max(1e-3);
     // Row r (L1 first) is centred on y = 5 - r; the right quarter is room for the legend.
@@ -93,6 +96,13 @@ pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, titl
     }
     for &(from, to) in &series.body_down {
         chart.draw_series(std::iter::once(Rectangle::new([(from, -0.5), (to, 5.5)], DOWN.mix(0.15).filled())))?;
+    }
+    let row_of = |leg: LegId| 5.0 - LEG_ORDER.iter().position(|&l| l == leg).unwrap_or(0) as f64;
+    if !steady_again.is_empty() {
+        chart
+            .draw_series(steady_again.iter().map(|&(leg, t)| Cross::new((t, row_of(leg)), 9, STEADY.stroke_width(4))))?
+            .label("steady again after a fault")
+            .legend(|(x, y)| Cross::new((x + 8, y), 6, STEADY.stroke_width(3)));
     }
     // The legend: one entry per kind of bar.
     let bar = |phase| phase_colour(phase).expect("drawn phases have a colour").filled();
@@ -291,7 +301,14 @@ pub fn stability(path: &Path, series: &Series, title: &str) -> PlotResult {
 
 /// Each leg's lift-offs as phases of L1's step cycle over time: from scattered phases at
 /// the random start to the locked pattern, with the convergence time marked.
-pub fn relative_phases(path: &Path, phases: &[(LegId, Vec<(f64, f64)>)], end: f64, convergence: Option<f64>, title: &str) -> PlotResult {
+pub fn relative_phases(
+    path: &Path,
+    phases: &[(LegId, Vec<(f64, f64)>)],
+    end: f64,
+    convergence: Option<f64>,
+    down: &[(String, (f64, f64))],
+    title: &str,
+) -> PlotResult {
     let root = canvas(path)?;
     let end = end.max(1e-3);
     let mut chart = ChartBuilder::on(&root)
@@ -307,6 +324,9 @@ pub fn relative_phases(path: &Path, phases: &[(LegId, Vec<(f64, f64)>)], end: f6
         .y_desc("phase in L1's cycle (0..1)")
         .label_style(("sans-serif", LABEL))
         .draw()?;
+    for (_, (from, to)) in down {
+        chart.draw_series(std::iter::once(Rectangle::new([(*from, 0.0), (*to, 1.0)], DOWN.mix(0.3).filled())))?;
+    }
     // Locked legs share a phase: each leg's marker is smaller than the one before, so
     // coinciding markers show as rings.
     for (leg, points) in phases {

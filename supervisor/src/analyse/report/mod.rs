@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::analyse::metrics::Metrics;
+use crate::analyse::restarts::Healing;
 use crate::analyse::summary::Measured;
 use crate::observe::channels::topic_leg;
 use crate::run::identity::RunIdentity;
@@ -59,6 +60,60 @@ pub struct RecordingSummary {
     /// Ticks whose messages were incomplete (left out), and why reading stopped early.
     pub incomplete_ticks: u64,
     pub cut_short: Option<String>,
+    /// Every time an agent was down, by the recorded health, and how the gait healed.
+    pub faults: Vec<HealedFault>,
+}
+
+/// One down window of an agent and when the legs stepped steadily again after it came back
+/// (as the run's summary measures it, from the health messages instead of the fault log).
+#[derive(Debug, Clone, Serialize)]
+pub struct HealedFault {
+    pub agent: String,
+    pub down_from_s: f64,
+    pub back_at_s: f64,
+    pub reconverged_after_s: Option<f64>,
+    pub reconverged_after_cycles: Option<f64>,
+    pub legs_steady_again_s: std::collections::BTreeMap<String, Option<f64>>,
+    #[serde(skip)]
+    legs: [Option<f64>; 6],
+}
+
+impl HealedFault {
+    /// One line for the page.
+    fn describe(&self) -> String {
+        let s = |v: Option<f64>| v.map_or("not before the next fault or the end".to_string(), |v| format!("{v:.2} s"));
+        let legs: Vec<String> = self.legs_steady_again_s.iter().map(|(leg, t)| format!("{leg} {}", s(*t))).collect();
+        format!(
+            "{} down from {:.3} s to {:.3} s; the gait was steady again after {}{} (each leg: {})",
+            self.agent,
+            self.down_from_s,
+            self.back_at_s,
+            s(self.reconverged_after_s),
+            self.reconverged_after_cycles.map_or(String::new(), |c| format!(" = {c:.2} cycles")),
+            legs.join(", ")
+        )
+    }
+}
+
+/// How the gait healed from each down window of `series`.
+fn healed_faults(series: &Series, metrics: &Metrics) -> Vec<HealedFault> {
+    let windows = series.down_windows();
+    windows
+        .iter()
+        .map(|(agent, (from, back))| {
+            let until = windows.iter().map(|(_, w)| w.0).find(|&next| next > *back).unwrap_or(series.duration());
+            let healing = Healing::after(metrics.gait(), *back, until);
+            HealedFault {
+                agent: agent.clone(),
+                down_from_s: *from,
+                back_at_s: *back,
+                reconverged_after_s: healing.reconverged_after(),
+                reconverged_after_cycles: healing.reconverged_after_cycles(),
+                legs_steady_again_s: healing.legs_by_name(),
+                legs: healing.legs,
+            }
+        })
+        .collect()
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -92,6 +147,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     for tick in &recording.ticks {
         metrics.record(tick);
     }
+    let series = Series::of(recording, &terrain);
     let summary = RecordingSummary {
         recording: input.display().to_string(),
         run: recording.run.clone(),
@@ -99,12 +155,18 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
         messages: RecordedMessages { total: metrics.messages },
         incomplete_ticks: recording.incomplete_ticks,
         cut_short: recording.cut_short.clone(),
+        faults: healed_faults(&series, &metrics),
     };
+    // Where each leg was steady again after each fault, for the gait diagram.
+    let steady_again: Vec<(LegId, f64)> = summary
+        .faults
+        .iter()
+        .flat_map(|f| LegId::ALL.into_iter().filter_map(move |leg| f.legs[leg.index()].map(|t| (leg, f.back_at_s + t))))
+        .collect();
     let summary_json = serde_json::to_value(&summary).expect("a summary always serialises");
     let summary_path = out.join("summary.json");
     write(&summary_path, &(serde_json::to_string_pretty(&summary_json).expect("a summary always serialises") + "\n"))?;
 
-    let series = Series::of(recording, &terrain);
     let title = title(&summary);
     let m = &summary.measured;
     let convergence = m.convergence_time_s;
@@ -128,7 +190,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     let opt = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$}"));
     let faults = if series.any_fault() {
         format!(
-            " Red: agents down ({} leg windows, {} body windows).",
+            " Red: agents down ({} leg windows, {} body windows); green crosses: where each leg stepped steadily again after a fault.",
             series.leg_down.iter().map(Vec::len).sum::<usize>(),
             series.body_down.len()
         )
@@ -147,7 +209,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
             opt(convergence, 2)
         ),
         states.clone(),
-        &|p| figures::gait_diagram(p, &series, convergence, &title),
+        &|p| figures::gait_diagram(p, &series, convergence, &steady_again, &title),
     )?;
     draw(
         "joints.png",
@@ -192,11 +254,12 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
         "relative_phases.png",
         "Relative leg phases",
         format!(
-            "Each lift-off as a phase of L1's step cycle: scattered after the start, locked once converged ({} s: every leg within 0.05 cycle of its steady phase, periods within 5 %).",
-            opt(convergence, 2)
+            "Each lift-off as a phase of L1's step cycle: scattered after the start, locked once converged ({} s: every leg within 0.05 cycle of its steady phase, periods within 5 %).{}",
+            opt(convergence, 2),
+            if series.any_fault() { " Red: agents down." } else { "" }
         ),
         states.clone(),
-        &|p| figures::relative_phases(p, &phases, series.duration(), convergence, &title),
+        &|p| figures::relative_phases(p, &phases, series.duration(), convergence, &series.down_windows(), &title),
     )?;
     draw(
         "foot_trajectories.png",
@@ -212,7 +275,8 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     let page_path = out.join("index.html");
     let heading =
         format!("Hexapod run report: {}", input.file_name().map_or(input.display().to_string(), |f| f.to_string_lossy().into_owned()));
-    write(&page_path, &page::index_html(&heading, &figures, &skipped, &summary_json))?;
+    let faults: Vec<String> = summary.faults.iter().map(HealedFault::describe).collect();
+    write(&page_path, &page::index_html(&heading, &figures, &skipped, &faults, &summary_json))?;
     Ok(Report {
         figures: figures.iter().map(|f| out.join(&f.file)).collect(),
         skipped,

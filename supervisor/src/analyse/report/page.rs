@@ -11,7 +11,9 @@ pub struct Figure {
     pub caption: String,
 }
 
-pub fn index_html(heading: &str, figures: &[Figure], skipped: &[(String, String)], summary: &Value) -> String {
+/// The page: every figure, the figures not drawn and why, each fault and how the gait healed
+/// (`faults`, one line each), and the summary.
+pub fn index_html(heading: &str, figures: &[Figure], skipped: &[(String, String)], faults: &[String], summary: &Value) -> String {
     let mut html = String::new();
     html.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
     html.push_str(&format!("<title>{}</title>\n", escape(heading)));
@@ -35,6 +37,13 @@ pub fn index_html(heading: &str, figures: &[Figure], skipped: &[(String, String)
         html.push_str("<h2>Figures not drawn</h2>\n<ul>\n");
         for (file, why) in skipped {
             html.push_str(&format!("<li>{}: {}</li>\n", escape(file), escape(why)));
+        }
+        html.push_str("</ul>\n");
+    }
+    if !faults.is_empty() {
+        html.push_str("<h2>Faults and healing</h2>\n<ul>\n");
+        for fault in faults {
+            html.push_str(&format!("<li>{}</li>\n", escape(fault)));
         }
         html.push_str("</ul>\n");
     }
@@ -68,8 +77,9 @@ mod tests {
     #[test]
     fn the_page_links_every_figure_and_escapes_text() {
         let figures = vec![Figure { file: "gait_diagram.png".into(), title: "Gait <diagram>".into(), caption: "a & b".into() }];
-        let page = index_html("run", &figures, &[], &serde_json::json!({"a": {"b": 1}, "c": "x"}));
+        let page = index_html("run", &figures, &[], &["L2 down <1 s".into()], &serde_json::json!({"a": {"b": 1}, "c": "x"}));
         assert!(page.contains("src=\"gait_diagram.png\""));
+        assert!(page.contains("<h2>Faults and healing</h2>") && page.contains("<li>L2 down &lt;1 s</li>"));
         assert!(page.contains("Gait &lt;diagram&gt;") && page.contains("a &amp; b"));
         assert!(page.contains("<td>a.b</td><td class=\"v\">1</td>"));
     }

@@ -94,6 +94,14 @@ impl Series {
     pub fn any_fault(&self) -> bool {
         !self.body_down.is_empty() || self.leg_down.iter().any(|w| !w.is_empty())
     }
+
+    /// Every down window of every agent (`L1` ... `R3`, `body`), in time order.
+    pub fn down_windows(&self) -> Vec<(String, DownWindow)> {
+        let legs = LegId::ALL.into_iter().flat_map(|leg| self.leg_down[leg.index()].iter().map(move |&w| (leg.to_string(), w)));
+        let mut windows: Vec<(String, DownWindow)> = legs.chain(self.body_down.iter().map(|&w| ("body".to_string(), w))).collect();
+        windows.sort_by(|a, b| a.1.0.total_cmp(&b.1.0));
+        windows
+    }
 }
 
 fn track_down(since: &mut Option<f64>, windows: &mut Vec<DownWindow>, alive: bool, time: f64) {
