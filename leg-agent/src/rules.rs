@@ -123,7 +123,14 @@
 //!   gait was steady again only after 2 cycles). A number, not a flag: it spreads in a few
 //!   ticks and never comes back, where a flag's rising edges would echo between legs
 //!   entering and leaving their first steps. The first step then ends as any first step
-//!   does, at the leg's next touch-down after a swing.
+//!   does, at the leg's next touch-down after a swing, unless that swing was *out of turn*:
+//!   a first step that lifted off while legs swung, not with its half's swing that just
+//!   began (its foot reached its rear limit while it waited: a newcomer whose predecessor
+//!   died mid-swing lands far back). Its touch-down is then a disturbance of its own,
+//!   announced like the others, so that it joins its half's next swing (rule 8) and its
+//!   half waits for it (rule 9) instead of stepping a fraction of a cycle apart for several
+//!   cycles (measured: R3 killed mid-swing, steady again after 6.5 s without this, 1 cycle
+//!   with it).
 //! - **Rule 12, a half waits for its legs** (`wait-for-my-half`, ours): a leg past its PEP
 //!   that rule 1 holds back because a neighbour gives no support without swinging (it is
 //!   missing, restarting, or searching for the ground) publishes it
@@ -359,6 +366,12 @@ pub const JOIN_WINDOW: f64 = 0.1;
 /// swinging leg is then two steps from me, in my half of the legs, and has just lifted off.
 pub fn my_half_began_to_swing(me: LegId, seen: &Observations, window: f64) -> bool {
     me.neighbours().into_iter().any(|n| seen.held_for[n.index()].is_some_and(|held| held <= window))
+}
+
+/// Rule 11: is a neighbour held back by a swing? The swinging leg is then two steps from me,
+/// in my half of the legs.
+pub fn my_half_swinging(me: LegId, seen: &Observations) -> bool {
+    me.neighbours().into_iter().any(|n| published_held_by_swing(n, seen))
 }
 
 /// Is `leg` in stance and held back by a swing, by its published state?

@@ -76,12 +76,14 @@ fn turning_in_place_makes_a_full_turn_on_the_spot() {
 }
 
 #[test]
-fn reversing_on_the_way_the_gait_settles_again() {
+fn reversing_on_the_way_the_gait_is_steady_again_within_one_and_a_half_cycles() {
     let profile: VelocityProfile = "0:0.1,0,0;10:-0.1,0,0".parse().unwrap();
     let walk = walk(profile, InitialPose::Nominal, 25.0);
-    let settled = walk.metrics.gait().reconvergence_time(10.0, 25.0);
-    eprintln!("reversed at 10 s: steady again after {settled:?} s; ended at {:?}", walk.end);
-    assert!(settled.is_some_and(|t| t < 8.0), "{settled:?}");
+    let gait = walk.metrics.gait();
+    let settled = gait.reconvergence_time(10.0, 25.0);
+    let cycles = settled.zip(gait.median_period()).map(|(s, period)| s / period);
+    eprintln!("reversed at 10 s: steady again after {settled:?} s = {cycles:?} cycles; ended at {:?}", walk.end);
+    assert!(cycles.is_some_and(|c| c <= 1.5), "{settled:?} s, {cycles:?} cycles");
     assert!(walk.end[0].abs() < 0.6, "ended at {:?}", walk.end);
     assert!(!walk.body_ground_contact);
 }

@@ -8,9 +8,13 @@ mod support;
 use support::hexapod;
 
 fn sweep(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
+    sweep_with(dir, name, &[&["--speeds", "0.05,0.1", "--duration", "2"], extra].concat())
+}
+
+/// `hexapod sweep --seeds 2` with `args`, into `dir/name`: its JSON.
+fn sweep_with(dir: &Path, name: &str, args: &[&str]) -> serde_json::Value {
     let json = dir.join(name);
-    let mut args = vec!["sweep", "--seeds", "2", "--speeds", "0.05,0.1", "--duration", "2", "--json", json.to_str().unwrap()];
-    args.extend_from_slice(extra);
+    let args = [&["sweep", "--seeds", "2", "--json", json.to_str().unwrap()], args].concat();
     let output = hexapod(&args);
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
@@ -85,6 +89,11 @@ fn a_sweep_refuses_bad_input_before_running() {
         (vec!["sweep", "--seeds", "2", "--shard", "3/3"], "0 <= I < N"),
         (vec!["sweep", "--seeds", "2", "--terrain", "rough:0.5"], "0.5 m is outside the allowed 0 to 0.1 m"),
         (vec!["sweep", "--seeds", "2", "--disable-rule", "rule-9"], "possible values: inhibition"),
+        (vec!["sweep", "--seeds", "2", "--fault", "kill:random@4..30"], "outside the run"),
+        (vec!["sweep", "--seeds", "2", "--fault", "kill:random@8..4"], "runs backwards"),
+        (vec!["sweep", "--seeds", "2", "--fault", "kill:L9@5"], "allowed are L1"),
+        (vec!["sweep", "--seeds", "2", "--fault", "pause:random@5"], "allowed are kill and stop"),
+        (vec!["sweep", "--seeds", "2", "--fault", "stop:random@4..8"], "wall-clock duration"),
     ] {
         let mut args = args;
         args.extend(["--json", json.to_str().unwrap()]);
@@ -93,6 +102,49 @@ fn a_sweep_refuses_bad_input_before_running() {
         assert!(String::from_utf8_lossy(&output.stderr).contains(expected), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
         assert!(!json.exists(), "{args:?} wrote its JSON");
     }
+}
+
+/// A fault sweep: each seed without and with the fault it draws, the healing figures per
+/// speed, and shards that merge into the same figures.
+#[test]
+fn a_fault_sweep_runs_each_seed_with_and_without_its_drawn_faults() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = ["--fault", "kill:random@2..3", "--duration", "7", "--speeds", "0.1"];
+    let whole = sweep_with(dir.path(), "faulted.json", &faults);
+    assert_eq!(whole["faults"], serde_json::json!(["kill:random@2..3"]));
+    let runs = whole["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4, "two seeds, each without and with the fault");
+    let faulted: Vec<&serde_json::Value> = runs.iter().filter(|r| r.get("faults").is_some()).collect();
+    assert_eq!(faulted.len(), 2);
+    for run in &faulted {
+        let drawn = run["faults"][0].as_str().unwrap();
+        let at: f64 = drawn.split('@').nth(1).unwrap().parse().unwrap();
+        assert!(drawn.starts_with("kill:") && (2.0..=3.0).contains(&at), "{drawn}");
+        assert_eq!(run["restarts"].as_array().unwrap().len(), 1, "{run}");
+        assert!(runs.iter().any(|twin| twin["seed"] == run["seed"] && twin.get("faults").is_none()), "no twin without the fault");
+    }
+    let entry = &whole["speeds"][0];
+    assert_eq!(entry["runs"], 2, "the entry's usual figures are of the runs without faults");
+    assert_eq!(entry["faulted_runs"]["runs"], 2);
+    assert_eq!(entry["faulted_runs"]["faults"], 2);
+    let healed = &entry["reconverged_after_s"];
+    let nulls = healed["null"].as_u64().unwrap();
+    assert!(nulls <= 2 && (nulls == 2 || healed["median"].as_f64().is_some()), "{healed}");
+    assert!(entry["reconverged_after_cycles"]["null"] == healed["null"], "{entry}");
+    let walked = entry["walked_fraction_of_unfaulted"]["median"].as_f64().unwrap();
+    assert!(walked > 0.8 && walked < 1.2, "{walked}");
+
+    let shards: Vec<String> = (0..2)
+        .map(|i| {
+            sweep_with(dir.path(), &format!("f{i}.json"), &[&faults[..], &["--shard", &format!("{i}/2")]].concat());
+            dir.path().join(format!("f{i}.json")).display().to_string()
+        })
+        .collect();
+    let merged = dir.path().join("merged.json");
+    let output = hexapod(&["sweep", "merge", &shards[0], &shards[1], "--json", merged.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let merged: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
+    assert_eq!(merged["speeds"], whole["speeds"]);
 }
 
 /// Several grounds in one sweep: one figure per terrain and speed, each rough run on its own

@@ -85,6 +85,14 @@ impl LegController {
         self.yielded_first_swings += 1;
     }
 
+    /// Rule 11: a first step lifting off while legs swing and not with its half's swing that
+    /// just began (it was urgent: its foot reached its rear limit while it waited).
+    pub(super) fn out_of_turn(&self, seen: &Observations) -> bool {
+        let window = rules::JOIN_WINDOW * self.config.gait.t_swing;
+        let joined = rules::my_half_began_to_swing(self.leg, seen, window);
+        !joined && (rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen))
+    }
+
     /// Rule 12: a leg of my half waits for a neighbour's support, I wait with it; a first
     /// step lets a neighbour that waits for support go first.
     pub(super) fn waits_with_my_half(&self, seen: &Observations) -> bool {

@@ -14,6 +14,8 @@ pub(super) struct Recoordination {
     walk: Option<WalkDirection>,
     /// A disturbance seen during a swing: the stance after its touch-down is a first step.
     after_touch_down: bool,
+    /// This swing is a first step out of turn: at its touch-down it is a disturbance.
+    out_of_turn: bool,
     /// The latest disturbance this leg knows of (published).
     disturbance: u32,
     count: u64,
@@ -21,7 +23,7 @@ pub(super) struct Recoordination {
 
 impl Recoordination {
     pub(super) fn new() -> Recoordination {
-        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, disturbance: 0, count: 0 }
+        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, out_of_turn: false, disturbance: 0, count: 0 }
     }
 
     pub(super) fn count(&self) -> u64 {
@@ -33,9 +35,18 @@ impl Recoordination {
     }
 
     /// At touch-down: whether a disturbance during the swing makes the new stance a first
-    /// step (and forget it).
+    /// step (and forget it). A swing out of turn is such a disturbance, announced now.
     pub(super) fn take_after_touch_down(&mut self) -> bool {
+        if std::mem::take(&mut self.out_of_turn) {
+            self.disturbance += 1;
+            self.count += 1;
+            self.after_touch_down = true;
+        }
         std::mem::take(&mut self.after_touch_down)
+    }
+
+    pub(super) fn stepped_out_of_turn(&mut self) {
+        self.out_of_turn = true;
     }
 }
 

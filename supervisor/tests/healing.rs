@@ -1,0 +1,40 @@
+//! The gait heals from faults and changes of direction within about one cycle (rules 11 and
+//! 12, `leg_agent::rules`), in physics (the in-process harness, deterministic).
+
+mod support;
+
+use leg_agent::rules::{Rule, RuleSwitches};
+use supervisor::analyse::metrics::Metrics;
+use supervisor::analyse::restarts::{RestartEntry, restart_entries};
+use supervisor::run::faults::{Fault, FaultSchedule};
+use supervisor::run::in_process;
+use supervisor::run::setup::RunSetup;
+
+/// The paper's experiment (seed 9) with R3 killed at 6.05 s, just before its lift-off, for
+/// 14 s: the one fault's entry.
+fn kill_r3(switches: RuleSwitches) -> RestartEntry {
+    let robot = schemas::RobotDescription::default_robot();
+    let kill: Fault = "kill:R3@6.05".parse().unwrap();
+    let faults = FaultSchedule::new(vec![kill], 14.0, robot.physics.control_period, &robot.supervision).unwrap();
+    let setup = RunSetup { faults, switches, ..RunSetup::paper_experiment(robot, 9) };
+    let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
+    let ran = in_process::run(&setup, setup.ticks_for(14.0), |tick| metrics.record(tick)).expect("within the restart policy");
+    let mut entries = restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), setup.robot.physics.control_period);
+    assert_eq!(entries.len(), 1);
+    entries.remove(0)
+}
+
+#[test]
+fn a_leg_killed_mid_walk_is_steady_again_within_one_and_a_half_cycles() {
+    let healed = kill_r3(RuleSwitches::ALL_ON);
+    eprintln!("R3 killed at 6.05 s: steady again after {:?} s = {:?} cycles", healed.reconverged_after_s, healed.reconverged_after_cycles);
+    assert!(healed.reconverged_after_cycles.is_some_and(|c| c <= 1.5), "{healed:?}");
+}
+
+#[test]
+fn without_re_coordination_the_same_kill_heals_later() {
+    let with = kill_r3(RuleSwitches::ALL_ON).reconverged_after_s.expect("heals with the rules");
+    let without = kill_r3(RuleSwitches::all_on_but(&[Rule::Recoordination, Rule::WaitForMyHalf]));
+    eprintln!("steady again after {with:.2} s with rules 11 and 12, {:?} s without", without.reconverged_after_s);
+    assert!(without.reconverged_after_s.is_none_or(|s| s > with + 0.5), "{without:?}");
+}
