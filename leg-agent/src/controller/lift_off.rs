@@ -90,7 +90,8 @@ impl LegController {
     pub(super) fn out_of_turn(&self, seen: &Observations) -> bool {
         let window = rules::JOIN_WINDOW * self.config.gait.t_swing;
         let joined = rules::my_half_began_to_swing(self.leg, seen, window);
-        !joined && (rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen))
+        let swinging = rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen);
+        self.config.switches.is_on(Rule::Recoordination) && self.first_step() && !joined && swinging
     }
 
     /// Rule 12: a leg of my half waits for a neighbour's support, I wait with it; a first

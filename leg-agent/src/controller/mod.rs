@@ -198,7 +198,7 @@ impl LegController {
                     LiftOff::Request => swing_request = true,
                     LiftOff::Now { duration } => {
                         self.may_yield = self.first_step() && !rules::other_half_swinging(self.leg, &seen);
-                        if self.first_step() && self.out_of_turn(&seen) {
+                        if self.out_of_turn(&seen) {
                             self.recoordination.stepped_out_of_turn();
                         }
                         self.start_swing(body, axis.unwrap_or(Vector3::x()), duration, ground_z)
