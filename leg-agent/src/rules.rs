@@ -345,11 +345,7 @@ impl Observations {
 /// Rule 1: is an adjacent leg not supporting the body: swinging, missing (dead), or (rule 5,
 /// when `search_inhibits`) searching for the ground?
 pub fn neighbour_not_supporting(me: LegId, seen: &Observations, search_inhibits: bool) -> bool {
-    me.neighbours().into_iter().any(|n| match seen.phase(n) {
-        LegPhase::Unknown => true,
-        LegPhase::Search => search_inhibits,
-        phase => phase.is_swing(),
-    })
+    held_by_swing(me, seen) || waiting_for_support(me, seen, search_inhibits)
 }
 
 /// Does an adjacent leg swing (lift-off, swing or touch-down; a search is no swing)? Rule 1
@@ -379,7 +375,7 @@ pub fn published_held_by_swing(leg: LegId, seen: &Observations) -> bool {
     seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.held_by_swing)
 }
 
-/// Rule 12: is a neighbour not supporting without swinging: missing, or (with rule 5)
+/// Rules 1 and 12: is a neighbour not supporting without swinging: missing, or (with rule 5)
 /// searching for the ground? If I am past my PEP, I publish that I wait for it.
 pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool) -> bool {
     me.neighbours().into_iter().any(|n| match seen.phase(n) {
@@ -391,14 +387,17 @@ pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool
 
 /// Rule 12: does a neighbour wait for support (perhaps mine: I was missing or searching)?
 pub fn a_neighbour_waiting(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| seen.latest[n.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.waiting_for_support))
+    me.neighbours().into_iter().any(|n| published_waiting_for_support(n, seen))
 }
 
 /// Rule 12: does a leg two steps away, in my half, wait for a neighbour's support?
 pub fn my_half_waiting(me: LegId, seen: &Observations) -> bool {
-    two_steps_away(me)
-        .into_iter()
-        .any(|leg| seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.waiting_for_support))
+    two_steps_away(me).into_iter().any(|leg| published_waiting_for_support(leg, seen))
+}
+
+/// Is `leg` in stance and waiting for a neighbour's support, by its published state?
+fn published_waiting_for_support(leg: LegId, seen: &Observations) -> bool {
+    seen.latest[leg.index()].is_some_and(|s| s.phase() == LegPhase::Stance && s.waiting_for_support)
 }
 
 /// Rules 9 and 10: is a leg two steps away held back by a swing? The swinging leg is then in

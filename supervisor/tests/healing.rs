@@ -27,14 +27,14 @@ fn kill_r3(switches: RuleSwitches) -> RestartEntry {
 #[test]
 fn a_leg_killed_mid_walk_is_steady_again_within_one_and_a_half_cycles() {
     let healed = kill_r3(RuleSwitches::ALL_ON);
-    eprintln!("R3 killed at 6.05 s: steady again after {:?} s = {:?} cycles", healed.reconverged_after_s, healed.reconverged_after_cycles);
-    assert!(healed.reconverged_after_cycles.is_some_and(|c| c <= 1.5), "{healed:?}");
+    eprintln!("R3 killed at 6.05 s: steady again after {:?} s = {:?} cycles", healed.healing.reconverged_after_s, healed.healing.reconverged_after_cycles);
+    assert!(healed.healing.reconverged_after_cycles.is_some_and(|c| c <= 1.5), "{healed:?}");
 }
 
 #[test]
 fn without_re_coordination_the_same_kill_heals_later() {
-    let with = kill_r3(RuleSwitches::ALL_ON).reconverged_after_s.expect("heals with the rules");
+    let with = kill_r3(RuleSwitches::ALL_ON).healing.reconverged_after_s.expect("heals with the rules");
     let without = kill_r3(RuleSwitches::all_on_but(&[Rule::Recoordination, Rule::WaitForMyHalf]));
-    eprintln!("steady again after {with:.2} s with rules 11 and 12, {:?} s without", without.reconverged_after_s);
-    assert!(without.reconverged_after_s.is_none_or(|s| s > with + 0.5), "{without:?}");
+    eprintln!("steady again after {with:.2} s with rules 11 and 12, {:?} s without", without.healing.reconverged_after_s);
+    assert!(without.healing.reconverged_after_s.is_none_or(|s| s > with + 0.5), "{without:?}");
 }

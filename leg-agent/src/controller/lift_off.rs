@@ -53,8 +53,13 @@ impl LegController {
     /// Rule 8: a first step joins the swing of my half of the legs that just began, wherever
     /// my foot is.
     pub(super) fn joins_my_half(&self, seen: &Observations) -> bool {
-        let window = rules::JOIN_WINDOW * self.config.gait.t_swing;
-        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && rules::my_half_began_to_swing(self.leg, seen, window)
+        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && self.my_half_just_lifted_off(seen)
+    }
+
+    /// Rule 8's condition: a swing of my half began at most [`rules::JOIN_WINDOW`] of a
+    /// swing ago.
+    fn my_half_just_lifted_off(&self, seen: &Observations) -> bool {
+        rules::my_half_began_to_swing(self.leg, seen, rules::JOIN_WINDOW * self.config.gait.t_swing)
     }
 
     /// Rule 9: a first step does not lift off into the other half's swing.
@@ -88,8 +93,7 @@ impl LegController {
     /// Rule 11: a first step lifting off while legs swing and not with its half's swing that
     /// just began (it was urgent: its foot reached its rear limit while it waited).
     pub(super) fn out_of_turn(&self, seen: &Observations) -> bool {
-        let window = rules::JOIN_WINDOW * self.config.gait.t_swing;
-        let joined = rules::my_half_began_to_swing(self.leg, seen, window);
+        let joined = self.my_half_just_lifted_off(seen);
         let swinging = rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen);
         self.config.switches.is_on(Rule::Recoordination) && self.first_step() && !joined && swinging
     }

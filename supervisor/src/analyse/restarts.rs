@@ -54,17 +54,9 @@ pub struct RestartEntry {
     pub restarted_after_ms: Option<f64>,
     /// Simulation time without a command from that agent (s).
     pub down_s: f64,
-    /// Simulation time from the new incarnation's first command (a delay: from the fault)
-    /// until the gait was steady again (s), `None` if it was not before the next fault or
-    /// the end.
-    pub reconverged_after_s: Option<f64>,
-    /// The same in steady step periods (the run's median step period).
-    #[serde(default)]
-    pub reconverged_after_cycles: Option<f64>,
-    /// Per leg, when it stepped steadily again, on the same clock (`None`: not before the
-    /// next fault or the end).
-    #[serde(default)]
-    pub legs_steady_again_s: BTreeMap<String, Option<f64>>,
+    /// From the new incarnation's first command (a delay: from the fault).
+    #[serde(flatten)]
+    pub healing: Healing,
 }
 
 /// One entry per fault of `log`, for a run of `end_s` seconds whose gait `gait` recorded.
@@ -83,46 +75,57 @@ pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_
             };
             let healing = match healing_from {
                 Some(from) => Healing::after(gait, from, fault_times.iter().copied().find(|&t| t > from).unwrap_or(end_s)),
-                None => Healing { legs: [None; 6], period: gait.median_period() },
+                None => Healing::never(),
             };
             entry(record, join_s, end_s, control_period, healing)
         })
         .collect()
 }
 
-/// When each leg was steady again after a disturbance, and the steady step period.
-#[derive(Debug, Clone, PartialEq)]
+/// How the gait healed from a disturbance: when it, and each leg, stepped steadily again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Healing {
-    /// Per leg, when it stepped steadily again (s after the disturbance).
-    pub legs: [Option<f64>; 6],
-    pub period: Option<f64>,
+    /// Simulation time from the disturbance until the gait was steady again (s), `None` if
+    /// it was not before the next fault or the end.
+    pub reconverged_after_s: Option<f64>,
+    /// The same in steady step periods (the run's median step period).
+    #[serde(default)]
+    pub reconverged_after_cycles: Option<f64>,
+    /// Per leg, when it stepped steadily again, on the same clock (`None`: not before the
+    /// next fault or the end).
+    #[serde(default)]
+    pub legs_steady_again_s: BTreeMap<String, Option<f64>>,
 }
 
 impl Healing {
     /// How the gait `gait` recorded healed from a disturbance at `from`, before `until` (the
     /// next disturbance or the end).
     pub fn after(gait: &GaitRecorder, from: f64, until: f64) -> Healing {
-        Healing { legs: gait.legs_steady_again(from, until), period: gait.median_period() }
+        let legs = gait.legs_steady_again(from, until);
+        let reconverged_after_s = last_steady_again(&legs);
+        Healing {
+            reconverged_after_s,
+            reconverged_after_cycles: reconverged_after_s.zip(gait.median_period()).map(|(s, period)| s / period),
+            legs_steady_again_s: LegId::ALL.into_iter().map(|leg| (leg.to_string(), legs[leg.index()])).collect(),
+        }
     }
 
-    /// When the last leg was steady again (s); `None` if one was not.
-    pub fn reconverged_after(&self) -> Option<f64> {
-        last_steady_again(&self.legs)
+    /// No healing to measure: the agent was still down at the end.
+    pub fn never() -> Healing {
+        Healing {
+            reconverged_after_s: None,
+            reconverged_after_cycles: None,
+            legs_steady_again_s: LegId::ALL.into_iter().map(|leg| (leg.to_string(), None)).collect(),
+        }
     }
 
-    /// The same in steady step periods.
-    pub fn reconverged_after_cycles(&self) -> Option<f64> {
-        self.reconverged_after().zip(self.period).map(|(s, period)| s / period)
-    }
-
-    /// Per leg by name, as the summary's `legs_steady_again_s`.
-    pub fn legs_by_name(&self) -> BTreeMap<String, Option<f64>> {
-        LegId::ALL.into_iter().map(|leg| (leg.to_string(), self.legs[leg.index()])).collect()
+    /// When `leg` stepped steadily again (s after the disturbance).
+    pub fn leg_steady_again(&self, leg: LegId) -> Option<f64> {
+        self.legs_steady_again_s.get(leg.as_str()).copied().flatten()
     }
 }
 
 fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: f64, healing: Healing) -> RestartEntry {
-    let reconverged_after_s = healing.reconverged_after();
     let ms = |from: Option<u64>, to: Option<u64>| match (from, to) {
         (Some(from), Some(to)) if to >= from => Some((to - from) as f64 / 1e6),
         _ => None,
@@ -143,9 +146,7 @@ fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: 
             (Some(window), None) => end_s - window.from as f64 * control_period,
             (None, _) => 0.0,
         },
-        reconverged_after_s,
-        reconverged_after_cycles: healing.reconverged_after_cycles(),
-        legs_steady_again_s: healing.legs_by_name(),
+        healing,
     }
 }
 

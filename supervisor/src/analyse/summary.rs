@@ -177,8 +177,8 @@ fn restart_row(r: &RestartEntry) -> String {
     let at = opt(r.at_s, "s", 3);
     let reconverged = format!(
         "reconverged after {}{}",
-        opt(r.reconverged_after_s, "s", 2),
-        r.reconverged_after_cycles.map_or(String::new(), |c| format!(" ({c:.2} cycles)"))
+        opt(r.healing.reconverged_after_s, "s", 2),
+        r.healing.reconverged_after_cycles.map_or(String::new(), |c| format!(" ({c:.2} cycles)"))
     );
     if r.outcome == Outcome::Delay {
         return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart, {reconverged}", r.fault, r.leg);

@@ -379,8 +379,8 @@ fn healing(faulted: &[&SweepRun], twins: &[&SweepRun]) -> HealingFigures {
         Some(run.walked_fraction? / twin.walked_fraction.filter(|&w| w != 0.0)?)
     });
     HealingFigures {
-        reconverged_after_s: spread_with_nulls(restarts().map(|r| r.reconverged_after_s).collect()),
-        reconverged_after_cycles: spread_with_nulls(restarts().map(|r| r.reconverged_after_cycles).collect()),
+        reconverged_after_s: spread_with_nulls(restarts().map(|r| r.healing.reconverged_after_s).collect()),
+        reconverged_after_cycles: spread_with_nulls(restarts().map(|r| r.healing.reconverged_after_cycles).collect()),
         walked_fraction_of_unfaulted: range(walked_against_twin.collect()),
         faulted_runs: Some(FaultedRuns {
             runs: faulted.len(),

@@ -71,25 +71,22 @@ pub struct HealedFault {
     pub agent: String,
     pub down_from_s: f64,
     pub back_at_s: f64,
-    pub reconverged_after_s: Option<f64>,
-    pub reconverged_after_cycles: Option<f64>,
-    pub legs_steady_again_s: std::collections::BTreeMap<String, Option<f64>>,
-    #[serde(skip)]
-    legs: [Option<f64>; 6],
+    #[serde(flatten)]
+    pub healing: Healing,
 }
 
 impl HealedFault {
     /// One line for the page.
     fn describe(&self) -> String {
         let s = |v: Option<f64>| v.map_or("not before the next fault or the end".to_string(), |v| format!("{v:.2} s"));
-        let legs: Vec<String> = self.legs_steady_again_s.iter().map(|(leg, t)| format!("{leg} {}", s(*t))).collect();
+        let legs: Vec<String> = self.healing.legs_steady_again_s.iter().map(|(leg, t)| format!("{leg} {}", s(*t))).collect();
         format!(
             "{} down from {:.3} s to {:.3} s; the gait was steady again after {}{} (each leg: {})",
             self.agent,
             self.down_from_s,
             self.back_at_s,
-            s(self.reconverged_after_s),
-            self.reconverged_after_cycles.map_or(String::new(), |c| format!(" = {c:.2} cycles")),
+            s(self.healing.reconverged_after_s),
+            self.healing.reconverged_after_cycles.map_or(String::new(), |c| format!(" = {c:.2} cycles")),
             legs.join(", ")
         )
     }
@@ -102,16 +99,7 @@ fn healed_faults(series: &Series, metrics: &Metrics) -> Vec<HealedFault> {
         .iter()
         .map(|(agent, (from, back))| {
             let until = windows.iter().map(|(_, w)| w.0).find(|&next| next > *back).unwrap_or(series.duration());
-            let healing = Healing::after(metrics.gait(), *back, until);
-            HealedFault {
-                agent: agent.clone(),
-                down_from_s: *from,
-                back_at_s: *back,
-                reconverged_after_s: healing.reconverged_after(),
-                reconverged_after_cycles: healing.reconverged_after_cycles(),
-                legs_steady_again_s: healing.legs_by_name(),
-                legs: healing.legs,
-            }
+            HealedFault { agent: agent.clone(), down_from_s: *from, back_at_s: *back, healing: Healing::after(metrics.gait(), *back, until) }
         })
         .collect()
 }
@@ -161,7 +149,7 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
     let steady_again: Vec<(LegId, f64)> = summary
         .faults
         .iter()
-        .flat_map(|f| LegId::ALL.into_iter().filter_map(move |leg| f.legs[leg.index()].map(|t| (leg, f.back_at_s + t))))
+        .flat_map(|f| LegId::ALL.into_iter().filter_map(move |leg| f.healing.leg_steady_again(leg).map(|t| (leg, f.back_at_s + t))))
         .collect();
     let summary_json = serde_json::to_value(&summary).expect("a summary always serialises");
     let summary_path = out.join("summary.json");
