@@ -141,12 +141,35 @@ impl LegKinematics {
     /// D-H chain. This is the reference the closed form is tested against, and what a viewer
     /// needs to draw the links.
     pub fn chain_frames(&self, q: &JointAngles) -> [Matrix4<f64>; 4] {
-        let g = &self.geometry;
+        let [dh1, dh2, dh3] = self.dh_table();
         let f0 = self.shoulder_transform();
-        let f1 = f0 * dh_transform(q[0], -PI / 2.0, g.l1, 0.0);
-        let f2 = f1 * dh_transform(q[1], 0.0, g.l2, 0.0);
-        let f3 = f2 * dh_transform(q[2], 0.0, g.l3, 0.0);
+        let f1 = f0 * dh_transform(q[0], dh1.alpha, dh1.a, 0.0);
+        let f2 = f1 * dh_transform(q[1], dh2.alpha, dh2.a, 0.0);
+        let f3 = f2 * dh_transform(q[2], dh3.alpha, dh3.a, 0.0);
         [f0, f1, f2, f3]
+    }
+
+    /// The paper's Table 1 for this leg (d_i = 0 throughout).
+    fn dh_table(&self) -> [DhRow; 3] {
+        let g = &self.geometry;
+        [DhRow { alpha: -PI / 2.0, a: g.l1 }, DhRow { alpha: 0.0, a: g.l2 }, DhRow { alpha: 0.0, a: g.l3 }]
+    }
+
+    /// The same chain as rigid links, the way a robot description (URDF) or a transform tree
+    /// joins them: link i's frame is D-H frame {i-1} turned by theta_i about its z axis (x
+    /// along the link, z the joint axis: the physics agent's link frames). Returns where each
+    /// joint sits in its parent's frame with its angle at zero — the shoulder `B_T_0` in the
+    /// body, then `Trans(X, a_i) Rot(X, alpha_i)` in link i for the next joint — and last the
+    /// foot point in the tibia's frame. Link i in the body is then the product over
+    /// `origin_j Rot(Z, theta_j)`, j <= i.
+    pub fn joint_origins(&self) -> [Matrix4<f64>; 4] {
+        let [dh1, dh2, dh3] = self.dh_table();
+        [
+            self.shoulder_transform(),
+            dh_transform(0.0, dh1.alpha, dh1.a, 0.0),
+            dh_transform(0.0, dh2.alpha, dh2.a, 0.0),
+            dh_transform(0.0, dh3.alpha, dh3.a, 0.0),
+        ]
     }
 
     /// Foot position in the body frame from the D-H chain.
@@ -278,6 +301,13 @@ impl LegKinematics {
     }
 }
 
+/// One row of a D-H table: the link twist alpha_i and length a_i.
+#[derive(Debug, Clone, Copy)]
+struct DhRow {
+    alpha: f64,
+    a: f64,
+}
+
 /// Standard D-H link transform `Rot(Z, theta) Trans(Z, d) Trans(X, a) Rot(X, alpha)`.
 fn dh_transform(theta: f64, alpha: f64, a: f64, d: f64) -> Matrix4<f64> {
     let (st, ct) = theta.sin_cos();
@@ -346,6 +376,25 @@ mod tests {
             let q = std::array::from_fn(|_| rng.random_range(-PI..PI));
             let error = (leg.forward(&q) - leg.forward_chain(&q)).norm();
             assert!(error < 1e-12, "closed form and chain differ by {error} at {q:?}");
+        }
+    }
+
+    #[test]
+    fn the_links_joined_at_their_joint_origins_are_the_chain() {
+        let mut rng = StdRng::seed_from_u64(0x5eed_0007);
+        for _ in 0..1_000 {
+            let leg = random_leg(&mut rng);
+            let q: JointAngles = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            let [shoulder, coxa_to_femur, femur_to_tibia, tibia_to_foot] = leg.joint_origins();
+            let turn = |angle: f64| Matrix4::from_axis_angle(&Vector3::z_axis(), angle);
+            let coxa = shoulder * turn(q[0]);
+            let femur = coxa * coxa_to_femur * turn(q[1]);
+            let tibia = femur * femur_to_tibia * turn(q[2]);
+            let foot = tibia * tibia_to_foot;
+            let frames = leg.chain_frames(&q);
+            for (link, frame) in [(coxa * coxa_to_femur, frames[1]), (femur * femur_to_tibia, frames[2]), (foot, frames[3])] {
+                assert!((link - frame).norm() < 1e-12, "{link} vs {frame}");
+            }
         }
     }
 

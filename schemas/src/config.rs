@@ -244,6 +244,9 @@ pub struct LinkSpec {
     pub angle_max: f64,
     /// Motor torque limit (N m).
     pub max_torque: f64,
+    /// The actuator's rated speed (rad/s): the URDF's velocity limit. The simulation does not
+    /// enforce it (rapier's motors have no speed limit); the controllers stay well below it.
+    pub max_velocity: f64,
 }
 
 /// Pose of a leg's shoulder (body-coxa joint) in the body frame:
@@ -422,6 +425,7 @@ impl RobotDescription {
                 ));
             }
             positive(&field("max_torque"), link.max_torque, 1.0e4)?;
+            positive(&field("max_velocity"), link.max_velocity, 1.0e3)?;
         }
         positive("leg.foot_radius", self.leg.foot_radius, 1.0)?;
 

@@ -95,7 +95,7 @@ fn a_foxglove_client_gets_the_channels_and_messages_of_a_live_run() {
     let mut client = connect(&address);
     let topics = ["/tf", "/leg/L1/state", "/robot", "/body/state"];
     let channels = advertised(&mut client, &topics);
-    assert_eq!(channels.len(), 24, "{channels:?}");
+    assert_eq!(channels.len(), 25, "{channels:?}");
     subscribe(&mut client, &topics.map(|t| channels[t]));
 
     let mut received = [0u32; 4];

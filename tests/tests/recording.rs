@@ -12,7 +12,7 @@ use support::{alive, children_of, hexapod, resources_of};
 /// What the Python reader found in a recording.
 fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_recording.py");
-    let mut command = support::python::python3(&script);
+    let mut command = support::python::MCAP_READER.python3(&script);
     command.arg(path);
     if !use_index {
         command.arg("--no-index");
@@ -24,18 +24,25 @@ fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
 
 fn assert_complete(found: &serde_json::Value, ticks: u64) {
     let counts = found["counts"].as_object().unwrap();
-    assert_eq!(counts.len(), 24, "topics: {counts:?}");
+    assert_eq!(counts.len(), 25, "topics: {counts:?}");
     for (topic, count) in counts {
-        let expected = if topic == "/robot" || topic == "/ground" { 1 } else { ticks };
+        let expected = if ["/robot", "/ground", "/robot_description"].contains(&topic.as_str()) { 1 } else { ticks };
         assert_eq!(count.as_u64().unwrap(), expected, "{topic}");
     }
     assert_eq!(found["indexed"], found["counts"], "the index disagrees with the messages");
-    assert_eq!(found["decoded"].as_u64().unwrap(), 22 * ticks + 2);
+    assert_eq!(found["decoded"].as_u64().unwrap(), 22 * ticks + 3);
     assert_eq!(found["first_log_time"], 0);
     assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
     assert_eq!(found["schemas"]["/tf"], "foxglove.FrameTransforms");
     assert_eq!(found["schemas"]["/robot"], "foxglove.SceneUpdate");
     assert_eq!(found["schemas"]["/ground"], "foxglove.SceneUpdate");
+    // The URDF where Foxglove's 3D panel looks for one, and as an attachment for other tools.
+    assert_eq!(found["schemas"]["/robot_description"], "std_msgs/String");
+    let urdf = hexapod().args(["config", "urdf"]).output().unwrap().stdout;
+    assert_eq!(found["urdf"].as_str(), std::str::from_utf8(&urdf).ok());
+    if !found["attachments"].is_null() {
+        assert_eq!(found["attachments"]["robot.urdf"].as_str(), std::str::from_utf8(&urdf).ok());
+    }
     // Our own types are named in one package of ours.
     assert_eq!(found["schemas"]["/leg/L2/state"], "hexapod.LegState");
     assert_eq!(found["schemas"]["/leg/R3/sensors"], "hexapod.LegSensors");
@@ -124,8 +131,12 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
     assert!(body_states > 100, "only {body_states} ticks recovered");
     for (topic, count) in counts {
         let count = count.as_u64().unwrap();
-        assert!(topic == "/robot" || topic == "/ground" || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
+        let once = ["/robot", "/ground", "/robot_description"].contains(&topic.as_str());
+        assert!(once || count + 1 >= body_states && count <= body_states + 1, "{topic}: {count}");
     }
+    // The URDF attachment survives the repair.
+    let urdf = hexapod().args(["config", "urdf"]).output().unwrap().stdout;
+    assert_eq!(found["attachments"]["robot.urdf"].as_str(), std::str::from_utf8(&urdf).ok());
     // The repaired file keeps the run's identity and robot: its report names the run.
     let report = dir.path().join("report");
     let output = hexapod().arg("report").arg(&fixed).arg("--out").arg(&report).output().unwrap();

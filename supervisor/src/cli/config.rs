@@ -1,11 +1,14 @@
-//! `hexapod config show|check`.
+//! `hexapod config show|check|urdf`.
 
 use std::path::{Path, PathBuf};
 
 use clap::Subcommand;
 use leg_agent::workspace::load_checked_robot;
+use supervisor::observe::robot_model::RobotModel;
+use supervisor::observe::urdf::to_urdf;
 
 use crate::cli::failure::Failure;
+use crate::cli::output::check_output_path;
 
 #[derive(Debug, Subcommand)]
 pub enum ConfigCommand {
@@ -15,6 +18,13 @@ pub enum ConfigCommand {
     Check {
         /// The TOML file to check.
         file: PathBuf,
+    },
+    /// The effective robot as URDF (links, inertias, geometry, joints with limits), for
+    /// Foxglove, RViz, MuJoCo, PyBullet: frames and joint angles as in our recordings.
+    Urdf {
+        /// Write the URDF into this file instead of printing it.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -34,6 +44,18 @@ pub fn run(command: ConfigCommand, config: Option<&Path>) -> Result<(), Failure>
                 robot.gait.stride,
                 robot.gait.lift,
             );
+        }
+        ConfigCommand::Urdf { out } => {
+            let robot = load_checked_robot(config)?;
+            let urdf = to_urdf(&RobotModel::new(&robot));
+            match out {
+                None => print!("{urdf}"),
+                Some(path) => {
+                    check_output_path(&path)?;
+                    std::fs::write(&path, urdf).map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
+                    eprintln!("wrote {}", path.display());
+                }
+            }
         }
     }
     Ok(())

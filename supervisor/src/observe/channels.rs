@@ -4,9 +4,12 @@
 //! - per leg `/leg/<id>/sensors`, `/state`, `/command` and `/body/state`, `/body/command`,
 //!   `/system/health`: our messages as protobuf, schemas named `hexapod.*` (`runtime::wire`);
 //! - `/tf` (`foxglove.FrameTransforms`): one tree rooted at `world`: world -> body from the
-//!   ground truth, body -> every D-H frame of every leg from its sensed joint angles;
-//! - `/robot` (`foxglove.SceneUpdate`): the robot as primitives attached to those frames
+//!   ground truth, then every joint of the robot model (`robot_model`: body -> L1/coxa ->
+//!   L1/femur -> L1/tibia -> L1/foot, ...) from the sensed joint angles;
+//! - `/robot` (`foxglove.SceneUpdate`): the robot model's shapes attached to those frames
 //!   (frame-locked, so they move with them), for Foxglove's 3D panel;
+//! - `/robot_description` (`std_msgs/String`, JSON `{"data": URDF}`): the same model as URDF
+//!   (`urdf`), on the topic Foxglove's and Lichtblick's 3D panels load a URDF from;
 //! - `/ground` (`foxglove.SceneUpdate`): the terrain in the `world` frame (`ground_view`).
 //!
 //! Log time is simulation time (tick x control period), publish time the publisher's stamp.
@@ -16,18 +19,20 @@ use foxglove::messages::{
     Vector3 as FoxVector3,
 };
 use foxglove::{Encode, Schema};
-use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
 use runtime::wire::{self, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
 use crate::observe::ground_view::ground_scene;
+use crate::observe::robot_model::{BASE_LINK, RobotModel, Shape};
+use crate::observe::urdf::to_urdf;
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
 
 pub const TF_TOPIC: &str = "/tf";
 pub const ROBOT_TOPIC: &str = "/robot";
 pub const GROUND_TOPIC: &str = "/ground";
+pub const ROBOT_DESCRIPTION_TOPIC: &str = "/robot_description";
 pub const BODY_STATE_TOPIC: &str = "/body/state";
 pub const BODY_COMMAND_TOPIC: &str = "/body/command";
 pub const HEALTH_TOPIC: &str = "/system/health";
@@ -36,16 +41,17 @@ pub fn topic_leg(leg: LegId, what: &str) -> String {
     format!("/leg/{leg}/{what}")
 }
 
-/// A channel: its topic and its schema.
+/// A channel: its topic, its schema and how its messages are encoded.
 #[derive(Debug, Clone)]
 pub struct ChannelSpec {
     pub topic: String,
     pub schema: Schema,
+    pub message_encoding: &'static str,
 }
 
 /// Every channel, in a fixed order.
 pub fn all_channels() -> Vec<ChannelSpec> {
-    let spec = |topic: &str, schema: Schema| ChannelSpec { topic: topic.to_string(), schema };
+    let spec = |topic: &str, schema: Schema| ChannelSpec { topic: topic.to_string(), schema, message_encoding: PROTOBUF };
     let mut channels = Vec::new();
     for leg in LegId::ALL {
         channels.push(spec(&topic_leg(leg, "sensors"), LegSensors::schema()));
@@ -58,15 +64,25 @@ pub fn all_channels() -> Vec<ChannelSpec> {
     channels.push(spec(TF_TOPIC, foxglove_schema::<FrameTransforms>()));
     channels.push(spec(ROBOT_TOPIC, foxglove_schema::<SceneUpdate>()));
     channels.push(spec(GROUND_TOPIC, foxglove_schema::<SceneUpdate>()));
+    channels.push(ChannelSpec { topic: ROBOT_DESCRIPTION_TOPIC.into(), schema: robot_description_schema(), message_encoding: JSON });
     channels
+}
+
+/// ROS's `std_msgs/String` as JSON: the schema name is what the 3D panels look for, they
+/// read the URDF from its `data` field whatever the encoding.
+fn robot_description_schema() -> Schema {
+    let schema = r#"{"type":"object","properties":{"data":{"type":"string"}},"required":["data"]}"#;
+    Schema::new("std_msgs/String", "jsonschema", schema.as_bytes().to_vec())
 }
 
 fn foxglove_schema<T: Encode>() -> Schema {
     T::get_schema().expect("foxglove's well-known messages have schemas")
 }
 
-/// The encoding of every channel: protobuf.
-pub const MESSAGE_ENCODING: &str = "protobuf";
+/// The encoding of our messages and Foxglove's.
+const PROTOBUF: &str = "protobuf";
+/// The encoding of the robot description.
+const JSON: &str = "json";
 
 /// One encoded message for one channel.
 #[derive(Debug, Clone)]
@@ -84,20 +100,23 @@ fn outgoing<T: Encode>(topic: String, log_time: u64, publish_time: u64, message:
 /// Encodes ticks into the channels.
 #[derive(Debug, Clone)]
 pub struct TickEncoder {
-    kinematics: [LegKinematics; 6],
-    robot: RobotDescription,
+    model: RobotModel,
     control_period: f64,
     /// The ground scene, encoded once (a rough terrain's mesh is large).
     ground: Vec<u8>,
+    /// `{"data": URDF}`.
+    robot_description: Vec<u8>,
 }
 
 impl TickEncoder {
     pub fn new(robot: &RobotDescription, terrain: &Terrain) -> TickEncoder {
+        let model = RobotModel::new(robot);
+        let robot_description = serde_json::to_vec(&serde_json::json!({ "data": to_urdf(&model) })).expect("a string serialises");
         TickEncoder {
-            kinematics: LegKinematics::all(robot),
-            robot: robot.clone(),
+            model,
             control_period: robot.physics.control_period,
             ground: wire::encode(&ground_scene(terrain)),
+            robot_description,
         }
     }
 
@@ -134,96 +153,72 @@ impl TickEncoder {
     }
 
     /// The scene that does not change with the ticks, at `log_time`: the robot model
-    /// (`/robot`) and the ground (`/ground`).
-    pub fn scene(&self, log_time: u64) -> [Outgoing; 2] {
+    /// (`/robot`), the ground (`/ground`) and the robot's URDF (`/robot_description`).
+    pub fn scene(&self, log_time: u64) -> [Outgoing; 3] {
         [
             outgoing(ROBOT_TOPIC.into(), log_time, 0, &self.robot_model()),
             Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.clone() },
+            Outgoing { topic: ROBOT_DESCRIPTION_TOPIC.into(), log_time, publish_time: 0, data: self.robot_description.clone() },
         ]
     }
 
-    /// world -> body from the ground truth; body -> each D-H frame of each leg from the
-    /// sensed joint angles (the kinematics of the paper).
+    /// world -> body from the ground truth; every joint of the robot model from the sensed
+    /// joint angles.
     fn frame_transforms(&self, tick: &TickMessages, log_time: u64) -> FrameTransforms {
         let timestamp = Some(Timestamp::new((log_time / 1_000_000_000) as u32, (log_time % 1_000_000_000) as u32));
+        let frame = |parent: &str, child: &str, (translation, rotation): (FoxVector3, Quaternion)| FrameTransform {
+            timestamp,
+            parent_frame_id: parent.into(),
+            child_frame_id: child.into(),
+            translation: Some(translation),
+            rotation: Some(rotation),
+        };
         let [x, y, z] = tick.body_state.position;
         let [qx, qy, qz, qw] = tick.body_state.orientation;
-        let mut transforms = vec![FrameTransform {
-            timestamp,
-            parent_frame_id: "world".into(),
-            child_frame_id: "body".into(),
-            translation: Some(FoxVector3 { x, y, z }),
-            rotation: Some(Quaternion { x: qx, y: qy, z: qz, w: qw }),
-        }];
-        for (kinematics, sensors) in self.kinematics.iter().zip(&tick.sensors) {
-            for (j, frame) in kinematics.chain_frames(&sensors.joint_angle).iter().enumerate() {
-                let (translation, rotation) = split(frame);
-                transforms.push(FrameTransform {
-                    timestamp,
-                    parent_frame_id: "body".into(),
-                    child_frame_id: frame_name(kinematics.leg, j),
-                    translation: Some(translation),
-                    rotation: Some(rotation),
-                });
-            }
+        let mut transforms = vec![frame("world", BASE_LINK, (FoxVector3 { x, y, z }, Quaternion { x: qx, y: qy, z: qz, w: qw }))];
+        let angles = tick.sensors.map(|s| s.joint_angle);
+        for (joint, transform) in self.model.joint_transforms(&angles) {
+            transforms.push(frame(&joint.parent, &joint.child, split(&transform)));
         }
         FrameTransforms { transforms }
     }
 
-    /// The robot as primitives attached to its frames: the body box, each link a box ending
-    /// at its D-H frame's origin, each foot a sphere.
+    /// The robot model's shapes, each attached to its link's frame.
     fn robot_model(&self) -> SceneUpdate {
-        let colour = |r, g, b| Some(Color { r, g, b, a: 1.0 });
-        let body = &self.robot.body;
-        let mut entities = vec![SceneEntity {
-            frame_id: "body".into(),
-            id: "body".into(),
-            // Follow the frame as it moves (the default pins the entity where the frame was).
-            frame_locked: true,
-            cubes: vec![CubePrimitive {
-                pose: Some(identity()),
-                size: Some(FoxVector3 { x: body.length, y: body.width, z: body.height }),
-                color: colour(0.3, 0.4, 0.6),
-            }],
-            ..SceneEntity::default()
-        }];
-        let links = self.robot.links();
-        for leg in LegId::ALL {
-            for (j, link) in links.iter().enumerate() {
-                let mut pose = identity();
-                pose.position = Some(FoxVector3 { x: -link.length / 2.0, y: 0.0, z: 0.0 });
+        let entities = self
+            .model
+            .links
+            .iter()
+            .map(|link| {
                 let mut entity = SceneEntity {
-                    frame_id: frame_name(leg, j + 1),
-                    id: format!("{leg}/link{}", j + 1),
+                    frame_id: link.name.clone(),
+                    id: link.name.clone(),
+                    // Follow the frame as it moves (the default pins the entity where the frame was).
                     frame_locked: true,
-                    cubes: vec![CubePrimitive {
-                        pose: Some(pose),
-                        size: Some(FoxVector3 { x: link.length, y: 0.025, z: 0.025 }),
-                        color: colour(0.8, 0.6, 0.2),
-                    }],
                     ..SceneEntity::default()
                 };
-                if j == 2 {
-                    let diameter = 2.0 * self.robot.leg.foot_radius;
-                    entity.spheres = vec![SpherePrimitive {
-                        pose: Some(identity()),
-                        size: Some(FoxVector3 { x: diameter, y: diameter, z: diameter }),
-                        color: colour(0.2, 0.2, 0.2),
-                    }];
+                for part in &link.parts {
+                    let [r, g, b] = part.colour.rgb;
+                    let color = Some(Color { r, g, b, a: 1.0 });
+                    match part.shape {
+                        Shape::Box { size: [x, y, z], centre } => {
+                            entity.cubes.push(CubePrimitive { pose: Some(at(centre)), size: Some(FoxVector3 { x, y, z }), color })
+                        }
+                        Shape::Sphere { radius } => {
+                            let d = 2.0 * radius;
+                            entity.spheres.push(SpherePrimitive { pose: Some(at([0.0; 3])), size: Some(FoxVector3 { x: d, y: d, z: d }), color })
+                        }
+                    }
                 }
-                entities.push(entity);
-            }
-        }
+                entity
+            })
+            .collect();
         SceneUpdate { deletions: Vec::new(), entities }
     }
 }
 
-fn frame_name(leg: LegId, frame: usize) -> String {
-    format!("{leg}/frame{frame}")
-}
-
-fn identity() -> Pose {
-    Pose { position: Some(FoxVector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }
+fn at([x, y, z]: [f64; 3]) -> Pose {
+    Pose { position: Some(FoxVector3 { x, y, z }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }
 }
 
 fn split(frame: &Matrix4<f64>) -> (FoxVector3, Quaternion) {

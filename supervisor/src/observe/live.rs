@@ -13,7 +13,7 @@ use std::sync::Arc;
 use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServerHandle};
 use schemas::RobotDescription;
 
-use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
+use crate::observe::channels::{Outgoing, TickEncoder, all_channels};
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
 
@@ -71,7 +71,7 @@ impl LiveView {
         for channel in all_channels() {
             let raw = context
                 .channel_builder(channel.topic.clone())
-                .message_encoding(MESSAGE_ENCODING)
+                .message_encoding(channel.message_encoding)
                 .schema(channel.schema)
                 .build_raw()
                 .map_err(|source| LiveError::Channel { topic: channel.topic.clone(), source })?;

@@ -3,7 +3,9 @@
 //! publish time as publish time, so Foxglove's 3D panel shows the robot walking. A metadata
 //! record `hexapod` holds what the messages cannot tell: the run's identity (`run`, JSON)
 //! and the robot description (`robot`, TOML), so `hexapod report` can recompute the run's
-//! summary from the file alone.
+//! summary from the file alone. The robot's URDF is both on `/robot_description` (where
+//! Foxglove's 3D panel loads it from) and an attachment `robot.urdf` (for other tools:
+//! `mcap get attachment --name robot.urdf`).
 //!
 //! The file is written without seeking, zstd-compressed in chunks, and flushed (chunk
 //! closed, buffer written) at least once a second: a killed recorder leaves a file whose
@@ -19,7 +21,9 @@ use mcap::records::MessageHeader;
 use mcap::write::{NoSeek, WriteOptions};
 use schemas::RobotDescription;
 
-use crate::observe::channels::{MESSAGE_ENCODING, Outgoing, TickEncoder, all_channels};
+use crate::observe::channels::{Outgoing, TickEncoder, all_channels};
+use crate::observe::robot_model::RobotModel;
+use crate::observe::urdf::to_urdf;
 use crate::run::identity::RunIdentity;
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
@@ -28,6 +32,8 @@ use physics_agent::Terrain;
 pub const METADATA_NAME: &str = "hexapod";
 pub const METADATA_RUN: &str = "run";
 pub const METADATA_ROBOT: &str = "robot";
+/// The attachment holding the robot's URDF.
+pub const URDF_ATTACHMENT: &str = "robot.urdf";
 
 type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
 
@@ -100,7 +106,7 @@ impl Recorder {
             let schema = &channel.schema;
             let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(RecordError::mcap(&schema.name))?;
             let id = writer
-                .add_channel(schema_id, &channel.topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .add_channel(schema_id, &channel.topic, channel.message_encoding, &BTreeMap::new())
                 .map_err(RecordError::mcap(&channel.topic))?;
             channels.insert(channel.topic, id);
         }
@@ -114,6 +120,14 @@ impl Recorder {
             ]),
         };
         recorder.writer.write_metadata(&metadata).map_err(RecordError::mcap("write the run's metadata"))?;
+        let urdf = mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: URDF_ATTACHMENT.into(),
+            media_type: "application/xml".into(),
+            data: to_urdf(&RobotModel::new(robot)).into_bytes().into(),
+        };
+        recorder.writer.attach(&urdf).map_err(RecordError::mcap("attach the robot's URDF"))?;
         for message in recorder.encoder.scene(0) {
             recorder.write(&message)?;
         }
@@ -153,8 +167,8 @@ impl Recorder {
     }
 }
 
-/// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata
-/// and every message that reads back (up to where the file was cut) into a new file.
+/// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata,
+/// its attachments and every message that reads back (up to where the file was cut) into a new file.
 /// Returns the number of messages copied. An input that is not an MCAP file is refused
 /// before the output is created.
 pub fn recover(input: &Path, output: &Path) -> Result<u64, RecordError> {
@@ -163,7 +177,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<u64, RecordError> {
     if !bytes.starts_with(MCAP_MAGIC) {
         return Err(not_a_recording());
     }
-    // The run's metadata record is outside the chunks, ahead of the messages.
+    // The run's metadata and attachments are outside the chunks, ahead of the messages.
     let records = mcap::read::LinearReader::new(&bytes).map_err(|_| not_a_recording())?;
     let stream = mcap::MessageStream::new(&bytes).map_err(|_| not_a_recording())?;
     let file = File::create(output).map_err(|source| RecordError::Create { path: output.to_path_buf(), source })?;
@@ -171,8 +185,19 @@ pub fn recover(input: &Path, output: &Path) -> Result<u64, RecordError> {
     let mut writer =
         WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(BufWriter::new(file)).map_err(RecordError::mcap(&writing))?;
     for record in records.map_while(Result::ok) {
-        if let mcap::records::Record::Metadata(metadata) = record {
-            writer.write_metadata(&metadata).map_err(RecordError::mcap(&writing))?;
+        match record {
+            mcap::records::Record::Metadata(metadata) => writer.write_metadata(&metadata).map_err(RecordError::mcap(&writing))?,
+            mcap::records::Record::Attachment { header, data, .. } => {
+                let attachment = mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name,
+                    media_type: header.media_type,
+                    data,
+                };
+                writer.attach(&attachment).map_err(RecordError::mcap(&writing))?;
+            }
+            _ => {}
         }
     }
     let mut copied = 0;
