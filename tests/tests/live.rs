@@ -122,6 +122,49 @@ fn a_foxglove_client_gets_the_channels_and_messages_of_a_live_run() {
     finishes(run, Duration::from_secs(120));
 }
 
+/// The npm `@foxglove/ws-protocol` client (what Lichtblick and Foxglove's older apps speak)
+/// watching a live run under `subprotocol`: what it decoded.
+fn watch_with_the_npm_client(subprotocol: &str) -> Value {
+    let dir = scratch();
+    let config = support::patient_config(&dir);
+    let (run, address) = start_live_run(&["run", "--duration", "30", "--config", config.to_str().unwrap()]);
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node/watch_live.js");
+    let output = support::node::node(&script).args([address.as_str(), subprotocol, "60"]).output().expect("node runs");
+    let watched: Value = serde_json::from_slice(&output.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {} {}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr)));
+    assert!(output.status.success(), "the client did not get every channel: {watched:#}");
+    let mut run = run;
+    run.kill().unwrap();
+    run.wait().unwrap();
+    watched
+}
+
+fn assert_every_channel_decoded(watched: &Value, subprotocol: &str) {
+    assert_eq!(watched["protocol"], subprotocol, "{watched:#}");
+    let topics = watched["topics"].as_object().unwrap();
+    assert_eq!(topics.len(), 25, "{topics:?}");
+    for (topic, entry) in topics {
+        assert!(entry["messages"].as_u64().unwrap() >= 2, "{topic}: {entry}");
+        assert_eq!(entry["failures"], 0, "{topic}: {entry}");
+    }
+    assert_eq!(topics["/tf"]["schemaName"], "foxglove.FrameTransforms");
+    assert_eq!(topics["/robot_description"]["schemaName"], "std_msgs/String");
+    let urdf = hexapod().args(["config", "urdf"]).output().unwrap().stdout;
+    assert_eq!(watched["robotDescription"].as_str(), std::str::from_utf8(&urdf).ok());
+}
+
+#[test]
+fn the_npm_foxglove_client_decodes_every_channel_under_the_protocol_s_first_name() {
+    let watched = watch_with_the_npm_client("foxglove.websocket.v1");
+    assert_every_channel_decoded(&watched, "foxglove.websocket.v1");
+}
+
+#[test]
+fn the_npm_foxglove_client_decodes_every_channel_under_the_sdk_name() {
+    let watched = watch_with_the_npm_client("foxglove.sdk.v1");
+    assert_every_channel_decoded(&watched, "foxglove.sdk.v1");
+}
+
 #[test]
 fn a_client_that_never_reads_does_not_hold_the_run_up() {
     let dir = scratch();

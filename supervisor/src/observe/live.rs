@@ -1,5 +1,7 @@
 //! The live view: a run served to Foxglove over the `foxglove` crate's WebSocket server,
-//! with the same channels as the recording (`channels`).
+//! with the same channels as the recording (`channels`). The server listens on a loopback
+//! port behind `live_front`, which listens on the user's address and lets clients in under
+//! either name of the protocol (`foxglove.sdk.v1`, `foxglove.websocket.v1`).
 //!
 //! It never holds the run up: with no client subscribed to any channel a tick costs one
 //! check and nothing is encoded; messages for a client go into that client's bounded queue
@@ -14,6 +16,7 @@ use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServerHandle};
 use schemas::RobotDescription;
 
 use crate::observe::channels::{Outgoing, TickEncoder, all_channels};
+use crate::observe::live_front::LiveFront;
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
 
@@ -24,13 +27,16 @@ pub enum LiveError {
     Channel { topic: String, source: foxglove::FoxgloveError },
     /// The address is taken or not ours (bad input).
     #[error("--foxglove {address}: cannot serve the live view: {source}")]
-    Serve { address: SocketAddr, source: foxglove::FoxgloveError },
+    Listen { address: SocketAddr, source: std::io::Error },
+    /// The server behind the front could not start on a loopback port.
+    #[error("cannot start the live view's server: {0}")]
+    Serve(foxglove::FoxgloveError),
 }
 
 impl LiveError {
     /// An address that cannot be served is the user's to change.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, LiveError::Serve { .. })
+        matches!(self, LiveError::Listen { .. })
     }
 }
 
@@ -48,6 +54,8 @@ pub struct LiveView {
     /// Keeps the channels' context (and so the server's sink) alive.
     _context: Arc<Context>,
     server: Option<WebSocketServerHandle>,
+    /// Where clients connect (in front of the server).
+    front: Option<LiveFront>,
     address: SocketAddr,
     channels: BTreeMap<String, Arc<RawChannel>>,
     encoder: TickEncoder,
@@ -77,19 +85,23 @@ impl LiveView {
                 .map_err(|source| LiveError::Channel { topic: channel.topic.clone(), source })?;
             channels.insert(channel.topic, raw);
         }
+        // The user's address first: a taken one is refused before anything else starts.
+        let listener = std::net::TcpListener::bind(address).map_err(|source| LiveError::Listen { address, source })?;
         let server = context
             .websocket_server()
             .name(format!("hexapod {}", env!("CARGO_PKG_VERSION")))
-            .bind(address.ip().to_string(), address.port())
+            .bind("127.0.0.1", 0)
             .message_backlog_size(BACKLOG)
             .start_blocking()
-            .map_err(|source| LiveError::Serve { address, source })?;
+            .map_err(LiveError::Serve)?;
+        let front = LiveFront::start(listener, SocketAddr::from(([127, 0, 0, 1], server.port())))
+            .map_err(|source| LiveError::Listen { address, source })?;
         let model_every_ticks = ((MODEL_EVERY_S / robot.physics.control_period).round() as u64).max(1);
-        let address = SocketAddr::new(address.ip(), server.port());
         Ok(LiveView {
             _context: context,
             server: Some(server),
-            address,
+            address: front.address(),
+            front: Some(front),
             channels,
             encoder: TickEncoder::new(robot, terrain),
             next_model_tick: 0,
@@ -139,6 +151,7 @@ impl LiveView {
 
     /// Stop serving: clients see the server close.
     pub fn stop(&mut self) {
+        self.front.take();
         if let Some(server) = self.server.take() {
             server.stop().detach_all();
         }

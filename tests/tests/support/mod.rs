@@ -4,6 +4,7 @@
 
 #![allow(dead_code)] // each test binary uses a part of this
 
+pub mod node;
 pub mod python;
 
 use std::path::{Path, PathBuf};
