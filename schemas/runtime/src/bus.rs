@@ -267,11 +267,36 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 
 /// Wait up to `timeout` for a listener's events; returns their ids (empty on timeout or
 /// when a signal interrupted the wait).
+///
+/// Why not `Listener::timed_wait`: it switches the listener's Unix datagram socket to
+/// blocking, sets a receive timeout, receives, and switches back around every wait: seven
+/// system calls per wake-up (measured with strace on a leg agent, 1,000 lockstep ticks:
+/// 4.3 fcntl, 1.0 setsockopt, 2.0 recvfrom per tick). Waiting once on the socket's file
+/// descriptor (`ppoll`, nanosecond timeout) and then draining it without blocking
+/// (`try_wait`) needs three: ppoll, the receive, the receive that finds it empty.
+// The project's only unsafe code: iceoryx2 hands out a listener's descriptor as a raw number
+// only (`native_handle` is unsafe because the number must not outlive the listener).
+#[allow(unsafe_code)]
 pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
-    let mut ids = Vec::new();
-    match listener.timed_wait(|activation| ids.push(activation.id.as_value()), timeout) {
-        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
-        Err(e) => Err(bus_error("listen", e)),
+    use std::os::fd::BorrowedFd;
+
+    use nix::poll::{PollFd, PollFlags, ppoll};
+    use nix::sys::time::TimeSpec;
+
+    // SAFETY: the descriptor is only borrowed for this call, and the listener (which owns it
+    // and closes it when dropped) outlives the call.
+    let fd = unsafe { BorrowedFd::borrow_raw(listener.file_descriptor().native_handle()) };
+    let mut fds = [PollFd::new(fd, PollFlags::POLLIN)];
+    match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
+        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(Vec::new()),
+        Ok(_) => {
+            let mut ids = Vec::new();
+            match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
+                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
+                Err(e) => Err(bus_error("listen", e)),
+            }
+        }
+        Err(e) => Err(bus_error("poll the listener", e)),
     }
 }
 
