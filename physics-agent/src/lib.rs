@@ -6,9 +6,11 @@
 //! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
 //! - [`core`]: one control tick (apply commands, step, report);
 //! - [`schedule`]: when each tick is due on the realtime clock;
-//! - [`tick_policy`]: whom the clock waits for at a tick, and when an agent is late or hung.
+//! - [`tick_policy`]: whom the clock waits for at a tick, and when an agent is late or hung;
+//! - [`miss_causes`]: why each leg's deadline miss on the realtime clock happened.
 
 pub mod core;
+pub mod miss_causes;
 pub mod schedule;
 pub mod sensors;
 pub mod terrain;

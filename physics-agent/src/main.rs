@@ -23,6 +23,7 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use clock::SupervisedClock;
+use physics_agent::miss_causes::MissCauses;
 use physics_agent::schedule::Schedule;
 use physics_agent::tick_policy::{Answers, Heard, LockstepNext, RealtimeLedger, lockstep_next};
 use physics_agent::{PhysicsCore, Terrain};
@@ -119,6 +120,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     let mut misses = Misses::default();
     let mut latency = LatencyRecorder::new();
     let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
+    let mut last_step = Duration::ZERO;
     for tick in 0..launch.ticks {
         if args.hold_ticks.contains(&tick) {
             clock.hold(tick, &inputs.inbox)?;
@@ -128,8 +130,12 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
             clock.await_joining(tick)?;
         }
         let observation = core.observe();
+        // How late this tick starts beyond the previous tick's own step: physics was stalled.
+        let mut stalled = Duration::ZERO;
         if launch.clock == schemas::Clock::Realtime {
-            latency.record(Series::TickStart, schedule.start(tick, Instant::now()).as_nanos() as u64);
+            let started_late = schedule.start(tick, Instant::now());
+            latency.record(Series::TickStart, started_late.as_nanos() as u64);
+            stalled = started_late.saturating_sub(last_step);
         }
         let tick_published_ns = bus::monotonic_ns();
         for ((publisher, notifier), mut sensors) in sensors_out.iter().zip(observation.legs) {
@@ -149,13 +155,19 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
                 latency.record_since(Series::Tick, tick_published_ns, bus::monotonic_ns());
                 commands
             }
-            schemas::Clock::Realtime => realtime_commands(&mut realtime, &inputs, &mut clock, tick, schedule.end(tick), &mut misses)?,
+            schemas::Clock::Realtime => {
+                let window = Window { tick, stalled, end: schedule.end(tick) };
+                realtime_commands(&mut realtime, &inputs, &mut clock, &window, &mut misses)?
+            }
         };
+        let stepping = Instant::now();
         core.apply_and_step(&commands);
+        last_step = stepping.elapsed();
     }
     run.save_latency("physics", 0, &latency)?;
     let (slips, slipped) = schedule.slips();
     println!("clock_slips={slips} clock_slipped_us={}", slipped.as_micros());
+    println!("{}", misses.causes.finish().to_line());
     println!("leg_deadline_misses={}", misses.legs);
     println!("deadline_misses={}", misses.legs + misses.body);
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
@@ -163,11 +175,12 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     Ok(misses.legs + misses.body)
 }
 
-/// Commands that were not in by their tick's deadline.
+/// Commands that were not in by their tick's deadline, and why the legs' were not.
 #[derive(Debug, Default)]
 struct Misses {
     legs: u64,
     body: u64,
+    causes: MissCauses,
 }
 
 impl Misses {
@@ -175,6 +188,25 @@ impl Misses {
         self.body += u64::from(agents & AgentId::Body.bit() != 0);
         self.legs += u64::from((agents & !AgentId::Body.bit()).count_ones());
     }
+
+    /// Agents found hung in `tick`: their misses of it and of their silent ticks are down.
+    fn hung(&mut self, tick: u64, agents: u8) {
+        self.add(agents);
+        self.causes.missed(tick, agents, Duration::ZERO, bus::monotonic_ns());
+        for agent in AgentId::in_mask(agents) {
+            if let AgentId::Leg(leg) = agent {
+                self.causes.hung(leg);
+            }
+        }
+    }
+}
+
+/// One realtime tick's collection window: how much later physics started it than its own
+/// step of the previous tick explains, and when it ends.
+struct Window {
+    tick: u64,
+    stalled: Duration,
+    end: Instant,
 }
 
 /// Lockstep: the commands of `tick` from every agent that takes part in it (see
@@ -210,7 +242,7 @@ fn lockstep_commands(
         match lockstep_next(expected, answered, started.elapsed(), hang_deadline) {
             LockstepNext::Step => break,
             LockstepNext::Hung(missing) => {
-                misses.add(missing);
+                misses.hung(tick, missing);
                 clock.mark_down(missing, tick, DownCause::Hung)?;
                 break;
             }
@@ -227,15 +259,19 @@ fn realtime_commands(
     ledger: &mut RealtimeLedger,
     inputs: &Inputs,
     clock: &mut SupervisedClock,
-    tick: u64,
-    tick_end: Instant,
+    window: &Window,
     misses: &mut Misses,
 ) -> Result<[Option<LegCommand>; 6], Box<dyn std::error::Error>> {
+    let (tick, tick_end) = (window.tick, window.end);
     loop {
-        for subscriber in &inputs.commands {
+        for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
             for command in bus::drain(subscriber)? {
-                if let Heard::Counted { joins: true } = ledger.leg_command(command, tick, &clock.liveness) {
-                    clock.mark_joined(AgentId::Leg(LegId::ALL[command.leg as usize]), tick)?;
+                let heard = ledger.leg_command(command, tick, &clock.liveness);
+                if let Heard::Counted { joins } = heard {
+                    misses.causes.command(leg, command.stamp.tick, bus::monotonic_ns());
+                    if joins {
+                        clock.mark_joined(AgentId::Leg(leg), tick)?;
+                    }
                 }
             }
         }
@@ -258,7 +294,11 @@ fn realtime_commands(
     }
     let end = ledger.end_tick(tick, &clock.liveness);
     misses.add(end.missed);
+    misses.causes.missed(tick, end.missed, window.stalled, bus::monotonic_ns());
     for (agent, from) in end.hung {
+        if let AgentId::Leg(leg) = agent {
+            misses.causes.hung(leg);
+        }
         clock.mark_down(agent.bit(), from, DownCause::Hung)?;
     }
     Ok(ledger.commands(&clock.liveness))

@@ -66,6 +66,10 @@ fn bench_realtime_reports_misses_per_10k_leg_ticks_and_tick_jitter() {
     assert!(realtime["tick_jitter_p99_us"].as_f64().is_some_and(|j| j >= 0.0));
     assert!(realtime["tick_jitter_max_us"].as_f64() >= realtime["tick_jitter_p99_us"].as_f64());
     assert_eq!(realtime["restarts"], 0);
+    // Every miss has its cause.
+    let causes = &realtime["miss_causes"];
+    let attributed: u64 = ["physics_late", "agent_down", "agent_late", "agent_skipped"].iter().map(|c| causes[c].as_u64().unwrap()).sum();
+    assert_eq!(attributed as f64, misses, "{causes}");
 }
 
 #[test]

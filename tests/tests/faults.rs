@@ -181,6 +181,12 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
     // catches up), a kill by the reap at once.
     assert!(restarts[1]["detected_after_ms"].as_f64().unwrap() >= 100.0, "{}", restarts[1]);
     assert!(restarts[0]["detected_after_ms"].as_f64().unwrap() < 100.0, "{}", restarts[0]);
+    // The stopped leg's silent ticks before it was found hung are its misses, down (a few
+    // may be physics' own stalls, which come first).
+    let causes = &summary["leg_deadline_miss_causes"];
+    let attributed: u64 = ["physics_late", "agent_down", "agent_late", "agent_skipped"].iter().map(|c| causes[c].as_u64().unwrap()).sum();
+    assert!(attributed <= summary["deadline_misses"].as_u64().unwrap(), "{causes}");
+    assert!(causes["agent_down"].as_u64().unwrap() >= 30, "{causes}");
     assert_eq!(summary["messages"]["dropped"], 0);
     assert_nothing_left(&pids_of(&summary));
 }

@@ -4,6 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use body_agent::stability::StabilityRecord;
 
+use physics_agent::miss_causes::MissCounts;
+
 use crate::analyse::metrics::Metrics;
 use crate::analyse::restarts::{Outcome, RestartEntry};
 use crate::run::identity::RunIdentity;
@@ -99,6 +101,8 @@ pub struct Summary {
     /// Process ids of the agents (multi-process runs).
     pub pids: std::collections::BTreeMap<String, u32>,
     pub deadline_misses: u64,
+    /// Why the legs' misses happened (multi-process runs; `physics_agent::miss_causes`).
+    pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
 }
@@ -156,6 +160,7 @@ pub struct RunFacts {
     pub wall_time: f64,
     pub dropped: u64,
     pub deadline_misses: u64,
+    pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
     pub pids: std::collections::BTreeMap<String, u32>,
@@ -208,6 +213,7 @@ impl Summary {
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             pids: facts.pids,
             deadline_misses: facts.deadline_misses,
+            leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: facts.record,
         }
@@ -281,7 +287,16 @@ impl Summary {
             ),
             (
                 "messages",
-                format!("{} total, {} dropped, {} deadline misses", self.messages.total, self.messages.dropped, self.deadline_misses),
+                format!(
+                    "{} total, {} dropped, {} deadline misses{}",
+                    self.messages.total,
+                    self.messages.dropped,
+                    self.deadline_misses,
+                    self.leg_deadline_miss_causes.filter(|c| c.total() > 0).map_or(String::new(), |c| format!(
+                        " (legs: physics late {}, leg late {}, leg skipped {}, leg down {})",
+                        c.physics_late, c.agent_late, c.agent_skipped, c.agent_down
+                    ))
+                ),
             ),
             ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
         ];

@@ -3,7 +3,7 @@
 //! itself, `tick_start` in [`runtime::latency`]), how often that schedule slipped because
 //! physics was not run for more than half a period, and how much CPU time the hypervisor
 //! took from the VM meanwhile (steal time: a stall of the VM is not a fault of ours, but it
-//! is in the figures).
+//! is in the figures). Every leg miss is attributed to a cause (`miss_causes`).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -11,6 +11,8 @@ use std::sync::atomic::AtomicBool;
 use runtime::latency::Series;
 use schemas::Clock;
 use serde::Serialize;
+
+use physics_agent::miss_causes::MissCounts;
 
 use crate::bench::BenchError;
 use crate::bench::machine::steal_ms;
@@ -38,6 +40,9 @@ pub struct Realtime {
     /// Agents restarted because they were silent for `supervision.hang_periods`: their
     /// down time is part of the figures above.
     pub restarts: usize,
+    /// Every leg miss by its cause (`physics_agent::miss_causes`): they add up to
+    /// `deadline_misses`.
+    pub miss_causes: MissCounts,
 }
 
 /// Run `setup` for `ticks` on the realtime clock.
@@ -59,5 +64,6 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<R
         clock_slipped_ms: facts.clock_slipped_us as f64 / 1e3,
         vm_steal_ms,
         restarts: facts.faults.records().len(),
+        miss_causes: facts.leg_miss_causes,
     })
 }

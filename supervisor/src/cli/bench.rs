@@ -135,6 +135,16 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
                     "deadline misses",
                     format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k),
                 ),
+                (
+                    "miss causes",
+                    {
+                        let c = &result.miss_causes;
+                        format!(
+                            "physics started the tick > 1 ms late {}, leg late {} (by at most {} us), leg skipped the tick {}, leg down {}",
+                            c.physics_late, c.agent_late, c.agent_late_max_us, c.agent_skipped, c.agent_down
+                        )
+                    },
+                ),
                 ("body misses", format!("{} of {} ticks", result.body_deadline_misses, result.leg_ticks / 6)),
                 (
                     "tick start",

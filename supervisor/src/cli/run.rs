@@ -13,6 +13,7 @@ use leg_agent::GaitMode;
 use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use physics_agent::Terrain;
+use physics_agent::miss_causes::MissCounts;
 use schemas::Clock;
 use supervisor::analyse::metrics::Metrics;
 use supervisor::analyse::restarts::restart_entries;
@@ -191,7 +192,14 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         RanFacts { deadline_misses: ran.deadline_misses(), faults: ran.faults, ik_failures: ran.ik_failures, ..RanFacts::default() }
     } else {
         let ran = multi_process::run(&setup, args.clock, ticks, &values::stop_on_signals()?, &mut observe)?;
-        RanFacts { deadline_misses: ran.deadline_misses, faults: ran.faults, dropped: ran.dropped, pids: ran.pids, ik_failures: 0 }
+        RanFacts {
+            deadline_misses: ran.deadline_misses,
+            leg_deadline_miss_causes: Some(ran.leg_miss_causes),
+            faults: ran.faults,
+            dropped: ran.dropped,
+            pids: ran.pids,
+            ik_failures: 0,
+        }
     };
     progress.finish_and_clear();
     if let Some(error) = record_error {
@@ -211,6 +219,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             wall_time: started.elapsed().as_secs_f64(),
             dropped: facts.dropped,
             deadline_misses: facts.deadline_misses,
+            leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: args.record.as_ref().map(|p| p.display().to_string()),
             pids: facts.pids,
@@ -230,6 +239,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
 struct RanFacts {
     faults: FaultLog,
     deadline_misses: u64,
+    leg_deadline_miss_causes: Option<MissCounts>,
     dropped: u64,
     pids: BTreeMap<String, u32>,
     ik_failures: u64,

@@ -34,6 +34,7 @@ use std::time::{Duration, Instant};
 use runtime::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
 use runtime::latency::LatencyRecorder;
 use runtime::launch::AgentLaunch;
+use physics_agent::miss_causes::MissCounts;
 use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
 
 use self::assembly::{Assembler, Subscriptions};
@@ -56,6 +57,8 @@ pub struct ProcessFacts {
     pub deadline_misses: u64,
     /// Of those, the legs' (the rest are the body's).
     pub leg_deadline_misses: u64,
+    /// Why each of the legs' misses happened (realtime clock; in lockstep only hangs miss).
+    pub leg_miss_causes: MissCounts,
     /// Messages expected but never read.
     pub dropped: u64,
     pub faults: FaultLog,
@@ -323,6 +326,9 @@ impl<'a> Supervisor<'a> {
                     let mut numbers = slips.split(" clock_slipped_us=").map(|n| n.trim().parse().unwrap_or(0));
                     self.facts.clock_slips = numbers.next().unwrap_or(0);
                     self.facts.clock_slipped_us = numbers.next().unwrap_or(0);
+                }
+                if let Some(causes) = MissCounts::from_line(&line) {
+                    self.facts.leg_miss_causes = causes;
                 }
                 if let Some(n) = line.strip_prefix("leg_deadline_misses=") {
                     self.facts.leg_deadline_misses = n.trim().parse().unwrap_or(0);
