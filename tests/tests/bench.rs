@@ -68,8 +68,7 @@ fn bench_realtime_reports_misses_per_10k_leg_ticks_and_tick_jitter() {
     assert_eq!(realtime["restarts"], 0);
     // Every miss has its cause.
     let causes = &realtime["miss_causes"];
-    let attributed: u64 = ["physics_late", "agent_down", "agent_late", "agent_skipped"].iter().map(|c| causes[c].as_u64().unwrap()).sum();
-    assert_eq!(attributed as f64, misses, "{causes}");
+    assert_eq!(support::attributed_misses(causes) as f64, misses, "{causes}");
 }
 
 #[test]

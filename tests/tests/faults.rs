@@ -184,8 +184,7 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
     // The stopped leg's silent ticks before it was found hung are its misses, down (a few
     // may be physics' own stalls, which come first).
     let causes = &summary["leg_deadline_miss_causes"];
-    let attributed: u64 = ["physics_late", "agent_down", "agent_late", "agent_skipped"].iter().map(|c| causes[c].as_u64().unwrap()).sum();
-    assert!(attributed <= summary["deadline_misses"].as_u64().unwrap(), "{causes}");
+    assert!(support::attributed_misses(causes) <= summary["deadline_misses"].as_u64().unwrap(), "{causes}");
     assert!(causes["agent_down"].as_u64().unwrap() >= 30, "{causes}");
     assert_eq!(summary["messages"]["dropped"], 0);
     assert_nothing_left(&pids_of(&summary));

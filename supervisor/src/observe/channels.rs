@@ -104,6 +104,7 @@ pub struct TickEncoder {
     control_period: f64,
     /// The ground scene, encoded once (a rough terrain's mesh is large).
     ground: Vec<u8>,
+    urdf: String,
     /// `{"data": URDF}`.
     robot_description: Vec<u8>,
 }
@@ -111,11 +112,13 @@ pub struct TickEncoder {
 impl TickEncoder {
     pub fn new(robot: &RobotDescription, terrain: &Terrain) -> TickEncoder {
         let model = RobotModel::new(robot);
-        let robot_description = serde_json::to_vec(&serde_json::json!({ "data": to_urdf(&model) })).expect("a string serialises");
+        let urdf = to_urdf(&model);
+        let robot_description = serde_json::to_vec(&serde_json::json!({ "data": urdf })).expect("a string serialises");
         TickEncoder {
             model,
             control_period: robot.physics.control_period,
             ground: wire::encode(&ground_scene(terrain)),
+            urdf,
             robot_description,
         }
     }
@@ -160,6 +163,11 @@ impl TickEncoder {
             Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.clone() },
             Outgoing { topic: ROBOT_DESCRIPTION_TOPIC.into(), log_time, publish_time: 0, data: self.robot_description.clone() },
         ]
+    }
+
+    /// The robot's URDF (what `/robot_description` carries).
+    pub fn urdf(&self) -> &str {
+        &self.urdf
     }
 
     /// world -> body from the ground truth; every joint of the robot model from the sensed

@@ -22,8 +22,6 @@ use mcap::write::{NoSeek, WriteOptions};
 use schemas::RobotDescription;
 
 use crate::observe::channels::{Outgoing, TickEncoder, all_channels};
-use crate::observe::robot_model::RobotModel;
-use crate::observe::urdf::to_urdf;
 use crate::run::identity::RunIdentity;
 use crate::tick::TickMessages;
 use physics_agent::Terrain;
@@ -125,7 +123,7 @@ impl Recorder {
             create_time: 0,
             name: URDF_ATTACHMENT.into(),
             media_type: "application/xml".into(),
-            data: to_urdf(&RobotModel::new(robot)).into_bytes().into(),
+            data: recorder.encoder.urdf().as_bytes().into(),
         };
         recorder.writer.attach(&urdf).map_err(RecordError::mcap("attach the robot's URDF"))?;
         for message in recorder.encoder.scene(0) {

@@ -112,7 +112,7 @@ const BODY_COLOUR: Colour = Colour { name: "body", rgb: [0.3, 0.4, 0.6] };
 const LINK_COLOUR: Colour = Colour { name: "link", rgb: [0.8, 0.6, 0.2] };
 const FOOT_COLOUR: Colour = Colour { name: "foot", rgb: [0.2, 0.2, 0.2] };
 
-/// A link's frame name, e.g. `L1/femur`; `foot` for the foot.
+/// A leg's link or joint name, e.g. `L1/femur`, `L1/coxa-femur`.
 pub fn link_name(leg: LegId, link: &str) -> String {
     format!("{leg}/{link}")
 }
@@ -183,33 +183,28 @@ impl RobotModel {
             (joint, transform)
         })
     }
-
-    /// Every link's frame in the body frame at the given joint angles.
-    pub fn link_frames(&self, angles: &[[f64; 3]; 6]) -> Vec<(&str, Matrix4<f64>)> {
-        let mut frames: Vec<(&str, Matrix4<f64>)> = vec![(BASE_LINK, Matrix4::identity())];
-        for (joint, transform) in self.joint_transforms(angles) {
-            let parent = frames.iter().find(|(name, _)| *name == joint.parent).expect("parents come first").1;
-            frames.push((&joint.child, parent * transform));
-        }
-        frames
-    }
-
-    /// The total mass (kg).
-    pub fn total_mass(&self) -> f64 {
-        self.links.iter().map(|l| l.inertial.mass).sum()
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Every link's frame in the body frame at the given joint angles.
+    fn link_frames<'a>(model: &'a RobotModel, angles: &[[f64; 3]; 6]) -> Vec<(&'a str, Matrix4<f64>)> {
+        let mut frames: Vec<(&str, Matrix4<f64>)> = vec![(BASE_LINK, Matrix4::identity())];
+        for (joint, transform) in model.joint_transforms(angles) {
+            let parent = frames.iter().find(|(name, _)| *name == joint.parent).expect("parents come first").1;
+            frames.push((&joint.child, parent * transform));
+        }
+        frames
+    }
+
     #[test]
     fn every_foot_frame_is_where_the_kinematics_puts_the_foot() {
         let robot = RobotDescription::default_robot();
         let model = RobotModel::new(&robot);
         let angles = [[0.3, -0.4, 1.1], [-0.2, 0.5, 0.9], [0.0, 0.0, 0.0], [1.0, -1.2, 2.0], [-0.7, 0.1, -0.5], [0.2, 0.3, 0.4]];
-        let frames = model.link_frames(&angles);
+        let frames = link_frames(&model, &angles);
         for leg in LegId::ALL {
             let foot = frames.iter().find(|(name, _)| *name == link_name(leg, "foot")).unwrap().1;
             let expected = LegKinematics::new(&robot, leg).forward(&angles[leg.index()]);
@@ -221,7 +216,8 @@ mod tests {
     #[test]
     fn the_model_weighs_what_the_description_says() {
         let robot = RobotDescription::default_robot();
-        assert!((RobotModel::new(&robot).total_mass() - robot.total_mass()).abs() < 1e-12);
+        let mass: f64 = RobotModel::new(&robot).links.iter().map(|link| link.inertial.mass).sum();
+        assert!((mass - robot.total_mass()).abs() < 1e-12);
     }
 
     #[test]

@@ -5,6 +5,7 @@
 #![allow(dead_code)] // each test binary uses a part of this
 
 pub mod node;
+pub mod provision;
 pub mod python;
 
 use std::path::{Path, PathBuf};
@@ -186,4 +187,13 @@ pub fn wait_for_children(pid: u32, count: usize) -> Vec<(u32, String)> {
 /// Open file descriptors of a process.
 pub fn open_fds(pid: u32) -> usize {
     std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count())
+}
+
+/// The legs' deadline misses a summary (`leg_deadline_miss_causes`) or the realtime
+/// benchmark (`miss_causes`) attributes to a cause.
+pub fn attributed_misses(causes: &serde_json::Value) -> u64 {
+    ["physics_late", "agent_down", "agent_late", "agent_skipped"]
+        .iter()
+        .map(|cause| causes[cause].as_u64().unwrap_or_else(|| panic!("no {cause} in {causes}")))
+        .sum()
 }

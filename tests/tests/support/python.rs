@@ -9,6 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::{Mutex, OnceLock};
 
+use super::provision::{install_atomically, run_installer, tools_dir};
+
 /// A set of PyPI packages the tests import.
 pub struct PythonTools {
     /// The folder name under the target directory: `python-<name>`.
@@ -42,31 +44,15 @@ impl PythonTools {
         command.output().is_ok_and(|o| o.status.success())
     }
 
-    /// Install into a fresh folder next to `dir`, then rename it into place: parallel test
-    /// binaries never see half an installation.
-    fn install(&self, dir: &Path) -> Result<(), String> {
-        let staging = dir.with_extension(format!("staging-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&staging);
+    fn install(&self, staging: &Path) -> Result<(), String> {
         for packages in self.installs {
-            let output = Command::new("python3")
-                .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-warn-script-location", "--target"])
-                .arg(&staging)
-                .args(*packages)
-                .output()
-                .map_err(|e| format!("cannot run python3 -m pip: {e}"))?;
-            if !output.status.success() {
-                return Err(format!("pip install {} failed: {}", packages.join(" "), String::from_utf8_lossy(&output.stderr)));
-            }
+            let mut pip = Command::new("python3");
+            pip.args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-warn-script-location", "--target"])
+                .arg(staging)
+                .args(*packages);
+            run_installer(pip, &format!("pip install {}", packages.join(" ")))?;
         }
-        match std::fs::rename(&staging, dir) {
-            Ok(()) => Ok(()),
-            // Another test binary was quicker: use its installation.
-            Err(_) if self.can_import(Some(dir)) => {
-                let _ = std::fs::remove_dir_all(&staging);
-                Ok(())
-            }
-            Err(e) => Err(format!("cannot move {} into place: {e}", staging.display())),
-        }
+        Ok(())
     }
 
     /// The PYTHONPATH under which `python3` imports these tools (`None`: it already does).
@@ -79,10 +65,9 @@ impl PythonTools {
                 if self.can_import(None) {
                     return None;
                 }
-                let target = super::profile_dir().parent().expect("the profile folder is inside the target directory").to_path_buf();
-                let dir = target.join(format!("python-{}", self.name));
+                let dir = tools_dir(&format!("python-{}", self.name));
                 if !self.can_import(Some(&dir)) {
-                    self.install(&dir).unwrap_or_else(|e| panic!("the tests need the PyPI packages {}: {e}", self.imports));
+                    install_atomically(&dir, |staging| self.install(staging), |dir| self.can_import(Some(dir))).unwrap_or_else(|e| panic!("the tests need the PyPI packages {}: {e}", self.imports));
                 }
                 assert!(self.can_import(Some(&dir)), "python3 cannot import {} from {}", self.imports, dir.display());
                 Some(dir)
