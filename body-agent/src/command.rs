@@ -107,6 +107,7 @@ impl BodyController {
             vertical_velocity: posture.vertical_velocity,
             roll_rate: posture.roll_rate,
             pitch_rate: posture.pitch_rate,
+            governor_scale: self.scale,
             ..BodyCommand::from(velocity.scaled(self.scale))
         }
     }

@@ -146,6 +146,34 @@
 //!   handshake, and they wait through its swing too (measured: L3 killed mid-swing, the
 //!   other half stepped a whole swing late). In the steady gait no leg waits for a missing
 //!   or searching neighbour, so the rule changes nothing there.
+//! - **Rule 13, the first step as a wave** (`first-step-wave`, ours): rules 8-10 form the
+//!   tripod's two halves, which is the steady gait only where a cycle has two swing slots.
+//!   A cycle lasts t_swing + stride / v and its swings follow each other one t_swing apart
+//!   (rule 3: a leg lifts off as the leg behind it touches down), so it has
+//!   stride / (v t_swing) + 1 slots ([`swing_slots`]): 2 at the paper's 0.1 m/s, 3 at
+//!   0.05 m/s, 6 at 0.02 m/s. With more, the steady gait is a wave. Measured (ideal ground
+//!   and physics, every start): on each side the lift-offs run from rear to front one slot
+//!   apart, and one side is a slot behind the other: L3, then L2 and R3, then L1 and R2,
+//!   then R1 (or the mirror image, R3 first), slots taken modulo the cycle (at 0.05 m/s R1
+//!   swings with L3; at 0.02 m/s two slots stay empty). Rules 8-10 started that wave as two
+//!   halves and the legs needed two to three cycles to drift into it (ideal ground, 50
+//!   starts, median: 2.4 cycles at 0.02 m/s, 1.7 at 0.05 m/s). Rule 13 forms the wave in the
+//!   first step instead, at a speed with at least [`WAVE_SLOTS`] slots (rules 8-10 are then
+//!   off): the hindmost pair along the travel starts at once (the handshake lets one go
+//!   first); every other first step waits, even past its PEP (unless urgent), until its
+//!   *wave predecessor* touches down ([`wave_predecessor`]: the ipsilateral leg behind it;
+//!   for a hindmost leg, the other hindmost leg), then lifts off from wherever its foot is
+//!   (rule 1, its handshake and the stability guard still apply). That is the steady
+//!   pattern from the first lift-off on. Up to [`FOLDED_WAVE_SLOTS`] slots the wave's last
+//!   first step (slot 3) would come a whole cycle after its first: that leg, the foremost on
+//!   the side that started second, joins its diagonal's first swing instead (slot 3 is slot
+//!   0 there): a foremost leg's first step lifts off when it sees a leg two steps away begin
+//!   to be held back by a swing, within rule 8's [`JOIN_WINDOW`] (not held itself, that
+//!   swing is the diagonal hindmost leg's). Rule 11 counts a first step as out of turn when it
+//!   lifted off before its turn. The legs take the speed of the *walk*, not the body's: the
+//!   body command says how much the stability governor slows the body
+//!   (`BodyCommand::governor_scale`), which at 0.1 m/s dips to 0.065 m/s in the first step,
+//!   a wave's speed by the slots.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -172,10 +200,11 @@ pub enum Rule {
     FirstStepYield,
     Recoordination,
     WaitForMyHalf,
+    FirstStepWave,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 12] = [
+    pub const ALL: [Rule; 13] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -188,9 +217,10 @@ impl Rule {
         Rule::FirstStepYield,
         Rule::Recoordination,
         Rule::WaitForMyHalf,
+        Rule::FirstStepWave,
     ];
 
-    /// The rule's number in the readings above (1-12).
+    /// The rule's number in the readings above (1-13).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -210,6 +240,7 @@ impl Rule {
             Rule::FirstStepYield => "first-step-yield",
             Rule::Recoordination => "recoordination",
             Rule::WaitForMyHalf => "wait-for-my-half",
+            Rule::FirstStepWave => "first-step-wave",
         }
     }
 
@@ -228,6 +259,7 @@ impl Rule {
             Rule::FirstStepYield => "of two diagonal first steps at once, the front one yields",
             Rule::Recoordination => "a leg coming back or a new command makes the next step a first step",
             Rule::WaitForMyHalf => "a leg of my half waiting for a missing or searching neighbour holds me back",
+            Rule::FirstStepWave => "at a wave's speed a first step waits for the leg behind it to land",
         }
     }
 
@@ -420,6 +452,38 @@ fn two_steps_away(me: LegId) -> Vec<LegId> {
         .into_iter()
         .filter(|leg| !neighbours.contains(leg) && leg.neighbours().iter().any(|n| neighbours.contains(n)))
         .collect()
+}
+
+/// Rule 13: a steady gait with at least this many swing slots per cycle is a wave.
+pub const WAVE_SLOTS: f64 = 2.5;
+
+/// Rule 13: up to this many slots per cycle the wave's last first step (slot 3) would come a
+/// cycle after its first (slot 0): it steps in slot 0 instead.
+pub const FOLDED_WAVE_SLOTS: f64 = 3.05;
+
+/// Rule 13: the swing slots of the steady gait's cycle at this stance `speed`: its cycle is
+/// t_swing + stride / speed and its swings follow each other one t_swing apart, so a cycle
+/// has stride / (speed t_swing) + 1 slots (2 for the tripod, 3 for the tetrapod, 6 for the
+/// pentapod-like wave of the paper's Table 2). Zero for a standing body.
+pub fn swing_slots(stride: f64, speed: f64, t_swing: f64) -> f64 {
+    if speed > 0.0 { stride / (speed * t_swing) + 1.0 } else { 0.0 }
+}
+
+/// Rule 13: did a leg two steps away begin to be held back by a swing at most `window` (s)
+/// ago? For a foremost leg not held itself, the swing is its diagonal hindmost leg's.
+pub fn other_half_began_to_swing(me: LegId, seen: &Observations, window: f64) -> bool {
+    two_steps_away(me).into_iter().any(|leg| seen.held_for[leg.index()].is_some_and(|held| held <= window))
+}
+
+/// Rule 13: the leg whose touch-down is my turn in a wave: the ipsilateral leg behind me
+/// along the travel; for the hindmost pair, each other.
+pub fn wave_predecessor(me: LegId, travel: Travel) -> LegId {
+    me.behind(travel).unwrap_or(me.contralateral())
+}
+
+/// Rule 13: did my wave predecessor touch down on this tick?
+pub fn my_wave_predecessor_touched_down(me: LegId, seen: &Observations) -> bool {
+    seen.touched_down(wave_predecessor(me, seen.travel))
 }
 
 /// Rule 11: the stride axis turning by more than this (deg) is a new walk.
@@ -678,6 +742,52 @@ mod tests {
         assert!(!yields_in_a_clash(R3, Travel::Forward) && !yields_in_a_clash(L3, Travel::Forward));
         // Walking backwards the rear legs are in front.
         assert!(yields_in_a_clash(R3, Travel::Backward) && !yields_in_a_clash(L1, Travel::Backward));
+    }
+
+    #[test]
+    fn a_cycle_has_two_slots_at_the_papers_speed_three_at_half_and_six_at_a_fifth_of_it() {
+        assert!((swing_slots(0.1, 0.1, 1.0) - 2.0).abs() < 1e-12);
+        assert!((swing_slots(0.1, 0.05, 1.0) - 3.0).abs() < 1e-12);
+        assert!((swing_slots(0.1, 0.02, 1.0) - 6.0).abs() < 1e-12);
+        assert_eq!(swing_slots(0.1, 0.0, 1.0), 0.0, "a standing body has no cycle");
+        assert!(swing_slots(0.1, 0.1, 1.0) < WAVE_SLOTS && swing_slots(0.1, 0.05, 1.0) >= WAVE_SLOTS);
+        assert!(swing_slots(0.1, 0.05, 1.0) <= FOLDED_WAVE_SLOTS && swing_slots(0.1, 0.02, 1.0) > FOLDED_WAVE_SLOTS);
+    }
+
+    #[test]
+    fn a_wave_runs_from_rear_to_front_and_the_hindmost_pair_follow_each_other() {
+        assert_eq!(wave_predecessor(L1, Travel::Forward), L2);
+        assert_eq!(wave_predecessor(R2, Travel::Forward), R3);
+        assert_eq!(wave_predecessor(L3, Travel::Forward), R3);
+        assert_eq!(wave_predecessor(R3, Travel::Forward), L3);
+        // Walking backwards the front legs are the hindmost.
+        assert_eq!(wave_predecessor(L2, Travel::Backward), L1);
+        assert_eq!(wave_predecessor(R1, Travel::Backward), L1);
+        for leg in LegId::ALL {
+            for travel in [Travel::Forward, Travel::Backward] {
+                assert!(leg.observed_legs().contains(&wave_predecessor(leg, travel)), "{leg} must see its predecessor");
+            }
+        }
+    }
+
+    #[test]
+    fn a_wave_turn_comes_with_the_predecessors_touch_down() {
+        let o = seen(&[(L2, LegPhase::Stance)], &[(L2, LegPhase::TouchDown)]);
+        assert!(my_wave_predecessor_touched_down(L1, &o));
+        assert!(!my_wave_predecessor_touched_down(R1, &o), "R1 follows R2");
+        let still_swinging = seen(&[(L2, LegPhase::TouchDown)], &[(L2, LegPhase::Swing)]);
+        assert!(!my_wave_predecessor_touched_down(L1, &still_swinging));
+    }
+
+    #[test]
+    fn a_foremost_leg_sees_its_diagonal_begin_to_swing_through_the_leg_between() {
+        // L3 lifts off: L2 is held. R1, two steps from L2, sees the diagonal's swing begin.
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(held(L2));
+        o.held_for[L2.index()] = Some(0.02);
+        assert!(other_half_began_to_swing(R1, &o, 0.1));
+        o.held_for[L2.index()] = Some(0.3);
+        assert!(!other_half_began_to_swing(R1, &o, 0.1), "too long ago");
     }
 
     #[test]

@@ -208,7 +208,7 @@ mod tests {
     const DT: f64 = 0.001;
 
     fn walking(v: f64) -> BodyCommand {
-        BodyCommand { forward_velocity: v, height: 0.14, ..BodyCommand::default() }
+        BodyCommand { forward_velocity: v, height: 0.14, governor_scale: 1.0, ..BodyCommand::default() }
     }
 
     fn swing(command: &BodyCommand, buffers: (f64, f64)) -> SwingTrajectory {

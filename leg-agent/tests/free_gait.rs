@@ -22,18 +22,24 @@ fn run(seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> Ideal
 /// decide the timing. At the default S = 0.1 m the tripod's legs are held by rule 1 through
 /// their whole stance and promotions change nothing measurable (50 seeds: convergence
 /// median/p95/max 1.21/1.39/1.60 s with rules 2 and 3 and without): their effects are
-/// measured here.
+/// measured here, with rule 13 off: three slots a cycle make this a wave's speed, where rule
+/// 13 forms the wave in the first step and would hide what rules 2 and 3 do over the steps
+/// after it.
 fn run_at_max_stride(seed: u64, switches: RuleSwitches, seconds: f64) -> IdealGround {
     let mut robot = RobotDescription::default_robot();
     robot.gait.stride = robot.gait.max_stride;
-    run_with(robot, seed, switches, true, seconds)
+    run_with(robot, seed, switches.without(Rule::FirstStepWave), true, seconds)
 }
 
-fn run_with(mut robot: RobotDescription, seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
+fn run_with(robot: RobotDescription, seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
+    run_at_speed(robot, SPEED, seed, switches, governor, seconds)
+}
+
+fn run_at_speed(mut robot: RobotDescription, speed: f64, seed: u64, switches: RuleSwitches, governor: bool, seconds: f64) -> IdealGround {
     robot.body_control.governor = governor;
     let mut config = ControllerConfig::new(&robot, DT, GaitMode::Free);
     config.switches = switches;
-    let body = walking(SPEED, &robot, DT, true);
+    let body = walking(speed, &robot, DT, true);
     let mut harness = IdealGround::random(robot, config, body, seed);
     harness.run(seconds);
     harness
@@ -144,6 +150,41 @@ fn rule_10_settles_a_same_tick_clash_of_diagonal_first_steps() {
     assert_eq!(none, 0);
     assert!((1..=10).contains(yielded));
     assert!(on_late == 0 && off_late >= 1);
+}
+
+/// Convergence in cycles of the steady period from random starts 0..`seeds` at `speed`,
+/// 60 s each (99 for a run that did not converge), after checking each run is safe and
+/// settles into `pattern`.
+fn wave_first_steps(speed: f64, switches: RuleSwitches, seeds: u64, pattern: GaitPattern) -> Vec<f64> {
+    (0..seeds)
+        .map(|seed| {
+            let h = run_at_speed(RobotDescription::default_robot(), speed, seed, switches, true, 60.0);
+            let r = &h.recorder;
+            assert_eq!(r.adjacent_overlap_ticks(), 0, "seed {seed}: adjacent legs swung together");
+            assert!(h.min_margin > 0.0, "seed {seed}: centre of mass left the support ({} m)", h.min_margin);
+            assert_eq!(r.pattern(), pattern, "seed {seed}");
+            r.convergence_time().map_or(99.0, |t_c| t_c / r.steady_period().unwrap())
+        })
+        .collect()
+}
+
+/// Rule 13 (the first step as a wave): at 0.02 m/s (six slots a cycle) and 0.05 m/s (three)
+/// the steady gait is a wave, not two halves; with the rule the first steps form it, every
+/// start locks within 1.5 cycles; without it (rules 8-10 form halves) the legs drift into
+/// the wave over two or more cycles.
+#[test]
+fn at_a_waves_speed_the_first_steps_form_the_wave() {
+    for (speed, pattern) in [(0.02, GaitPattern::PentapodLike), (0.05, GaitPattern::TetrapodLike)] {
+        let on = wave_first_steps(speed, RuleSwitches::ALL_ON, 50, pattern);
+        let off = wave_first_steps(speed, RuleSwitches::ALL_ON.without(Rule::FirstStepWave), 50, pattern);
+        let ((on_median, on_p95, on_max), (off_median, _, off_max)) = (distribution(on), distribution(off));
+        eprintln!(
+            "{speed} m/s, 50 starts, convergence in cycles median/p95/max: {on_median:.2}/{on_p95:.2}/{on_max:.2} with rule 13, \
+             {off_median:.2}/-/{off_max:.2} without"
+        );
+        assert!(on_max <= 1.5, "{speed} m/s: {on_max:.2} cycles");
+        assert!(off_median > 1.5, "{speed} m/s without rule 13: {off_median:.2} cycles");
+    }
 }
 
 #[test]

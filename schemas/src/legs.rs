@@ -159,6 +159,14 @@ impl LegId {
         }
     }
 
+    /// The ipsilateral leg behind this one in the direction of travel, if any.
+    pub fn behind(self, travel: Travel) -> Option<LegId> {
+        match travel {
+            Travel::Forward => self.ipsilateral_rear(),
+            Travel::Backward => self.ipsilateral_front(),
+        }
+    }
+
     /// How far back this leg stands along the direction of travel: 3 for the hindmost pair
     /// (L3/R3 walking forwards, L1/R1 walking backwards), 1 for the foremost.
     pub fn hindmost_rank(self, travel: Travel) -> u8 {

@@ -186,6 +186,11 @@ pub struct BodyCommand {
     pub vertical_velocity: f64,
     pub roll_rate: f64,
     pub pitch_rate: f64,
+    /// The share of the walk's velocity (the profile's) that the body agent's stability
+    /// governor lets the body move at now: 1 while it does not slow the body, 0 at a
+    /// standstill. The velocities above are already scaled by it; the legs divide by it to
+    /// know the walk they are in (rules 11 and 13), which the governor's slowing is not.
+    pub governor_scale: f64,
 }
 
 impl BodyCommand {

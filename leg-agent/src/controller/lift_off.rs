@@ -1,5 +1,5 @@
 //! When a leg's stance ends. Free gait: past its PEP (moved by rules 1-3), through rule 1's
-//! handshake, or earlier or later for a first step (rules 8-10); periodic gaits: at the phase
+//! handshake, or earlier or later for a first step (rules 8-10; rule 13 at a wave's speed); periodic gaits: at the phase
 //! table's tick. See [`crate::rules`] for each rule and our reading of it.
 
 use nalgebra::Vector3;
@@ -53,7 +53,7 @@ impl LegController {
     /// Rule 8: a first step joins the swing of my half of the legs that just began, wherever
     /// my foot is.
     pub(super) fn joins_my_half(&self, seen: &Observations) -> bool {
-        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step() && self.my_half_just_lifted_off(seen)
+        self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step_in_halves() && self.my_half_just_lifted_off(seen)
     }
 
     /// Rule 8's condition: a swing of my half began at most [`rules::JOIN_WINDOW`] of a
@@ -64,7 +64,7 @@ impl LegController {
 
     /// Rule 9: a first step does not lift off into the other half's swing.
     pub(super) fn waits_for_the_other_half(&self, seen: &Observations) -> bool {
-        self.config.switches.is_on(Rule::FirstStepWait) && self.first_step() && rules::other_half_swinging(self.leg, seen)
+        self.config.switches.is_on(Rule::FirstStepWait) && self.first_step_in_halves() && rules::other_half_swinging(self.leg, seen)
     }
 
     /// Rule 10: a first swing that clashes with the other half's, from the front leg of the two.
@@ -72,6 +72,7 @@ impl LegController {
         self.config.switches.is_on(Rule::FirstStepYield)
             && self.config.mode == GaitMode::Free
             && self.may_yield
+            && !self.wave()
             && self.phase == LegPhase::LiftOff
             && rules::yields_in_a_clash(self.leg, seen.travel)
             && rules::other_half_swinging(self.leg, seen)
@@ -93,9 +94,39 @@ impl LegController {
     /// Rule 11: a first step lifting off while legs swing and not with its half's swing that
     /// just began (it was urgent: its foot reached its rear limit while it waited).
     pub(super) fn out_of_turn(&self, seen: &Observations) -> bool {
+        if !(self.config.switches.is_on(Rule::Recoordination) && self.config.mode == GaitMode::Free && self.first_step()) {
+            return false;
+        }
+        if self.first_step_in_a_wave() {
+            return !self.wave_turn(seen);
+        }
         let joined = self.my_half_just_lifted_off(seen);
         let swinging = rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen);
-        self.config.switches.is_on(Rule::Recoordination) && self.first_step() && !joined && swinging
+        !joined && swinging
+    }
+
+    /// Rule 13 applies: a first step at a speed whose steady gait is a wave.
+    pub(super) fn first_step_in_a_wave(&self) -> bool {
+        self.config.switches.is_on(Rule::FirstStepWave) && self.first_step() && self.wave()
+    }
+
+    fn wave(&self) -> bool {
+        self.swing_slots >= rules::WAVE_SLOTS
+    }
+
+    /// Rule 13: my turn in the wave: my predecessor landed, or I am of the hindmost pair, which
+    /// starts the wave (the handshake picks one of the two, the other follows it).
+    fn wave_turn(&self, seen: &Observations) -> bool {
+        let folded_start = self.swing_slots <= rules::FOLDED_WAVE_SLOTS
+            && self.leg.ahead(seen.travel).is_none()
+            && rules::other_half_began_to_swing(self.leg, seen, rules::JOIN_WINDOW * self.config.gait.t_swing);
+        self.wave_predecessor_landed || self.leg.behind(seen.travel).is_none() || folded_start
+    }
+
+    /// Rules 8-10 apply: a first step at a speed whose steady gait is two halves (rule 13
+    /// on) or any (off).
+    fn first_step_in_halves(&self) -> bool {
+        self.first_step() && !(self.wave() && self.config.switches.is_on(Rule::FirstStepWave))
     }
 
     /// Rule 12: a leg of my half waits for a neighbour's support, I wait with it; a first
@@ -135,10 +166,12 @@ impl LegController {
     /// swings: the workspace ends there (counted in [`Self::forced_lift_offs`]).
     ///
     /// A first step may also lift off before its PEP to join its half (rule 8), and waits
-    /// while the other half swings (rule 9).
+    /// while the other half swings (rule 9); at a wave's speed it lifts off at its turn in
+    /// the wave, wherever its foot is, and waits for it (rule 13).
     pub(super) fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
         let along = self.along(&self.foot, &axis);
-        if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) {
+        let wave_turn = self.first_step_in_a_wave() && self.wave_turn(seen);
+        if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) && !wave_turn {
             return LiftOff::Stay;
         }
         if !self.config.switches.is_on(Rule::Inhibition) {
@@ -148,7 +181,8 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        let waits = self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
+        let waits_for_my_turn = self.first_step_in_a_wave() && !self.wave_turn(seen);
+        let waits = waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;

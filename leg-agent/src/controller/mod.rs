@@ -40,6 +40,9 @@ use crate::trajectory::{SwingTrajectory, stance_velocity};
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
 const STANDING_SPEED: f64 = 1e-6;
 
+/// Below this governor scale the command says too little of the walk to recover its speed.
+const MIN_GOVERNOR_SCALE: f64 = 1e-3;
+
 /// The controller of one leg.
 #[derive(Debug, Clone)]
 pub struct LegController {
@@ -49,8 +52,12 @@ pub struct LegController {
     incarnation: u32,
     /// Foot the nominal stride is centred on (body frame).
     nominal_foot: Vector3<f64>,
-    /// The free gait's stride at the commanded speed (m; see `gaits::free_gait_stride`).
+    /// The free gait's stride at the walk's speed (m; see `gaits::free_gait_stride`).
     stride: f64,
+    /// The walk's stance speed at the nominal foot (m/s): the commanded one before the body
+    /// agent's governor slowed it (`BodyCommand::governor_scale`), kept while the governor
+    /// holds the body still. The stride and rule 13 follow the walk, not the governor.
+    walk_speed: f64,
     phase: LegPhase,
     /// Commanded foot position and velocity (body frame).
     foot: Vector3<f64>,
@@ -67,6 +74,12 @@ pub struct LegController {
     /// yet, or a disturbance made it one again (rule 11). Rules 8-10 apply.
     first_step: bool,
     recoordination: Recoordination,
+    /// Rule 13: swing slots per cycle of the steady gait at the commanded speed (a wave from
+    /// `rules::WAVE_SLOTS` on, two halves below).
+    swing_slots: f64,
+    /// Rule 13: in this first step my wave predecessor touched down: my turn to lift off
+    /// (the hindmost pair's turn is always; see `wave_turn`).
+    wave_predecessor_landed: bool,
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
     /// Periodic mode: the cycle in which this leg last lifted off.
@@ -104,6 +117,7 @@ impl LegController {
             leg,
             kinematics,
             stride: config.gait.stride,
+            walk_speed: 0.0,
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
@@ -116,6 +130,8 @@ impl LegController {
             touch_down_foot: None,
             first_step: true,
             recoordination: Recoordination::new(),
+            swing_slots: 0.0,
+            wave_predecessor_landed: false,
             forward_shift: 0.0,
             last_lift_off_cycle: None,
             joint_reference: sensors.joint_angle,
@@ -164,12 +180,17 @@ impl LegController {
         let body = input.body;
         let dt = self.config.dt;
         let axis = self.stride_axis(body);
+        if body.governor_scale > MIN_GOVERNOR_SCALE {
+            self.walk_speed = self.ground_stance_velocity(body).norm() / body.governor_scale;
+        }
         let gait = &self.config.gait;
-        self.stride = free_gait_stride(gait.stride, gait.max_stride, stance_velocity(body, &self.nominal_foot).norm(), gait.t_swing);
+        self.stride = free_gait_stride(gait.stride, gait.max_stride, self.walk_speed, gait.t_swing);
         if let Some(axis) = axis {
             self.update_rule1_room(axis);
         }
         self.notice_disturbances(&seen, body);
+        self.swing_slots = rules::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
+        self.wave_predecessor_landed |= rules::my_wave_predecessor_touched_down(self.leg, &seen);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
 
@@ -241,9 +262,18 @@ impl LegController {
     /// Unit horizontal direction of the foot's swing (opposite to its stance motion) at the
     /// nominal foot position; `None` when the body stands still.
     fn stride_axis(&self, body: &BodyCommand) -> Option<Vector3<f64>> {
-        let stance = stance_velocity(body, &self.nominal_foot);
+        let stance = self.ground_stance_velocity(body);
         let speed = stance.norm();
         (speed > STANDING_SPEED).then(|| -stance / speed)
+    }
+
+    /// The nominal foot's stance velocity along the ground: without the posture
+    /// correction's vertical part, which would tilt the stride axis towards vertical while the
+    /// governor slows the body to a standstill (and make it look like a new walk, rule 11).
+    fn ground_stance_velocity(&self, body: &BodyCommand) -> Vector3<f64> {
+        let mut stance = stance_velocity(body, &self.nominal_foot);
+        stance.z = 0.0;
+        stance
     }
 
     /// Where a swing aims and a search starts from: the ground's z in the body frame if the
@@ -279,7 +309,7 @@ mod tests {
 
     /// A walk forwards at `speed` at the robot's standing height.
     fn walking(robot: &RobotDescription, speed: f64) -> BodyCommand {
-        BodyCommand { forward_velocity: speed, height: robot.standing_body_height(), ..BodyCommand::default() }
+        BodyCommand { forward_velocity: speed, height: robot.standing_body_height(), governor_scale: 1.0, ..BodyCommand::default() }
     }
 
     /// Sensors of a foot `along` (m) from the nominal foot along the stride, on the ground.

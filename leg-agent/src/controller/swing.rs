@@ -56,6 +56,7 @@ impl LegController {
         self.swing = Some(swing);
         self.swing_time = 0.0;
         self.forward_shift = 0.0;
+        self.wave_predecessor_landed = false;
         self.phase = swing.phase_at(0.0);
     }
 

@@ -265,6 +265,7 @@ impl WireMessage for BodyCommand {
             vertical_velocity: f.f64(6)?,
             roll_rate: f.f64(7)?,
             pitch_rate: f.f64(8)?,
+            governor_scale: f.f64(9)?,
         })
     }
 }
@@ -350,6 +351,7 @@ mod tests {
             vertical_velocity: -0.01,
             roll_rate: 0.02,
             pitch_rate: -0.03,
+            governor_scale: 0.7,
         });
         round_trip(BodyState {
             stamp: stamp(),

@@ -76,7 +76,7 @@ impl Digest {
 
     fn body_command(&mut self, m: &BodyCommand) {
         self.stamp(&m.stamp);
-        self.floats(&[m.forward_velocity, m.lateral_velocity, m.yaw_rate, m.height, m.vertical_velocity, m.roll_rate, m.pitch_rate]);
+        self.floats(&[m.forward_velocity, m.lateral_velocity, m.yaw_rate, m.height, m.vertical_velocity, m.roll_rate, m.pitch_rate, m.governor_scale]);
     }
 
     fn health(&mut self, m: &Health) {
@@ -239,6 +239,7 @@ mod tests {
                     |t| body(t).vertical_velocity = 0.1,
                     |t| body(t).roll_rate = 0.1,
                     |t| body(t).pitch_rate = 0.1,
+                    |t| body(t).governor_scale = 0.1,
                 ],
             ),
             (
