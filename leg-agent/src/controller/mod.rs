@@ -259,17 +259,21 @@ impl LegController {
         seen
     }
 
-    /// Unit horizontal direction of the foot's swing (opposite to its stance motion) at the
-    /// nominal foot position; `None` when the body stands still.
+    /// Unit direction of the foot's swing (opposite to its stance motion, the posture
+    /// correction's vertical part included) at the nominal foot position; `None` when the body
+    /// stands still.
     fn stride_axis(&self, body: &BodyCommand) -> Option<Vector3<f64>> {
-        let stance = self.ground_stance_velocity(body);
-        let speed = stance.norm();
-        (speed > STANDING_SPEED).then(|| -stance / speed)
+        unit_or_none(-stance_velocity(body, &self.nominal_foot))
     }
 
-    /// The nominal foot's stance velocity along the ground: without the posture
-    /// correction's vertical part, which would tilt the stride axis towards vertical while the
-    /// governor slows the body to a standstill (and make it look like a new walk, rule 11).
+    /// The stride axis along the ground (horizontal): the walk's direction at my foot, which
+    /// rule 11 compares. With the vertical part, the axis turns towards vertical while the
+    /// governor slows the body to a standstill, which is no new walk.
+    pub(super) fn walk_axis(&self, body: &BodyCommand) -> Option<Vector3<f64>> {
+        unit_or_none(-self.ground_stance_velocity(body))
+    }
+
+    /// The nominal foot's stance velocity along the ground (horizontal).
     fn ground_stance_velocity(&self, body: &BodyCommand) -> Vector3<f64> {
         let mut stance = stance_velocity(body, &self.nominal_foot);
         stance.z = 0.0;
@@ -295,6 +299,12 @@ impl LegController {
     fn first_step(&self) -> bool {
         self.first_step
     }
+}
+
+/// `v` as a unit vector; `None` when it is shorter than [`STANDING_SPEED`].
+fn unit_or_none(v: Vector3<f64>) -> Option<Vector3<f64>> {
+    let length = v.norm();
+    (length > STANDING_SPEED).then(|| v / length)
 }
 
 #[cfg(test)]

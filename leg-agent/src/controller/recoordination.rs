@@ -58,7 +58,7 @@ impl LegController {
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) {
         let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
-        let now = self.stride_axis(body).map(|axis| WalkDirection { axis, travel: seen.travel });
+        let now = self.walk_axis(body).map(|axis| WalkDirection { axis, travel: seen.travel });
         let new_walk = match (self.recoordination.walk, now) {
             (Some(before), Some(now)) => rules::a_new_walk(before, now),
             _ => false,
