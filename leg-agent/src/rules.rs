@@ -112,9 +112,12 @@
 //!   of step with each other and with it); or the body command changes the walk's direction
 //!   (a reversal of the travel, or the stride axis at my foot turned by more than
 //!   [`RECOORDINATION_TURN_DEG`]): every leg receives the command, so all of them start anew
-//!   together. A change of speed alone is no new walk: the body agent's stability governor
-//!   scales the commanded speed all the time, and the legs cannot tell its changes from the
-//!   profile's. The news spreads: each leg publishes the number of the latest disturbance it
+//!   together; or the walk's speed changes the steady gait (its swing slots, rule 13, by at
+//!   least [`RECOORDINATION_SLOT_CHANGE`]: 0.1 -> 0.05 m/s turns two tripods into a
+//!   tetrapod's wave). The walk's speed, not the body's: the body agent's stability governor
+//!   scales the commanded speed all the time, and the command says by how much
+//!   (`BodyCommand::governor_scale`), so the legs tell its changes from the profile's. The
+//!   news spreads: each leg publishes the number of the latest disturbance it
 //!   knows of (`LegState::disturbance`; a leg that sees one raises it past every number it
 //!   heard of, every leg takes over the highest its observed legs publish), and a higher
 //!   number than before makes the next step a first step too. A leg far from a restarted one
@@ -509,17 +512,26 @@ pub fn latest_disturbance(mine: u32, seen: &Observations, saw: bool) -> u32 {
     if saw { heard + 1 } else { heard }
 }
 
-/// The direction of a walk at one foot: its unit stride axis and the body's travel.
+/// A walk at one foot: its unit stride axis along the ground, the body's travel, and the
+/// swing slots of the steady gait at the walk's speed ([`swing_slots`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WalkDirection {
+pub struct Walk {
     pub axis: nalgebra::Vector3<f64>,
     pub travel: Travel,
+    pub swing_slots: f64,
 }
 
-/// Rule 11: is the walk commanded `now` another walk than `before`: the travel reversed, or
-/// the stride axis turned by more than [`RECOORDINATION_TURN_DEG`]?
-pub fn a_new_walk(before: WalkDirection, now: WalkDirection) -> bool {
-    now.travel != before.travel || before.axis.dot(&now.axis) < RECOORDINATION_TURN_DEG.to_radians().cos()
+/// Rule 11: a change of the walk's speed that changes the steady gait's swing slots by at
+/// least this many is a new walk (0.1 -> 0.05 m/s: 2 -> 3, tripod to tetrapod).
+pub const RECOORDINATION_SLOT_CHANGE: f64 = 0.5;
+
+/// Rule 11: is the walk commanded `now` another walk than `before`: the travel reversed,
+/// the stride axis turned by more than [`RECOORDINATION_TURN_DEG`], or the speed changed
+/// the steady gait (its slots by [`RECOORDINATION_SLOT_CHANGE`])?
+pub fn a_new_walk(before: Walk, now: Walk) -> bool {
+    now.travel != before.travel
+        || before.axis.dot(&now.axis) < RECOORDINATION_TURN_DEG.to_radians().cos()
+        || (now.swing_slots - before.swing_slots).abs() >= RECOORDINATION_SLOT_CHANGE
 }
 
 /// Rule 7: does the ground reaction `force` on a swinging foot (body frame) push it back
@@ -815,12 +827,14 @@ mod tests {
     }
 
     #[test]
-    fn a_reversal_or_a_turn_is_a_new_walk_and_a_curve_is_not() {
-        let ahead = WalkDirection { axis: nalgebra::Vector3::x(), travel: Travel::Forward };
-        assert!(a_new_walk(ahead, WalkDirection { axis: -nalgebra::Vector3::x(), travel: Travel::Backward }));
-        assert!(a_new_walk(ahead, WalkDirection { axis: -nalgebra::Vector3::y(), ..ahead }), "sideways now");
+    fn a_reversal_a_turn_or_another_gaits_speed_is_a_new_walk_and_a_curve_is_not() {
+        let ahead = Walk { axis: nalgebra::Vector3::x(), travel: Travel::Forward, swing_slots: 2.0 };
+        assert!(a_new_walk(ahead, Walk { axis: -nalgebra::Vector3::x(), travel: Travel::Backward, ..ahead }));
+        assert!(a_new_walk(ahead, Walk { axis: -nalgebra::Vector3::y(), ..ahead }), "sideways now");
         let a_little_right = nalgebra::Vector3::new(30_f64.to_radians().cos(), -30_f64.to_radians().sin(), 0.0);
-        assert!(!a_new_walk(ahead, WalkDirection { axis: a_little_right, ..ahead }), "30 deg is a curve");
+        assert!(!a_new_walk(ahead, Walk { axis: a_little_right, ..ahead }), "30 deg is a curve");
+        assert!(a_new_walk(ahead, Walk { swing_slots: 3.0, ..ahead }), "half the speed: a tetrapod's walk");
+        assert!(!a_new_walk(ahead, Walk { swing_slots: 2.25, ..ahead }), "a fifth slower: still a tripod's");
         assert!(!a_new_walk(ahead, ahead));
     }
 

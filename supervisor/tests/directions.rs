@@ -93,3 +93,20 @@ fn reversing_on_the_way_the_gait_is_steady_again_within_about_one_and_a_half_cyc
     assert!(walk.end[0].abs() < 0.6, "ended at {:?}", walk.end);
     assert!(!walk.body_ground_contact);
 }
+
+/// A change of speed that changes the steady gait (0.05 -> 0.1 m/s: a tetrapod's wave to two
+/// tripods) is a new walk for rule 11: the next steps are first steps, and the tripods form
+/// in one step. Measured: 0.97 s (0.48 cycles), 2.9 s (1.45 cycles) when only a new direction
+/// counted.
+#[test]
+fn speeding_up_from_a_tetrapods_walk_to_a_tripods_the_gait_is_steady_again_within_a_cycle() {
+    let profile: VelocityProfile = "0:0.05,0,0;12:0.1,0,0".parse().unwrap();
+    let walk = walk(profile, InitialPose::Random, 45.0);
+    let gait = walk.metrics.gait();
+    let settled = gait.reconvergence_time(12.0, 45.0);
+    let cycles = settled.zip(gait.median_period()).map(|(s, period)| s / period);
+    eprintln!("0.05 -> 0.1 m/s at 12 s: steady again after {settled:?} s = {cycles:?} cycles");
+    assert!(cycles.is_some_and(|c| c <= 1.0), "{settled:?} s, {cycles:?} cycles");
+    assert_eq!(walk.metrics.pattern(), GaitPattern::TripodLike);
+    assert!(!walk.body_ground_contact);
+}

@@ -188,8 +188,8 @@ impl LegController {
         if let Some(axis) = axis {
             self.update_rule1_room(axis);
         }
-        self.notice_disturbances(&seen, body);
         self.swing_slots = rules::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
+        self.notice_disturbances(&seen, body);
         self.wave_predecessor_landed |= rules::my_wave_predecessor_touched_down(self.leg, &seen);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;

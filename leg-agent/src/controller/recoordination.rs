@@ -4,14 +4,14 @@
 use schemas::{BodyCommand, LegPhase};
 
 use super::{GaitMode, LegController};
-use crate::rules::{self, Observations, Rule, WalkDirection};
+use crate::rules::{self, Observations, Rule, Walk};
 
 /// What rule 11 compares each tick with: the incarnations the observed legs published the
 /// tick before, and the walk the legs last formed their gait for.
 #[derive(Debug, Clone)]
 pub(super) struct Recoordination {
     incarnations_before: [Option<u32>; 6],
-    walk: Option<WalkDirection>,
+    walk: Option<Walk>,
     /// A disturbance seen during a swing: the stance after its touch-down is a first step.
     after_touch_down: bool,
     /// This swing is a first step out of turn: at its touch-down it is a disturbance.
@@ -58,7 +58,7 @@ impl LegController {
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) {
         let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
-        let now = self.walk_axis(body).map(|axis| WalkDirection { axis, travel: seen.travel });
+        let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
         let new_walk = match (self.recoordination.walk, now) {
             (Some(before), Some(now)) => rules::a_new_walk(before, now),
             _ => false,
