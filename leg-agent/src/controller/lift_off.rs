@@ -1,6 +1,6 @@
 //! When a leg's stance ends. Free gait: past its PEP (moved by rules 1-3), through rule 1's
-//! handshake, or earlier or later for a first step (rules 8-10; rule 13 at a wave's speed); periodic gaits: at the phase
-//! table's tick. See [`crate::rules`] for each rule and our reading of it.
+//! handshake, or earlier or later for a first step (rules 8-10; rule 13 at a wave's speed);
+//! periodic gaits: at the phase table's tick. See [`crate::rules`] for each rule and our reading of it.
 
 use nalgebra::Vector3;
 use schemas::{BodyCommand, LegPhase};
@@ -182,7 +182,8 @@ impl LegController {
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
         let waits_for_my_turn = self.first_step_in_a_wave() && !self.wave_turn(seen);
-        let waits = waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
+        let waits =
+            waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;

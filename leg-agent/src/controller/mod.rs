@@ -71,14 +71,15 @@ pub struct LegController {
     /// yet (it started standing): then there is no minimum stroke to complete.
     touch_down_foot: Option<Vector3<f64>>,
     /// The next lift-off is a first step: this incarnation has not touched down after a swing
-    /// yet, or a disturbance made it one again (rule 11). Rules 8-10 apply.
+    /// yet, or a disturbance made it one again (rule 11). Rules 8-10 apply, or 13 at a wave's
+    /// speed.
     first_step: bool,
     recoordination: Recoordination,
-    /// Rule 13: swing slots per cycle of the steady gait at the commanded speed (a wave from
+    /// Rule 13: swing slots per cycle of the steady gait at the walk's speed (a wave from
     /// `rules::WAVE_SLOTS` on, two halves below).
     swing_slots: f64,
-    /// Rule 13: in this first step my wave predecessor touched down: my turn to lift off
-    /// (the hindmost pair's turn is always; see `wave_turn`).
+    /// Rule 13: my wave predecessor touched down since my last lift-off: in a first step, my
+    /// turn to lift off (the hindmost pair's turn is always; see `wave_turn`).
     wave_predecessor_landed: bool,
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
