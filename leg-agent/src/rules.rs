@@ -396,7 +396,12 @@ pub const JOIN_WINDOW: f64 = 0.1;
 /// Rule 8: did a neighbour begin to be held back by a swing at most `window` (s) ago? The
 /// swinging leg is then two steps from me, in my half of the legs, and has just lifted off.
 pub fn my_half_began_to_swing(me: LegId, seen: &Observations, window: f64) -> bool {
-    me.neighbours().into_iter().any(|n| seen.held_for[n.index()].is_some_and(|held| held <= window))
+    began_to_be_held(me.neighbours(), seen, window)
+}
+
+/// Did one of `legs` begin to be held back by a swing at most `window` (s) ago?
+fn began_to_be_held(legs: Vec<LegId>, seen: &Observations, window: f64) -> bool {
+    legs.into_iter().any(|leg| seen.held_for[leg.index()].is_some_and(|held| held <= window))
 }
 
 /// Rule 11: is a neighbour held back by a swing? The swinging leg is then two steps from me,
@@ -475,7 +480,7 @@ pub fn swing_slots(stride: f64, speed: f64, t_swing: f64) -> f64 {
 /// Rule 13: did a leg two steps away begin to be held back by a swing at most `window` (s)
 /// ago? For a foremost leg not held itself, the swing is its diagonal hindmost leg's.
 pub fn other_half_began_to_swing(me: LegId, seen: &Observations, window: f64) -> bool {
-    two_steps_away(me).into_iter().any(|leg| seen.held_for[leg.index()].is_some_and(|held| held <= window))
+    began_to_be_held(two_steps_away(me), seen, window)
 }
 
 /// Rule 13: the leg whose touch-down is my turn in a wave: the ipsilateral leg behind me

@@ -35,6 +35,14 @@ fn walk(profile: VelocityProfile, init: InitialPose, seconds: f64) -> Walk {
     Walk { metrics, end, turned, body_ground_contact: contact }
 }
 
+/// How long after a change at `from` the walk was steady again (s), and that in median step
+/// periods; `None` if it was not before `until`.
+fn steady_again(walk: &Walk, from: f64, until: f64) -> (Option<f64>, Option<f64>) {
+    let gait = walk.metrics.gait();
+    let settled = gait.reconvergence_time(from, until);
+    (settled, settled.zip(gait.median_period()).map(|(s, period)| s / period))
+}
+
 #[test]
 fn walking_backwards_from_a_random_start_settles_into_a_tripod() {
     let walk = walk(VelocityProfile::forward(-0.1), InitialPose::Random, 20.0);
@@ -85,9 +93,7 @@ fn turning_in_place_makes_a_full_turn_on_the_spot() {
 fn reversing_on_the_way_the_gait_is_steady_again_within_about_one_and_a_half_cycles() {
     let profile: VelocityProfile = "0:0.1,0,0;10:-0.1,0,0".parse().unwrap();
     let walk = walk(profile, InitialPose::Nominal, 25.0);
-    let gait = walk.metrics.gait();
-    let settled = gait.reconvergence_time(10.0, 25.0);
-    let cycles = settled.zip(gait.median_period()).map(|(s, period)| s / period);
+    let (settled, cycles) = steady_again(&walk, 10.0, 25.0);
     eprintln!("reversed at 10 s: steady again after {settled:?} s = {cycles:?} cycles; ended at {:?}", walk.end);
     assert!(cycles.is_some_and(|c| c <= 1.55), "{settled:?} s, {cycles:?} cycles");
     assert!(walk.end[0].abs() < 0.6, "ended at {:?}", walk.end);
@@ -102,9 +108,7 @@ fn reversing_on_the_way_the_gait_is_steady_again_within_about_one_and_a_half_cyc
 fn speeding_up_from_a_tetrapods_walk_to_a_tripods_the_gait_is_steady_again_within_a_cycle() {
     let profile: VelocityProfile = "0:0.05,0,0;12:0.1,0,0".parse().unwrap();
     let walk = walk(profile, InitialPose::Random, 45.0);
-    let gait = walk.metrics.gait();
-    let settled = gait.reconvergence_time(12.0, 45.0);
-    let cycles = settled.zip(gait.median_period()).map(|(s, period)| s / period);
+    let (settled, cycles) = steady_again(&walk, 12.0, 45.0);
     eprintln!("0.05 -> 0.1 m/s at 12 s: steady again after {settled:?} s = {cycles:?} cycles");
     assert!(cycles.is_some_and(|c| c <= 1.0), "{settled:?} s, {cycles:?} cycles");
     assert_eq!(walk.metrics.pattern(), GaitPattern::TripodLike);

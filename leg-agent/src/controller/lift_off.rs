@@ -170,7 +170,8 @@ impl LegController {
     /// the wave, wherever its foot is, and waits for it (rule 13).
     pub(super) fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
         let along = self.along(&self.foot, &axis);
-        let wave_turn = self.first_step_in_a_wave() && self.wave_turn(seen);
+        let in_a_wave = self.first_step_in_a_wave();
+        let wave_turn = in_a_wave && self.wave_turn(seen);
         if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) && !wave_turn {
             return LiftOff::Stay;
         }
@@ -181,7 +182,7 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        let waits_for_my_turn = self.first_step_in_a_wave() && !self.wave_turn(seen);
+        let waits_for_my_turn = in_a_wave && !wave_turn;
         let waits =
             waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {
