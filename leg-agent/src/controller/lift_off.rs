@@ -11,6 +11,14 @@ use crate::rules::{self, Observations, Rule};
 use crate::trajectory::stance_velocity;
 use crate::workspace::reach_along;
 
+/// The room behind the PEP is kept while the stride axis stays this close to the one it was
+/// computed for (the norm of the unit axes' difference: 0.06 deg) and the stride within
+/// [`ROOM_STRIDE_TOLERANCE`] (m). The posture correction and the governor move both a little
+/// every tick, and computing the room anew costs 80 inverse kinematics (it was a fifth of an
+/// in-process run); the room is sampled every 5 mm anyway.
+const ROOM_AXIS_TOLERANCE: f64 = 1e-3;
+const ROOM_STRIDE_TOLERANCE: f64 = 1e-4;
+
 /// An inhibited leg becomes urgent when its room to the rear limit is less than this many
 /// neighbour swings' worth of stance travel (a little more than one, for the handshake ticks).
 const URGENCY_MARGIN: f64 = 1.2;
@@ -39,7 +47,9 @@ impl LegController {
 
     /// Recompute the room behind the PEP when the stride axis or the stride changed.
     pub(super) fn update_rule1_room(&mut self, axis: Vector3<f64>) {
-        let unchanged = self.rule1_room.computed_for.is_some_and(|(a, stride)| (a - axis).norm() < 1e-9 && stride == self.stride);
+        let unchanged = self.rule1_room.computed_for.is_some_and(|(a, stride)| {
+            (a - axis).norm() < ROOM_AXIS_TOLERANCE && (stride - self.stride).abs() < ROOM_STRIDE_TOLERANCE
+        });
         if unchanged {
             return;
         }
