@@ -1,5 +1,11 @@
 //! The physics agent's core: one control tick = apply the legs' commands, run the physics
 //! steps of one control period, and report the sensors. No IO, no clock.
+//!
+//! Which commands a period is stepped with follows the robot's tick schedule
+//! (`physics.tick_schedule`); both runners, in-process and multi-process, do per tick k:
+//! observe sensors(k); overlapped: [`PhysicsCore::step_queued`] (commands of k-1); collect
+//! commands(k); serial: [`PhysicsCore::apply_and_step`] with them, overlapped:
+//! [`PhysicsCore::queue`] them for the next tick.
 
 use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription};
 
@@ -30,6 +36,9 @@ pub struct PhysicsCore {
     forces: ForceAccumulator,
     previous_velocity: [f64; 3],
     tick: u64,
+    /// Overlapped schedule: the commands of the previous tick, stepped with at this one;
+    /// `None` before the first tick's (the motors hold the start pose).
+    queued: Option<[Option<LegCommand>; 6]>,
 }
 
 impl PhysicsCore {
@@ -42,6 +51,7 @@ impl PhysicsCore {
             forces: ForceAccumulator::default(),
             previous_velocity: [0.0; 3],
             tick: 0,
+            queued: None,
         };
         core.run_period();
         core
@@ -70,8 +80,25 @@ impl PhysicsCore {
         }
     }
 
-    /// Apply this tick's commands (`None` for a leg without a live controller) and advance
-    /// one control period.
+    /// Overlapped schedule: hold this tick's commands for the next tick's period.
+    pub fn queue(&mut self, commands: [Option<LegCommand>; 6]) {
+        self.queued = Some(commands);
+    }
+
+    /// Overlapped schedule: advance one control period with the commands queued at the
+    /// previous tick (before the first tick's, the motors keep holding the start pose).
+    pub fn step_queued(&mut self) -> Applied {
+        match self.queued.take() {
+            Some(commands) => self.apply_and_step(&commands),
+            None => {
+                self.advance();
+                Applied::default()
+            }
+        }
+    }
+
+    /// Apply these commands (`None` for a leg without a live controller) and advance one
+    /// control period.
     pub fn apply_and_step(&mut self, commands: &[Option<LegCommand>; 6]) -> Applied {
         let mut applied = Applied::default();
         let missing_mode = LegMode::from(self.world.spec().missing_leg);
@@ -95,8 +122,12 @@ impl PhysicsCore {
                 }
             }
         }
+        self.advance();
+        applied
+    }
+
+    fn advance(&mut self) {
         self.run_period();
         self.tick += 1;
-        applied
     }
 }

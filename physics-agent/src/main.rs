@@ -2,7 +2,10 @@
 //!
 //! Tick k (lockstep): publish every leg's sensors(k) and the body state(k) and wake their
 //! readers; wait until every agent that takes part in tick k has sent its command(k); apply
-//! them and step one control period. The legs of agents that are down go limp or hold (by
+//! them and step one control period. With the overlapped tick schedule
+//! (`physics.tick_schedule`) physics steps that period with the commands(k-1) right after
+//! publishing, while the agents compute theirs, and then collects the commands(k) for the
+//! next tick: the agents' wake-ups hide behind the step. The legs of agents that are down go limp or hold (by
 //! config). An agent that has not answered within the hang deadline is hung: down from
 //! tick k, and the supervisor kills and restarts it (see `clock.rs` for holds, deaths and
 //! joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
@@ -30,7 +33,7 @@ use physics_agent::{PhysicsCore, Terrain};
 use runtime::bus::{self, BusError, EventListener, Sub};
 use runtime::latency::{LatencyRecorder, Series};
 use runtime::launch::AgentLaunch;
-use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
+use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace, TickSchedule};
 
 #[derive(Debug, Parser)]
 #[command(name = "physics-agent", about = "The physics world and the clock, on the run's iceoryx2 bus")]
@@ -121,6 +124,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     let mut latency = LatencyRecorder::new();
     let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
     let mut last_step = Duration::ZERO;
+    let overlapped = robot.physics.tick_schedule == TickSchedule::Overlapped;
     for tick in 0..launch.ticks {
         if args.hold_ticks.contains(&tick) {
             clock.hold(tick, &inputs.inbox)?;
@@ -148,6 +152,9 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         bus::send(&body_out, body)?;
         bus::notify(&body_wake, 0)?;
         clock.tick_published()?;
+        if overlapped {
+            core.step_queued();
+        }
 
         let commands = match launch.clock {
             schemas::Clock::Lockstep => {
@@ -160,9 +167,13 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
                 realtime_commands(&mut realtime, &inputs, &mut clock, &window, &mut misses)?
             }
         };
-        let stepping = Instant::now();
-        core.apply_and_step(&commands);
-        last_step = stepping.elapsed();
+        if overlapped {
+            core.queue(commands);
+        } else {
+            let stepping = Instant::now();
+            core.apply_and_step(&commands);
+            last_step = stepping.elapsed();
+        }
     }
     run.save_latency("physics", 0, &latency)?;
     let (slips, slipped) = schedule.slips();

@@ -114,3 +114,29 @@ fn the_heightfield_is_the_described_terrain() {
     assert!(core.world.ground_below(0.1, -0.2).unwrap()[2].abs() < 1e-6);
     assert_eq!(core.world.ground_below(9.0, 0.0), None);
 }
+
+/// The overlapped schedule steps each period with the commands queued at the tick before,
+/// and before the first commands the motors hold the start pose as holding commands would:
+/// the same world as the serial schedule, one period behind.
+#[test]
+fn overlapped_commands_act_one_period_later() {
+    let robot = RobotDescription::default_robot();
+    let angles = nominal_angles(&robot);
+    let mut crouched = angles;
+    crouched[0][1] -= 0.2;
+    let new_core = || PhysicsCore::new(&robot, &Terrain::flat(), angles, robot.standing_body_height());
+    let sensed = |core: &PhysicsCore| format!("{:?}", core.observe());
+    let (mut serial, mut overlapped, mut held) = (new_core(), new_core(), new_core());
+    for commands in [hold(&angles), hold(&crouched)] {
+        serial.apply_and_step(&commands);
+        overlapped.step_queued();
+        overlapped.queue(commands);
+        held.apply_and_step(&hold(&angles));
+    }
+    assert_eq!(sensed(&overlapped), sensed(&held), "the crouch has not acted yet");
+    overlapped.step_queued();
+    serial.apply_and_step(&hold(&crouched));
+    held.apply_and_step(&hold(&crouched));
+    assert_eq!(sensed(&overlapped), sensed(&held));
+    assert_ne!(sensed(&serial), sensed(&held), "the crouch acted a period earlier serially");
+}

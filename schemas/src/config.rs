@@ -113,6 +113,41 @@ pub enum MissingLegMode {
     Hold,
 }
 
+/// When the commands of a control tick act, and so what physics and the agents do at the
+/// same time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TickSchedule {
+    /// Tick k's commands act in the control period right after tick k's sensors: physics waits
+    /// for every command, then steps, while the agents wait for its next sensors.
+    Serial,
+    /// Physics steps the period after tick k's sensors with the commands of tick k-1 while the
+    /// agents compute tick k's: one control period of actuation delay (which a distributed
+    /// controller on a real robot has anyway), and physics never waits for a wake-up chain.
+    Overlapped,
+}
+
+impl TickSchedule {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TickSchedule::Serial => "serial",
+            TickSchedule::Overlapped => "overlapped",
+        }
+    }
+}
+
+impl std::str::FromStr for TickSchedule {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "serial" => Ok(TickSchedule::Serial),
+            "overlapped" => Ok(TickSchedule::Overlapped),
+            other => Err(format!("unknown tick schedule {other:?}: allowed are serial, overlapped")),
+        }
+    }
+}
+
 /// The physics world and the control loop's timing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -137,6 +172,7 @@ pub struct PhysicsSpec {
     /// Foot force above which the contact flag is set (N).
     pub contact_threshold: f64,
     pub missing_leg: MissingLegMode,
+    pub tick_schedule: TickSchedule,
 }
 
 impl Default for PhysicsSpec {
@@ -152,6 +188,7 @@ impl Default for PhysicsSpec {
             friction: 1.0,
             contact_threshold: 3.0,
             missing_leg: MissingLegMode::Hold,
+            tick_schedule: TickSchedule::Serial,
         }
     }
 }

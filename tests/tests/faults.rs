@@ -107,44 +107,60 @@ fn a_long_stop_is_a_hang_and_a_short_one_only_a_delay() {
     assert_nothing_left(&pids_of(&summary));
 }
 
+/// A walk from a random start with a leg killed, the body killed and a leg stopped past the
+/// hang deadline (0.5 s here, so that a loaded test machine does not add hangs).
+fn faulted_walk(config: &std::path::Path) -> Vec<String> {
+    let args = ["run", "--init", "random", "--seed", "7", "--duration", "4", "--config", config.to_str().unwrap()];
+    let faults = ["--fault", "kill:L2@1", "--fault", "kill:body@1.8", "--fault", "stop:R3@2.5+1.5"];
+    args.iter().chain(&faults).map(|a| a.to_string()).collect()
+}
+
+/// Each fault of the faulted walk healed as it should: the kills and the stop past the 0.5 s
+/// deadline restarted.
+const FAULTED_WALK_HEALED: [(&str, &str, &str); 3] = [("L2", "kill", "restarted"), ("body", "kill", "restarted"), ("R3", "stop", "restarted")];
+
+/// Each restart's agent, fault and outcome.
+fn healed(summary: &serde_json::Value) -> Vec<(&str, &str, &str)> {
+    summary["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["leg"].as_str().unwrap(), r["fault"].as_str().unwrap(), r["outcome"].as_str().unwrap()))
+        .collect()
+}
+
 #[test]
 fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
     let dir = scratch();
     let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);
-    let args = [
-        "run",
-        "--init",
-        "random",
-        "--seed",
-        "7",
-        "--duration",
-        "4",
-        "--config",
-        config.to_str().unwrap(),
-        "--fault",
-        "kill:L2@1",
-        "--fault",
-        "kill:body@1.8",
-        "--fault",
-        "stop:R3@2.5+1.5",
-    ];
+    let walk = faulted_walk(&config);
+    let args: Vec<&str> = walk.iter().map(String::as_str).collect();
     let (_, first) = run_summary(&args, &dir, "first.json");
     let (_, second) = run_summary(&args, &dir, "second.json");
     let mut in_process_args = args.to_vec();
     in_process_args.push("--in-process");
     let (_, reference) = run_summary(&in_process_args, &dir, "in-process.json");
-    // Each fault healed as it should: the kills and the stop past the 0.5 s deadline restarted.
-    let healed: Vec<(String, String, String)> = restarts(&first)
-        .iter()
-        .map(|r| (r["leg"].as_str().unwrap().into(), r["fault"].as_str().unwrap().into(), r["outcome"].as_str().unwrap().into()))
-        .collect();
-    let expected = [("L2", "kill"), ("body", "kill"), ("R3", "stop")].map(|(a, f)| (a.to_string(), f.to_string(), "restarted".to_string()));
-    assert_eq!(healed, expected, "{first}");
+    assert_eq!(healed(&first), FAULTED_WALK_HEALED, "{first}");
     // And the robot walked through them (0.1 m/s for 4 s from a random start).
     assert!(first["distance_m"].as_f64().unwrap() > 0.25, "{first}");
     assert_eq!(deterministic(&first), deterministic(&second));
     assert_eq!(deterministic(&first), deterministic(&reference));
     assert_eq!(first["messages"]["dropped"], 0);
+}
+
+#[test]
+fn with_the_overlapped_schedule_a_faulted_run_equals_in_process() {
+    let dir = scratch();
+    let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);
+    let walk = faulted_walk(&config);
+    let args: Vec<&str> = walk.iter().map(String::as_str).chain(["--tick-schedule", "overlapped"]).collect();
+    let (_, multi) = run_summary(&args, &dir, "multi.json");
+    let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
+    assert_eq!(healed(&multi), FAULTED_WALK_HEALED, "{multi}");
+    assert!(multi["distance_m"].as_f64().unwrap() > 0.25, "{multi}");
+    assert_eq!(deterministic(&multi), deterministic(&reference));
+    assert_eq!(multi["messages"]["dropped"], 0);
+    assert_nothing_left(&pids_of(&multi));
 }
 
 #[test]

@@ -36,6 +36,26 @@ fn multi_process_equals_in_process_bit_for_bit() {
     assert_nothing_left(&pids);
 }
 
+/// The overlapped tick schedule (physics steps with the previous tick's commands while the
+/// agents compute) is a different walk, and multi-process is still the in-process run.
+#[test]
+fn with_the_overlapped_schedule_multi_process_equals_in_process_bit_for_bit() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let run = [RUN, &["--tick-schedule", "overlapped"]].concat();
+    let (_, multi) = run_summary(&[&run[..], &["--config", config.to_str().unwrap()]].concat(), &dir, "multi.json");
+    let (_, single) = run_summary(&[&run[..], &["--in-process"]].concat(), &dir, "single.json");
+    let (_, serial) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "serial.json");
+    assert_eq!(multi["tick_schedule"], "overlapped");
+    assert_eq!(multi["message_digest"], single["message_digest"], "the runs exchanged different messages");
+    assert_eq!(multi["final_body_pose"], single["final_body_pose"]);
+    assert_ne!(single["message_digest"], serial["message_digest"], "the schedule changed nothing");
+    assert_eq!(multi["messages"]["dropped"], 0);
+    assert_eq!(multi["deadline_misses"], 0);
+    assert!(multi["distance_m"].as_f64().unwrap() > 0.15, "{multi}");
+    assert_nothing_left(&pids_of(&multi));
+}
+
 /// The terrain is made from its description in the physics process: the same ground as
 /// in-process, so the same walk (the front feet reach the rough slope after 1-2 s).
 #[test]

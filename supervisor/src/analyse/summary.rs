@@ -234,7 +234,15 @@ impl Summary {
                 "simulated",
                 format!("{:.2} s in {:.2} s wall (x{:.2} real time)", self.measured.sim_time_s, self.wall_time_s, self.real_time_factor),
             ),
-            ("steps", format!("physics {} ms, control {} ms", self.run.physics_dt_s * 1e3, self.run.control_period_s * 1e3)),
+            (
+                "steps",
+                format!(
+                    "physics {} ms, control {} ms, {} tick schedule",
+                    self.run.physics_dt_s * 1e3,
+                    self.run.control_period_s * 1e3,
+                    self.run.tick_schedule
+                ),
+            ),
             (
                 "distance",
                 format!(

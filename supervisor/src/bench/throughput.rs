@@ -28,6 +28,8 @@ pub struct Throughput {
     pub sim_time_s: f64,
     pub multi_process_wall_s: f64,
     pub in_process_wall_s: f64,
+    /// When a tick's commands act: "serial" or "overlapped" (`physics.tick_schedule`).
+    pub tick_schedule: &'static str,
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
@@ -54,5 +56,6 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
         sim_time_s: sim_time,
         multi_process_wall_s: multi_wall,
         in_process_wall_s: in_wall,
+        tick_schedule: setup.robot.physics.tick_schedule.as_str(),
     })
 }

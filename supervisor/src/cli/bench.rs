@@ -13,6 +13,7 @@ use serde_json::json;
 use supervisor::bench::figures::{CdfCurve, latency_cdf_figure};
 use supervisor::bench::machine::Machine;
 use supervisor::bench::{latency, live, realtime, throughput};
+use schemas::TickSchedule;
 use supervisor::run::setup::RunSetup;
 
 use crate::cli::failure::Failure;
@@ -83,6 +84,10 @@ pub struct BenchArgs {
     /// Seed of the random start.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or
+    /// overlapped (see `hexapod run --help`).
+    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<TickSchedule>())]
+    tick_schedule: Option<TickSchedule>,
     /// Also write the results as JSON to this file.
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
@@ -91,7 +96,8 @@ pub struct BenchArgs {
 pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> {
     match command {
         BenchCommand::Throughput(args) => {
-            let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
+            let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
+            schedule_override(&mut setup, args.tick_schedule);
             let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
             report(&args.json, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
@@ -126,7 +132,8 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
             report(&args.json, "live", rows, &result)
         }
         BenchCommand::Realtime(args) => {
-            let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
+            let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
+            schedule_override(&mut setup, args.tick_schedule);
             eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
             let result = realtime::measure(&setup, ticks, &stop)?;
             let rows = vec![
@@ -247,6 +254,12 @@ fn prepare(
     Ok((setup, ticks, values::stop_on_signals()?))
 }
 
+fn schedule_override(setup: &mut RunSetup, schedule: Option<TickSchedule>) {
+    if let Some(schedule) = schedule {
+        setup.robot.physics.tick_schedule = schedule;
+    }
+}
+
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.
 fn report(json: &Option<PathBuf>, key: &str, rows: Vec<(&str, String)>, result: &impl serde::Serialize) -> Result<(), Failure> {
     let machine = Machine::this();
@@ -264,7 +277,15 @@ fn report(json: &Option<PathBuf>, key: &str, rows: Vec<(&str, String)>, result: 
 
 fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Throughput) -> Vec<(&'static str, String)> {
     vec![
-        ("run", format!("free gait from a random start (seed {}), {:.1} s simulated, lockstep", args.seed, result.sim_time_s)),
+        (
+            "run",
+            format!(
+                "free gait from a random start (seed {}), {:.1} s simulated, lockstep, {} tick schedule",
+                args.seed,
+                result.sim_time_s,
+                setup.robot.physics.tick_schedule.as_str()
+            ),
+        ),
         (
             "multi-process",
             format!(

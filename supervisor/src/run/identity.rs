@@ -23,10 +23,18 @@ pub struct RunIdentity {
     /// The local rules switched off (none, normally).
     #[serde(default)]
     pub disabled_rules: Vec<String>,
+    /// When a tick's commands act (`physics.tick_schedule`); recordings made before the
+    /// overlapped schedule existed were serial.
+    #[serde(default = "serial")]
+    pub tick_schedule: String,
 }
 
 fn flat() -> String {
     "flat".into()
+}
+
+fn serial() -> String {
+    "serial".into()
 }
 
 impl RunIdentity {
@@ -50,6 +58,7 @@ impl RunIdentity {
             control_period_s: robot.physics.control_period,
             terrain: terrain.to_string(),
             disabled_rules: Vec::new(),
+            tick_schedule: robot.physics.tick_schedule.as_str().into(),
         }
     }
 }

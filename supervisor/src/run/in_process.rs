@@ -7,7 +7,9 @@
 //! sensors(k), the body command of tick k-1 and the states of tick k-1 of the legs it
 //! observes; physics applies the commands(k) and steps one control period. Everything an
 //! agent reads from another agent is one tick old, so the order in which agents run within
-//! a tick does not matter.
+//! a tick does not matter. With the overlapped tick schedule (`physics.tick_schedule`)
+//! physics steps that period with the commands(k-1) instead, before the agents run, and
+//! queues the commands(k) for the next tick (see `physics_agent::core`).
 //!
 //! Faults are simulated as the multi-process run takes them: an agent that is killed (or
 //! stopped for longer than the hang deadline) at tick k is dropped and takes no part from
@@ -18,7 +20,7 @@
 use body_agent::command::BodyController;
 use leg_agent::{ControllerConfig, LegController, LegInputs};
 use physics_agent::PhysicsCore;
-use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotDescription};
+use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotDescription, TickSchedule};
 
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
@@ -137,6 +139,10 @@ impl InProcess {
         let started = std::time::Instant::now();
         let observation = self.physics.observe();
         let tick = observation.tick;
+        let overlapped = self.robot.physics.tick_schedule == TickSchedule::Overlapped;
+        if overlapped {
+            self.physics.step_queued();
+        }
         let observed = started.elapsed();
         self.inject_faults(tick)?;
         let joining = self.liveness.joining_at(tick);
@@ -163,7 +169,11 @@ impl InProcess {
             }
         }
         let controlled = started.elapsed();
-        self.physics.apply_and_step(&leg_commands);
+        if overlapped {
+            self.physics.queue(leg_commands);
+        } else {
+            self.physics.apply_and_step(&leg_commands);
+        }
         self.costs.physics += observed + (started.elapsed() - controlled);
         self.costs.control += controlled - observed;
         self.costs.ticks += 1;
