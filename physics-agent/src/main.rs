@@ -5,10 +5,10 @@
 //! them and step one control period. With the overlapped tick schedule
 //! (`physics.tick_schedule`) physics steps that period with the commands(k-1) right after
 //! publishing, while the agents compute theirs, and then collects the commands(k) for the
-//! next tick: the agents' wake-ups hide behind the step. The legs of agents that are down go limp or hold (by
-//! config). An agent that has not answered within the hang deadline is hung: down from
-//! tick k, and the supervisor kills and restarts it (see `clock.rs` for holds, deaths and
-//! joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
+//! next tick: the agents' wake-ups hide behind the step. The legs of agents that are down
+//! go limp or hold (by config). An agent that has not answered within the hang deadline is
+//! hung: down from tick k, and the supervisor kills and restarts it (see `clock.rs` for
+//! holds, deaths and joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
 //! control period; a command that is not in by the tick's end counts as a deadline miss, and
 //! the leg's newest command (possibly an older tick's) is applied; `hang_periods` ticks in a
 //! row without one make the agent hung; when physics itself starts a tick more than half a
