@@ -30,7 +30,7 @@ impl Supervisor<'_> {
                 killed |= fault.target.bit();
             }
         }
-        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
+        self.remove_dead_nodes()?;
         self.tell_physics(NoteKind::Released, tick, killed)?;
         Ok(())
     }
@@ -66,9 +66,20 @@ impl Supervisor<'_> {
             self.continues.retain(|(_, _, p)| *p != pid);
             self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
         }
-        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
+        self.remove_dead_nodes()?;
         let incarnation = self.liveness.newest_incarnation(window.agent);
         self.spawn_agent(window.agent, incarnation, window.join.unwrap_or(0))?;
+        Ok(())
+    }
+
+    /// Remove the iceoryx2 nodes of dead agents, after reading everything they sent: a
+    /// sample lives in its publisher's shared memory and goes with its node, so a message the
+    /// supervisor had not read yet would be lost and its tick never complete (seen on the
+    /// realtime clock: a leg killed while the supervisor was a few ticks behind; physics had
+    /// its command, so it took part, but its state never came and the run stalled).
+    fn remove_dead_nodes(&mut self) -> Result<(), RunError> {
+        self.subscriptions.read_into(&mut self.assembler)?;
+        self.facts.dead_nodes_removed += bus::remove_dead_nodes(&self.node);
         Ok(())
     }
 

@@ -126,6 +126,8 @@ struct Supervisor<'a> {
     children: &'a mut Children,
     node: Node,
     subscriptions: Subscriptions,
+    /// The messages read so far of ticks not yet complete.
+    assembler: Assembler,
     wake: bus::EventListener,
     finish: EventNotifier,
     health_out: Pub<Health>,
@@ -177,6 +179,7 @@ impl<'a> Supervisor<'a> {
             ticks,
             paths,
             subscriptions: Subscriptions::new(&node, namespace)?,
+            assembler: Assembler::default(),
             wake: bus::listener(&node, &namespace.supervisor_inbox())?,
             finish: bus::notifier(&node, &namespace.finish())?,
             health_out: bus::publisher::<Health>(&node, &namespace.health())?,
@@ -234,18 +237,17 @@ impl<'a> Supervisor<'a> {
     /// Read everything until the last tick is assembled and every child has exited.
     fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages)) -> Result<ProcessFacts, RunError> {
         let mut messages = 0;
-        let mut assembler = Assembler::default();
         let mut finish_sent = false;
         while !(self.next == self.ticks && self.children.running.is_empty()) {
             if stop.load(Ordering::Relaxed) {
                 return Err(RunError::Interrupted);
             }
             bus::wait_events(&self.wake, Duration::from_millis(20))?;
-            self.subscriptions.read_into(&mut assembler)?;
+            self.subscriptions.read_into(&mut self.assembler)?;
             for note in bus::drain(&self.notes_in)? {
                 self.on_note(note)?;
             }
-            while let Some(tick) = assembler.take(self.next, &self.liveness, self.physics_finished) {
+            while let Some(tick) = self.assembler.take(self.next, &self.liveness, self.physics_finished) {
                 messages += tick.message_count();
                 self.assembled(&tick, on_tick)?;
             }
