@@ -3,11 +3,11 @@
 //!
 //! Which commands a period is stepped with follows the robot's tick schedule
 //! (`physics.tick_schedule`); both runners, in-process and multi-process, do per tick k:
-//! observe sensors(k); overlapped: [`PhysicsCore::step_queued`] (commands of k-1); collect
-//! commands(k); serial: [`PhysicsCore::apply_and_step`] with them, overlapped:
-//! [`PhysicsCore::queue`] them for the next tick.
+//! [`PhysicsCore::observe`] sensors(k), [`PhysicsCore::before_commands`] (overlapped: step
+//! with the commands of k-1), collect the commands(k), [`PhysicsCore::take_commands`]
+//! (serial: step with them; overlapped: queue them for the next tick).
 
-use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription};
+use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription, TickSchedule};
 
 use crate::sensors::ForceAccumulator;
 use crate::terrain::Terrain;
@@ -80,20 +80,33 @@ impl PhysicsCore {
         }
     }
 
-    /// Overlapped schedule: hold this tick's commands for the next tick's period.
-    pub fn queue(&mut self, commands: [Option<LegCommand>; 6]) {
-        self.queued = Some(commands);
+    fn overlapped(&self) -> bool {
+        self.world.spec().tick_schedule == TickSchedule::Overlapped
     }
 
-    /// Overlapped schedule: advance one control period with the commands queued at the
-    /// previous tick (before the first tick's, the motors keep holding the start pose).
-    pub fn step_queued(&mut self) -> Applied {
+    /// Tick k, after its sensors are out and before its commands are in: the overlapped
+    /// schedule advances one control period now, with the commands of tick k-1 (before the
+    /// first tick's, the motors keep holding the start pose); the serial one waits.
+    pub fn before_commands(&mut self) {
+        if !self.overlapped() {
+            return;
+        }
         match self.queued.take() {
-            Some(commands) => self.apply_and_step(&commands),
-            None => {
-                self.advance();
-                Applied::default()
+            Some(commands) => {
+                self.apply_and_step(&commands);
             }
+            None => self.advance(),
+        }
+    }
+
+    /// Tick k's commands (`None` for a leg without a live controller): the serial schedule
+    /// applies them and advances one control period; the overlapped one keeps them for the
+    /// next tick's [`PhysicsCore::before_commands`].
+    pub fn take_commands(&mut self, commands: [Option<LegCommand>; 6]) {
+        if self.overlapped() {
+            self.queued = Some(commands);
+        } else {
+            self.apply_and_step(&commands);
         }
     }
 

@@ -33,7 +33,7 @@ use physics_agent::{PhysicsCore, Terrain};
 use runtime::bus::{self, BusError, EventListener, Sub};
 use runtime::latency::{LatencyRecorder, Series};
 use runtime::launch::AgentLaunch;
-use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace, TickSchedule};
+use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
 
 #[derive(Debug, Parser)]
 #[command(name = "physics-agent", about = "The physics world and the clock, on the run's iceoryx2 bus")]
@@ -124,7 +124,6 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     let mut latency = LatencyRecorder::new();
     let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
     let mut last_step = Duration::ZERO;
-    let overlapped = robot.physics.tick_schedule == TickSchedule::Overlapped;
     for tick in 0..launch.ticks {
         if args.hold_ticks.contains(&tick) {
             clock.hold(tick, &inputs.inbox)?;
@@ -152,9 +151,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         bus::send(&body_out, body)?;
         bus::notify(&body_wake, 0)?;
         clock.tick_published()?;
-        if overlapped {
-            core.step_queued();
-        }
+        core.before_commands();
 
         let commands = match launch.clock {
             schemas::Clock::Lockstep => {
@@ -167,13 +164,10 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
                 realtime_commands(&mut realtime, &inputs, &mut clock, &window, &mut misses)?
             }
         };
-        if overlapped {
-            core.queue(commands);
-        } else {
-            let stepping = Instant::now();
-            core.apply_and_step(&commands);
-            last_step = stepping.elapsed();
-        }
+        // Overlapped, the step is inside the tick's window and this takes no time.
+        let stepping = Instant::now();
+        core.take_commands(commands);
+        last_step = stepping.elapsed();
     }
     run.save_latency("physics", 0, &latency)?;
     let (slips, slipped) = schedule.slips();

@@ -3,7 +3,7 @@
 use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use physics_agent::{PhysicsCore, Terrain};
-use schemas::{LegCommand, LegId, RobotDescription};
+use schemas::{LegCommand, LegId, RobotDescription, TickSchedule};
 
 fn nominal_angles(robot: &RobotDescription) -> [[f64; 3]; 6] {
     LegId::ALL.map(|leg| {
@@ -124,17 +124,22 @@ fn overlapped_commands_act_one_period_later() {
     let angles = nominal_angles(&robot);
     let mut crouched = angles;
     crouched[0][1] -= 0.2;
-    let new_core = || PhysicsCore::new(&robot, &Terrain::flat(), angles, robot.standing_body_height());
+    let mut overlapped_robot = robot.clone();
+    overlapped_robot.physics.tick_schedule = TickSchedule::Overlapped;
+    let new_core = |robot: &RobotDescription| PhysicsCore::new(robot, &Terrain::flat(), angles, robot.standing_body_height());
     let sensed = |core: &PhysicsCore| format!("{:?}", core.observe());
-    let (mut serial, mut overlapped, mut held) = (new_core(), new_core(), new_core());
+    let (mut serial, mut overlapped, mut held) = (new_core(&robot), new_core(&overlapped_robot), new_core(&robot));
+    let tick = |core: &mut PhysicsCore, commands| {
+        core.before_commands();
+        core.take_commands(commands);
+    };
     for commands in [hold(&angles), hold(&crouched)] {
-        serial.apply_and_step(&commands);
-        overlapped.step_queued();
-        overlapped.queue(commands);
+        tick(&mut serial, commands);
+        tick(&mut overlapped, commands);
         held.apply_and_step(&hold(&angles));
     }
     assert_eq!(sensed(&overlapped), sensed(&held), "the crouch has not acted yet");
-    overlapped.step_queued();
+    overlapped.before_commands();
     serial.apply_and_step(&hold(&crouched));
     held.apply_and_step(&hold(&crouched));
     assert_eq!(sensed(&overlapped), sensed(&held));

@@ -13,7 +13,6 @@ use serde_json::json;
 use supervisor::bench::figures::{CdfCurve, latency_cdf_figure};
 use supervisor::bench::machine::Machine;
 use supervisor::bench::{latency, live, realtime, throughput};
-use schemas::TickSchedule;
 use supervisor::run::setup::RunSetup;
 
 use crate::cli::failure::Failure;
@@ -84,10 +83,8 @@ pub struct BenchArgs {
     /// Seed of the random start.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or
-    /// overlapped (see `hexapod run --help`).
-    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<TickSchedule>())]
-    tick_schedule: Option<TickSchedule>,
+    #[command(flatten)]
+    tick_schedule: values::TickScheduleArg,
     /// Also write the results as JSON to this file.
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
@@ -97,7 +94,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
     match command {
         BenchCommand::Throughput(args) => {
             let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
-            schedule_override(&mut setup, args.tick_schedule);
+            args.tick_schedule.apply_to(&mut setup.robot);
             let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
             report(&args.json, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
@@ -133,7 +130,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
         }
         BenchCommand::Realtime(args) => {
             let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
-            schedule_override(&mut setup, args.tick_schedule);
+            args.tick_schedule.apply_to(&mut setup.robot);
             eprintln!("running: realtime clock (9 processes), {} s of wall time", args.duration);
             let result = realtime::measure(&setup, ticks, &stop)?;
             let rows = vec![
@@ -252,12 +249,6 @@ fn prepare(
     let setup = RunSetup::paper_experiment(robot, seed);
     let ticks = setup.ticks_for(duration).max(1);
     Ok((setup, ticks, values::stop_on_signals()?))
-}
-
-fn schedule_override(setup: &mut RunSetup, schedule: Option<TickSchedule>) {
-    if let Some(schedule) = schedule {
-        setup.robot.physics.tick_schedule = schedule;
-    }
 }
 
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.

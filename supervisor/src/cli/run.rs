@@ -14,7 +14,7 @@ use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::{check_stride_fits, load_checked_robot};
 use physics_agent::Terrain;
 use physics_agent::miss_causes::MissCounts;
-use schemas::{Clock, TickSchedule};
+use schemas::Clock;
 use supervisor::analyse::metrics::Metrics;
 use supervisor::analyse::restarts::restart_entries;
 use supervisor::analyse::summary::{RunFacts, Summary};
@@ -68,11 +68,8 @@ pub struct RunArgs {
     /// readings are in leg-agent/src/rules.rs).
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = values::rule())]
     disable_rule: Vec<Rule>,
-    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial (in
-    /// the period right after the tick's sensors) or overlapped (one period later, physics
-    /// stepping while the agents compute).
-    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<TickSchedule>())]
-    tick_schedule: Option<TickSchedule>,
+    #[command(flatten)]
+    tick_schedule: values::TickScheduleArg,
     /// Simulated duration (s).
     #[arg(long, default_value_t = 20.0, value_parser = values::duration)]
     duration: f64,
@@ -104,9 +101,7 @@ pub struct RunArgs {
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let mut robot = load_checked_robot(config)?;
-    if let Some(schedule) = args.tick_schedule {
-        robot.physics.tick_schedule = schedule;
-    }
+    args.tick_schedule.apply_to(&mut robot);
     if let Some(stride) = args.stride {
         robot.gait.stride = stride;
         robot.validate()?;

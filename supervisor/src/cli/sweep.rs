@@ -10,7 +10,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use leg_agent::rules::{Rule, RuleSwitches};
 use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
-use schemas::TickSchedule;
 use rayon::prelude::*;
 use supervisor::run::faults::FaultSpec;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
@@ -78,10 +77,8 @@ pub struct SweepRunArgs {
     /// stop:random@4..8+0.3, kill:body@4..8.
     #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<FaultSpec>())]
     faults: Vec<FaultSpec>,
-    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or
-    /// overlapped (see `hexapod run --help`).
-    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<TickSchedule>())]
-    tick_schedule: Option<TickSchedule>,
+    #[command(flatten)]
+    tick_schedule: crate::cli::values::TickScheduleArg,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::duration)]
     duration: f64,
@@ -109,9 +106,7 @@ pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
 
 fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let mut robot = load_checked_robot(config)?;
-    if let Some(schedule) = args.tick_schedule {
-        robot.physics.tick_schedule = schedule;
-    }
+    args.tick_schedule.apply_to(&mut robot);
     check_output_path(&args.json)?;
     if let Some(dir) = &args.plot {
         check_output_dir(dir)?;

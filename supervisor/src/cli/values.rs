@@ -84,3 +84,22 @@ mod tests {
         assert_eq!(positive("0.5"), Ok(0.5));
     }
 }
+
+/// `--tick-schedule`, shared by `run`, `sweep` and the benchmarks of a run.
+#[derive(Debug, clap::Args)]
+pub struct TickScheduleArg {
+    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial (in
+    /// the period right after the tick's sensors) or overlapped (one period later, physics
+    /// stepping while the agents compute).
+    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<schemas::TickSchedule>())]
+    tick_schedule: Option<schemas::TickSchedule>,
+}
+
+impl TickScheduleArg {
+    /// The robot with the schedule asked for, if one was.
+    pub fn apply_to(&self, robot: &mut schemas::RobotDescription) {
+        if let Some(schedule) = self.tick_schedule {
+            robot.physics.tick_schedule = schedule;
+        }
+    }
+}

@@ -20,7 +20,7 @@
 use body_agent::command::BodyController;
 use leg_agent::{ControllerConfig, LegController, LegInputs};
 use physics_agent::PhysicsCore;
-use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotDescription, TickSchedule};
+use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotDescription};
 
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
@@ -139,10 +139,7 @@ impl InProcess {
         let started = std::time::Instant::now();
         let observation = self.physics.observe();
         let tick = observation.tick;
-        let overlapped = self.robot.physics.tick_schedule == TickSchedule::Overlapped;
-        if overlapped {
-            self.physics.step_queued();
-        }
+        self.physics.before_commands();
         let observed = started.elapsed();
         self.inject_faults(tick)?;
         let joining = self.liveness.joining_at(tick);
@@ -169,11 +166,7 @@ impl InProcess {
             }
         }
         let controlled = started.elapsed();
-        if overlapped {
-            self.physics.queue(leg_commands);
-        } else {
-            self.physics.apply_and_step(&leg_commands);
-        }
+        self.physics.take_commands(leg_commands);
         self.costs.physics += observed + (started.elapsed() - controlled);
         self.costs.control += controlled - observed;
         self.costs.ticks += 1;
