@@ -77,8 +77,10 @@ pub struct SweepRunArgs {
     /// stop:random@4..8+0.3, kill:body@4..8.
     #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<FaultSpec>())]
     faults: Vec<FaultSpec>,
-    #[command(flatten)]
-    tick_schedule: crate::cli::values::TickScheduleArg,
+    /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or
+    /// overlapped (see `hexapod run --help`).
+    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<schemas::TickSchedule>())]
+    tick_schedule: Option<schemas::TickSchedule>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::duration)]
     duration: f64,
@@ -106,7 +108,9 @@ pub fn run(args: SweepArgs, config: Option<&Path>) -> Result<(), Failure> {
 
 fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> {
     let mut robot = load_checked_robot(config)?;
-    args.tick_schedule.apply_to(&mut robot);
+    if let Some(schedule) = args.tick_schedule {
+        robot.physics.tick_schedule = schedule;
+    }
     check_output_path(&args.json)?;
     if let Some(dir) = &args.plot {
         check_output_dir(dir)?;

@@ -85,7 +85,8 @@ mod tests {
     }
 }
 
-/// `--tick-schedule`, shared by `run`, `sweep` and the benchmarks of a run.
+/// `--tick-schedule`, shared by `run` and the benchmarks of a run (`sweep` has its own
+/// field: clap does not see an argument flattened into its optional flattened arguments).
 #[derive(Debug, clap::Args)]
 pub struct TickScheduleArg {
     /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial (in
