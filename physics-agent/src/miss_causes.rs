@@ -2,13 +2,14 @@
 //! explained. A miss is a leg taking part in a tick whose command of that tick was not in by
 //! the tick's end (`tick_policy`). Each miss gets one cause, the first that applies:
 //!
+//! - **down**: the leg turned out hung (silent for `supervision.hang_periods` ticks); the
+//!   miss is one of its silent ticks. It comes first: a silent leg misses its ticks whether
+//!   physics was on time or not, so physics' stalls during the silence do not explain them.
 //! - **physics late**: physics started the tick more than [`LATE_START`] later than its own
 //!   step of the previous tick explains (every tick starts about one step late: commands are
 //!   applied and stepped once the window closed). Physics was not run (on this VM: the
 //!   hypervisor's steal time, or the legs holding both cores), so the leg had less of the
 //!   period to answer in, or its own wake-up was stalled with it.
-//! - **down**: the leg turned out hung (silent for `supervision.hang_periods` ticks); the
-//!   miss is one of its silent ticks.
 //! - **answered late**: the leg's command of the tick came after the deadline (the leg
 //!   was scheduled too late, or its step took too long); how late is kept.
 //! - **skipped**: no command of that tick ever came: the leg answered a newer tick's
@@ -72,11 +73,13 @@ impl MissCounts {
     }
 }
 
-/// A miss whose cause is not known yet: when its tick's collection window ended.
+/// A miss whose cause is not known yet: when its tick's collection window ended, and
+/// whether physics started that tick late (its cause unless the leg turns out hung).
 #[derive(Debug, Clone, Copy)]
 struct OpenMiss {
     tick: u64,
     deadline_ns: u64,
+    physics_late: bool,
 }
 
 /// Attributes the misses of a run as they happen.
@@ -92,12 +95,9 @@ impl MissCauses {
     /// physics started `stalled` later than its own step explains and whose window closed
     /// at `deadline_ns`.
     pub fn missed(&mut self, tick: u64, missed: u8, stalled: Duration, deadline_ns: u64) {
+        let physics_late = stalled > LATE_START;
         for leg in LegId::ALL.into_iter().filter(|&leg| missed & AgentId::Leg(leg).bit() != 0) {
-            if stalled > LATE_START {
-                self.counts.physics_late += 1;
-            } else {
-                self.open[leg.index()].push(OpenMiss { tick, deadline_ns });
-            }
+            self.open[leg.index()].push(OpenMiss { tick, deadline_ns, physics_late });
         }
     }
 
@@ -105,15 +105,18 @@ impl MissCauses {
     pub fn command(&mut self, leg: LegId, commanded: u64, now_ns: u64) {
         let counts = &mut self.counts;
         self.open[leg.index()].retain(|miss| {
-            if miss.tick == commanded {
+            if miss.tick > commanded {
+                true
+            } else if miss.physics_late {
+                counts.physics_late += 1;
+                false
+            } else if miss.tick == commanded {
                 counts.agent_late += 1;
                 counts.agent_late_max_us = counts.agent_late_max_us.max(now_ns.saturating_sub(miss.deadline_ns) / 1_000);
                 false
-            } else if miss.tick < commanded {
+            } else {
                 counts.agent_skipped += 1;
                 false
-            } else {
-                true
             }
         });
     }
@@ -126,8 +129,13 @@ impl MissCauses {
 
     /// The run is over: a miss still open was never answered.
     pub fn finish(mut self) -> MissCounts {
-        self.counts.agent_skipped += self.open.iter().map(|misses| misses.len() as u64).sum::<u64>();
-        self.open = Default::default();
+        for miss in self.open.iter().flatten() {
+            if miss.physics_late {
+                self.counts.physics_late += 1;
+            } else {
+                self.counts.agent_skipped += 1;
+            }
+        }
         self.counts
     }
 }
@@ -172,6 +180,23 @@ mod tests {
         }
         causes.hung(LegId::L2);
         assert_eq!(causes.finish(), MissCounts { agent_down: 3, ..MissCounts::default() });
+    }
+
+    #[test]
+    fn a_hung_legs_silence_is_down_even_in_ticks_physics_started_late() {
+        let mut causes = MissCauses::default();
+        causes.missed(10, l2(), Duration::from_millis(3), 50_000_000);
+        causes.missed(11, l2(), Duration::ZERO, 55_000_000);
+        causes.hung(LegId::L2);
+        assert_eq!(causes.finish(), MissCounts { agent_down: 2, ..MissCounts::default() });
+    }
+
+    #[test]
+    fn a_tick_physics_started_late_stays_physics_own_miss_when_the_leg_answers_it() {
+        let mut causes = MissCauses::default();
+        causes.missed(3, l2(), Duration::from_millis(2), 20_000_000);
+        causes.command(LegId::L2, 3, 20_400_000);
+        assert_eq!(causes.finish(), MissCounts { physics_late: 1, ..MissCounts::default() });
     }
 
     #[test]

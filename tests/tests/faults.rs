@@ -197,8 +197,8 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
     // catches up), a kill by the reap at once.
     assert!(restarts[1]["detected_after_ms"].as_f64().unwrap() >= 100.0, "{}", restarts[1]);
     assert!(restarts[0]["detected_after_ms"].as_f64().unwrap() < 100.0, "{}", restarts[0]);
-    // The stopped leg's silent ticks before it was found hung are its misses, down (a few
-    // may be physics' own stalls, which come first).
+    // The stopped leg's silent ticks before it was found hung are its misses, down (also
+    // those physics started late: the silence explains them).
     let causes = &summary["leg_deadline_miss_causes"];
     assert!(support::attributed_misses(causes) <= summary["deadline_misses"].as_u64().unwrap(), "{causes}");
     assert!(causes["agent_down"].as_u64().unwrap() >= 30, "{causes}");
