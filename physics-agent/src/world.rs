@@ -4,11 +4,17 @@
 //!
 //! Why a multibody: the joint angles are the multibody's own coordinates, so joints never
 //! drift apart, and with 2 velocity-solver iterations plus a small joint armature (reflected
-//! rotor inertia, 0.001 kg m^2) the robot stands without jitter at dt = 1 ms. Measured
-//! standing for 10 s (`tests/standing.rs`): with rapier's default single internal PGS
-//! iteration the friction cones never converge and the whole robot creeps (5 mm of foot
-//! slide); 4 internal PGS iterations stop that (0.03 mm) for about 10 % more time per step,
-//! where 8 solver iterations would cost 4x for a worse result (0.7 mm).
+//! rotor inertia, 0.001 kg m^2) the robot stands without jitter. Measured standing for 10 s
+//! (`tests/standing.rs`): at dt = 1 ms with rapier's default single internal PGS iteration
+//! the friction cones never converge and the whole robot creeps (5 mm of foot slide); 4
+//! internal PGS iterations stopped that (0.03 mm) for about 10 % more time per step, where 8
+//! solver iterations would cost 4x for a worse result (0.7 mm).
+//!
+//! The step is 2.5 ms (two per control period), with 8 internal PGS iterations: with 4 the
+//! feet crept 0.59 mm in 10 s at that step, with 8 0.02 mm. Most of a step is the
+//! multibody's mass matrix (once per solver iteration, whatever the step's length) and
+//! contacts are below 1 %, so fewer, longer steps are what makes physics cheaper and the
+//! extra PGS iterations cost little; 1 ms steps gave the same gait (README, Performance).
 //!
 //! Frames: world z up, ground surface at z = 0. Each link's rigid body frame is the D-H
 //! frame of the joint that drives it (x along the link, z the joint axis), so the multibody

@@ -178,10 +178,10 @@ pub struct PhysicsSpec {
 impl Default for PhysicsSpec {
     fn default() -> Self {
         PhysicsSpec {
-            dt: 0.001,
+            dt: 0.0025,
             control_period: 0.005,
             solver_iterations: 2,
-            pgs_iterations: 4,
+            pgs_iterations: 8,
             joint_armature: 0.001,
             motor_stiffness: [800.0, 800.0, 800.0],
             motor_damping: [8.0, 8.0, 8.0],

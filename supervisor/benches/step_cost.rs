@@ -1,7 +1,8 @@
 //! What the pieces of one control tick cost, on the default robot walking the free gait:
-//! the analytic IK of one leg, one leg controller step, one physics step, one whole tick of
-//! the in-process harness (five physics steps, six legs, the body), and the recorder's
-//! encoding of one tick (every message, health and the frame transforms).
+//! the analytic IK of one leg, one leg controller step, one physics step, the physics of one
+//! control period (5 ms simulated) with today's step and with the 1 ms step used before
+//! 2026-12-21, one whole tick of the in-process harness (physics, six legs, the body), and
+//! the recorder's encoding of one tick (every message, health and the frame transforms).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use leg_agent::kinematics::LegKinematics;
@@ -18,8 +19,20 @@ fn setup() -> RunSetup {
     RunSetup::paper_experiment(RobotDescription::default_robot(), 1)
 }
 
+/// The physics of before 2026-12-21: 1 ms steps (five per control period), 4 PGS iterations.
+fn setup_with_1_ms_steps() -> RunSetup {
+    let mut setup = setup();
+    setup.robot.physics.dt = 0.001;
+    setup.robot.physics.pgs_iterations = 4;
+    setup
+}
+
 fn walking() -> InProcess {
-    let mut harness = InProcess::new(&setup());
+    walking_with(&setup())
+}
+
+fn walking_with(setup: &RunSetup) -> InProcess {
+    let mut harness = InProcess::new(setup);
     // Into the walk, so that the benchmark sees swings and contacts, not a start from rest.
     for _ in 0..400 {
         harness.step().unwrap();
@@ -48,7 +61,20 @@ fn step_cost(c: &mut Criterion) {
     });
 
     let mut harness = walking();
-    c.bench_function("physics step (1 ms)", |b| b.iter(|| harness.physics.world.step()));
+    c.bench_function(&format!("physics step ({} ms)", robot.physics.dt * 1e3), |b| b.iter(|| harness.physics.world.step()));
+    for (stepping, before) in [(self::setup(), ""), (setup_with_1_ms_steps(), ", as before")] {
+        let physics = &stepping.robot.physics;
+        let steps = physics.substeps();
+        let name = format!("physics, one control period: {steps} steps of {} ms{before}", physics.dt * 1e3);
+        let mut harness = walking_with(&stepping);
+        c.bench_function(&name, |b| {
+            b.iter(|| {
+                for _ in 0..steps {
+                    harness.physics.world.step();
+                }
+            })
+        });
+    }
     let mut harness = walking();
     c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
 

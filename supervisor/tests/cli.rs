@@ -79,7 +79,7 @@ fn bad_descriptions_name_field_value_and_rule() {
         ("max_stride = 0.2\n", "max_stride = 0.95\n", "gait.max_stride = 0.95"),
         ("\nstride = 0.1\n", "\nstride = 0.3\n", "gait.stride = 0.3"),
         ("[legs.L2]", "[legs.X9]", "legs.X9"),
-        ("dt = 0.001\n", "dt = 1e-12\n", "physics.dt"),
+        ("dt = 0.0025\n", "dt = 1e-12\n", "physics.dt"),
         ("beta2 = 0.0\n", "beta2 = -3.5\n", "legs.L1.beta2 = -3.5"),
         ("angle_max = 1.6\n", "angle_max = -1.7\n", "leg.femur.angle_max"),
     ];

@@ -17,9 +17,13 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
     }
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let throughput = &document["throughput"];
-    for key in ["multi_process_rtf", "in_process_rtf", "ratio", "physics_step_us", "control_tick_us"] {
+    for key in ["multi_process_rtf", "in_process_rtf", "ratio", "physics_step_us", "physics_us_per_simulated_ms", "control_tick_us"] {
         assert!(throughput[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {document}");
     }
+    // The built-in robot's step, in ms of simulated time.
+    let dt_ms = schemas::RobotDescription::default_robot().physics.dt * 1e3;
+    let per_ms = throughput["physics_step_us"].as_f64().unwrap() / dt_ms;
+    assert!((throughput["physics_us_per_simulated_ms"].as_f64().unwrap() - per_ms).abs() < 1e-6, "{document}");
     let ratio = throughput["multi_process_rtf"].as_f64().unwrap() / throughput["in_process_rtf"].as_f64().unwrap();
     assert!((throughput["ratio"].as_f64().unwrap() - ratio).abs() < 1e-9);
     assert!(document["machine"]["cores"].as_u64().unwrap() >= 1);

@@ -23,6 +23,8 @@ pub struct Throughput {
     pub ratio: f64,
     /// One physics step (`physics.dt` of simulated time), in-process (us).
     pub physics_step_us: f64,
+    /// Physics per 1 ms of simulated time, whatever `physics.dt` is (us).
+    pub physics_us_per_simulated_ms: f64,
     /// One control tick of the six legs and the body, in-process (us).
     pub control_tick_us: f64,
     pub sim_time_s: f64,
@@ -46,12 +48,14 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
     let costs = in_process::run(setup, ticks, |_| {})?.costs;
     let in_wall = started.elapsed().as_secs_f64();
     let steps = costs.ticks * u64::from(setup.robot.physics.substeps());
+    let physics_step_us = costs.physics.as_secs_f64() * 1e6 / steps.max(1) as f64;
     let (multi_process_rtf, in_process_rtf) = (sim_time / multi_wall, sim_time / in_wall);
     Ok(Throughput {
         multi_process_rtf,
         in_process_rtf,
         ratio: multi_process_rtf / in_process_rtf,
-        physics_step_us: costs.physics.as_secs_f64() * 1e6 / steps.max(1) as f64,
+        physics_step_us,
+        physics_us_per_simulated_ms: physics_step_us / (setup.robot.physics.dt * 1e3),
         control_tick_us: costs.control.as_secs_f64() * 1e6 / costs.ticks.max(1) as f64,
         sim_time_s: sim_time,
         multi_process_wall_s: multi_wall,

@@ -286,7 +286,15 @@ fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Thro
         ),
         ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
         ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
-        ("physics step", format!("{:.0} us per {} ms step (in-process)", result.physics_step_us, setup.robot.physics.dt * 1e3)),
+        (
+            "physics step",
+            format!(
+                "{:.0} us per {} ms step, {:.0} us per simulated ms (in-process)",
+                result.physics_step_us,
+                setup.robot.physics.dt * 1e3,
+                result.physics_us_per_simulated_ms
+            ),
+        ),
         (
             "control tick",
             format!(
