@@ -76,7 +76,8 @@ fn step_cost(c: &mut Criterion) {
         });
     }
     let mut harness = walking();
-    c.bench_function("harness tick (5 ms: 5 physics steps + 6 legs + body)", |b| b.iter(|| harness.step().unwrap()));
+    let whole_tick = format!("harness tick ({} physics steps + 6 legs + body)", robot.physics.substeps());
+    c.bench_function(&whole_tick, |b| b.iter(|| harness.step().unwrap()));
 
     let directory = tempfile::tempdir().unwrap();
     let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot, &Terrain::flat());
