@@ -14,7 +14,8 @@
 //! feet crept 0.59 mm in 10 s at that step, with 8 0.02 mm. Most of a step is the
 //! multibody's mass matrix (once per solver iteration, whatever the step's length) and
 //! contacts are below 1 %, so fewer, longer steps are what makes physics cheaper and the
-//! extra PGS iterations cost little; 1 ms steps gave the same gait (README, Performance).
+//! extra PGS iterations cost little; 1 ms steps gave the same gait within noise (README,
+//! Performance).
 //!
 //! Frames: world z up, ground surface at z = 0. Each link's rigid body frame is the D-H
 //! frame of the joint that drives it (x along the link, z the joint axis), so the multibody
