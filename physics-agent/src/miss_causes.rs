@@ -166,37 +166,23 @@ mod tests {
     }
 
     #[test]
-    fn a_tick_physics_started_late_is_physics_own_miss() {
+    fn a_tick_physics_started_late_is_physics_own_miss_whether_the_leg_answers_it_or_not() {
         let mut causes = MissCauses::default();
-        causes.missed(3, l2() | AgentId::Body.bit(), Duration::from_millis(2), 20_000_000);
-        assert_eq!(causes.finish(), MissCounts { physics_late: 1, ..MissCounts::default() });
+        let r1 = AgentId::Leg(LegId::R1).bit();
+        causes.missed(3, l2() | r1 | AgentId::Body.bit(), Duration::from_millis(2), 20_000_000);
+        causes.command(LegId::L2, 3, 20_400_000);
+        assert_eq!(causes.finish(), MissCounts { physics_late: 2, ..MissCounts::default() });
     }
 
     #[test]
-    fn the_silent_ticks_of_a_leg_found_hung_are_down() {
+    fn the_silent_ticks_of_a_leg_found_hung_are_down_even_those_physics_started_late() {
         let mut causes = MissCauses::default();
         for tick in 10..13 {
-            causes.missed(tick, l2(), Duration::ZERO, tick * 5_000_000);
+            let stalled = if tick == 11 { Duration::from_millis(3) } else { Duration::ZERO };
+            causes.missed(tick, l2(), stalled, tick * 5_000_000);
         }
         causes.hung(LegId::L2);
         assert_eq!(causes.finish(), MissCounts { agent_down: 3, ..MissCounts::default() });
-    }
-
-    #[test]
-    fn a_hung_legs_silence_is_down_even_in_ticks_physics_started_late() {
-        let mut causes = MissCauses::default();
-        causes.missed(10, l2(), Duration::from_millis(3), 50_000_000);
-        causes.missed(11, l2(), Duration::ZERO, 55_000_000);
-        causes.hung(LegId::L2);
-        assert_eq!(causes.finish(), MissCounts { agent_down: 2, ..MissCounts::default() });
-    }
-
-    #[test]
-    fn a_tick_physics_started_late_stays_physics_own_miss_when_the_leg_answers_it() {
-        let mut causes = MissCauses::default();
-        causes.missed(3, l2(), Duration::from_millis(2), 20_000_000);
-        causes.command(LegId::L2, 3, 20_400_000);
-        assert_eq!(causes.finish(), MissCounts { physics_late: 1, ..MissCounts::default() });
     }
 
     #[test]

@@ -79,7 +79,7 @@ pub struct SweepRunArgs {
     faults: Vec<FaultSpec>,
     /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or
     /// overlapped (see `hexapod run --help`).
-    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<schemas::TickSchedule>())]
+    #[arg(long, value_name = "SCHEDULE", value_parser = crate::cli::values::tick_schedule)]
     tick_schedule: Option<schemas::TickSchedule>,
     /// Simulated duration of each run (s).
     #[arg(long, default_value_t = 20.0, value_parser = crate::cli::values::duration)]

@@ -92,8 +92,13 @@ pub struct TickScheduleArg {
     /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial (in
     /// the period right after the tick's sensors) or overlapped (one period later, physics
     /// stepping while the agents compute).
-    #[arg(long, value_name = "SCHEDULE", value_parser = |s: &str| s.parse::<schemas::TickSchedule>())]
+    #[arg(long, value_name = "SCHEDULE", value_parser = tick_schedule)]
     tick_schedule: Option<schemas::TickSchedule>,
+}
+
+/// `serial` or `overlapped` (`physics.tick_schedule`).
+pub fn tick_schedule(text: &str) -> Result<schemas::TickSchedule, String> {
+    text.parse()
 }
 
 impl TickScheduleArg {
