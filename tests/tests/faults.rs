@@ -283,21 +283,26 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     let restarted = restarts(&summary).iter().filter(|r| r["outcome"] == "restarted").count();
     assert_eq!(restarted, 100, "{summary}");
     // While it ran: what it held late in the run is no more than early on. Compared by the
-    // median of each quarter: at any instant a killed agent's resources may not be cleaned
-    // up yet while its new incarnation already holds its own, and how many such overlaps a
-    // quarter's maximum catches depends on the machine's load (the maximum flaked by +3 on
-    // a loaded 2-core machine, and so did the median, 2 of 6 runs). A leak raises the level
-    // itself: one item per kill would put the late median 25 to 100 above the early one, so
+    // level each quarter returns to between kills, its most frequent count: at any instant
+    // one agent may be dead with its files gone (a dip of ~20 shared-memory entries) or a
+    // killed agent's files may not be cleaned up yet while its new incarnation holds its own
+    // (a spike), and a quarter's median or maximum depends on how many of those instants it
+    // samples, that is on the machine's load (at x6 real time a kill falls every 50 ms of
+    // wall time; the median moved by +9 on CI without any trend). A leak raises the level
+    // itself: one item per kill would put the late level 25 to 100 above the early one, so
     // the bound is a third of that.
     assert!(samples.len() >= 20, "{} samples", samples.len());
     let quarter = samples.len() / 4;
-    let median = |values: &[Holdings], f: fn(&Holdings) -> usize| {
-        let mut counts: Vec<usize> = values.iter().map(f).collect();
-        counts.sort_unstable();
-        counts[counts.len() / 2]
+    let level = |values: &[Holdings], f: fn(&Holdings) -> usize| {
+        let mut counts = std::collections::BTreeMap::<usize, usize>::new();
+        for value in values.iter().map(f) {
+            *counts.entry(value).or_default() += 1;
+        }
+        // The most frequent count; of equally frequent ones the highest.
+        counts.into_iter().max_by_key(|&(value, times)| (times, value)).map(|(value, _)| value).unwrap()
     };
-    let early = |f: fn(&Holdings) -> usize| median(&samples[..quarter], f);
-    let late = |f: fn(&Holdings) -> usize| median(&samples[samples.len() - quarter..], f);
+    let early = |f: fn(&Holdings) -> usize| level(&samples[..quarter], f);
+    let late = |f: fn(&Holdings) -> usize| level(&samples[samples.len() - quarter..], f);
     for (what, f) in
         [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
     {
