@@ -49,6 +49,8 @@ enum Command {
     /// Benchmarks of the running system (use a release build).
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
+    /// Run agents of other machines' runs here (`hexapod run --place LEGS@ENDPOINT`).
+    Host(cli::host::HostArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cli::sweep::run(args, config),
         Command::Report(args) => cli::report::run(args),
         Command::Recover(args) => cli::recover::run(args),
+        Command::Host(args) => cli::host::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

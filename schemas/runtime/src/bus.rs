@@ -274,27 +274,42 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 /// 4.3 fcntl, 1.0 setsockopt, 2.0 recvfrom per tick). Waiting once on the socket's file
 /// descriptor (`ppoll`, nanosecond timeout) and then draining it without blocking
 /// (`try_wait`) needs three: ppoll, the receive, the receive that finds it empty.
+pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
+    Ok(wait_any(&[listener], timeout)?.swap_remove(0))
+}
+
+/// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
+/// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
+/// their descriptors, as [`wait_events`] does for one.
 // The project's only unsafe code: iceoryx2 hands out a listener's descriptor as a raw number
 // only (`native_handle` is unsafe because the number must not outlive the listener).
 #[allow(unsafe_code)]
-pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
+pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
     use std::os::fd::BorrowedFd;
 
     use nix::poll::{PollFd, PollFlags, ppoll};
     use nix::sys::time::TimeSpec;
 
-    // SAFETY: the descriptor is only borrowed for this call, and the listener (which owns it
+    // SAFETY: each descriptor is only borrowed for this call, and its listener (which owns it
     // and closes it when dropped) outlives the call.
-    let fd = unsafe { BorrowedFd::borrow_raw(listener.file_descriptor().native_handle()) };
-    let mut fds = [PollFd::new(fd, PollFlags::POLLIN)];
+    let mut fds: Vec<PollFd> = listeners
+        .iter()
+        .map(|l| PollFd::new(unsafe { BorrowedFd::borrow_raw(l.file_descriptor().native_handle()) }, PollFlags::POLLIN))
+        .collect();
+    let mut ids = vec![Vec::new(); listeners.len()];
     match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
-        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(Vec::new()),
+        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(ids),
         Ok(_) => {
-            let mut ids = Vec::new();
-            match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
-                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
-                Err(e) => Err(bus_error("listen", e)),
+            for (listener, (fd, ids)) in listeners.iter().zip(fds.iter().zip(&mut ids)) {
+                if !fd.revents().is_some_and(|r| r.contains(PollFlags::POLLIN)) {
+                    continue;
+                }
+                match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
+                    Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+                    Err(e) => return Err(bus_error("listen", e)),
+                }
             }
+            Ok(ids)
         }
         Err(e) => Err(bus_error("poll the listener", e)),
     }

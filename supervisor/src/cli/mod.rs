@@ -9,6 +9,7 @@ pub mod config;
 pub mod failure;
 pub mod fault;
 pub mod gaits;
+pub mod host;
 pub mod kinematics;
 pub mod output;
 pub mod ps;

@@ -22,6 +22,7 @@ use supervisor::observe::live::{self, LiveView};
 use supervisor::observe::record::{Recorder, TopicCounts};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::identity::RunIdentity;
+use supervisor::run::remote::Placement;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::supervision::FaultLog;
@@ -97,6 +98,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = live::DEFAULT_ADDRESS,
           value_parser = |s: &str| s.parse::<SocketAddr>().map_err(|e| format!("{e}: expected HOST:PORT, e.g. 127.0.0.1:8765")))]
     foxglove: Option<SocketAddr>,
+    /// Run these legs on the host daemon listening at ENDPOINT (`hexapod host`), bridged
+    /// over Zenoh (repeatable), e.g. L1,L2,L3@tcp/192.0.2.7:7447. Lockstep only.
+    #[arg(long = "place", value_name = "LEGS@ENDPOINT")]
+    place: Vec<String>,
 }
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
@@ -126,6 +131,10 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
+    let placement = Placement::parse_all(&args.place).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if !placement.is_local() && (args.in_process || args.clock == Clock::Realtime) {
+        return Err(Failure::BadInput("--place needs separate processes on the lockstep clock (not --in-process, not --clock realtime)".into()));
+    }
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
     }
@@ -142,6 +151,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         switches,
         faults,
         terrain: args.terrain.with_default_seed(args.seed),
+        placement,
     };
     let ticks = setup.ticks_for(args.duration);
     let identity = RunIdentity {

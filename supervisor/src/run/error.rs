@@ -33,4 +33,7 @@ pub enum RunError {
     Interrupted,
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// A host daemon could not be reached, or did not do what it was asked.
+    #[error("{0}")]
+    Remote(String),
 }

@@ -14,6 +14,7 @@ pub mod in_process;
 pub mod multi_process;
 pub mod preflight;
 pub mod registry;
+pub mod remote;
 pub mod setup;
 pub mod supervision;
 

@@ -14,6 +14,7 @@ use rand::{Rng, SeedableRng};
 use schemas::{LegId, RobotDescription};
 
 use crate::run::faults::FaultSchedule;
+use crate::run::remote::Placement;
 
 /// Where the feet start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,6 +41,8 @@ pub struct RunSetup {
     pub faults: FaultSchedule,
     /// The ground (flat, normally).
     pub terrain: Terrain,
+    /// Which legs run on other machines (none, normally; multi-process runs only).
+    pub placement: Placement,
 }
 
 impl RunSetup {
@@ -56,6 +59,7 @@ impl RunSetup {
             switches: RuleSwitches::ALL_ON,
             faults: FaultSchedule::none(),
             terrain: Terrain::flat(),
+            placement: Placement::default(),
         }
     }
 

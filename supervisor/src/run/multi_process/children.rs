@@ -1,25 +1,33 @@
 //! The child processes of a run: started with the supervisor's pid in their environment
 //! (they die with it, `PR_SET_PDEATHSIG`), each reaped the moment it exits by a thread of
 //! its own (iceoryx2 sees a killed process as dead only once it is reaped), and all stopped
-//! on every way out.
+//! on every way out. An agent placed on another machine is the child of that machine's
+//! host daemon: started and signalled through its [`HostLink`], its exit reported by it,
+//! and otherwise the same to the supervisor.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{BufRead, BufReader};
+use std::os::unix::process::ExitStatusExt;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use runtime::bus;
+use runtime::bus::{self, RunPaths};
+use runtime::launch::AgentLaunch;
 
 use crate::run::RunError;
+use crate::run::remote::link::{HostCallbacks, HostLink};
+use crate::run::remote::placement::HostPlacement;
 
 pub enum Event {
     /// A child was reaped, at `at_ns` (`CLOCK_MONOTONIC`).
     Exited { name: String, pid: u32, status: std::io::Result<ExitStatus>, at_ns: u64 },
     /// A line on physics' stdout.
     PhysicsSaid(String),
+    /// A host daemon's liveliness token went away: all its agents are gone.
+    HostLost { placement: String },
 }
 
 /// The children of a run, by name (`physics-agent`, `body-agent`, `leg-agent L2`).
@@ -32,12 +40,54 @@ pub struct Children {
     sender: Sender<Event>,
     /// Events taken while waiting for a particular one, to be handled in order later.
     backlog: VecDeque<Event>,
+    /// The host daemons serving this run, and which of them runs each remote agent.
+    hosts: Vec<HostLink>,
+    remote: BTreeMap<String, usize>,
 }
 
 impl Children {
     pub fn new() -> Children {
         let (sender, events) = mpsc::channel();
-        Children { pids: BTreeMap::new(), running: BTreeMap::new(), events, sender, backlog: VecDeque::new() }
+        Children {
+            pids: BTreeMap::new(),
+            running: BTreeMap::new(),
+            events,
+            sender,
+            backlog: VecDeque::new(),
+            hosts: Vec::new(),
+            remote: BTreeMap::new(),
+        }
+    }
+
+    /// Connect to the host daemon of `placement` and open the run there; its index for
+    /// [`Children::spawn_remote`].
+    pub fn add_host(&mut self, run: &RunPaths, robot_toml: String, placement: &HostPlacement) -> Result<usize, RunError> {
+        let (exits, lost) = (self.sender.clone(), self.sender.clone());
+        let named = placement.to_string();
+        let callbacks = HostCallbacks {
+            exited: Box::new(move |exit| {
+                let status = Ok(ExitStatus::from_raw(exit.wait_status));
+                let _ = exits.send(Event::Exited { name: exit.agent, pid: exit.pid, status, at_ns: bus::monotonic_ns() });
+            }),
+            lost: Box::new(move || drop(lost.send(Event::HostLost { placement: named.clone() }))),
+        };
+        let link = HostLink::open(run, robot_toml, placement, callbacks).map_err(RunError::Remote)?;
+        self.hosts.push(link);
+        Ok(self.hosts.len() - 1)
+    }
+
+    /// The index of the host serving `placement`, if it was added.
+    pub fn host_index(&self, placement: &HostPlacement) -> Option<usize> {
+        self.hosts.iter().position(|h| h.placement == *placement)
+    }
+
+    /// Start an agent on host `host` (see [`Children::add_host`]).
+    pub fn spawn_remote(&mut self, name: &str, host: usize, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, RunError> {
+        let pid = self.hosts[host].spawn(name, binary, launch, extra).map_err(RunError::Remote)?;
+        self.pids.insert(name.to_string(), pid);
+        self.running.insert(name.to_string(), pid);
+        self.remote.insert(name.to_string(), host);
+        Ok(pid)
     }
 
     /// Start a child; a thread waits for it, so it is reaped the moment it exits.
@@ -86,7 +136,10 @@ impl Children {
     /// Send `signal` to the running child `name`; its pid, if it runs.
     pub fn signal(&self, name: &str, signal: Signal) -> Option<u32> {
         let pid = *self.running.get(name)?;
-        kill(Pid::from_raw(pid as i32), signal).ok()?;
+        match self.remote.get(name) {
+            Some(&host) => self.hosts[host].signal(name, pid, signal).ok()?,
+            None => kill(Pid::from_raw(pid as i32), signal).ok()?,
+        }
         Some(pid)
     }
 
@@ -112,25 +165,41 @@ impl Children {
         Err(RunError::NotReaped { name: name.to_string(), pid, seconds: timeout.as_secs_f64() })
     }
 
-    /// SIGTERM every running child, wait for them (SIGKILL after a grace period).
+    /// SIGTERM every running child, wait for them (SIGKILL after a grace period), then
+    /// close the run on every host (which stops whatever of it is left there).
     pub fn stop_all(&mut self) {
-        for pid in self.running.values() {
+        let names: Vec<String> = self.running.keys().cloned().collect();
+        for name in &names {
             // A stopped child cannot act on SIGTERM until it is continued.
-            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGTERM);
-            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGCONT);
+            self.signal(name, Signal::SIGTERM);
+            self.signal(name, Signal::SIGCONT);
         }
         let grace = Instant::now();
         while !self.running.is_empty() {
             match self.event_within(Duration::from_millis(100)) {
                 Some(Event::Exited { name, pid, .. }) => self.reaped(&name, pid),
                 Some(Event::PhysicsSaid(_)) => {}
+                Some(Event::HostLost { .. }) => {
+                    let lost: Vec<String> = self.remote.keys().cloned().collect();
+                    for name in lost {
+                        self.running.remove(&name);
+                    }
+                }
+                None if grace.elapsed() > Duration::from_secs(6) => {
+                    // What a host does not report within its own grace period is its to end.
+                    self.running.retain(|name, _| !self.remote.contains_key(name));
+                }
                 None if grace.elapsed() > Duration::from_secs(3) => {
-                    for pid in self.running.values() {
-                        let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGKILL);
+                    let names: Vec<String> = self.running.keys().cloned().collect();
+                    for name in &names {
+                        self.signal(name, Signal::SIGKILL);
                     }
                 }
                 None => {}
             }
+        }
+        for host in self.hosts.drain(..) {
+            host.close();
         }
     }
 }

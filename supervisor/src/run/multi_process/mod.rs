@@ -198,6 +198,9 @@ impl<'a> Supervisor<'a> {
             physics_finished: false,
             facts: ProcessFacts::default(),
         };
+        for host in &setup.placement.hosts {
+            supervisor.children.add_host(paths, setup.robot.to_toml_string(), host)?;
+        }
         for agent in AgentId::ALL {
             supervisor.spawn_agent(agent, 1, 0)?;
         }
@@ -207,12 +210,24 @@ impl<'a> Supervisor<'a> {
 
     /// Start an incarnation of `agent` that acts from `join_tick` on.
     fn spawn_agent(&mut self, agent: AgentId, incarnation: u32, join_tick: u64) -> Result<u32, RunError> {
-        let args = launch(self.paths, self.ticks, self.clock, incarnation, join_tick).to_args();
+        let launch = launch(self.paths, self.ticks, self.clock, incarnation, join_tick);
+        let args = launch.to_args();
         let command = match agent {
             AgentId::Leg(leg) => {
+                let own = vec![
+                    "--leg".to_string(),
+                    leg.as_str().to_string(),
+                    "--gait".to_string(),
+                    self.setup.mode.to_string(),
+                    "--disable-rules".to_string(),
+                    self.setup.switches.disabled(),
+                ];
+                if let Some(host) = self.setup.placement.host_of(leg) {
+                    let host = self.children.host_index(host).expect("every placement's host is added at the start");
+                    return self.children.spawn_remote(&agent.process_name(), host, "leg-agent", &launch, own);
+                }
                 let mut command = Command::new(sibling("leg-agent")?);
-                command.args(args).arg("--leg").arg(leg.as_str()).arg("--gait").arg(self.setup.mode.to_string());
-                command.arg("--disable-rules").arg(self.setup.switches.disabled());
+                command.args(args).args(own);
                 command
             }
             AgentId::Body => {
@@ -341,6 +356,11 @@ impl<'a> Supervisor<'a> {
                 }
                 Ok(())
             }
+            // The restart policy for a lost host is to stop the run, naming it; restarting its
+            // agents here instead is not built yet.
+            Event::HostLost { placement } => Err(RunError::Remote(format!(
+                "the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)"
+            ))),
             Event::Exited { name, pid, status, at_ns } => {
                 self.children.reaped(&name, pid);
                 if self.killed.remove(&pid) {
@@ -384,7 +404,7 @@ fn wait_for_physics_line(children: &mut Children, expected: &str) -> Result<(), 
     loop {
         match children.event_within(Duration::from_millis(100)) {
             Some(Event::PhysicsSaid(line)) if line == expected => return Ok(()),
-            Some(Event::PhysicsSaid(_)) => {}
+            Some(Event::PhysicsSaid(_) | Event::HostLost { .. }) => {}
             Some(Event::Exited { name, pid, status, .. }) => {
                 children.reaped(&name, pid);
                 return Err(RunError::Child { name, pid, what: format!("exited before it was ready: {status:?}") });

@@ -1,0 +1,233 @@
+//! `hexapod host`: the daemon on a machine that runs agents of other machines' runs. It
+//! listens only on the endpoints it is given, announces itself with a liveliness token, and
+//! answers a supervisor's requests (a queryable): open a run (a private directory and
+//! iceoryx2 root of its own, and the away side of the bridge), start and signal its agents,
+//! close it. It reaps every agent the moment it exits, removes its dead iceoryx2 node, and
+//! reports the exit. When a supervisor's token disappears (it died, or the link was cut) its
+//! runs here are closed.
+
+use std::collections::BTreeMap;
+use std::os::unix::process::ExitStatusExt;
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::time::{Duration, Instant};
+
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use runtime::bus::{self, RunPaths};
+use runtime::launch::AgentLaunch;
+use schemas::{LegId, Namespace};
+use zenoh::Wait;
+
+use super::bridge::{Bridge, BridgeSpec, Side};
+use super::protocol::{self, Exited, Reply, Request};
+
+/// What `hexapod host` is given.
+#[derive(Debug, Clone)]
+pub struct HostOptions {
+    /// Zenoh endpoints to listen on (`tcp/0.0.0.0:7447`).
+    pub listen: Vec<String>,
+    /// Zenoh's own JSON5 configuration (TLS, authentication), if any.
+    pub zenoh_config: Option<String>,
+}
+
+/// One run's part on this host.
+struct HostedRun {
+    paths: RunPaths,
+    /// For removing the run's dead nodes here.
+    node: bus::Node,
+    bridge: Bridge,
+    /// Running agents: pid -> agent name.
+    agents: BTreeMap<u32, String>,
+}
+
+/// An agent reaped: its run, name, pid and wait status.
+struct Reaped {
+    run: String,
+    exit: Exited,
+}
+
+/// Serve until `stop` is set; `on_ready` is told the host's name once it listens.
+pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnce(&str)) -> Result<(), String> {
+    let session = super::open_session(options.zenoh_config.as_deref(), &options.listen, &[])?;
+    let name = format!("{}-{}", hostname(), std::process::id());
+    let _token = session.liveliness().declare_token(protocol::host_token(&name)).wait().map_err(|e| e.to_string())?;
+    let queryable = session.declare_queryable(protocol::REQUESTS).wait().map_err(|e| e.to_string())?;
+    let supervisors = session.liveliness().declare_subscriber(protocol::SUPERVISOR_TOKENS).wait().map_err(|e| e.to_string())?;
+    let (reaped_tx, reaped_rx) = mpsc::channel();
+    let mut host = Host { name: name.clone(), session: session.clone(), runs: BTreeMap::new(), reaped_tx, reaped_rx };
+    on_ready(&name);
+    while !stop.load(Ordering::Relaxed) {
+        if let Ok(Some(query)) = queryable.recv_timeout(Duration::from_millis(20)) {
+            let reply = match query.payload().map(|p| serde_json::from_slice::<Request>(&p.to_bytes())) {
+                Some(Ok(request)) => host.handle(request),
+                Some(Err(e)) => Reply::Refused { why: format!("unreadable request: {e}") },
+                None => Reply::Refused { why: "empty request".into() },
+            };
+            let payload = serde_json::to_vec(&reply).expect("replies serialise");
+            let _ = query.reply(protocol::REQUESTS, payload).wait();
+        }
+        while let Ok(Some(token)) = supervisors.try_recv() {
+            if token.kind() == zenoh::sample::SampleKind::Delete {
+                let run = token.key_expr().as_str().trim_start_matches("hexapod/").trim_end_matches("/supervisor").to_string();
+                if host.runs.contains_key(&run) {
+                    eprintln!("hexapod host: the supervisor of run {run} is gone: closing it");
+                    host.close(&run);
+                }
+            }
+        }
+        host.report_exits();
+    }
+    let runs: Vec<String> = host.runs.keys().cloned().collect();
+    for run in runs {
+        host.close(&run);
+    }
+    Ok(())
+}
+
+struct Host {
+    name: String,
+    session: zenoh::Session,
+    runs: BTreeMap<String, HostedRun>,
+    reaped_tx: Sender<Reaped>,
+    reaped_rx: Receiver<Reaped>,
+}
+
+impl Host {
+    fn handle(&mut self, request: Request) -> Reply {
+        let outcome = match request {
+            Request::Open { run, robot_toml, legs } => self.open(&run, &robot_toml, &legs).map(|()| Reply::Opened { host: self.name.clone() }),
+            Request::Spawn { run, agent, binary, ticks, clock, incarnation, join_tick, extra } => {
+                self.spawn(&run, &agent, &binary, (ticks, &clock, incarnation, join_tick), &extra).map(|pid| Reply::Spawned { pid })
+            }
+            Request::Signal { run, agent, pid, signal } => self.signal(&run, &agent, pid, signal).map(|()| Reply::Done),
+            Request::Close { run } => {
+                self.close(&run);
+                Ok(Reply::Done)
+            }
+        };
+        outcome.unwrap_or_else(|why| Reply::Refused { why })
+    }
+
+    fn open(&mut self, run: &str, robot_toml: &str, legs: &[String]) -> Result<(), String> {
+        if self.runs.contains_key(run) {
+            return Err(format!("run {run} is already open here"));
+        }
+        let namespace = Namespace::new(run).map_err(|e| e.to_string())?;
+        // The local namespace differs from the run's, so that this root's shared memory never
+        // shares a name with the run's home root (they may be on one machine).
+        let local = Namespace::new(&format!("{run}-h{}", std::process::id())).map_err(|e| e.to_string())?;
+        let away_legs = legs.iter().map(|l| l.parse::<LegId>().map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()?;
+        let dir = tempfile::Builder::new()
+            .prefix("hexapod-host-")
+            .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o700))
+            .tempdir_in("/tmp")
+            .map_err(|e| format!("cannot create a run directory: {e}"))?
+            .keep();
+        let paths = RunPaths::new(local, dir);
+        let start = || -> Result<HostedRun, String> {
+            std::fs::write(paths.robot_config(), robot_toml).map_err(|e| format!("cannot write the robot description: {e}"))?;
+            let node = bus::open_node(&paths, "host").map_err(|e| e.to_string())?;
+            let spec = BridgeSpec { run: namespace, local: paths.clone(), away_legs, side: Side::Away };
+            let bridge = Bridge::start(spec, self.session.clone()).map_err(|e| e.to_string())?;
+            Ok(HostedRun { paths: paths.clone(), node, bridge, agents: BTreeMap::new() })
+        };
+        match start() {
+            Ok(hosted) => {
+                eprintln!("hexapod host: run {run} opened ({} legs, in {})", legs.len(), paths.dir.display());
+                self.runs.insert(run.to_string(), hosted);
+                Ok(())
+            }
+            Err(why) => {
+                bus::remove_run_resources(&paths);
+                Err(why)
+            }
+        }
+    }
+
+    fn spawn(&mut self, run: &str, agent: &str, binary: &str, clock: (u64, &str, u32, u64), extra: &[String]) -> Result<u32, String> {
+        let hosted = self.runs.get_mut(run).ok_or_else(|| format!("run {run} is not open here"))?;
+        if binary != "leg-agent" {
+            return Err(format!("binary {binary:?} is not an agent this host runs (allowed: leg-agent)"));
+        }
+        let (ticks, clock, incarnation, join_tick) = clock;
+        let launch = AgentLaunch {
+            namespace: hosted.paths.namespace.to_string(),
+            run_dir: hosted.paths.dir.clone(),
+            ticks,
+            clock: clock.parse().map_err(|e| format!("clock: {e}"))?,
+            incarnation,
+            join_tick,
+        };
+        let path = crate::run::multi_process::sibling(binary).map_err(|e| e.to_string())?;
+        let mut command = Command::new(path);
+        command.args(launch.to_args()).args(extra).env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
+        command.stdin(Stdio::null()).stdout(Stdio::null());
+        let mut child = command.spawn().map_err(|e| format!("cannot start {agent}: {e}"))?;
+        let pid = child.id();
+        hosted.agents.insert(pid, agent.to_string());
+        let (sender, run, agent) = (self.reaped_tx.clone(), run.to_string(), agent.to_string());
+        std::thread::spawn(move || {
+            let wait_status = child.wait().map_or(-1, |status| status.into_raw());
+            let _ = sender.send(Reaped { run, exit: Exited { agent, pid, wait_status } });
+        });
+        Ok(pid)
+    }
+
+    fn signal(&self, run: &str, agent: &str, pid: u32, signal: i32) -> Result<(), String> {
+        let hosted = self.runs.get(run).ok_or_else(|| format!("run {run} is not open here"))?;
+        if hosted.agents.get(&pid).map(String::as_str) != Some(agent) {
+            return Err(format!("{agent} (pid {pid}) is not running here"));
+        }
+        let signal = Signal::try_from(signal).map_err(|e| e.to_string())?;
+        kill(Pid::from_raw(pid as i32), signal).map_err(|e| format!("cannot signal {agent}: {e}"))
+    }
+
+    /// Every agent reaped so far: its dead node removed, then its exit reported (so a
+    /// restarted incarnation never meets its predecessor's ports).
+    fn report_exits(&mut self) {
+        while let Ok(reaped) = self.reaped_rx.try_recv() {
+            self.reaped(reaped);
+        }
+    }
+
+    fn reaped(&mut self, reaped: Reaped) {
+        let Some(hosted) = self.runs.get_mut(&reaped.run) else { return };
+        hosted.agents.remove(&reaped.exit.pid);
+        bus::remove_dead_nodes(&hosted.node);
+        let payload = serde_json::to_vec(&reaped.exit).expect("exits serialise");
+        let _ = self.session.put(protocol::exits(&reaped.run), payload).wait();
+    }
+
+    /// Stop the run's agents (SIGTERM, SIGKILL after 3 s), its bridge, and remove its files.
+    fn close(&mut self, run: &str) {
+        let Some(pids) = self.runs.get(run).map(|h| h.agents.keys().copied().collect::<Vec<_>>()) else { return };
+        for pid in &pids {
+            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGTERM);
+            let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGCONT);
+        }
+        let started = Instant::now();
+        while self.runs.get(run).is_some_and(|h| !h.agents.is_empty()) && started.elapsed() < Duration::from_secs(6) {
+            if started.elapsed() > Duration::from_secs(3) {
+                for pid in self.runs[run].agents.keys() {
+                    let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGKILL);
+                }
+            }
+            if let Ok(reaped) = self.reaped_rx.recv_timeout(Duration::from_millis(50)) {
+                self.reaped(reaped);
+            }
+        }
+        if let Some(hosted) = self.runs.remove(run) {
+            let _ = hosted.bridge.stop();
+            drop(hosted.node);
+            bus::remove_run_resources(&hosted.paths);
+            eprintln!("hexapod host: run {run} closed");
+        }
+    }
+}
+
+fn hostname() -> String {
+    nix::unistd::gethostname().ok().and_then(|h| h.into_string().ok()).unwrap_or_else(|| "host".into())
+}

@@ -1,0 +1,139 @@
+//! A supervisor's handle on one host daemon: its own Zenoh session connected only to that
+//! host, the home side of the bridge for the legs placed there, the run's liveliness token
+//! (the host stops its agents when it goes), and the requests that start and signal agents
+//! there. The host's reports of exits and its own disappearance come back through the
+//! callbacks given to [`HostLink::open`].
+
+use std::time::Duration;
+
+use runtime::bus::RunPaths;
+use runtime::launch::AgentLaunch;
+use zenoh::Wait;
+
+use super::bridge::{Bridge, BridgeSpec, Side};
+use super::placement::HostPlacement;
+use super::protocol::{self, Exited, Reply, Request};
+
+/// How long a request to a host may take to be answered.
+const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// How the supervisor hears from a host.
+pub struct HostCallbacks {
+    pub exited: Box<dyn Fn(Exited) + Send + Sync>,
+    /// The host's liveliness token went away (the daemon died or the link was cut).
+    pub lost: Box<dyn Fn() + Send + Sync>,
+}
+
+impl std::fmt::Debug for HostCallbacks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("HostCallbacks")
+    }
+}
+
+/// One host daemon serving part of a run.
+pub struct HostLink {
+    pub placement: HostPlacement,
+    /// The name the host gave itself (machine and daemon pid).
+    pub host: String,
+    run: String,
+    session: zenoh::Session,
+    bridge: Option<Bridge>,
+    _token: zenoh::liveliness::LivelinessToken,
+    _exits: zenoh::pubsub::Subscriber<()>,
+    _watch: zenoh::pubsub::Subscriber<()>,
+}
+
+impl std::fmt::Debug for HostLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "HostLink({} at {})", self.host, self.placement.endpoint)
+    }
+}
+
+impl HostLink {
+    /// Connect to the host, start the home side of the bridge, and ask the host to prepare
+    /// the run (its side of the bridge is up when it answers).
+    pub fn open(run: &RunPaths, robot_toml: String, placement: &HostPlacement, callbacks: HostCallbacks) -> Result<HostLink, String> {
+        let session = super::open_session(None, &[], std::slice::from_ref(&placement.endpoint))?;
+        let name = run.namespace.to_string();
+        let at = &placement.endpoint;
+        let _token = session.liveliness().declare_token(protocol::supervisor_token(&name)).wait().map_err(|e| format!("{at}: {e}"))?;
+        let bridge = Bridge::start(
+            BridgeSpec { run: run.namespace.clone(), local: run.clone(), away_legs: placement.legs.clone(), side: Side::Home },
+            session.clone(),
+        )
+        .map_err(|e| format!("bridge to {at}: {e}"))?;
+        let legs = placement.legs.iter().map(|l| l.to_string()).collect();
+        let host = match request(&session, at, &Request::Open { run: name.clone(), robot_toml, legs })? {
+            Reply::Opened { host } => host,
+            other => return Err(format!("host at {at} answered {other:?} to opening the run")),
+        };
+        let exited = callbacks.exited;
+        let _exits = session
+            .declare_subscriber(protocol::exits(&name))
+            .callback(move |sample| {
+                if let Ok(exit) = serde_json::from_slice::<Exited>(&sample.payload().to_bytes()) {
+                    exited(exit);
+                }
+            })
+            .wait()
+            .map_err(|e| format!("{at}: {e}"))?;
+        let lost = callbacks.lost;
+        let _watch = session
+            .liveliness()
+            .declare_subscriber(protocol::host_token(&host))
+            .callback(move |sample| {
+                if sample.kind() == zenoh::sample::SampleKind::Delete {
+                    lost();
+                }
+            })
+            .wait()
+            .map_err(|e| format!("{at}: {e}"))?;
+        Ok(HostLink { placement: placement.clone(), host, run: name, session, bridge: Some(bridge), _token, _exits, _watch })
+    }
+
+    /// Start `binary` (an agent) on the host; its pid there.
+    pub fn spawn(&self, agent: &str, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, String> {
+        let spawn = Request::Spawn {
+            run: self.run.clone(),
+            agent: agent.to_string(),
+            binary: binary.to_string(),
+            ticks: launch.ticks,
+            clock: launch.clock.as_str().to_string(),
+            incarnation: launch.incarnation,
+            join_tick: launch.join_tick,
+            extra,
+        };
+        match request(&self.session, &self.placement.endpoint, &spawn)? {
+            Reply::Spawned { pid } => Ok(pid),
+            other => Err(format!("host {} did not start {agent}: {other:?}", self.host)),
+        }
+    }
+
+    /// Send `signal` to the agent's process on the host.
+    pub fn signal(&self, agent: &str, pid: u32, signal: nix::sys::signal::Signal) -> Result<(), String> {
+        let request_signal = Request::Signal { run: self.run.clone(), agent: agent.to_string(), pid, signal: signal as i32 };
+        match request(&self.session, &self.placement.endpoint, &request_signal)? {
+            Reply::Done => Ok(()),
+            other => Err(format!("host {} did not signal {agent}: {other:?}", self.host)),
+        }
+    }
+
+    /// Ask the host to stop the run's agents and remove what they left, then stop the
+    /// bridge. Best effort: the host also does this when the supervisor's token goes.
+    pub fn close(mut self) {
+        let _ = request(&self.session, &self.placement.endpoint, &Request::Close { run: self.run.clone() });
+        if let Some(bridge) = self.bridge.take() {
+            let _ = bridge.stop();
+        }
+        let _ = self.session.close().wait();
+    }
+}
+
+/// One request, answered by the host's queryable.
+fn request(session: &zenoh::Session, at: &str, request: &Request) -> Result<Reply, String> {
+    let payload = serde_json::to_vec(request).expect("requests serialise");
+    let replies = session.get(protocol::REQUESTS).payload(payload).timeout(REQUEST_TIMEOUT).wait().map_err(|e| format!("{at}: {e}"))?;
+    let reply = replies.recv().map_err(|_| format!("no host daemon answered at {at} within {} s", REQUEST_TIMEOUT.as_secs()))?;
+    let sample = reply.result().map_err(|e| format!("{at}: {:?}", e.payload().to_bytes()))?;
+    serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| format!("{at}: unreadable answer: {e}"))
+}

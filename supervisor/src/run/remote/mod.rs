@@ -1,0 +1,41 @@
+//! Legs on other machines, over Zenoh: where each agent runs (`placement`: `--place
+//! L1,L2,L3@tcp/HOST:PORT`), the daemon that starts and supervises agents on its machine
+//! at a supervisor's request (`host`: `hexapod host`), what the two say to each other
+//! (`protocol`), the supervisor's handle on one host (`link`), and the bridge that joins
+//! the two machines' iceoryx2 roots (`bridge`).
+//!
+//! A Zenoh session here is a peer that talks only to the endpoints it is given: multicast
+//! scouting and gossip are off, so nothing is discovered or announced on the network, and
+//! a supervisor opens one session per host it places agents on.
+
+pub mod bridge;
+pub mod host;
+pub mod link;
+pub mod placement;
+pub mod protocol;
+
+pub use placement::{Placement, PlacementError};
+
+/// A Zenoh peer session: `config` (Zenoh's own JSON5, for TLS and authentication) if given,
+/// else the defaults; either way listening only on `listen` and connecting only to
+/// `connect` (failing after 5 s if it cannot), with multicast scouting and gossip off.
+pub fn open_session(config: Option<&str>, listen: &[String], connect: &[String]) -> Result<zenoh::Session, String> {
+    use zenoh::Wait;
+    let mut config = match config {
+        Some(text) => zenoh::Config::from_json5(text).map_err(|e| format!("zenoh configuration: {e}"))?,
+        None => zenoh::Config::default(),
+    };
+    let endpoints = |list: &[String]| serde_json::to_string(list).expect("strings serialise");
+    for (key, value) in [
+        ("mode", "\"peer\"".to_string()),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("scouting/gossip/enabled", "false".to_string()),
+        ("listen/endpoints", endpoints(listen)),
+        ("connect/endpoints", endpoints(connect)),
+        ("connect/timeout_ms", "5000".to_string()),
+        ("connect/exit_on_failure", "true".to_string()),
+    ] {
+        config.insert_json5(key, &value).map_err(|e| format!("zenoh configuration {key}: {e}"))?;
+    }
+    zenoh::open(config).wait().map_err(|e| format!("cannot open a zenoh session (listen {listen:?}, connect {connect:?}): {e}"))
+}

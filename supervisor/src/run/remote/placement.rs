@@ -1,0 +1,106 @@
+//! Where each agent runs: `--place L1,L2,L3@tcp/HOST:PORT` (repeatable) puts those legs on
+//! the host daemon listening there; every other agent, physics and the supervisor stay on
+//! this machine.
+
+use std::fmt;
+
+use schemas::LegId;
+
+/// One `--place` value: legs and the endpoint of the host daemon that runs them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct HostPlacement {
+    pub legs: Vec<LegId>,
+    /// A Zenoh endpoint, `tcp/HOST:PORT`.
+    pub endpoint: String,
+}
+
+/// Every agent's host: the placements given; all else is local.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Placement {
+    pub hosts: Vec<HostPlacement>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlacementError {
+    #[error("--place {0:?}: expected LEGS@ENDPOINT, e.g. L1,L2,L3@tcp/192.0.2.7:7447")]
+    Shape(String),
+    #[error("--place {value:?}: {what:?} is not a leg: allowed are L1, L2, L3, R1, R2, R3 (the body, physics and the supervisor stay local)")]
+    NotALeg { value: String, what: String },
+    #[error("--place {value:?}: endpoint {endpoint:?} is not tcp/HOST:PORT (only the TCP transport is built in)")]
+    Endpoint { value: String, endpoint: String },
+    #[error("--place: {leg} is placed twice")]
+    Twice { leg: LegId },
+}
+
+impl Placement {
+    /// Where `leg` runs: the endpoint of its host, or `None` for this machine.
+    pub fn host_of(&self, leg: LegId) -> Option<&HostPlacement> {
+        self.hosts.iter().find(|h| h.legs.contains(&leg))
+    }
+
+    pub fn is_local(&self) -> bool {
+        self.hosts.is_empty()
+    }
+
+    /// The placement of every `--place` value given.
+    pub fn parse_all(values: &[String]) -> Result<Placement, PlacementError> {
+        let mut placement = Placement::default();
+        for value in values {
+            let host = HostPlacement::parse(value)?;
+            if let Some(&leg) = host.legs.iter().find(|&&leg| placement.host_of(leg).is_some()) {
+                return Err(PlacementError::Twice { leg });
+            }
+            placement.hosts.push(host);
+        }
+        Ok(placement)
+    }
+}
+
+impl HostPlacement {
+    fn parse(value: &str) -> Result<HostPlacement, PlacementError> {
+        let (legs, endpoint) = value.split_once('@').ok_or_else(|| PlacementError::Shape(value.to_string()))?;
+        let legs = legs
+            .split(',')
+            .map(|name| name.trim().parse::<LegId>().map_err(|_| PlacementError::NotALeg { value: value.into(), what: name.into() }))
+            .collect::<Result<Vec<_>, _>>()?;
+        let tcp_port = endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':')).map(|(host, port)| (host, port.parse::<u16>()));
+        if !matches!(tcp_port, Some((host, Ok(_))) if !host.is_empty()) {
+            return Err(PlacementError::Endpoint { value: value.into(), endpoint: endpoint.into() });
+        }
+        if let Some(&leg) = legs.iter().enumerate().find(|(i, leg)| legs[..*i].contains(leg)).map(|(_, leg)| leg) {
+            return Err(PlacementError::Twice { leg });
+        }
+        Ok(HostPlacement { legs, endpoint: endpoint.to_string() })
+    }
+}
+
+impl fmt::Display for HostPlacement {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let legs: Vec<&str> = self.legs.iter().map(|l| l.as_str()).collect();
+        write!(f, "{}@{}", legs.join(","), self.endpoint)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legs_go_to_the_endpoint_named_after_the_at() {
+        let placement = Placement::parse_all(&["L1,L2,L3@tcp/127.0.0.1:7447".into()]).unwrap();
+        assert_eq!(placement.host_of(LegId::L2).unwrap().endpoint, "tcp/127.0.0.1:7447");
+        assert!(placement.host_of(LegId::R1).is_none());
+        assert_eq!(placement.hosts[0].to_string(), "L1,L2,L3@tcp/127.0.0.1:7447");
+    }
+
+    #[test]
+    fn bad_placements_name_what_is_wrong() {
+        let error = |v: &[&str]| Placement::parse_all(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap_err().to_string();
+        assert!(error(&["L1"]).contains("expected LEGS@ENDPOINT"));
+        assert!(error(&["body@tcp/h:1"]).contains("\"body\" is not a leg"));
+        assert!(error(&["L1@udp/h:1"]).contains("not tcp/HOST:PORT"));
+        assert!(error(&["L1@tcp/h:port"]).contains("not tcp/HOST:PORT"));
+        assert!(error(&["L1,L1@tcp/h:1"]).contains("L1 is placed twice"));
+        assert!(error(&["L1@tcp/h:1", "L2,L1@tcp/g:2"]).contains("L1 is placed twice"));
+    }
+}

@@ -1,0 +1,75 @@
+//! What a supervisor and a host daemon say to each other over Zenoh (JSON payloads):
+//! requests to the host's queryable, the host's reports of its agents' exits, and the two
+//! liveliness tokens by which each knows the other is there.
+
+use serde::{Deserialize, Serialize};
+
+/// The host daemon's queryable: every [`Request`].
+pub const REQUESTS: &str = "hexapod/host/request";
+/// The liveliness token of a host daemon: `hexapod/host/alive/<name>`.
+pub const HOST_TOKENS: &str = "hexapod/host/alive/*";
+
+pub fn host_token(name: &str) -> String {
+    format!("hexapod/host/alive/{name}")
+}
+
+/// The liveliness token a supervisor holds while its run lives.
+pub fn supervisor_token(run: &str) -> String {
+    format!("hexapod/{run}/supervisor")
+}
+pub const SUPERVISOR_TOKENS: &str = "hexapod/*/supervisor";
+
+/// Where a host reports the exits of a run's agents ([`Exited`]).
+pub fn exits(run: &str) -> String {
+    format!("hexapod/{run}/host/exited")
+}
+
+/// A supervisor's request to a host daemon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "request", rename_all = "snake_case")]
+pub enum Request {
+    /// Prepare to run agents of `run`: its robot description, and which legs will run here
+    /// (the bridge relays what they read and write).
+    Open { run: String, robot_toml: String, legs: Vec<String> },
+    /// Start an agent binary with the run's launch arguments (the host puts in its own
+    /// namespace and directory) and the agent's own (`extra`).
+    Spawn { run: String, agent: String, binary: String, ticks: u64, clock: String, incarnation: u32, join_tick: u64, extra: Vec<String> },
+    /// Send `signal` (its number) to the agent's process `pid`.
+    Signal { run: String, agent: String, pid: u32, signal: i32 },
+    /// Stop every agent of the run and remove what it left.
+    Close { run: String },
+}
+
+/// A host daemon's answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reply", rename_all = "snake_case")]
+pub enum Reply {
+    Opened { host: String },
+    Spawned { pid: u32 },
+    Done,
+    Refused { why: String },
+}
+
+/// An agent of a run on a host has exited (and was reaped there).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Exited {
+    pub agent: String,
+    pub pid: u32,
+    /// The raw wait status (`std::os::unix::process::ExitStatusExt::into_raw`).
+    pub wait_status: i32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests_and_replies_read_back_as_written() {
+        let request = Request::Signal { run: "r1".into(), agent: "leg-agent L2".into(), pid: 42, signal: 9 };
+        let text = serde_json::to_string(&request).unwrap();
+        assert!(text.contains("\"request\":\"signal\""), "{text}");
+        assert_eq!(serde_json::from_str::<Request>(&text).unwrap(), request);
+        let reply = Reply::Refused { why: "no such run".into() };
+        assert_eq!(serde_json::from_str::<Reply>(&serde_json::to_string(&reply).unwrap()).unwrap(), reply);
+    }
+}
