@@ -3,6 +3,10 @@
 //! robot description its agents read) holding `run.json`, which names its namespace and its
 //! supervisor. A run whose supervisor is gone is *stale*: its directory, iceoryx2 root and
 //! shared memory are removed by `hexapod ps --clean` or by the next run's start.
+//!
+//! A host daemon's part of another machine's run lives the same way in
+//! `/tmp/hexapod-host-XXXXXX`, owned by the daemon: not listed as a run here, and removed
+//! by the same cleaning once the daemon is gone.
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// Where run directories are made.
 pub const RUNS_DIR: &str = "/tmp";
 const PREFIX: &str = "hexapod-run-";
+const HOSTED_PREFIX: &str = "hexapod-host-";
 
 /// What `run.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,8 +65,17 @@ impl RegistryError {
 
 /// Create a fresh private directory for a new run and write its `run.json`.
 pub fn create(namespace: &Namespace) -> Result<RunPaths, RegistryError> {
+    create_with_prefix(namespace, PREFIX)
+}
+
+/// The same for a host daemon's part of a run (`namespace`: its local one).
+pub fn create_hosted(namespace: &Namespace) -> Result<RunPaths, RegistryError> {
+    create_with_prefix(namespace, HOSTED_PREFIX)
+}
+
+fn create_with_prefix(namespace: &Namespace, prefix: &str) -> Result<RunPaths, RegistryError> {
     let dir = tempfile::Builder::new()
-        .prefix(PREFIX)
+        .prefix(prefix)
         .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o700))
         .tempdir_in(RUNS_DIR)
         .map_err(RegistryError::CannotCreate)?
@@ -96,17 +110,23 @@ fn read_run(dir: &Path) -> Option<FoundRun> {
 /// Every run directory on this machine (live or stale), oldest name first. Directories
 /// without a readable `run.json` are left alone: they may be a run that is just starting.
 pub fn find_runs() -> Vec<FoundRun> {
+    find_with_prefix(PREFIX)
+}
+
+fn find_with_prefix(prefix: &str) -> Vec<FoundRun> {
     let Ok(entries) = std::fs::read_dir(RUNS_DIR) else { return Vec::new() };
     let mut dirs: Vec<PathBuf> =
-        entries.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(PREFIX)).map(|e| e.path()).collect();
+        entries.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(prefix)).map(|e| e.path()).collect();
     dirs.sort();
     dirs.iter().filter_map(|dir| read_run(dir)).collect()
 }
 
-/// Remove every stale run's resources; returns the namespaces removed.
+/// Remove every stale run's resources (and those of hosted parts whose daemon is gone);
+/// returns the namespaces removed.
 pub fn clean_stale() -> Vec<String> {
     find_runs()
         .into_iter()
+        .chain(find_with_prefix(HOSTED_PREFIX))
         .filter(|run| !run.live)
         .map(|run| {
             bus::remove_run_resources(&run.paths);

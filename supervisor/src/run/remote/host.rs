@@ -22,6 +22,7 @@ use schemas::{LegId, Namespace};
 use zenoh::Wait;
 
 use super::bridge::{Bridge, BridgeSpec, Side};
+use crate::run::registry;
 use super::protocol::{self, Exited, Reply, Request};
 
 /// What `hexapod host` is given.
@@ -51,6 +52,7 @@ struct Reaped {
 
 /// Serve until `stop` is set; `on_ready` is told the host's name once it listens.
 pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnce(&str)) -> Result<(), String> {
+    registry::clean_stale();
     let session = super::open_session(options.zenoh_config.as_deref(), &options.listen, &[])?;
     let name = format!("{}-{}", hostname(), std::process::id());
     let _token = session.liveliness().declare_token(protocol::host_token(&name)).wait().map_err(|e| e.to_string())?;
@@ -120,13 +122,7 @@ impl Host {
         // shares a name with the run's home root (they may be on one machine).
         let local = Namespace::new(&format!("{run}-h{}", std::process::id())).map_err(|e| e.to_string())?;
         let away_legs = legs.iter().map(|l| l.parse::<LegId>().map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()?;
-        let dir = tempfile::Builder::new()
-            .prefix("hexapod-host-")
-            .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o700))
-            .tempdir_in("/tmp")
-            .map_err(|e| format!("cannot create a run directory: {e}"))?
-            .keep();
-        let paths = RunPaths::new(local, dir);
+        let paths = registry::create_hosted(&local).map_err(|e| e.to_string())?;
         let start = || -> Result<HostedRun, String> {
             std::fs::write(paths.robot_config(), robot_toml).map_err(|e| format!("cannot write the robot description: {e}"))?;
             let node = bus::open_node(&paths, "host").map_err(|e| e.to_string())?;

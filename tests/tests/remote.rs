@@ -1,0 +1,175 @@
+//! Legs on another machine: on one machine, a `hexapod host` daemon and a supervisor play
+//! two hosts, each with its own iceoryx2 root, joined by Zenoh over 127.0.0.1. Each test
+//! starts its own daemon on a free port and checks that nothing is left on either side.
+
+mod support;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+use support::*;
+
+const RUN: &[&str] = &["run", "--gait", "free", "--init", "random", "--duration", "3", "--seed", "5"];
+
+/// A host daemon on a free loopback port, stopped (SIGTERM) when dropped.
+struct Host {
+    child: Child,
+    endpoint: String,
+}
+
+impl Host {
+    fn start() -> Host {
+        let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let mut child = hexapod().args(["host", "--listen", &endpoint]).stderr(Stdio::piped()).stdout(Stdio::null()).spawn().unwrap();
+        // It says so once it listens.
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        assert!(line.contains("listening on"), "{line}");
+        // Keep reading its log, so it never blocks on a full pipe.
+        std::thread::spawn(move || for _ in stderr.lines() {});
+        Host { child, endpoint }
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// `--place` for `legs` on this host.
+    fn place(&self, legs: &str) -> String {
+        format!("{legs}@{}", self.endpoint)
+    }
+
+    /// The directories of runs this daemon holds (`/tmp/hexapod-host-*` naming it).
+    fn hosted_dirs(&self) -> Vec<String> {
+        std::fs::read_dir("/tmp")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with("hexapod-host-"))
+            .filter(|e| {
+                let info = std::fs::read_to_string(e.path().join("run.json")).unwrap_or_default();
+                serde_json::from_str::<serde_json::Value>(&info).is_ok_and(|v| v["supervisor_pid"] == self.pid())
+            })
+            .map(|e| e.path().display().to_string())
+            .collect()
+    }
+}
+
+impl Drop for Host {
+    fn drop(&mut self) {
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(self.child.id() as i32), nix::sys::signal::Signal::SIGTERM);
+        let _ = self.child.wait();
+    }
+}
+
+/// `hexapod run ARGS --summary`: its summary and the supervisor's pid.
+fn run_with_pid(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (serde_json::Value, u32) {
+    let path = dir.path().join(name);
+    let child = hexapod().args(args).arg("--summary").arg(&path).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let supervisor = child.id();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
+    (serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap(), supervisor)
+}
+
+/// Nothing of the run is left: no process, no run directory or shared memory of the
+/// supervisor (the host's local namespace starts with the run's, so its shared memory is
+/// counted too), no directory on the host.
+fn assert_both_sides_clean(summary: &serde_json::Value, supervisor: u32, host: &Host) {
+    assert_nothing_left(&pids_of(summary));
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+    assert!(host.hosted_dirs().is_empty(), "{:?}", host.hosted_dirs());
+}
+
+#[test]
+fn three_legs_on_another_host_walk_bit_for_bit_as_if_all_were_here() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let host = Host::start();
+    let place = host.place("L1,L2,L3");
+    let (remote, supervisor) = run_with_pid(&[RUN, &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
+    let (_, local) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "local.json");
+    assert_eq!(remote["message_digest"], local["message_digest"], "the runs exchanged different messages");
+    assert_eq!(remote["final_body_pose"], local["final_body_pose"]);
+    assert_eq!(remote["messages"]["dropped"], 0);
+    assert_eq!(remote["messages"]["total"], 600 * 20);
+    assert_both_sides_clean(&remote, supervisor, &host);
+}
+
+#[test]
+fn a_remote_leg_killed_mid_walk_heals_as_it_would_here() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let host = Host::start();
+    let place = host.place("L1,L2,R2");
+    let faulted = [RUN, &["--fault", "kill:L2@1.5"]].concat();
+    let (remote, supervisor) =
+        run_with_pid(&[&faulted[..], &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
+    let (_, local) = run_summary(&[&faulted[..], &["--in-process"]].concat(), &dir, "local.json");
+    let restarts = remote["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{remote}");
+    assert_eq!(restarts[0]["outcome"], "restarted", "{remote}");
+    assert_eq!(remote["message_digest"], local["message_digest"], "the healed run differs from the in-process one");
+    assert_both_sides_clean(&remote, supervisor, &host);
+}
+
+#[test]
+fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_and_leaves_nothing_once_cleaned() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let mut host = Host::start();
+    let place = host.place("R1,R2,R3");
+    let run = hexapod()
+        .args(["run", "--duration", "600", "--config", config.to_str().unwrap(), "--place", &place])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = run.id();
+    // Once the remote legs run, the daemon dies (and its legs with it).
+    let started = Instant::now();
+    while children_of(host.pid()).len() < 3 {
+        assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its legs");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let remote_legs: Vec<u64> = children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect();
+    host.child.kill().unwrap();
+    let killed = Instant::now();
+    host.child.wait().unwrap();
+    let output = run.wait_with_output().unwrap();
+    let detected = killed.elapsed();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains(&place) && stderr.contains("is gone"), "{stderr}");
+    eprintln!("the supervisor stopped {:.0} ms after the host daemon was killed", detected.as_secs_f64() * 1000.0);
+    assert!(detected < Duration::from_secs(30), "{detected:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_nothing_left(&remote_legs);
+    assert!(resources_of(supervisor).iter().all(|r| r.contains("-h")), "{:?}", resources_of(supervisor));
+    // What the killed daemon held is stale now: the next cleaning removes it.
+    assert!(hexapod().args(["ps", "--clean"]).output().unwrap().status.success());
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+    assert!(host.hosted_dirs().is_empty(), "{:?}", host.hosted_dirs());
+}
+
+#[test]
+fn bad_placements_exit_2_naming_the_value_and_start_nothing() {
+    for (args, expected) in [
+        (vec!["--place", "L1,L2"], "expected LEGS@ENDPOINT"),
+        (vec!["--place", "body@tcp/127.0.0.1:7447"], "\"body\" is not a leg"),
+        (vec!["--place", "L1@udp/127.0.0.1:7447"], "not tcp/HOST:PORT"),
+        (vec!["--place", "L1@tcp/127.0.0.1:7447", "--place", "L1@tcp/127.0.0.1:7448"], "L1 is placed twice"),
+        (vec!["--place", "L1@tcp/127.0.0.1:7447", "--in-process"], "--place needs separate processes"),
+    ] {
+        let output = hexapod().args(["run", "--duration", "1"]).args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+    let output = hexapod().args(["host", "--listen", "udp/0.0.0.0:1"]).output().unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("expected tcp/HOST:PORT"));
+}
