@@ -145,7 +145,7 @@ fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_and_leaves_nothing_once
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains(&place) && stderr.contains("is gone"), "{stderr}");
     eprintln!("the supervisor stopped {:.0} ms after the host daemon was killed", detected.as_secs_f64() * 1000.0);
-    assert!(detected < Duration::from_secs(30), "{detected:?}");
+    assert!(detected < Duration::from_secs(5), "{detected:?}");
     std::thread::sleep(Duration::from_millis(300));
     assert_nothing_left(&remote_legs);
     assert!(resources_of(supervisor).iter().all(|r| r.contains("-h")), "{:?}", resources_of(supervisor));

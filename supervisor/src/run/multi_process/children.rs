@@ -118,12 +118,27 @@ impl Children {
 
     /// The next event, if one is waiting.
     pub fn try_event(&mut self) -> Option<Event> {
-        self.backlog.pop_front().or_else(|| self.events.try_recv().ok())
+        let event = self.backlog.pop_front().or_else(|| self.events.try_recv().ok());
+        self.seen(event)
     }
 
     /// The next event, waiting up to `timeout`.
     pub fn event_within(&mut self, timeout: Duration) -> Option<Event> {
-        self.backlog.pop_front().or_else(|| self.events.recv_timeout(timeout).ok())
+        let event = self.backlog.pop_front().or_else(|| self.events.recv_timeout(timeout).ok());
+        self.seen(event)
+    }
+
+    /// A lost host's agents died with it (`PR_SET_PDEATHSIG`), and no one is left there to
+    /// report their exits: they are no longer running.
+    fn seen(&mut self, event: Option<Event>) -> Option<Event> {
+        if let Some(Event::HostLost { placement }) = &event {
+            let host = self.hosts.iter().position(|h| h.placement.to_string() == *placement);
+            let gone: Vec<String> = self.remote.iter().filter(|(_, h)| Some(**h) == host).map(|(name, _)| name.clone()).collect();
+            for name in gone {
+                self.running.remove(&name);
+            }
+        }
+        event
     }
 
     /// Mark a reaped child as gone.
@@ -178,13 +193,7 @@ impl Children {
         while !self.running.is_empty() {
             match self.event_within(Duration::from_millis(100)) {
                 Some(Event::Exited { name, pid, .. }) => self.reaped(&name, pid),
-                Some(Event::PhysicsSaid(_)) => {}
-                Some(Event::HostLost { .. }) => {
-                    let lost: Vec<String> = self.remote.keys().cloned().collect();
-                    for name in lost {
-                        self.running.remove(&name);
-                    }
-                }
+                Some(Event::PhysicsSaid(_) | Event::HostLost { .. }) => {}
                 None if grace.elapsed() > Duration::from_secs(6) => {
                     // What a host does not report within its own grace period is its to end.
                     self.running.retain(|name, _| !self.remote.contains_key(name));
