@@ -173,3 +173,35 @@ fn bad_placements_exit_2_naming_the_value_and_start_nothing() {
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("expected tcp/HOST:PORT"));
 }
+
+#[test]
+fn a_supervisor_killed_mid_walk_has_its_remote_legs_stopped_by_their_host() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let host = Host::start();
+    let place = host.place("L1,L2,L3");
+    let mut run = hexapod()
+        .args(["run", "--duration", "600", "--config", config.to_str().unwrap(), "--place", &place])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while children_of(host.pid()).len() < 3 {
+        assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its legs");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let remote_legs: Vec<u64> = children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect();
+    run.kill().unwrap();
+    run.wait().unwrap();
+    // The host sees the supervisor's liveliness token go and closes the run.
+    let killed = Instant::now();
+    while !(children_of(host.pid()).is_empty() && host.hosted_dirs().is_empty()) {
+        assert!(killed.elapsed() < Duration::from_secs(10), "the host still runs {:?}", children_of(host.pid()));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_nothing_left(&remote_legs);
+    // The supervisor's own leftovers are stale: the next cleaning removes them.
+    assert!(hexapod().args(["ps", "--clean"]).output().unwrap().status.success());
+    assert!(resources_of(run.id()).is_empty(), "{:?}", resources_of(run.id()));
+}

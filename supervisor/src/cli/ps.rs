@@ -64,11 +64,12 @@ fn status_table(status: &serde_json::Value) -> String {
     );
     for agent in status["agents"].as_array().into_iter().flatten() {
         text += &format!(
-            "  {:<5} pid {:<8} incarnation {:<3} {}\n",
+            "  {:<5} pid {:<8} incarnation {:<3} {:<10} {}\n",
             agent["agent"].as_str().unwrap_or("?"),
             agent["pid"],
             agent["incarnation"],
             agent["status"].as_str().unwrap_or("?"),
+            agent["host"].as_str().unwrap_or("local"),
         );
     }
     text

@@ -81,6 +81,14 @@ impl Children {
         self.hosts.iter().position(|h| h.placement == *placement)
     }
 
+    /// Where the agent `name` runs: `local`, or `<host name> at <endpoint>`.
+    pub fn host_of(&self, name: &str) -> String {
+        match self.remote.get(name) {
+            Some(&host) => format!("{} at {}", self.hosts[host].host, self.hosts[host].placement.endpoint),
+            None => "local".to_string(),
+        }
+    }
+
     /// Start an agent on host `host` (see [`Children::add_host`]).
     pub fn spawn_remote(&mut self, name: &str, host: usize, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, RunError> {
         let pid = self.hosts[host].spawn(name, binary, launch, extra).map_err(RunError::Remote)?;

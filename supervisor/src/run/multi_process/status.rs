@@ -47,6 +47,8 @@ impl Supervisor<'_> {
                 serde_json::json!({
                     "agent": agent.to_string(),
                     "pid": self.children.running.get(&agent.process_name()),
+                    // Where it runs: "local", or the host daemon's name and endpoint.
+                    "host": self.children.host_of(&agent.process_name()),
                     "incarnation": self.liveness.newest_incarnation(agent),
                     "status": self.liveness.status(agent, tick).as_str(),
                 })

@@ -105,10 +105,7 @@ impl Host {
                 self.spawn(&run, &agent, &binary, (ticks, &clock, incarnation, join_tick), &extra).map(|pid| Reply::Spawned { pid })
             }
             Request::Signal { run, agent, pid, signal } => self.signal(&run, &agent, pid, signal).map(|()| Reply::Done),
-            Request::Close { run } => {
-                self.close(&run);
-                Ok(Reply::Done)
-            }
+            Request::Close { run } => Ok(Reply::Closed { latency_files: self.close(&run) }),
         };
         outcome.unwrap_or_else(|why| Reply::Refused { why })
     }
@@ -197,9 +194,10 @@ impl Host {
         let _ = self.session.put(protocol::exits(&reaped.run), payload).wait();
     }
 
-    /// Stop the run's agents (SIGTERM, SIGKILL after 3 s), its bridge, and remove its files.
-    fn close(&mut self, run: &str) {
-        let Some(pids) = self.runs.get(run).map(|h| h.agents.keys().copied().collect::<Vec<_>>()) else { return };
+    /// Stop the run's agents (SIGTERM, SIGKILL after 3 s) and its bridge, and remove its
+    /// files; the latency histograms its agents left, by file name.
+    fn close(&mut self, run: &str) -> BTreeMap<String, Vec<u8>> {
+        let Some(pids) = self.runs.get(run).map(|h| h.agents.keys().copied().collect::<Vec<_>>()) else { return BTreeMap::new() };
         for pid in &pids {
             let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGTERM);
             let _ = kill(Pid::from_raw(*pid as i32), Signal::SIGCONT);
@@ -215,12 +213,18 @@ impl Host {
                 self.reaped(reaped);
             }
         }
-        if let Some(hosted) = self.runs.remove(run) {
-            let _ = hosted.bridge.stop();
-            drop(hosted.node);
-            bus::remove_run_resources(&hosted.paths);
-            eprintln!("hexapod host: run {run} closed");
-        }
+        let Some(hosted) = self.runs.remove(run) else { return BTreeMap::new() };
+        let _ = hosted.bridge.stop();
+        drop(hosted.node);
+        let latency_files = std::fs::read_dir(hosted.paths.latency_dir())
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| Some((e.file_name().into_string().ok()?, std::fs::read(e.path()).ok()?)))
+            .collect();
+        bus::remove_run_resources(&hosted.paths);
+        eprintln!("hexapod host: run {run} closed");
+        latency_files
     }
 }
 

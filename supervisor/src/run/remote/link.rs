@@ -36,6 +36,8 @@ pub struct HostLink {
     /// The name the host gave itself (machine and daemon pid).
     pub host: String,
     run: String,
+    /// Where the run keeps its processes' latency histograms (the host's are copied there).
+    latency_dir: std::path::PathBuf,
     session: zenoh::Session,
     bridge: Option<Bridge>,
     _token: zenoh::liveliness::LivelinessToken,
@@ -88,7 +90,8 @@ impl HostLink {
             })
             .wait()
             .map_err(|e| format!("{at}: {e}"))?;
-        Ok(HostLink { placement: placement.clone(), host, run: name, session, bridge: Some(bridge), _token, _exits, _watch })
+        let latency_dir = run.latency_dir();
+        Ok(HostLink { placement: placement.clone(), host, run: name, latency_dir, session, bridge: Some(bridge), _token, _exits, _watch })
     }
 
     /// Start `binary` (an agent) on the host; its pid there.
@@ -118,10 +121,19 @@ impl HostLink {
         }
     }
 
-    /// Ask the host to stop the run's agents and remove what they left, then stop the
-    /// bridge. Best effort: the host also does this when the supervisor's token goes.
+    /// Ask the host to stop the run's agents and remove what they left (their latency
+    /// histograms are copied into the run's), then stop the bridge. Best effort: the host
+    /// also does this when the supervisor's token goes.
     pub fn close(mut self) {
-        let _ = request(&self.session, &self.placement.endpoint, &Request::Close { run: self.run.clone() });
+        if let Ok(Reply::Closed { latency_files }) = request(&self.session, &self.placement.endpoint, &Request::Close { run: self.run.clone() }) {
+            let _ = std::fs::create_dir_all(&self.latency_dir);
+            for (name, bytes) in latency_files {
+                // File names come from the host: keep only plain names.
+                if !name.contains('/') && name.ends_with(".hdr") {
+                    let _ = std::fs::write(self.latency_dir.join(name), bytes);
+                }
+            }
+        }
         if let Some(bridge) = self.bridge.take() {
             let _ = bridge.stop();
         }

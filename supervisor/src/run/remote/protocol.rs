@@ -36,7 +36,8 @@ pub enum Request {
     Spawn { run: String, agent: String, binary: String, ticks: u64, clock: String, incarnation: u32, join_tick: u64, extra: Vec<String> },
     /// Send `signal` (its number) to the agent's process `pid`.
     Signal { run: String, agent: String, pid: u32, signal: i32 },
-    /// Stop every agent of the run and remove what it left.
+    /// Stop every agent of the run, hand back its agents' latency histograms, and remove
+    /// what it left.
     Close { run: String },
 }
 
@@ -46,6 +47,8 @@ pub enum Request {
 pub enum Reply {
     Opened { host: String },
     Spawned { pid: u32 },
+    /// The run's agents' latency histogram files (`runtime::latency`), by file name.
+    Closed { latency_files: std::collections::BTreeMap<String, Vec<u8>> },
     Done,
     Refused { why: String },
 }
