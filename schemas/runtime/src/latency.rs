@@ -164,13 +164,24 @@ impl LatencyRecorder {
     /// Every `*.hdr` file in `dir` merged (none: empty).
     pub fn load_dir(dir: &Path) -> Result<LatencyRecorder, LatencyFileError> {
         let mut merged = LatencyRecorder::new();
-        let Ok(entries) = std::fs::read_dir(dir) else { return Ok(merged) };
-        for entry in entries.flatten() {
-            if entry.path().extension().is_some_and(|e| e == "hdr") {
-                merged.merge(&LatencyRecorder::load(&entry.path())?);
-            }
+        for recorder in LatencyRecorder::load_each(dir)?.values() {
+            merged.merge(recorder);
         }
         Ok(merged)
+    }
+
+    /// Every `*.hdr` file in `dir`, by file stem (`<process>-<incarnation>`, as
+    /// `RunPaths::save_latency` names them).
+    pub fn load_each(dir: &Path) -> Result<BTreeMap<String, LatencyRecorder>, LatencyFileError> {
+        let mut each = BTreeMap::new();
+        let Ok(entries) = std::fs::read_dir(dir) else { return Ok(each) };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if let (Some("hdr"), Some(stem)) = (path.extension().and_then(|e| e.to_str()), path.file_stem().and_then(|s| s.to_str())) {
+                each.insert(stem.to_string(), LatencyRecorder::load(&path)?);
+            }
+        }
+        Ok(each)
     }
 }
 

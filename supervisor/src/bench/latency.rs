@@ -1,7 +1,11 @@
 //! `hexapod bench latency`: the robot's hops measured in-band during a lockstep run of all
 //! nine processes (the standard free-gait run), then the transport baseline of the same
 //! topology ([`crate::bench::baseline`]) at the rate the robot ticked, over iceoryx2 and
-//! Unix datagram sockets, blocking and spin-then-block, in the same invocation.
+//! Unix datagram sockets, blocking and spin-then-block, in the same invocation; and the
+//! robot once more with L1, L2, L3 on a host daemon over Zenoh on loopback TCP (`transport:
+//! "zenoh"`): its rows are the hops those three legs recorded (`sensors`: physics to leg
+//! across the bridge; `state`: neighbours' states, the right legs' across it; `reaction`),
+//! while physics' `command` hop mixes bridged and local legs and is left out.
 //!
 //! Read the robot's `state` hop with care: a leg reads its neighbours' states when it needs
 //! them, at its next tick (lockstep takes the previous tick's states), so that hop holds the
@@ -13,14 +17,18 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use runtime::latency::{LatencyRecorder, Percentiles, Series};
-use schemas::Clock;
+use schemas::{Clock, LegId};
 use serde::Serialize;
 
 use crate::bench::BenchError;
 use crate::bench::baseline::link::{Transport, Wait};
 use crate::bench::baseline::{self, BaselineSpec};
 use crate::run::multi_process;
+use crate::run::remote::loopback::LoopbackHost;
 use crate::run::setup::RunSetup;
+
+/// The legs the Zenoh rows place on the loopback host daemon.
+const REMOTE_LEGS: [LegId; 3] = [LegId::L1, LegId::L2, LegId::L3];
 
 /// One row of the JSON (names kept across versions).
 #[derive(Debug, Clone, Serialize)]
@@ -39,7 +47,8 @@ pub struct LatencyRow {
 #[derive(Debug, Clone)]
 pub struct Measured {
     pub system: &'static str,
-    pub transport: Transport,
+    /// `iceoryx2`, `uds` or `zenoh`.
+    pub transport: &'static str,
     pub wait: Wait,
     pub pinned: bool,
     pub latency: LatencyRecorder,
@@ -48,7 +57,7 @@ pub struct Measured {
 impl Measured {
     pub fn label(&self) -> String {
         let pinned = if self.pinned { ", pinned" } else { "" };
-        format!("{} {} {}{pinned}", self.system, self.transport.name(), self.wait.name())
+        format!("{} {} {}{pinned}", self.system, self.transport, self.wait.name())
     }
 
     /// One row per hop this configuration recorded.
@@ -59,7 +68,7 @@ impl Measured {
                 let percentiles = self.latency.percentiles(hop)?;
                 Some(LatencyRow {
                     system: self.system,
-                    transport: self.transport.name(),
+                    transport: self.transport,
                     wait: self.wait.name(),
                     pinned: self.pinned,
                     hop: hop.name(),
@@ -110,7 +119,20 @@ pub fn measure(
     let ticked_for = last_tick.duration_since(first_tick.ok_or(BenchError::NoData("the robot ran no tick"))?).as_secs_f64();
     let rate_hz = ticks.saturating_sub(1).max(1) as f64 / ticked_for.max(1e-6);
     let mut measured =
-        vec![Measured { system: "hexapod", transport: Transport::Iceoryx2, wait: Wait::Block, pinned: false, latency: facts.latency }];
+        vec![Measured { system: "hexapod", transport: Transport::Iceoryx2.name(), wait: Wait::Block, pinned: false, latency: facts.latency }];
+    progress(&format!("hexapod: L1, L2, L3 on a loopback host daemon over Zenoh, lockstep, {ticks} ticks"));
+    let host = LoopbackHost::start()?;
+    let remote = RunSetup { placement: host.placement(&REMOTE_LEGS), ..setup.clone() };
+    let facts = multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
+    drop(host);
+    // Legs record the sensors, state and reaction hops; physics the command hop (not theirs).
+    let mut bridged = LatencyRecorder::new();
+    for (process, recorder) in &facts.latency_by_process {
+        if REMOTE_LEGS.iter().any(|leg| process.starts_with(&format!("leg-{leg}-"))) {
+            bridged.merge(recorder);
+        }
+    }
+    measured.push(Measured { system: "hexapod", transport: "zenoh", wait: Wait::Block, pinned: false, latency: bridged });
     let placements: &[bool] = if options.pin { &[false, true] } else { &[false] };
     for &pinned in placements {
         for transport in [Transport::Iceoryx2, Transport::Uds] {
@@ -119,7 +141,7 @@ pub fn measure(
                     return Err(BenchError::Interrupted);
                 }
                 let spec = BaselineSpec { transport, wait, pinned, ticks, rate_hz };
-                let entry = Measured { system: "baseline", transport, wait, pinned, latency: LatencyRecorder::new() };
+                let entry = Measured { system: "baseline", transport: transport.name(), wait, pinned, latency: LatencyRecorder::new() };
                 progress(&format!("{}: 7 processes, {ticks} ticks at {rate_hz:.0} Hz", entry.label()));
                 measured.push(Measured { latency: baseline::run(&spec)?, ..entry });
             }

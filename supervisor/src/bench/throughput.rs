@@ -1,5 +1,6 @@
 //! The cost of distribution as one number: the same run (seed, robot, duration) executed as
-//! nine processes in lockstep and in one process, one after the other in one invocation.
+//! nine processes in lockstep and in one process, one after the other in one invocation;
+//! and once more with three legs (L1, L2, L3) on a host daemon over Zenoh on loopback TCP.
 //! Real-time factor = simulated time / wall time of the whole run, start-up included; the
 //! physics step and control tick costs come from the in-process run, where each is timed
 //! on its own.
@@ -8,10 +9,11 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use schemas::Clock;
+use schemas::{Clock, LegId};
 use serde::Serialize;
 
 use crate::bench::BenchError;
+use crate::run::remote::loopback::LoopbackHost;
 use crate::run::setup::RunSetup;
 use crate::run::{in_process, multi_process};
 
@@ -21,6 +23,9 @@ pub struct Throughput {
     pub in_process_rtf: f64,
     /// multi-process RTF / in-process RTF.
     pub ratio: f64,
+    /// Multi-process with L1, L2, L3 on a host daemon on this machine, bridged over Zenoh
+    /// on loopback TCP (both hosts share the machine's cores).
+    pub legs_remote_rtf: f64,
     /// One physics step (`physics.dt` of simulated time), in-process (us).
     pub physics_step_us: f64,
     /// Physics per 1 ms of simulated time, whatever `physics.dt` is (us).
@@ -43,6 +48,14 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
     multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?;
     let multi_wall = started.elapsed().as_secs_f64();
 
+    progress("multi-process lockstep run, L1, L2, L3 on a loopback host daemon over Zenoh");
+    let host = LoopbackHost::start()?;
+    let remote = RunSetup { placement: host.placement(&[LegId::L1, LegId::L2, LegId::L3]), ..setup.clone() };
+    let started = Instant::now();
+    multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
+    let remote_wall = started.elapsed().as_secs_f64();
+    drop(host);
+
     progress("in-process run");
     let started = Instant::now();
     let costs = in_process::run(setup, ticks, |_| {})?.costs;
@@ -54,6 +67,7 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
         multi_process_rtf,
         in_process_rtf,
         ratio: multi_process_rtf / in_process_rtf,
+        legs_remote_rtf: sim_time / remote_wall,
         physics_step_us,
         physics_us_per_simulated_ms: physics_step_us / (setup.robot.physics.dt * 1e3),
         control_tick_us: costs.control.as_secs_f64() * 1e6 / costs.ticks.max(1) as f64,

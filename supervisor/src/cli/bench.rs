@@ -286,6 +286,7 @@ fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Thro
         ),
         ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
         ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
+        ("legs remote", format!("x{:.2} real time, L1, L2, L3 on a host daemon over Zenoh (loopback TCP, same cores)", result.legs_remote_rtf)),
         (
             "physics step",
             format!(

@@ -66,6 +66,8 @@ pub struct ProcessFacts {
     pub dead_nodes_removed: u64,
     /// The in-band latency histograms of all processes, merged.
     pub latency: LatencyRecorder,
+    /// The same of each process incarnation, by `<process>-<incarnation>` (`leg-L2-1`).
+    pub latency_by_process: BTreeMap<String, LatencyRecorder>,
     /// Realtime clock: how often physics started a tick so late that the schedule slipped,
     /// and the time lost in all (us).
     pub clock_slips: u64,
@@ -109,11 +111,14 @@ pub fn run(
         Supervisor::start(setup, clock, ticks, &paths, &mut children).and_then(|mut supervisor| supervisor.supervise(stop, &mut on_tick));
     children.stop_all();
     // Every process has ended: its latency histograms are complete.
-    let latency = LatencyRecorder::load_dir(&paths.latency_dir());
+    let latency = LatencyRecorder::load_each(&paths.latency_dir());
     bus::remove_run_resources(&paths);
     let mut facts = result?;
     facts.pids = children.pids.clone();
-    facts.latency = latency?;
+    facts.latency_by_process = latency?;
+    for recorder in facts.latency_by_process.values() {
+        facts.latency.merge(recorder);
+    }
     Ok(facts)
 }
 

@@ -1,8 +1,9 @@
 //! Legs on other machines, over Zenoh: where each agent runs (`placement`: `--place
 //! L1,L2,L3@tcp/HOST:PORT`), the daemon that starts and supervises agents on its machine
 //! at a supervisor's request (`host`: `hexapod host`), what the two say to each other
-//! (`protocol`), the supervisor's handle on one host (`link`), and the bridge that joins
-//! the two machines' iceoryx2 roots (`bridge`).
+//! (`protocol`), the supervisor's handle on one host (`link`), the bridge that joins
+//! the two machines' iceoryx2 roots (`bridge`), and a daemon on this machine's loopback for
+//! the benchmarks (`loopback`).
 //!
 //! A Zenoh session here is a peer that talks only to the endpoints it is given: multicast
 //! scouting and gossip are off, so nothing is discovered or announced on the network, and
@@ -11,6 +12,7 @@
 pub mod bridge;
 pub mod host;
 pub mod link;
+pub mod loopback;
 pub mod placement;
 pub mod protocol;
 

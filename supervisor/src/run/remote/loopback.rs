@@ -1,0 +1,58 @@
+//! A host daemon on this machine for the benchmarks: `hexapod host` on a free loopback port,
+//! so that a run can place legs "remotely" over Zenoh and TCP without a second machine.
+//! Stopped (SIGTERM, then reaped) when dropped.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+
+use super::placement::{HostPlacement, Placement};
+use crate::run::RunError;
+
+#[derive(Debug)]
+pub struct LoopbackHost {
+    child: Child,
+    endpoint: String,
+}
+
+impl LoopbackHost {
+    /// Start the daemon; returns once it listens.
+    pub fn start() -> Result<LoopbackHost, RunError> {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map_err(|e| RunError::Setup(format!("no free loopback port: {e}")))?
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let mut child = Command::new(crate::run::multi_process::sibling("hexapod")?)
+            .args(["host", "--listen", &endpoint])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|source| RunError::Spawn { name: "hexapod host".into(), source })?;
+        let mut log = BufReader::new(child.stderr.take().expect("piped"));
+        let mut line = String::new();
+        let _ = log.read_line(&mut line);
+        let host = LoopbackHost { child, endpoint };
+        if !line.contains("listening on") {
+            return Err(RunError::Remote(format!("the loopback host daemon did not start: {}", line.trim())));
+        }
+        // Drain its log so that it never blocks on a full pipe.
+        std::thread::spawn(move || log.lines().for_each(drop));
+        Ok(host)
+    }
+
+    /// `legs` on this daemon, everything else local.
+    pub fn placement(&self, legs: &[schemas::LegId]) -> Placement {
+        Placement { hosts: vec![HostPlacement { legs: legs.to_vec(), endpoint: self.endpoint.clone() }] }
+    }
+}
+
+impl Drop for LoopbackHost {
+    fn drop(&mut self) {
+        let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGTERM);
+        let _ = self.child.wait();
+    }
+}
