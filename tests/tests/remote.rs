@@ -98,6 +98,23 @@ fn three_legs_on_another_host_walk_bit_for_bit_as_if_all_were_here() {
     assert_both_sides_clean(&remote, supervisor, &host);
 }
 
+/// Every agent away, on two hosts: what one host's legs read of the other's (neighbours
+/// across the body, the body's command) goes through the home root, in order.
+#[test]
+fn the_legs_and_the_body_on_two_hosts_walk_bit_for_bit_as_if_all_were_here() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let (left, right) = (Host::start(), Host::start());
+    let (left_place, right_place) = (left.place("L1,L2,L3"), right.place("R1,R2,R3,body"));
+    let placed = [RUN, &["--config", config.to_str().unwrap(), "--place", &left_place, "--place", &right_place]].concat();
+    let (remote, supervisor) = run_with_pid(&placed, &dir, "remote.json");
+    let (_, local) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "local.json");
+    assert_eq!(remote["message_digest"], local["message_digest"], "the runs exchanged different messages");
+    assert_eq!(remote["messages"]["dropped"], 0);
+    assert_both_sides_clean(&remote, supervisor, &left);
+    assert!(right.hosted_dirs().is_empty(), "{:?}", right.hosted_dirs());
+}
+
 #[test]
 fn a_remote_leg_killed_mid_walk_heals_as_it_would_here() {
     let dir = scratch();
@@ -158,8 +175,8 @@ fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_and_leaves_nothing_once
 #[test]
 fn bad_placements_exit_2_naming_the_value_and_start_nothing() {
     for (args, expected) in [
-        (vec!["--place", "L1,L2"], "expected LEGS@ENDPOINT"),
-        (vec!["--place", "body@tcp/127.0.0.1:7447"], "\"body\" is not a leg"),
+        (vec!["--place", "L1,L2"], "expected AGENTS@ENDPOINT"),
+        (vec!["--place", "physics@tcp/127.0.0.1:7447"], "\"physics\" cannot be placed"),
         (vec!["--place", "L1@udp/127.0.0.1:7447"], "not tcp/HOST:PORT"),
         (vec!["--place", "L1@tcp/127.0.0.1:7447", "--place", "L1@tcp/127.0.0.1:7448"], "L1 is placed twice"),
         (vec!["--place", "L1@tcp/127.0.0.1:7447", "--in-process"], "--place needs separate processes"),

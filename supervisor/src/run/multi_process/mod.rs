@@ -213,37 +213,36 @@ impl<'a> Supervisor<'a> {
         Ok(supervisor)
     }
 
-    /// Start an incarnation of `agent` that acts from `join_tick` on.
+    /// Start an incarnation of `agent` that acts from `join_tick` on, here or on the host
+    /// daemon it is placed on.
     fn spawn_agent(&mut self, agent: AgentId, incarnation: u32, join_tick: u64) -> Result<u32, RunError> {
         let launch = launch(self.paths, self.ticks, self.clock, incarnation, join_tick);
-        let args = launch.to_args();
-        let command = match agent {
-            AgentId::Leg(leg) => {
-                let own = vec![
-                    "--leg".to_string(),
-                    leg.as_str().to_string(),
-                    "--gait".to_string(),
+        let (binary, own): (&str, Vec<String>) = match agent {
+            AgentId::Leg(leg) => (
+                "leg-agent",
+                vec![
+                    "--leg".into(),
+                    leg.as_str().into(),
+                    "--gait".into(),
                     self.setup.mode.to_string(),
-                    "--disable-rules".to_string(),
+                    "--disable-rules".into(),
                     self.setup.switches.disabled(),
-                ];
-                if let Some(host) = self.setup.placement.host_of(leg) {
-                    let host = self.children.host_index(host).expect("every placement's host is added at the start");
-                    return self.children.spawn_remote(&agent.process_name(), host, "leg-agent", &launch, own);
-                }
-                let mut command = Command::new(sibling("leg-agent")?);
-                command.args(args).args(own);
-                command
-            }
+                ],
+            ),
             AgentId::Body => {
-                let mut command = Command::new(sibling("body-agent")?);
-                command.args(args).arg("--velocity").arg(self.setup.profile.to_string());
+                let mut own = vec!["--velocity".into(), self.setup.profile.to_string()];
                 if self.setup.mode == leg_agent::GaitMode::Free {
-                    command.arg("--free-gait");
+                    own.push("--free-gait".into());
                 }
-                command
+                ("body-agent", own)
             }
         };
+        if let Some(host) = self.setup.placement.host_of(agent) {
+            let host = self.children.host_index(host).expect("every placement's host is added at the start");
+            return self.children.spawn_remote(&agent.process_name(), host, binary, &launch, own);
+        }
+        let mut command = Command::new(sibling(binary)?);
+        command.args(launch.to_args()).args(own);
         self.children.spawn(&agent.process_name(), command, false)
     }
 

@@ -2,23 +2,26 @@
 //! the supervisor and the legs kept there) and the away side (the legs placed on a host
 //! daemon) each run one, and between them a lockstep run behaves as on one machine.
 //!
-//! What crosses: only what the other side reads. Home exports the away legs' sensors, the
-//! states of the home legs an away leg observes, the body command and the end-of-run
-//! `system/finish`; away exports its legs' states and commands and their `physics/inbox`
-//! and `system/ready` events. On Zenoh each sample is protobuf (`runtime::wire`) under its
+//! What crosses: only what the other side reads. Home exports the away legs' sensors (and
+//! the body state if the body is away), the states of the legs not away that an away agent
+//! reads (a leg its observed neighbours', the body all six), the body command if legs are
+//! away without it, and the end-of-run `system/finish`; away exports its agents' states and
+//! commands and their `physics/inbox` and `system/ready` events. With several hosts, what
+//! one host's legs read of another's arrives through the home root, in the same order. On Zenoh each sample is protobuf (`runtime::wire`) under its
 //! service name in the run's namespace (`hexapod/<run>/leg/L2/state`); an event is a key of
 //! its own whose payload is the event ids. Zenoh's reliable, blocking, express delivery on
 //! one session keeps everything lossless and in order.
 //!
 //! Why lockstep stays lockstep, bit for bit: a reader must never be woken before the data it
 //! will read is there. (1) The receiving side publishes each sample, then notifies its
-//! companion event (a leg wakes on its sensors' event): never an event alone. (2) An event
+//! companion event (a leg wakes on its sensors' event, the body on its state's): never an
+//! event alone. (2) An event
 //! with no data of its own (a leg's "my command is out" on `physics/inbox`) is relayed after
 //! the samples its sender published before it, which are drained first. (3) What physics'
 //! sensors of tick k depend on (the states and body command of tick k-1, published before
-//! the commands physics waited for) is sent before those sensors: the exporter takes the
-//! sensors first and the states after, so every state published before a sensor it took is
-//! in its hands, and sends the states first.
+//! the commands physics waited for) is sent before those sensors: the exporter takes
+//! physics' outputs first and the agents' after, so every state published before a sensor
+//! it took is in its hands, and sends the agents' first.
 //!
 //! Each side's local service names use its own namespace (the away side's differs, so that
 //! two roots on one machine never share a shared-memory name); the Zenoh keys always use
@@ -33,7 +36,7 @@ use std::time::Duration;
 use iceoryx2::prelude::ZeroCopySend;
 use runtime::bus::{self, BusError, EventListener, EventNotifier, Pub, RunPaths, Sub};
 use runtime::wire::{self, WireMessage};
-use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
+use schemas::{AgentId, BodyCommand, BodyState, LegCommand, LegId, LegSensors, LegState, Namespace};
 use zenoh::Wait;
 
 /// Which end of a run this bridge serves.
@@ -52,8 +55,8 @@ pub struct BridgeSpec {
     pub run: Namespace,
     /// This host's iceoryx2 root and local namespace.
     pub local: RunPaths,
-    /// The legs on the away side of this link.
-    pub away_legs: Vec<LegId>,
+    /// The agents on the away side of this link.
+    pub away: Vec<AgentId>,
     pub side: Side,
 }
 
@@ -79,6 +82,7 @@ enum Topic {
     State(LegId),
     Command(LegId),
     BodyCommand,
+    BodyState,
 }
 
 impl Topic {
@@ -88,6 +92,7 @@ impl Topic {
             Topic::State(leg) => namespace.leg_state(leg),
             Topic::Command(leg) => namespace.leg_command(leg),
             Topic::BodyCommand => namespace.body_command(),
+            Topic::BodyState => namespace.body_state(),
         }
     }
 }
@@ -120,21 +125,30 @@ struct Exports {
 }
 
 impl Exports {
-    fn of(side: Side, away_legs: &[LegId]) -> Exports {
+    fn of(side: Side, away: &[AgentId]) -> Exports {
+        let away_legs: Vec<LegId> = away.iter().filter_map(|a| if let AgentId::Leg(leg) = a { Some(*leg) } else { None }).collect();
+        let body_away = away.contains(&AgentId::Body);
         match side {
             Side::Home => {
-                let observed_by_away =
-                    |home: &LegId| away_legs.iter().any(|away| away.observed_legs().contains(home));
-                let home_legs = LegId::ALL.into_iter().filter(|leg| !away_legs.contains(leg));
-                let mut then: Vec<Topic> = home_legs.filter(observed_by_away).map(Topic::State).collect();
-                then.push(Topic::BodyCommand);
-                Exports { first: away_legs.iter().map(|&leg| Topic::Sensors(leg)).collect(), then, signals: vec![Signal::Finish] }
+                let read_away = |leg: &LegId| body_away || away_legs.iter().any(|away| away.observed_legs().contains(leg));
+                let mut then: Vec<Topic> =
+                    LegId::ALL.into_iter().filter(|leg| !away_legs.contains(leg)).filter(read_away).map(Topic::State).collect();
+                if !body_away && !away_legs.is_empty() {
+                    then.push(Topic::BodyCommand);
+                }
+                let mut first: Vec<Topic> = away_legs.iter().map(|&leg| Topic::Sensors(leg)).collect();
+                if body_away {
+                    first.push(Topic::BodyState);
+                }
+                Exports { first, then, signals: vec![Signal::Finish] }
             }
-            Side::Away => Exports {
-                first: Vec::new(),
-                then: away_legs.iter().flat_map(|&leg| [Topic::State(leg), Topic::Command(leg)]).collect(),
-                signals: vec![Signal::Inbox, Signal::Ready],
-            },
+            Side::Away => {
+                let mut then: Vec<Topic> = away_legs.iter().flat_map(|&leg| [Topic::State(leg), Topic::Command(leg)]).collect();
+                if body_away {
+                    then.push(Topic::BodyCommand);
+                }
+                Exports { first: Vec::new(), then, signals: vec![Signal::Inbox, Signal::Ready] }
+            }
         }
     }
 
@@ -210,6 +224,7 @@ enum Inlet {
     State(Sub<LegState>),
     Command(Sub<LegCommand>),
     Body(Sub<BodyCommand>),
+    BodyState(Sub<BodyState>),
 }
 
 impl Inlet {
@@ -220,6 +235,7 @@ impl Inlet {
             Topic::State(_) => Inlet::State(bus::subscriber(node, &name)?),
             Topic::Command(_) => Inlet::Command(bus::subscriber(node, &name)?),
             Topic::BodyCommand => Inlet::Body(bus::subscriber(node, &name)?),
+            Topic::BodyState => Inlet::BodyState(bus::subscriber(node, &name)?),
         })
     }
 
@@ -232,13 +248,14 @@ impl Inlet {
             Inlet::State(sub) => encoded(sub),
             Inlet::Command(sub) => encoded(sub),
             Inlet::Body(sub) => encoded(sub),
+            Inlet::BodyState(sub) => encoded(sub),
         }
     }
 }
 
 /// iceoryx2 into Zenoh.
 fn export(spec: &BridgeSpec, session: &zenoh::Session, ready: &dyn Fn(), stop: &AtomicBool) -> Result<(), BridgeError> {
-    let exports = Exports::of(spec.side, &spec.away_legs);
+    let exports = Exports::of(spec.side, &spec.away);
     let local = &spec.local.namespace;
     let node = bus::open_node(&spec.local, &format!("bridge-out-{}", side_name(spec.side)))?;
     let publisher = |key: String| {
@@ -287,6 +304,8 @@ enum Outlet {
     State(Pub<LegState>),
     Command(Pub<LegCommand>),
     Body(Pub<BodyCommand>),
+    /// With the companion event the body wakes on.
+    BodyState(Pub<BodyState>, EventNotifier),
     Signal(EventNotifier),
 }
 
@@ -298,6 +317,7 @@ impl Outlet {
             Topic::State(_) => Outlet::State(bus::publisher(node, &name)?),
             Topic::Command(_) => Outlet::Command(bus::publisher(node, &name)?),
             Topic::BodyCommand => Outlet::Body(bus::publisher(node, &name)?),
+            Topic::BodyState => Outlet::BodyState(bus::publisher(node, &name)?, bus::notifier(node, &Namespace::event_of(&name))?),
         })
     }
 
@@ -319,6 +339,10 @@ impl Outlet {
             Outlet::State(publisher) => decoded(publisher, key, payload),
             Outlet::Command(publisher) => decoded(publisher, key, payload),
             Outlet::Body(publisher) => decoded(publisher, key, payload),
+            Outlet::BodyState(publisher, wake) => {
+                decoded(publisher, key, payload)?;
+                Ok(bus::notify(wake, 0)?)
+            }
             Outlet::Signal(notifier) => {
                 for &id in payload {
                     bus::notify(notifier, usize::from(id))?;
@@ -335,7 +359,7 @@ fn import(spec: &BridgeSpec, session: &zenoh::Session, ready: &dyn Fn(), stop: &
         Side::Home => Side::Away,
         Side::Away => Side::Home,
     };
-    let imports = Exports::of(other, &spec.away_legs);
+    let imports = Exports::of(other, &spec.away);
     let local = &spec.local.namespace;
     let node = bus::open_node(&spec.local, &format!("bridge-in-{}", side_name(spec.side)))?;
     let mut outlets = HashMap::new();
@@ -373,9 +397,13 @@ fn side_name(side: Side) -> &'static str {
 mod tests {
     use super::*;
 
+    fn legs(legs: &[LegId]) -> Vec<AgentId> {
+        legs.iter().map(|&leg| AgentId::Leg(leg)).collect()
+    }
+
     #[test]
     fn home_sends_the_away_legs_sensors_first_and_what_they_observe_after() {
-        let exports = Exports::of(Side::Home, &[LegId::L1, LegId::L2, LegId::L3]);
+        let exports = Exports::of(Side::Home, &legs(&[LegId::L1, LegId::L2, LegId::L3]));
         assert_eq!(exports.first, vec![Topic::Sensors(LegId::L1), Topic::Sensors(LegId::L2), Topic::Sensors(LegId::L3)]);
         // The left legs observe their neighbours across the body; the body command is read by all.
         assert!(exports.then.contains(&Topic::BodyCommand));
@@ -385,7 +413,7 @@ mod tests {
 
     #[test]
     fn away_sends_its_legs_states_and_commands_and_their_events() {
-        let exports = Exports::of(Side::Away, &[LegId::R2]);
+        let exports = Exports::of(Side::Away, &legs(&[LegId::R2]));
         assert!(exports.first.is_empty());
         assert_eq!(exports.then, vec![Topic::State(LegId::R2), Topic::Command(LegId::R2)]);
         assert_eq!(exports.signals, vec![Signal::Inbox, Signal::Ready]);
@@ -393,12 +421,21 @@ mod tests {
 
     #[test]
     fn home_sends_only_the_states_an_away_leg_observes() {
-        let exports = Exports::of(Side::Home, &[LegId::R2]);
+        let exports = Exports::of(Side::Home, &legs(&[LegId::R2]));
         let states: Vec<LegId> = exports.then.iter().filter_map(|t| if let Topic::State(l) = t { Some(*l) } else { None }).collect();
         let mut observed = LegId::R2.observed_legs();
         observed.sort();
         let mut states_sorted = states.clone();
         states_sorted.sort();
         assert_eq!(states_sorted, observed);
+    }
+
+    #[test]
+    fn an_away_body_gets_its_state_first_and_every_home_legs_state_and_sends_its_command() {
+        let home = Exports::of(Side::Home, &[AgentId::Body]);
+        assert_eq!(home.first, vec![Topic::BodyState]);
+        assert_eq!(home.then, LegId::ALL.map(Topic::State).to_vec(), "the body reads all six, and no body command goes out");
+        let away = Exports::of(Side::Away, &[AgentId::Body]);
+        assert_eq!(away.then, vec![Topic::BodyCommand]);
     }
 }

@@ -18,7 +18,7 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use runtime::bus::{self, RunPaths};
 use runtime::launch::AgentLaunch;
-use schemas::{LegId, Namespace};
+use schemas::{AgentId, Namespace};
 use zenoh::Wait;
 
 use super::bridge::{Bridge, BridgeSpec, Side};
@@ -100,7 +100,9 @@ struct Host {
 impl Host {
     fn handle(&mut self, request: Request) -> Reply {
         let outcome = match request {
-            Request::Open { run, robot_toml, legs } => self.open(&run, &robot_toml, &legs).map(|()| Reply::Opened { host: self.name.clone() }),
+            Request::Open { run, robot_toml, agents } => {
+                self.open(&run, &robot_toml, &agents).map(|()| Reply::Opened { host: self.name.clone() })
+            }
             Request::Spawn { run, agent, binary, ticks, clock, incarnation, join_tick, extra } => {
                 self.spawn(&run, &agent, &binary, (ticks, &clock, incarnation, join_tick), &extra).map(|pid| Reply::Spawned { pid })
             }
@@ -110,7 +112,7 @@ impl Host {
         outcome.unwrap_or_else(|why| Reply::Refused { why })
     }
 
-    fn open(&mut self, run: &str, robot_toml: &str, legs: &[String]) -> Result<(), String> {
+    fn open(&mut self, run: &str, robot_toml: &str, agents: &[String]) -> Result<(), String> {
         if self.runs.contains_key(run) {
             return Err(format!("run {run} is already open here"));
         }
@@ -118,18 +120,18 @@ impl Host {
         // The local namespace differs from the run's, so that this root's shared memory never
         // shares a name with the run's home root (they may be on one machine).
         let local = Namespace::new(&format!("{run}-h{}", std::process::id())).map_err(|e| e.to_string())?;
-        let away_legs = legs.iter().map(|l| l.parse::<LegId>().map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()?;
+        let away = agents.iter().map(|a| a.parse::<AgentId>().map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()?;
         let paths = registry::create_hosted(&local).map_err(|e| e.to_string())?;
         let start = || -> Result<HostedRun, String> {
             std::fs::write(paths.robot_config(), robot_toml).map_err(|e| format!("cannot write the robot description: {e}"))?;
             let node = bus::open_node(&paths, "host").map_err(|e| e.to_string())?;
-            let spec = BridgeSpec { run: namespace, local: paths.clone(), away_legs, side: Side::Away };
+            let spec = BridgeSpec { run: namespace, local: paths.clone(), away, side: Side::Away };
             let bridge = Bridge::start(spec, self.session.clone()).map_err(|e| e.to_string())?;
             Ok(HostedRun { paths: paths.clone(), node, bridge, agents: BTreeMap::new() })
         };
         match start() {
             Ok(hosted) => {
-                eprintln!("hexapod host: run {run} opened ({} legs, in {})", legs.len(), paths.dir.display());
+                eprintln!("hexapod host: run {run} opened ({}, in {})", agents.join(", "), paths.dir.display());
                 self.runs.insert(run.to_string(), hosted);
                 Ok(())
             }
@@ -142,8 +144,8 @@ impl Host {
 
     fn spawn(&mut self, run: &str, agent: &str, binary: &str, clock: (u64, &str, u32, u64), extra: &[String]) -> Result<u32, String> {
         let hosted = self.runs.get_mut(run).ok_or_else(|| format!("run {run} is not open here"))?;
-        if binary != "leg-agent" {
-            return Err(format!("binary {binary:?} is not an agent this host runs (allowed: leg-agent)"));
+        if !["leg-agent", "body-agent"].contains(&binary) {
+            return Err(format!("binary {binary:?} is not an agent this host runs (allowed: leg-agent, body-agent)"));
         }
         let (ticks, clock, incarnation, join_tick) = clock;
         let launch = AgentLaunch {

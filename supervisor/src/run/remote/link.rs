@@ -60,12 +60,12 @@ impl HostLink {
         let at = &placement.endpoint;
         let _token = session.liveliness().declare_token(protocol::supervisor_token(&name)).wait().map_err(|e| format!("{at}: {e}"))?;
         let bridge = Bridge::start(
-            BridgeSpec { run: run.namespace.clone(), local: run.clone(), away_legs: placement.legs.clone(), side: Side::Home },
+            BridgeSpec { run: run.namespace.clone(), local: run.clone(), away: placement.agents.clone(), side: Side::Home },
             session.clone(),
         )
         .map_err(|e| format!("bridge to {at}: {e}"))?;
-        let legs = placement.legs.iter().map(|l| l.to_string()).collect();
-        let host = match request(&session, at, &Request::Open { run: name.clone(), robot_toml, legs })? {
+        let agents = placement.agents.iter().map(|a| a.to_string()).collect();
+        let host = match request(&session, at, &Request::Open { run: name.clone(), robot_toml, agents })? {
             Reply::Opened { host } => host,
             other => return Err(format!("host at {at} answered {other:?} to opening the run")),
         };

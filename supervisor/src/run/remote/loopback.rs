@@ -46,7 +46,8 @@ impl LoopbackHost {
 
     /// `legs` on this daemon, everything else local.
     pub fn placement(&self, legs: &[schemas::LegId]) -> Placement {
-        Placement { hosts: vec![HostPlacement { legs: legs.to_vec(), endpoint: self.endpoint.clone() }] }
+        let agents = legs.iter().map(|&leg| schemas::AgentId::Leg(leg)).collect();
+        Placement { hosts: vec![HostPlacement { agents, endpoint: self.endpoint.clone() }] }
     }
 }
 

@@ -1,15 +1,15 @@
-//! Where each agent runs: `--place L1,L2,L3@tcp/HOST:PORT` (repeatable) puts those legs on
-//! the host daemon listening there; every other agent, physics and the supervisor stay on
-//! this machine.
+//! Where each agent runs: `--place L1,L2,L3@tcp/HOST:PORT` (repeatable) puts those agents
+//! (legs, or the body) on the host daemon listening there; every other agent, physics and
+//! the supervisor stay on this machine.
 
 use std::fmt;
 
-use schemas::LegId;
+use schemas::AgentId;
 
-/// One `--place` value: legs and the endpoint of the host daemon that runs them.
+/// One `--place` value: agents and the endpoint of the host daemon that runs them.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct HostPlacement {
-    pub legs: Vec<LegId>,
+    pub agents: Vec<AgentId>,
     /// A Zenoh endpoint, `tcp/HOST:PORT`.
     pub endpoint: String,
 }
@@ -22,20 +22,20 @@ pub struct Placement {
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum PlacementError {
-    #[error("--place {0:?}: expected LEGS@ENDPOINT, e.g. L1,L2,L3@tcp/192.0.2.7:7447")]
+    #[error("--place {0:?}: expected AGENTS@ENDPOINT, e.g. L1,L2,L3@tcp/192.0.2.7:7447")]
     Shape(String),
-    #[error("--place {value:?}: {what:?} is not a leg: allowed are L1, L2, L3, R1, R2, R3 (the body, physics and the supervisor stay local)")]
-    NotALeg { value: String, what: String },
+    #[error("--place {value:?}: {what:?} cannot be placed: allowed are L1, L2, L3, R1, R2, R3 and body (physics and the supervisor stay together here)")]
+    NotAnAgent { value: String, what: String },
     #[error("--place {value:?}: endpoint {endpoint:?} is not tcp/HOST:PORT (only the TCP transport is built in)")]
     Endpoint { value: String, endpoint: String },
-    #[error("--place: {leg} is placed twice")]
-    Twice { leg: LegId },
+    #[error("--place: {agent} is placed twice")]
+    Twice { agent: AgentId },
 }
 
 impl Placement {
-    /// Where `leg` runs: the endpoint of its host, or `None` for this machine.
-    pub fn host_of(&self, leg: LegId) -> Option<&HostPlacement> {
-        self.hosts.iter().find(|h| h.legs.contains(&leg))
+    /// Where `agent` runs: its host, or `None` for this machine.
+    pub fn host_of(&self, agent: AgentId) -> Option<&HostPlacement> {
+        self.hosts.iter().find(|h| h.agents.contains(&agent))
     }
 
     pub fn is_local(&self) -> bool {
@@ -47,8 +47,8 @@ impl Placement {
         let mut placement = Placement::default();
         for value in values {
             let host = HostPlacement::parse(value)?;
-            if let Some(&leg) = host.legs.iter().find(|&&leg| placement.host_of(leg).is_some()) {
-                return Err(PlacementError::Twice { leg });
+            if let Some(&agent) = host.agents.iter().find(|&&agent| placement.host_of(agent).is_some()) {
+                return Err(PlacementError::Twice { agent });
             }
             placement.hosts.push(host);
         }
@@ -58,26 +58,26 @@ impl Placement {
 
 impl HostPlacement {
     fn parse(value: &str) -> Result<HostPlacement, PlacementError> {
-        let (legs, endpoint) = value.split_once('@').ok_or_else(|| PlacementError::Shape(value.to_string()))?;
-        let legs = legs
+        let (agents, endpoint) = value.split_once('@').ok_or_else(|| PlacementError::Shape(value.to_string()))?;
+        let agents = agents
             .split(',')
-            .map(|name| name.trim().parse::<LegId>().map_err(|_| PlacementError::NotALeg { value: value.into(), what: name.into() }))
+            .map(|name| name.trim().parse::<AgentId>().map_err(|_| PlacementError::NotAnAgent { value: value.into(), what: name.into() }))
             .collect::<Result<Vec<_>, _>>()?;
         let tcp_port = endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':')).map(|(host, port)| (host, port.parse::<u16>()));
         if !matches!(tcp_port, Some((host, Ok(_))) if !host.is_empty()) {
             return Err(PlacementError::Endpoint { value: value.into(), endpoint: endpoint.into() });
         }
-        if let Some(&leg) = legs.iter().enumerate().find(|(i, leg)| legs[..*i].contains(leg)).map(|(_, leg)| leg) {
-            return Err(PlacementError::Twice { leg });
+        if let Some(&agent) = agents.iter().enumerate().find(|(i, agent)| agents[..*i].contains(agent)).map(|(_, agent)| agent) {
+            return Err(PlacementError::Twice { agent });
         }
-        Ok(HostPlacement { legs, endpoint: endpoint.to_string() })
+        Ok(HostPlacement { agents, endpoint: endpoint.to_string() })
     }
 }
 
 impl fmt::Display for HostPlacement {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let legs: Vec<&str> = self.legs.iter().map(|l| l.as_str()).collect();
-        write!(f, "{}@{}", legs.join(","), self.endpoint)
+        let agents: Vec<String> = self.agents.iter().map(|a| a.to_string()).collect();
+        write!(f, "{}@{}", agents.join(","), self.endpoint)
     }
 }
 
@@ -86,18 +86,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn legs_go_to_the_endpoint_named_after_the_at() {
-        let placement = Placement::parse_all(&["L1,L2,L3@tcp/127.0.0.1:7447".into()]).unwrap();
-        assert_eq!(placement.host_of(LegId::L2).unwrap().endpoint, "tcp/127.0.0.1:7447");
-        assert!(placement.host_of(LegId::R1).is_none());
-        assert_eq!(placement.hosts[0].to_string(), "L1,L2,L3@tcp/127.0.0.1:7447");
+    fn agents_go_to_the_endpoint_named_after_the_at() {
+        let placement = Placement::parse_all(&["L1,L2,body@tcp/127.0.0.1:7447".into()]).unwrap();
+        assert_eq!(placement.host_of(AgentId::Leg(schemas::LegId::L2)).unwrap().endpoint, "tcp/127.0.0.1:7447");
+        assert!(placement.host_of(AgentId::Body).is_some());
+        assert!(placement.host_of(AgentId::Leg(schemas::LegId::R1)).is_none());
+        assert_eq!(placement.hosts[0].to_string(), "L1,L2,body@tcp/127.0.0.1:7447");
     }
 
     #[test]
     fn bad_placements_name_what_is_wrong() {
         let error = |v: &[&str]| Placement::parse_all(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap_err().to_string();
-        assert!(error(&["L1"]).contains("expected LEGS@ENDPOINT"));
-        assert!(error(&["body@tcp/h:1"]).contains("\"body\" is not a leg"));
+        assert!(error(&["L1"]).contains("expected AGENTS@ENDPOINT"));
+        assert!(error(&["physics@tcp/h:1"]).contains("\"physics\" cannot be placed"));
         assert!(error(&["L1@udp/h:1"]).contains("not tcp/HOST:PORT"));
         assert!(error(&["L1@tcp/h:port"]).contains("not tcp/HOST:PORT"));
         assert!(error(&["L1,L1@tcp/h:1"]).contains("L1 is placed twice"));

@@ -28,9 +28,9 @@ pub fn exits(run: &str) -> String {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "request", rename_all = "snake_case")]
 pub enum Request {
-    /// Prepare to run agents of `run`: its robot description, and which legs will run here
-    /// (the bridge relays what they read and write).
-    Open { run: String, robot_toml: String, legs: Vec<String> },
+    /// Prepare to run agents of `run`: its robot description, and which agents (`L2`,
+    /// `body`) will run here (the bridge relays what they read and write).
+    Open { run: String, robot_toml: String, agents: Vec<String> },
     /// Start an agent binary with the run's launch arguments (the host puts in its own
     /// namespace and directory) and the agent's own (`extra`).
     Spawn { run: String, agent: String, binary: String, ticks: u64, clock: String, incarnation: u32, join_tick: u64, extra: Vec<String> },
