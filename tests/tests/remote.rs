@@ -132,27 +132,67 @@ fn a_remote_leg_killed_mid_walk_heals_as_it_would_here() {
     assert_both_sides_clean(&remote, supervisor, &host);
 }
 
+/// Wait until `host` runs `count` agents, then a little longer (they are walking).
+fn await_agents(host: &Host, count: usize) -> Vec<u64> {
+    let started = Instant::now();
+    while children_of(host.pid()).len() < count {
+        assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its agents");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect()
+}
+
 #[test]
-fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_and_leaves_nothing_once_cleaned() {
+fn a_host_daemon_killed_mid_walk_has_its_legs_restarted_here_and_the_robot_walks_on() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let mut host = Host::start();
+    let place = host.place("R1,R2,R3");
+    let summary_path = dir.path().join("lost.json");
+    let run = hexapod()
+        .args(["run", "--duration", "10", "--config", config.to_str().unwrap(), "--place", &place, "--summary"])
+        .arg(&summary_path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = run.id();
+    let remote_legs = await_agents(&host, 3);
+    host.child.kill().unwrap();
+    host.child.wait().unwrap();
+    let output = run.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains(&place) && stderr.contains("restarting R1, R2, R3 here"), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    let restarted: Vec<&str> =
+        summary["restarts"].as_array().unwrap().iter().filter(|r| r["outcome"] == "restarted").map(|r| r["leg"].as_str().unwrap()).collect();
+    assert_eq!(restarted, ["R1", "R2", "R3"], "{summary}");
+    assert!(summary["distance_m"].as_f64().unwrap() > 0.6, "{summary}");
+    assert_eq!(summary["messages"]["dropped"], 0, "{summary}");
+    assert_nothing_left(&remote_legs);
+    assert_nothing_left(&pids_of(&summary));
+    assert!(resources_of(supervisor).iter().all(|r| r.contains("-h")), "{:?}", resources_of(supervisor));
+    assert!(hexapod().args(["ps", "--clean"]).output().unwrap().status.success());
+    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+}
+
+#[test]
+fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_by_that_policy() {
     let dir = scratch();
     let config = patient_config(&dir);
     let mut host = Host::start();
     let place = host.place("R1,R2,R3");
     let run = hexapod()
-        .args(["run", "--duration", "600", "--config", config.to_str().unwrap(), "--place", &place])
+        .args(["run", "--duration", "600", "--config", config.to_str().unwrap(), "--place", &place, "--on-host-loss", "stop"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let supervisor = run.id();
     // Once the remote legs run, the daemon dies (and its legs with it).
-    let started = Instant::now();
-    while children_of(host.pid()).len() < 3 {
-        assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its legs");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    std::thread::sleep(Duration::from_millis(500));
-    let remote_legs: Vec<u64> = children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect();
+    let remote_legs = await_agents(&host, 3);
     host.child.kill().unwrap();
     let killed = Instant::now();
     host.child.wait().unwrap();
@@ -180,6 +220,7 @@ fn bad_placements_exit_2_naming_the_value_and_start_nothing() {
         (vec!["--place", "L1@udp/127.0.0.1:7447"], "not tcp/HOST:PORT"),
         (vec!["--place", "L1@tcp/127.0.0.1:7447", "--place", "L1@tcp/127.0.0.1:7448"], "L1 is placed twice"),
         (vec!["--place", "L1@tcp/127.0.0.1:7447", "--in-process"], "--place needs separate processes"),
+        (vec!["--place", "L1@tcp/127.0.0.1:7447", "--on-host-loss", "retry"], "allowed are restart-here, stop"),
     ] {
         let output = hexapod().args(["run", "--duration", "1"]).args(&args).output().unwrap();
         let stderr = String::from_utf8_lossy(&output.stderr);
@@ -203,12 +244,7 @@ fn a_supervisor_killed_mid_walk_has_its_remote_legs_stopped_by_their_host() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let started = Instant::now();
-    while children_of(host.pid()).len() < 3 {
-        assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its legs");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let remote_legs: Vec<u64> = children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect();
+    let remote_legs = await_agents(&host, 3);
     run.kill().unwrap();
     run.wait().unwrap();
     // The host sees the supervisor's liveliness token go and closes the run.

@@ -22,7 +22,7 @@ use supervisor::observe::live::{self, LiveView};
 use supervisor::observe::record::{Recorder, TopicCounts};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::identity::RunIdentity;
-use supervisor::run::remote::Placement;
+use supervisor::run::remote::{HostLossPolicy, Placement};
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::supervision::FaultLog;
@@ -98,10 +98,15 @@ pub struct RunArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = live::DEFAULT_ADDRESS,
           value_parser = |s: &str| s.parse::<SocketAddr>().map_err(|e| format!("{e}: expected HOST:PORT, e.g. 127.0.0.1:8765")))]
     foxglove: Option<SocketAddr>,
-    /// Run these legs on the host daemon listening at ENDPOINT (`hexapod host`), bridged
-    /// over Zenoh (repeatable), e.g. L1,L2,L3@tcp/192.0.2.7:7447. Lockstep only.
-    #[arg(long = "place", value_name = "LEGS@ENDPOINT")]
+    /// Run these agents (legs, body) on the host daemon listening at ENDPOINT (`hexapod
+    /// host`), bridged over Zenoh (repeatable), e.g. L1,L2,L3@tcp/192.0.2.7:7447. Lockstep
+    /// only; physics and the supervisor stay here.
+    #[arg(long = "place", value_name = "AGENTS@ENDPOINT")]
     place: Vec<String>,
+    /// When a host daemon vanishes with its agents: restart-here (start them on this
+    /// machine; each counts against the restart intensity) or stop (end the run naming it).
+    #[arg(long, value_name = "POLICY", default_value = "restart-here", value_parser = |s: &str| s.parse::<HostLossPolicy>())]
+    on_host_loss: HostLossPolicy,
 }
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
@@ -131,7 +136,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
-    let placement = Placement::parse_all(&args.place).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let placement = Placement::parse_all(&args.place, args.on_host_loss).map_err(|e| Failure::BadInput(e.to_string()))?;
     if !placement.is_local() && (args.in_process || args.clock == Clock::Realtime) {
         return Err(Failure::BadInput("--place needs separate processes on the lockstep clock (not --in-process, not --clock realtime)".into()));
     }

@@ -5,7 +5,7 @@
 //! host daemon: started and signalled through its [`HostLink`], its exit reported by it,
 //! and otherwise the same to the supervisor.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::ExitStatusExt;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -43,6 +43,8 @@ pub struct Children {
     /// The host daemons serving this run, and which of them runs each remote agent.
     hosts: Vec<HostLink>,
     remote: BTreeMap<String, usize>,
+    /// Hosts whose liveliness token went away.
+    lost: BTreeSet<usize>,
 }
 
 impl Children {
@@ -56,6 +58,7 @@ impl Children {
             backlog: VecDeque::new(),
             hosts: Vec::new(),
             remote: BTreeMap::new(),
+            lost: BTreeSet::new(),
         }
     }
 
@@ -76,9 +79,9 @@ impl Children {
         Ok(self.hosts.len() - 1)
     }
 
-    /// The index of the host serving `placement`, if it was added.
-    pub fn host_index(&self, placement: &HostPlacement) -> Option<usize> {
-        self.hosts.iter().position(|h| h.placement == *placement)
+    /// The index of the host serving `placement`, if it was added and is not lost.
+    pub fn live_host_index(&self, placement: &HostPlacement) -> Option<usize> {
+        self.hosts.iter().position(|h| h.placement == *placement).filter(|i| !self.lost.contains(i))
     }
 
     /// Where the agent `name` runs: `local`, or `<host name> at <endpoint>`.
@@ -137,13 +140,17 @@ impl Children {
     }
 
     /// A lost host's agents died with it (`PR_SET_PDEATHSIG`), and no one is left there to
-    /// report their exits: they are no longer running.
+    /// report their exits: they are no longer running, and its bridge stops.
     fn seen(&mut self, event: Option<Event>) -> Option<Event> {
-        if let Some(Event::HostLost { placement }) = &event {
-            let host = self.hosts.iter().position(|h| h.placement.to_string() == *placement);
-            let gone: Vec<String> = self.remote.iter().filter(|(_, h)| Some(**h) == host).map(|(name, _)| name.clone()).collect();
+        if let Some(Event::HostLost { placement }) = &event
+            && let Some(host) = self.hosts.iter().position(|h| h.placement.to_string() == *placement)
+        {
+            self.lost.insert(host);
+            self.hosts[host].abandon();
+            let gone: Vec<String> = self.remote.iter().filter(|(_, h)| **h == host).map(|(name, _)| name.clone()).collect();
             for name in gone {
                 self.running.remove(&name);
+                self.remote.remove(&name);
             }
         }
         event
@@ -215,8 +222,10 @@ impl Children {
                 None => {}
             }
         }
-        for host in self.hosts.drain(..) {
-            host.close();
+        for (index, host) in self.hosts.drain(..).enumerate() {
+            if !self.lost.contains(&index) {
+                host.close();
+            }
         }
     }
 }

@@ -42,6 +42,7 @@ use self::children::{Children, Event};
 use crate::run::RunError;
 use crate::run::control::ControlSocket;
 use crate::run::registry;
+use crate::run::remote::HostLossPolicy;
 use crate::run::setup::RunSetup;
 use crate::run::supervision::{FaultLog, RestartPolicy};
 use crate::tick::{TickMessages, expected_message_count};
@@ -237,8 +238,8 @@ impl<'a> Supervisor<'a> {
                 ("body-agent", own)
             }
         };
-        if let Some(host) = self.setup.placement.host_of(agent) {
-            let host = self.children.host_index(host).expect("every placement's host is added at the start");
+        // On its host, unless that host was lost (then here).
+        if let Some(host) = self.setup.placement.host_of(agent).and_then(|h| self.children.live_host_index(h)) {
             return self.children.spawn_remote(&agent.process_name(), host, binary, &launch, own);
         }
         let mut command = Command::new(sibling(binary)?);
@@ -360,11 +361,7 @@ impl<'a> Supervisor<'a> {
                 }
                 Ok(())
             }
-            // The restart policy for a lost host is to stop the run, naming it; restarting its
-            // agents here instead is not built yet.
-            Event::HostLost { placement } => Err(RunError::Remote(format!(
-                "the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)"
-            ))),
+            Event::HostLost { placement } => self.host_lost(&placement),
             Event::Exited { name, pid, status, at_ns } => {
                 self.children.reaped(&name, pid);
                 if self.killed.remove(&pid) {
@@ -388,6 +385,30 @@ impl<'a> Supervisor<'a> {
                 }
             }
         }
+    }
+}
+
+impl Supervisor<'_> {
+    /// A host daemon vanished, and its agents with it: by the placement's policy, stop the
+    /// run naming it, or tell physics they died (their restarts start here, `spawn_agent`).
+    fn host_lost(&mut self, placement: &str) -> Result<(), RunError> {
+        let gone = || format!("the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)");
+        if self.physics_finished {
+            return Ok(());
+        }
+        if self.next == 0 || self.setup.placement.on_host_loss == HostLossPolicy::Stop {
+            return Err(RunError::Remote(gone()));
+        }
+        let host = self.setup.placement.hosts.iter().find(|h| h.to_string() == placement);
+        let agents: Vec<AgentId> = host.map(|h| h.agents.clone()).unwrap_or_default();
+        eprintln!("warning: {}: restarting {} here", gone(), agents.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
+        let now = bus::monotonic_ns();
+        let mut mask = 0;
+        for agent in agents {
+            self.log.detected(agent, now);
+            mask |= agent.bit();
+        }
+        Ok(self.tell_physics(NoteKind::Died, self.next, mask)?)
     }
 }
 

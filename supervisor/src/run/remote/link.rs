@@ -121,6 +121,13 @@ impl HostLink {
         }
     }
 
+    /// The host is gone: stop the bridge (its ports in this root go with it).
+    pub fn abandon(&mut self) {
+        if let Some(bridge) = self.bridge.take() {
+            let _ = bridge.stop();
+        }
+    }
+
     /// Ask the host to stop the run's agents and remove what they left (their latency
     /// histograms are copied into the run's), then stop the bridge. Best effort: the host
     /// also does this when the supervisor's token goes.

@@ -47,7 +47,7 @@ impl LoopbackHost {
     /// `legs` on this daemon, everything else local.
     pub fn placement(&self, legs: &[schemas::LegId]) -> Placement {
         let agents = legs.iter().map(|&leg| schemas::AgentId::Leg(leg)).collect();
-        Placement { hosts: vec![HostPlacement { agents, endpoint: self.endpoint.clone() }] }
+        Placement { hosts: vec![HostPlacement { agents, endpoint: self.endpoint.clone() }], ..Placement::default() }
     }
 }
 

@@ -16,7 +16,7 @@ pub mod loopback;
 pub mod placement;
 pub mod protocol;
 
-pub use placement::{Placement, PlacementError};
+pub use placement::{HostLossPolicy, Placement, PlacementError};
 
 /// A Zenoh peer session: `config` (Zenoh's own JSON5, for TLS and authentication) if given,
 /// else the defaults; either way listening only on `listen` and connecting only to

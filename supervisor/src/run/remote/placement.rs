@@ -18,6 +18,30 @@ pub struct HostPlacement {
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Placement {
     pub hosts: Vec<HostPlacement>,
+    pub on_host_loss: HostLossPolicy,
+}
+
+/// What a run does when a host daemon vanishes (its liveliness token is dropped: the daemon
+/// died, or the link was cut) and its agents with it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum HostLossPolicy {
+    /// Restart its agents on this machine (each counts against the restart intensity).
+    #[default]
+    RestartHere,
+    /// Stop the run with an error naming the host.
+    Stop,
+}
+
+impl std::str::FromStr for HostLossPolicy {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "restart-here" => Ok(HostLossPolicy::RestartHere),
+            "stop" => Ok(HostLossPolicy::Stop),
+            other => Err(format!("unknown host-loss policy {other:?}: allowed are restart-here, stop")),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -43,8 +67,8 @@ impl Placement {
     }
 
     /// The placement of every `--place` value given.
-    pub fn parse_all(values: &[String]) -> Result<Placement, PlacementError> {
-        let mut placement = Placement::default();
+    pub fn parse_all(values: &[String], on_host_loss: HostLossPolicy) -> Result<Placement, PlacementError> {
+        let mut placement = Placement { hosts: Vec::new(), on_host_loss };
         for value in values {
             let host = HostPlacement::parse(value)?;
             if let Some(&agent) = host.agents.iter().find(|&&agent| placement.host_of(agent).is_some()) {
@@ -87,7 +111,7 @@ mod tests {
 
     #[test]
     fn agents_go_to_the_endpoint_named_after_the_at() {
-        let placement = Placement::parse_all(&["L1,L2,body@tcp/127.0.0.1:7447".into()]).unwrap();
+        let placement = Placement::parse_all(&["L1,L2,body@tcp/127.0.0.1:7447".into()], HostLossPolicy::Stop).unwrap();
         assert_eq!(placement.host_of(AgentId::Leg(schemas::LegId::L2)).unwrap().endpoint, "tcp/127.0.0.1:7447");
         assert!(placement.host_of(AgentId::Body).is_some());
         assert!(placement.host_of(AgentId::Leg(schemas::LegId::R1)).is_none());
@@ -96,7 +120,9 @@ mod tests {
 
     #[test]
     fn bad_placements_name_what_is_wrong() {
-        let error = |v: &[&str]| Placement::parse_all(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap_err().to_string();
+        let error = |v: &[&str]| {
+            Placement::parse_all(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>(), HostLossPolicy::default()).unwrap_err().to_string()
+        };
         assert!(error(&["L1"]).contains("expected AGENTS@ENDPOINT"));
         assert!(error(&["physics@tcp/h:1"]).contains("\"physics\" cannot be placed"));
         assert!(error(&["L1@udp/h:1"]).contains("not tcp/HOST:PORT"));
