@@ -12,12 +12,14 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
     let output = hexapod().args(["bench", "throughput", "--duration", "1", "--json"]).arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let table = String::from_utf8_lossy(&output.stdout);
-    for row in ["machine", "multi-process", "in-process", "ratio", "physics step", "control tick"] {
+    for row in ["machine", "multi-process", "in-process", "ratio", "legs remote", "physics step", "control tick"] {
         assert!(table.contains(row), "{table}");
     }
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let throughput = &document["throughput"];
-    for key in ["multi_process_rtf", "in_process_rtf", "ratio", "physics_step_us", "physics_us_per_simulated_ms", "control_tick_us"] {
+    for key in
+        ["multi_process_rtf", "in_process_rtf", "ratio", "legs_remote_rtf", "physics_step_us", "physics_us_per_simulated_ms", "control_tick_us"]
+    {
         assert!(throughput[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {document}");
     }
     // The built-in robot's step, in ms of simulated time.
@@ -115,9 +117,18 @@ fn bench_latency_reports_every_hop_of_the_robot_and_of_both_baseline_transports(
             }
         }
     }
+    // The hops three legs on a loopback host daemon recorded, across Zenoh.
+    for hop in ["sensors", "state", "reaction"] {
+        assert!(has("hexapod", "zenoh", "block", hop), "hexapod zenoh {hop}: {document}");
+    }
     for row in rows {
-        // 100 ticks: 600 sensors per configuration, one tick hop per tick.
-        let expected = if row["hop"] == "tick" { 100 } else { 600 };
+        // 100 ticks: 600 sensors per configuration (300 of the three bridged legs), one tick
+        // hop per tick.
+        let expected = match (row["hop"].as_str(), row["transport"].as_str()) {
+            (Some("tick"), _) => 100,
+            (_, Some("zenoh")) => 300,
+            _ => 600,
+        };
         assert!(row["count"].as_u64().unwrap() >= expected, "{row}");
         let p = |key: &str| row[key].as_f64().unwrap();
         assert!(
