@@ -18,6 +18,14 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
     let root = root.titled(title, ("sans-serif", 26))?;
     let cells = root.split_evenly((2, 3));
     let colours = [BLACK, BLUE, RGBColor(0, 150, 200), RED, RGBColor(230, 130, 0), GREEN, MAGENTA, CYAN, RGBColor(120, 120, 120)];
+    // One colour per curve label in every panel, also where a panel lacks some curves.
+    let mut labels: Vec<&str> = Vec::new();
+    for (label, _) in panels.iter().flat_map(|(_, curves)| curves) {
+        if !labels.contains(&label.as_str()) {
+            labels.push(label);
+        }
+    }
+    let colour_of = |label: &str| colours[labels.iter().position(|l| *l == label).unwrap_or(0) % colours.len()];
     for ((hop, curves), cell) in panels.iter().zip(&cells) {
         let values = curves.iter().flat_map(|(_, points)| points.iter().map(|p| p.0)).filter(|v| *v > 0.0);
         let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
@@ -32,8 +40,8 @@ pub fn latency_cdf_figure(path: &Path, title: &str, panels: &[(&str, Vec<CdfCurv
             .y_label_area_size(50)
             .build_cartesian_2d(range.log_scale(), 0.0..1.0)?;
         chart.configure_mesh().x_desc("latency (us, log scale)").y_desc("fraction of messages").label_style(("sans-serif", 13)).draw()?;
-        for ((label, points), colour) in curves.iter().zip(colours.iter().cycle()) {
-            let colour = *colour;
+        for (label, points) in curves {
+            let colour = colour_of(label);
             chart
                 .draw_series(LineSeries::new(points.iter().map(|&(v, q)| (v.max(0.1), q)), colour.stroke_width(2)))?
                 .label(label.clone())
