@@ -34,6 +34,8 @@ pub enum BenchError {
     /// A run that ended without the data the benchmark reports.
     #[error("{0}")]
     NoData(&'static str),
+    #[error("{0}: an agent was restarted mid-run, so the run measured its restart; run the benchmark again on a quieter machine")]
+    Restarted(&'static str),
     #[error("interrupted by a signal")]
     Interrupted,
 }

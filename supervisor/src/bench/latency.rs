@@ -122,9 +122,11 @@ pub fn measure(
         vec![Measured { system: "hexapod", transport: Transport::Iceoryx2.name(), wait: Wait::Block, pinned: false, latency: facts.latency }];
     progress(&format!("hexapod: L1, L2, L3 on a loopback host daemon over Zenoh, lockstep, {ticks} ticks"));
     let host = LoopbackHost::start()?;
-    let remote = RunSetup { placement: host.placement(&REMOTE_LEGS), ..setup.clone() };
-    let facts = multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
+    let facts = multi_process::run(&host.placing(setup, &REMOTE_LEGS), Clock::Lockstep, ticks, stop, |_| {})?;
     drop(host);
+    if !facts.faults.records().is_empty() {
+        return Err(BenchError::Restarted("the robot with legs over Zenoh"));
+    }
     // Legs record the sensors, state and reaction hops; physics the command hop (not theirs).
     let mut bridged = LatencyRecorder::new();
     for (process, recorder) in &facts.latency_by_process {

@@ -50,11 +50,14 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
 
     progress("multi-process lockstep run, L1, L2, L3 on a loopback host daemon over Zenoh");
     let host = LoopbackHost::start()?;
-    let remote = RunSetup { placement: host.placement(&[LegId::L1, LegId::L2, LegId::L3]), ..setup.clone() };
+    let remote = host.placing(setup, &[LegId::L1, LegId::L2, LegId::L3]);
     let started = Instant::now();
-    multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
+    let facts = multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
     let remote_wall = started.elapsed().as_secs_f64();
     drop(host);
+    if !facts.faults.records().is_empty() {
+        return Err(BenchError::Restarted("the run with legs remote"));
+    }
 
     progress("in-process run");
     let started = Instant::now();

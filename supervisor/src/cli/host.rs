@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use supervisor::run::remote::host::{self, HostOptions};
+use supervisor::run::remote;
 
 use crate::cli::failure::Failure;
 use crate::cli::values;
@@ -28,9 +29,12 @@ pub fn run(args: HostArgs) -> Result<(), Failure> {
         }
     }
     let zenoh_config = match &args.zenoh_config {
-        Some(path) => Some(
-            std::fs::read_to_string(path).map_err(|e| Failure::BadInput(format!("--zenoh-config {}: {e}", path.display())))?,
-        ),
+        Some(path) => {
+            let bad = |e: String| Failure::BadInput(format!("--zenoh-config {}: {e}", path.display()));
+            let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+            remote::zenoh_config(&text).map_err(bad)?;
+            Some(text)
+        }
         None => None,
     };
     let stop = values::stop_on_signals()?;

@@ -22,7 +22,7 @@ use supervisor::observe::live::{self, LiveView};
 use supervisor::observe::record::{Recorder, TopicCounts};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::identity::RunIdentity;
-use supervisor::run::remote::{HostLossPolicy, Placement};
+use supervisor::run::remote::{self, HostLossPolicy, Placement};
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::supervision::FaultLog;
@@ -107,6 +107,10 @@ pub struct RunArgs {
     /// machine; each counts against the restart intensity) or stop (end the run naming it).
     #[arg(long, value_name = "POLICY", default_value = "restart-here", value_parser = |s: &str| s.parse::<HostLossPolicy>())]
     on_host_loss: HostLossPolicy,
+    /// Zenoh's own JSON5 configuration for the links to the hosts (TLS, authentication);
+    /// its connect endpoints and scouting are replaced by ours.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
 }
 
 pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
@@ -136,7 +140,12 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
-    let placement = Placement::parse_all(&args.place, args.on_host_loss).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let mut placement = Placement::parse_all(&args.place, args.on_host_loss).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if let Some(path) = &args.zenoh_config {
+        let text = std::fs::read_to_string(path).map_err(|e| Failure::BadInput(format!("--zenoh-config {}: {e}", path.display())))?;
+        remote::zenoh_config(&text).map_err(|e| Failure::BadInput(format!("--zenoh-config {}: {e}", path.display())))?;
+        placement.zenoh_config = Some(text);
+    }
     if !placement.is_local() && (args.in_process || args.clock == Clock::Realtime) {
         return Err(Failure::BadInput("--place needs separate processes on the lockstep clock (not --in-process, not --clock realtime)".into()));
     }

@@ -64,7 +64,13 @@ impl Children {
 
     /// Connect to the host daemon of `placement` and open the run there; its index for
     /// [`Children::spawn_remote`].
-    pub fn add_host(&mut self, run: &RunPaths, robot_toml: String, placement: &HostPlacement) -> Result<usize, RunError> {
+    pub fn add_host(
+        &mut self,
+        run: &RunPaths,
+        robot_toml: String,
+        placement: &HostPlacement,
+        zenoh_config: Option<&str>,
+    ) -> Result<usize, RunError> {
         let (exits, lost) = (self.sender.clone(), self.sender.clone());
         let named = placement.to_string();
         let callbacks = HostCallbacks {
@@ -74,7 +80,7 @@ impl Children {
             }),
             lost: Box::new(move || drop(lost.send(Event::HostLost { placement: named.clone() }))),
         };
-        let link = HostLink::open(run, robot_toml, placement, callbacks).map_err(RunError::Remote)?;
+        let link = HostLink::open(run, robot_toml, placement, zenoh_config, callbacks).map_err(RunError::Remote)?;
         self.hosts.push(link);
         Ok(self.hosts.len() - 1)
     }

@@ -169,6 +169,10 @@ impl<'a> Supervisor<'a> {
         let namespace = &paths.namespace;
         let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
         let hold_ticks: Vec<String> = setup.faults.hold_ticks().iter().map(u64::to_string).collect();
+        // The hosts first: one that cannot be reached stops the run before anything runs.
+        for host in &setup.placement.hosts {
+            children.add_host(paths, setup.robot.to_toml_string(), host, setup.placement.zenoh_config.as_deref())?;
+        }
         let mut physics = Command::new(sibling("physics-agent")?);
         physics.args(launch(paths, ticks, clock, 1, 0).to_args()).arg("--initial-angles").arg(angles.join(","));
         physics.arg("--terrain").arg(setup.terrain.to_string());
@@ -204,9 +208,6 @@ impl<'a> Supervisor<'a> {
             physics_finished: false,
             facts: ProcessFacts::default(),
         };
-        for host in &setup.placement.hosts {
-            supervisor.children.add_host(paths, setup.robot.to_toml_string(), host)?;
-        }
         for agent in AgentId::ALL {
             supervisor.spawn_agent(agent, 1, 0)?;
         }

@@ -54,8 +54,16 @@ impl std::fmt::Debug for HostLink {
 impl HostLink {
     /// Connect to the host, start the home side of the bridge, and ask the host to prepare
     /// the run (its side of the bridge is up when it answers).
-    pub fn open(run: &RunPaths, robot_toml: String, placement: &HostPlacement, callbacks: HostCallbacks) -> Result<HostLink, String> {
-        let session = super::open_session(None, &[], std::slice::from_ref(&placement.endpoint))?;
+    pub fn open(
+        run: &RunPaths,
+        robot_toml: String,
+        placement: &HostPlacement,
+        zenoh_config: Option<&str>,
+        callbacks: HostCallbacks,
+    ) -> Result<HostLink, String> {
+        let session = super::open_session(zenoh_config, &[], std::slice::from_ref(&placement.endpoint)).map_err(|e| {
+            format!("no host daemon reachable at {0} (is `hexapod host --listen {0}` running there?): {e}", placement.endpoint)
+        })?;
         let name = run.namespace.to_string();
         let at = &placement.endpoint;
         let _token = session.liveliness().declare_token(protocol::supervisor_token(&name)).wait().map_err(|e| format!("{at}: {e}"))?;

@@ -10,6 +10,7 @@ use nix::unistd::Pid;
 
 use super::placement::{HostPlacement, Placement};
 use crate::run::RunError;
+use crate::run::setup::RunSetup;
 
 #[derive(Debug)]
 pub struct LoopbackHost {
@@ -44,10 +45,16 @@ impl LoopbackHost {
         Ok(host)
     }
 
-    /// `legs` on this daemon, everything else local.
-    pub fn placement(&self, legs: &[schemas::LegId]) -> Placement {
+    /// `setup` with `legs` on this daemon (everything else local) and a hang deadline of at
+    /// least 2 s: with both hosts on a loaded 2-core machine a bridged hop sometimes takes
+    /// tens of milliseconds, and a benchmark that restarted a leg would measure the restart.
+    pub fn placing(&self, setup: &RunSetup, legs: &[schemas::LegId]) -> RunSetup {
         let agents = legs.iter().map(|&leg| schemas::AgentId::Leg(leg)).collect();
-        Placement { hosts: vec![HostPlacement { agents, endpoint: self.endpoint.clone() }], ..Placement::default() }
+        let placement = Placement { hosts: vec![HostPlacement { agents, endpoint: self.endpoint.clone() }], ..Placement::default() };
+        let mut placed = RunSetup { placement, ..setup.clone() };
+        let supervision = &mut placed.robot.supervision;
+        supervision.hang_deadline = supervision.hang_deadline.max(2.0);
+        placed
     }
 }
 

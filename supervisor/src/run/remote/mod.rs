@@ -18,13 +18,19 @@ pub mod protocol;
 
 pub use placement::{HostLossPolicy, Placement, PlacementError};
 
+/// Zenoh's own JSON5 configuration, read (the CLI checks a file with it before anything
+/// starts).
+pub fn zenoh_config(text: &str) -> Result<zenoh::Config, String> {
+    zenoh::Config::from_json5(text).map_err(|e| format!("not a Zenoh configuration: {e}"))
+}
+
 /// A Zenoh peer session: `config` (Zenoh's own JSON5, for TLS and authentication) if given,
 /// else the defaults; either way listening only on `listen` and connecting only to
 /// `connect` (failing after 5 s if it cannot), with multicast scouting and gossip off.
 pub fn open_session(config: Option<&str>, listen: &[String], connect: &[String]) -> Result<zenoh::Session, String> {
     use zenoh::Wait;
     let mut config = match config {
-        Some(text) => zenoh::Config::from_json5(text).map_err(|e| format!("zenoh configuration: {e}"))?,
+        Some(text) => zenoh_config(text)?,
         None => zenoh::Config::default(),
     };
     let endpoints = |list: &[String]| serde_json::to_string(list).expect("strings serialise");
@@ -39,5 +45,6 @@ pub fn open_session(config: Option<&str>, listen: &[String], connect: &[String])
     ] {
         config.insert_json5(key, &value).map_err(|e| format!("zenoh configuration {key}: {e}"))?;
     }
-    zenoh::open(config).wait().map_err(|e| format!("cannot open a zenoh session (listen {listen:?}, connect {connect:?}): {e}"))
+    // Zenoh's errors end with the source location they were raised at: not for a user.
+    zenoh::open(config).wait().map_err(|e| e.to_string().split(" at /").next().unwrap_or_default().to_string())
 }

@@ -19,6 +19,9 @@ pub struct HostPlacement {
 pub struct Placement {
     pub hosts: Vec<HostPlacement>,
     pub on_host_loss: HostLossPolicy,
+    /// Zenoh's own JSON5 configuration for the supervisor's sessions (TLS, authentication),
+    /// if any.
+    pub zenoh_config: Option<String>,
 }
 
 /// What a run does when a host daemon vanishes (its liveliness token is dropped: the daemon
@@ -68,7 +71,7 @@ impl Placement {
 
     /// The placement of every `--place` value given.
     pub fn parse_all(values: &[String], on_host_loss: HostLossPolicy) -> Result<Placement, PlacementError> {
-        let mut placement = Placement { hosts: Vec::new(), on_host_loss };
+        let mut placement = Placement { hosts: Vec::new(), on_host_loss, zenoh_config: None };
         for value in values {
             let host = HostPlacement::parse(value)?;
             if let Some(&agent) = host.agents.iter().find(|&&agent| placement.host_of(agent).is_some()) {
