@@ -245,6 +245,13 @@ fn a_supervisor_killed_mid_walk_has_its_remote_legs_stopped_by_their_host() {
         .spawn()
         .unwrap();
     let remote_legs = await_agents(&host, 3);
+    // `hexapod ps` says where each agent runs.
+    let ps = hexapod().args(["ps", "--json"]).output().unwrap();
+    let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();
+    let ours = runs.as_array().unwrap().iter().find(|r| r["supervisor_pid"] == run.id()).cloned().unwrap();
+    let host_of = |agent: &str| ours["agents"].as_array().unwrap().iter().find(|a| a["agent"] == agent).unwrap()["host"].clone();
+    assert!(host_of("L2").as_str().unwrap().ends_with(&format!("at {}", host.endpoint)), "{ours}");
+    assert_eq!(host_of("R2"), "local", "{ours}");
     run.kill().unwrap();
     run.wait().unwrap();
     // The host sees the supervisor's liveliness token go and closes the run.

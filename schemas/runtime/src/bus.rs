@@ -275,35 +275,47 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 /// descriptor (`ppoll`, nanosecond timeout) and then draining it without blocking
 /// (`try_wait`) needs three: ppoll, the receive, the receive that finds it empty.
 pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
-    Ok(wait_any(&[listener], timeout)?.swap_remove(0))
+    use nix::poll::{PollFd, PollFlags, ppoll};
+    use nix::sys::time::TimeSpec;
+
+    let mut fds = [PollFd::new(descriptor(listener), PollFlags::POLLIN)];
+    match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
+        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(Vec::new()),
+        Ok(_) => {
+            let mut ids = Vec::new();
+            match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
+                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
+                Err(e) => Err(bus_error("listen", e)),
+            }
+        }
+        Err(e) => Err(bus_error("poll the listener", e)),
+    }
+}
+
+/// A listener's file descriptor, borrowed for as long as the listener.
+// The project's only unsafe code: iceoryx2 hands out a listener's descriptor as a raw number
+// only (`native_handle` is unsafe because the number must not outlive the listener).
+#[allow(unsafe_code)]
+fn descriptor(listener: &Listener<ipc::Service>) -> std::os::fd::BorrowedFd<'_> {
+    // SAFETY: the borrow lives as long as the listener, which owns the descriptor and closes
+    // it only when dropped.
+    unsafe { std::os::fd::BorrowedFd::borrow_raw(listener.file_descriptor().native_handle()) }
 }
 
 /// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
 /// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
-/// their descriptors, as [`wait_events`] does for one.
-// The project's only unsafe code: iceoryx2 hands out a listener's descriptor as a raw number
-// only (`native_handle` is unsafe because the number must not outlive the listener).
-#[allow(unsafe_code)]
+/// their descriptors, as [`wait_events`] does for one (the bridge waits on several).
 pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
-    use std::os::fd::BorrowedFd;
-
     use nix::poll::{PollFd, PollFlags, ppoll};
     use nix::sys::time::TimeSpec;
 
-    // SAFETY: each descriptor is only borrowed for this call, and its listener (which owns it
-    // and closes it when dropped) outlives the call.
-    let mut fds: Vec<PollFd> = listeners
-        .iter()
-        .map(|l| PollFd::new(unsafe { BorrowedFd::borrow_raw(l.file_descriptor().native_handle()) }, PollFlags::POLLIN))
-        .collect();
+    let mut fds: Vec<PollFd> = listeners.iter().map(|l| PollFd::new(descriptor(l), PollFlags::POLLIN)).collect();
     let mut ids = vec![Vec::new(); listeners.len()];
     match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
         Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(ids),
         Ok(_) => {
-            for (listener, (fd, ids)) in listeners.iter().zip(fds.iter().zip(&mut ids)) {
-                if !fd.revents().is_some_and(|r| r.contains(PollFlags::POLLIN)) {
-                    continue;
-                }
+            // Each is drained without blocking, whichever woke the poll.
+            for (listener, ids) in listeners.iter().zip(&mut ids) {
                 match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
                     Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(bus_error("listen", e)),
