@@ -209,6 +209,14 @@ impl IceoryxLink {
     }
 
     fn try_receive(&self, into: &mut Vec<Received>) -> Result<(), LinkError> {
+        // Consume the wake-ups of what is about to be read, also when it is read without
+        // waiting (it was in before the wait, or spinning found it): an event is a datagram
+        // on the listener's socket, whose queue holds 10 (`net.unix.max_dgram_qlen`), and a
+        // notifier whose send finds it full stops notifying that listener. Unconsumed, the
+        // clock's six per tick filled it within a few thousand ticks, and from then on every
+        // tick waited out the 1 s re-poll ("baseline process L1 did not finish in time", most
+        // runs of 17,000 ticks).
+        bus::take_events(&self.wake)?;
         let mut push = |message: Message| into.push(Received { message, received_ns: bus::monotonic_ns() });
         if let Some((leg, sub)) = &self.sensors_in {
             for s in bus::drain(sub)? {

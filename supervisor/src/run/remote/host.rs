@@ -17,13 +17,12 @@ use std::time::{Duration, Instant};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use runtime::bus::{self, RunPaths};
-use runtime::launch::AgentLaunch;
 use schemas::{AgentId, Namespace};
 use zenoh::Wait;
 
 use super::bridge::{Bridge, BridgeSpec, Side};
 use crate::run::registry;
-use super::protocol::{self, Exited, Reply, Request};
+use super::protocol::{self, Exited, Launch, Reply, Request};
 
 /// What `hexapod host` is given.
 #[derive(Debug, Clone)]
@@ -72,12 +71,10 @@ pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnc
             let _ = query.reply(protocol::REQUESTS, payload).wait();
         }
         while let Ok(Some(token)) = supervisors.try_recv() {
-            if token.kind() == zenoh::sample::SampleKind::Delete {
-                let run = token.key_expr().as_str().trim_start_matches("hexapod/").trim_end_matches("/supervisor").to_string();
-                if host.runs.contains_key(&run) {
-                    eprintln!("hexapod host: the supervisor of run {run} is gone: closing it");
-                    host.close(&run);
-                }
+            let run = protocol::run_of_supervisor_token(token.key_expr().as_str()).map(str::to_string);
+            if let Some(run) = run.filter(|run| token.kind() == zenoh::sample::SampleKind::Delete && host.runs.contains_key(run)) {
+                eprintln!("hexapod host: the supervisor of run {run} is gone: closing it");
+                host.close(&run);
             }
         }
         host.report_exits();
@@ -103,8 +100,8 @@ impl Host {
             Request::Open { run, robot_toml, agents } => {
                 self.open(&run, &robot_toml, &agents).map(|()| Reply::Opened { host: self.name.clone() })
             }
-            Request::Spawn { run, agent, binary, ticks, clock, incarnation, join_tick, extra } => {
-                self.spawn(&run, &agent, &binary, (ticks, &clock, incarnation, join_tick), &extra).map(|pid| Reply::Spawned { pid })
+            Request::Spawn { run, agent, binary, launch, extra } => {
+                self.spawn(&run, &agent, &binary, &launch, &extra).map(|pid| Reply::Spawned { pid })
             }
             Request::Signal { run, agent, pid, signal } => self.signal(&run, &agent, pid, signal).map(|()| Reply::Done),
             Request::Close { run } => Ok(Reply::Closed { latency_files: self.close(&run) }),
@@ -142,20 +139,12 @@ impl Host {
         }
     }
 
-    fn spawn(&mut self, run: &str, agent: &str, binary: &str, clock: (u64, &str, u32, u64), extra: &[String]) -> Result<u32, String> {
+    fn spawn(&mut self, run: &str, agent: &str, binary: &str, launch: &Launch, extra: &[String]) -> Result<u32, String> {
         let hosted = self.runs.get_mut(run).ok_or_else(|| format!("run {run} is not open here"))?;
         if !["leg-agent", "body-agent"].contains(&binary) {
             return Err(format!("binary {binary:?} is not an agent this host runs (allowed: leg-agent, body-agent)"));
         }
-        let (ticks, clock, incarnation, join_tick) = clock;
-        let launch = AgentLaunch {
-            namespace: hosted.paths.namespace.to_string(),
-            run_dir: hosted.paths.dir.clone(),
-            ticks,
-            clock: clock.parse().map_err(|e| format!("clock: {e}"))?,
-            incarnation,
-            join_tick,
-        };
+        let launch = launch.at(&hosted.paths)?;
         let path = crate::run::multi_process::sibling(binary).map_err(|e| e.to_string())?;
         let mut command = Command::new(path);
         command.args(launch.to_args()).args(extra).env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());

@@ -108,10 +108,7 @@ impl HostLink {
             run: self.run.clone(),
             agent: agent.to_string(),
             binary: binary.to_string(),
-            ticks: launch.ticks,
-            clock: launch.clock.as_str().to_string(),
-            incarnation: launch.incarnation,
-            join_tick: launch.join_tick,
+            launch: protocol::Launch::of(launch),
             extra,
         };
         match request(&self.session, &self.placement.endpoint, &spawn)? {

@@ -2,6 +2,8 @@
 //! requests to the host's queryable, the host's reports of its agents' exits, and the two
 //! liveliness tokens by which each knows the other is there.
 
+use runtime::bus::RunPaths;
+use runtime::launch::AgentLaunch;
 use serde::{Deserialize, Serialize};
 
 /// The host daemon's queryable: every [`Request`].
@@ -19,6 +21,11 @@ pub fn supervisor_token(run: &str) -> String {
 }
 pub const SUPERVISOR_TOKENS: &str = "hexapod/*/supervisor";
 
+/// The run whose supervisor holds the token `key`.
+pub fn run_of_supervisor_token(key: &str) -> Option<&str> {
+    key.strip_prefix("hexapod/")?.strip_suffix("/supervisor")
+}
+
 /// Where a host reports the exits of a run's agents ([`Exited`]).
 pub fn exits(run: &str) -> String {
     format!("hexapod/{run}/host/exited")
@@ -33,12 +40,40 @@ pub enum Request {
     Open { run: String, robot_toml: String, agents: Vec<String> },
     /// Start an agent binary with the run's launch arguments (the host puts in its own
     /// namespace and directory) and the agent's own (`extra`).
-    Spawn { run: String, agent: String, binary: String, ticks: u64, clock: String, incarnation: u32, join_tick: u64, extra: Vec<String> },
+    Spawn { run: String, agent: String, binary: String, launch: Launch, extra: Vec<String> },
     /// Send `signal` (its number) to the agent's process `pid`.
     Signal { run: String, agent: String, pid: u32, signal: i32 },
     /// Stop every agent of the run, hand back its agents' latency histograms, and remove
     /// what it left.
     Close { run: String },
+}
+
+/// An agent's launch arguments without the run's place, which differs on every host
+/// (`runtime::launch::AgentLaunch` less namespace and directory).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Launch {
+    pub ticks: u64,
+    pub clock: String,
+    pub incarnation: u32,
+    pub join_tick: u64,
+}
+
+impl Launch {
+    pub fn of(launch: &AgentLaunch) -> Launch {
+        Launch { ticks: launch.ticks, clock: launch.clock.as_str().into(), incarnation: launch.incarnation, join_tick: launch.join_tick }
+    }
+
+    /// The full launch arguments for the run's part at `paths`.
+    pub fn at(&self, paths: &RunPaths) -> Result<AgentLaunch, String> {
+        Ok(AgentLaunch {
+            namespace: paths.namespace.to_string(),
+            run_dir: paths.dir.clone(),
+            ticks: self.ticks,
+            clock: self.clock.parse().map_err(|e| format!("clock: {e}"))?,
+            incarnation: self.incarnation,
+            join_tick: self.join_tick,
+        })
+    }
 }
 
 /// A host daemon's answer.
@@ -74,5 +109,11 @@ mod tests {
         assert_eq!(serde_json::from_str::<Request>(&text).unwrap(), request);
         let reply = Reply::Refused { why: "no such run".into() };
         assert_eq!(serde_json::from_str::<Reply>(&serde_json::to_string(&reply).unwrap()).unwrap(), reply);
+    }
+
+    #[test]
+    fn a_supervisor_token_names_its_run() {
+        assert_eq!(run_of_supervisor_token(&supervisor_token("r12-345")), Some("r12-345"));
+        assert_eq!(run_of_supervisor_token("hexapod/host/alive/b-1"), None);
     }
 }
