@@ -230,6 +230,16 @@ fn bad_placements_exit_2_naming_the_value_and_start_nothing() {
     let output = hexapod().args(["host", "--listen", "udp/0.0.0.0:1"]).output().unwrap();
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("expected tcp/HOST:PORT"));
+    // Zenoh's own configuration is read before anything starts, on both sides.
+    let dir = scratch();
+    let bad = dir.path().join("bad.json5");
+    std::fs::write(&bad, "{ listen: ").unwrap();
+    for args in [vec!["host"], vec!["run", "--duration", "1", "--place", "L1@tcp/127.0.0.1:7447"]] {
+        let output = hexapod().args(&args).arg("--zenoh-config").arg(&bad).output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("--zenoh-config") && stderr.contains("not a Zenoh configuration"), "{args:?}: {stderr}");
+    }
 }
 
 #[test]
