@@ -89,7 +89,8 @@ fn three_legs_on_another_host_walk_bit_for_bit_as_if_all_were_here() {
     let config = patient_config(&dir);
     let host = Host::start();
     let place = host.place("L1,L2,L3");
-    let (remote, supervisor) = run_with_pid(&[RUN, &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
+    let (remote, supervisor) =
+        run_with_pid(&[RUN, &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
     let (_, local) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "local.json");
     assert_eq!(remote["message_digest"], local["message_digest"], "the runs exchanged different messages");
     assert_eq!(remote["final_body_pose"], local["final_body_pose"]);
@@ -166,8 +167,13 @@ fn a_host_daemon_killed_mid_walk_has_its_legs_restarted_here_and_the_robot_walks
     assert!(output.status.success(), "{stderr}");
     assert!(stderr.contains(&place) && stderr.contains("restarting R1, R2, R3 here"), "{stderr}");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
-    let restarted: Vec<&str> =
-        summary["restarts"].as_array().unwrap().iter().filter(|r| r["outcome"] == "restarted").map(|r| r["leg"].as_str().unwrap()).collect();
+    let restarted: Vec<&str> = summary["restarts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["outcome"] == "restarted")
+        .map(|r| r["leg"].as_str().unwrap())
+        .collect();
     assert_eq!(restarted, ["R1", "R2", "R3"], "{summary}");
     assert!(summary["distance_m"].as_f64().unwrap() > 0.6, "{summary}");
     assert_eq!(summary["messages"]["dropped"], 0, "{summary}");

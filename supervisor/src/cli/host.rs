@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use supervisor::run::remote::host::{self, HostOptions};
 use supervisor::run::remote;
+use supervisor::run::remote::host::{self, HostOptions};
 
 use crate::cli::failure::Failure;
 use crate::cli::values;

@@ -31,7 +31,8 @@ fn packages_dir() -> PathBuf {
     DIR.get_or_init(|| {
         let dir = tools_dir("node-foxglove");
         if !can_require(&dir) {
-            install_atomically(&dir, install, can_require).unwrap_or_else(|e| panic!("the live-view tests need the npm Foxglove client: {e}"));
+            install_atomically(&dir, install, can_require)
+                .unwrap_or_else(|e| panic!("the live-view tests need the npm Foxglove client: {e}"));
         }
         assert!(can_require(&dir), "node cannot require the Foxglove client from {}", dir.display());
         dir

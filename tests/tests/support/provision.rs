@@ -12,11 +12,7 @@ pub fn tools_dir(name: &str) -> PathBuf {
 /// Fill a fresh staging folder next to `dir` with `fill`, then rename it into place:
 /// parallel test binaries never see half an installation. If another binary was quicker
 /// (the rename fails), its installation is used when `ready` accepts it.
-pub fn install_atomically(
-    dir: &Path,
-    fill: impl Fn(&Path) -> Result<(), String>,
-    ready: impl Fn(&Path) -> bool,
-) -> Result<(), String> {
+pub fn install_atomically(dir: &Path, fill: impl Fn(&Path) -> Result<(), String>, ready: impl Fn(&Path) -> bool) -> Result<(), String> {
     let staging = dir.with_extension(format!("staging-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&staging);
     std::fs::create_dir_all(&staging).map_err(|e| format!("cannot create {}: {e}", staging.display()))?;

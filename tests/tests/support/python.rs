@@ -67,7 +67,8 @@ impl PythonTools {
                 }
                 let dir = tools_dir(&format!("python-{}", self.name));
                 if !self.can_import(Some(&dir)) {
-                    install_atomically(&dir, |staging| self.install(staging), |dir| self.can_import(Some(dir))).unwrap_or_else(|e| panic!("the tests need the PyPI packages {}: {e}", self.imports));
+                    install_atomically(&dir, |staging| self.install(staging), |dir| self.can_import(Some(dir)))
+                        .unwrap_or_else(|e| panic!("the tests need the PyPI packages {}: {e}", self.imports));
                 }
                 assert!(self.can_import(Some(&dir)), "python3 cannot import {} from {}", self.imports, dir.display());
                 Some(dir)

@@ -259,12 +259,7 @@ fn export(spec: &BridgeSpec, session: &zenoh::Session, ready: &dyn Fn(), stop: &
     let local = &spec.local.namespace;
     let node = bus::open_node(&spec.local, &format!("bridge-out-{}", side_name(spec.side)))?;
     let publisher = |key: String| {
-        session
-            .declare_publisher(key)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(zenoh_error)
+        session.declare_publisher(key).congestion_control(zenoh::qos::CongestionControl::Block).express(true).wait().map_err(zenoh_error)
     };
     let open = |topics: &[Topic]| -> Result<Vec<_>, BridgeError> {
         topics.iter().map(|&t| Ok((Inlet::open(&node, t, local)?, publisher(t.service(&spec.run))?))).collect()

@@ -21,8 +21,8 @@ use schemas::{AgentId, Namespace};
 use zenoh::Wait;
 
 use super::bridge::{Bridge, BridgeSpec, Side};
-use crate::run::registry;
 use super::protocol::{self, Exited, Launch, Reply, Request};
+use crate::run::registry;
 
 /// What `hexapod host` is given.
 #[derive(Debug, Clone)]

@@ -137,7 +137,9 @@ impl HostLink {
     /// histograms are copied into the run's), then stop the bridge. Best effort: the host
     /// also does this when the supervisor's token goes.
     pub fn close(mut self) {
-        if let Ok(Reply::Closed { latency_files }) = request(&self.session, &self.placement.endpoint, &Request::Close { run: self.run.clone() }) {
+        if let Ok(Reply::Closed { latency_files }) =
+            request(&self.session, &self.placement.endpoint, &Request::Close { run: self.run.clone() })
+        {
             let _ = std::fs::create_dir_all(&self.latency_dir);
             for (name, bytes) in latency_files {
                 // File names come from the host: keep only plain names.

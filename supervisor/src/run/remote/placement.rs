@@ -51,7 +51,9 @@ impl std::str::FromStr for HostLossPolicy {
 pub enum PlacementError {
     #[error("--place {0:?}: expected AGENTS@ENDPOINT, e.g. L1,L2,L3@tcp/192.0.2.7:7447")]
     Shape(String),
-    #[error("--place {value:?}: {what:?} cannot be placed: allowed are L1, L2, L3, R1, R2, R3 and body (physics and the supervisor stay together here)")]
+    #[error(
+        "--place {value:?}: {what:?} cannot be placed: allowed are L1, L2, L3, R1, R2, R3 and body (physics and the supervisor stay together here)"
+    )]
     NotAnAgent { value: String, what: String },
     #[error("--place {value:?}: endpoint {endpoint:?} is not tcp/HOST:PORT (only the TCP transport is built in)")]
     Endpoint { value: String, endpoint: String },
@@ -90,7 +92,8 @@ impl HostPlacement {
             .split(',')
             .map(|name| name.trim().parse::<AgentId>().map_err(|_| PlacementError::NotAnAgent { value: value.into(), what: name.into() }))
             .collect::<Result<Vec<_>, _>>()?;
-        let tcp_port = endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':')).map(|(host, port)| (host, port.parse::<u16>()));
+        let tcp_port =
+            endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':')).map(|(host, port)| (host, port.parse::<u16>()));
         if !matches!(tcp_port, Some((host, Ok(_))) if !host.is_empty()) {
             return Err(PlacementError::Endpoint { value: value.into(), endpoint: endpoint.into() });
         }

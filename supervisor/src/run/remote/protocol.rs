@@ -80,12 +80,20 @@ impl Launch {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "reply", rename_all = "snake_case")]
 pub enum Reply {
-    Opened { host: String },
-    Spawned { pid: u32 },
+    Opened {
+        host: String,
+    },
+    Spawned {
+        pid: u32,
+    },
     /// The run's agents' latency histogram files (`runtime::latency`), by file name.
-    Closed { latency_files: std::collections::BTreeMap<String, Vec<u8>> },
+    Closed {
+        latency_files: std::collections::BTreeMap<String, Vec<u8>>,
+    },
     Done,
-    Refused { why: String },
+    Refused {
+        why: String,
+    },
 }
 
 /// An agent of a run on a host has exited (and was reaped there).
