@@ -177,7 +177,12 @@ impl Bridge {
             threads.push(std::thread::spawn(move || {
                 let result = direction(&spec, &session, &|| drop(ready.send(Ok(()))), &stop);
                 if let Err(error) = &result {
-                    let _ = ready.send(Err(error.clone()));
+                    // Before it was ready `start` returns it; after (`start` has returned, so
+                    // nobody receives) say so now: the run stalls on what no longer crosses
+                    // until hang detection acts.
+                    if ready.send(Err(error.clone())).is_err() {
+                        eprintln!("bridge ({} side) of run {}: {error}", side_name(spec.side), spec.run);
+                    }
                 }
                 result
             }));
