@@ -175,6 +175,7 @@ fn a_host_daemon_killed_mid_walk_has_its_legs_restarted_here_and_the_robot_walks
         .map(|r| r["leg"].as_str().unwrap())
         .collect();
     assert_eq!(restarted, ["R1", "R2", "R3"], "{summary}");
+    assert!(summary["restarts"].as_array().unwrap().iter().all(|r| r["fault"] == "host_lost"), "{summary}");
     assert!(summary["distance_m"].as_f64().unwrap() > 0.6, "{summary}");
     assert_eq!(summary["messages"]["dropped"], 0, "{summary}");
     assert_nothing_left(&remote_legs);

@@ -67,6 +67,9 @@ pub enum FaultCause {
     Crash,
     /// Missed the hang deadline unasked.
     Hang,
+    /// Its host daemon vanished (died, or the link was cut), and the agent with it.
+    #[serde(rename = "host_lost")]
+    HostLost,
 }
 
 impl FaultCause {
@@ -76,6 +79,7 @@ impl FaultCause {
             FaultCause::Stop => "stop",
             FaultCause::Crash => "crash",
             FaultCause::Hang => "hang",
+            FaultCause::HostLost => "host_lost",
         }
     }
 
@@ -156,6 +160,28 @@ impl FaultLog {
         if let Some(record) = self.open(agent).filter(|r| r.detected_ns.is_none()) {
             record.detected_ns = Some(ns);
         }
+    }
+
+    /// `agent`'s host daemon vanished, known at `ns`: that is its fault, also if physics
+    /// already found it hung or dead (the silence of a vanished host's agent usually passes
+    /// the hang deadline before the loss of the link is seen), as long as its restart has
+    /// not commanded yet.
+    pub fn host_lost(&mut self, agent: AgentId, ns: u64) {
+        let unasked = |r: &FaultRecord| r.agent == agent && matches!(r.fault, FaultCause::Hang | FaultCause::Crash);
+        if let Some(record) = self.records.iter_mut().rev().find(|r| unasked(r) && r.first_command_ns.is_none()) {
+            record.fault = FaultCause::HostLost;
+            record.detected_ns.get_or_insert(ns);
+            return;
+        }
+        self.records.push(FaultRecord {
+            agent,
+            fault: FaultCause::HostLost,
+            at_tick: None,
+            signal_ns: None,
+            detected_ns: Some(ns),
+            first_command_ns: None,
+            window: None,
+        });
     }
 
     /// Physics took `window.agent` down: the newest injected fault of it caused that, or it
@@ -241,5 +267,19 @@ mod tests {
         assert_eq!(records[0].first_command_ns, Some(9_000_000));
         assert_eq!(records[1].window, None);
         assert_eq!((records[2].fault, records[2].at_tick), (FaultCause::Hang, Some(500)));
+    }
+
+    #[test]
+    fn a_lost_host_is_its_agents_fault_whether_it_is_seen_before_or_after_their_silence() {
+        let mut log = FaultLog::default();
+        // Seen first: the down window physics then opens is the host's.
+        log.host_lost(L2, 7);
+        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead }, None);
+        // Seen after physics found R1 hung.
+        let r1 = AgentId::Leg(LegId::R1);
+        log.went_down(DownWindow { agent: r1, from: 98, join: Some(148), cause: DownCause::Hung }, Some(5));
+        log.host_lost(r1, 9);
+        let faults: Vec<_> = log.records().iter().map(|r| (r.agent, r.fault, r.detected_ns, r.window.map(|w| w.from))).collect();
+        assert_eq!(faults, [(L2, FaultCause::HostLost, Some(7), Some(100)), (r1, FaultCause::HostLost, Some(5), Some(98))]);
     }
 }

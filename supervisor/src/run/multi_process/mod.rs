@@ -406,7 +406,7 @@ impl Supervisor<'_> {
         let now = bus::monotonic_ns();
         let mut mask = 0;
         for agent in agents {
-            self.log.detected(agent, now);
+            self.log.host_lost(agent, now);
             mask |= agent.bit();
         }
         Ok(self.tell_physics(NoteKind::Died, self.next, mask)?)
