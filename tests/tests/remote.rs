@@ -74,6 +74,19 @@ fn run_with_pid(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (serde_js
     (serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap(), supervisor)
 }
 
+/// `RUN` with `extra`, placed by `places` (on the patient config), and in-process: both
+/// summaries and the placed run's supervisor pid.
+fn placed_and_in_process(extra: &[&str], places: &[&str], dir: &tempfile::TempDir) -> (serde_json::Value, serde_json::Value, u32) {
+    let config = patient_config(dir);
+    let mut placed = [RUN, extra, &["--config", config.to_str().unwrap()]].concat();
+    for place in places {
+        placed.extend(["--place", place]);
+    }
+    let (remote, supervisor) = run_with_pid(&placed, dir, "remote.json");
+    let (_, local) = run_summary(&[RUN, extra, &["--in-process"]].concat(), dir, "local.json");
+    (remote, local, supervisor)
+}
+
 /// Nothing of the run is left: no process, no run directory or shared memory of the
 /// supervisor (the host's local namespace starts with the run's, so its shared memory is
 /// counted too), no directory on the host.
@@ -86,12 +99,8 @@ fn assert_both_sides_clean(summary: &serde_json::Value, supervisor: u32, host: &
 #[test]
 fn three_legs_on_another_host_walk_bit_for_bit_as_if_all_were_here() {
     let dir = scratch();
-    let config = patient_config(&dir);
     let host = Host::start();
-    let place = host.place("L1,L2,L3");
-    let (remote, supervisor) =
-        run_with_pid(&[RUN, &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
-    let (_, local) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "local.json");
+    let (remote, local, supervisor) = placed_and_in_process(&[], &[&host.place("L1,L2,L3")], &dir);
     assert_eq!(remote["message_digest"], local["message_digest"], "the runs exchanged different messages");
     assert_eq!(remote["final_body_pose"], local["final_body_pose"]);
     assert_eq!(remote["messages"]["dropped"], 0);
@@ -104,12 +113,9 @@ fn three_legs_on_another_host_walk_bit_for_bit_as_if_all_were_here() {
 #[test]
 fn the_legs_and_the_body_on_two_hosts_walk_bit_for_bit_as_if_all_were_here() {
     let dir = scratch();
-    let config = patient_config(&dir);
     let (left, right) = (Host::start(), Host::start());
-    let (left_place, right_place) = (left.place("L1,L2,L3"), right.place("R1,R2,R3,body"));
-    let placed = [RUN, &["--config", config.to_str().unwrap(), "--place", &left_place, "--place", &right_place]].concat();
-    let (remote, supervisor) = run_with_pid(&placed, &dir, "remote.json");
-    let (_, local) = run_summary(&[RUN, &["--in-process"]].concat(), &dir, "local.json");
+    let places = [left.place("L1,L2,L3"), right.place("R1,R2,R3,body")];
+    let (remote, local, supervisor) = placed_and_in_process(&[], &[&places[0], &places[1]], &dir);
     assert_eq!(remote["message_digest"], local["message_digest"], "the runs exchanged different messages");
     assert_eq!(remote["messages"]["dropped"], 0);
     assert_both_sides_clean(&remote, supervisor, &left);
@@ -119,13 +125,8 @@ fn the_legs_and_the_body_on_two_hosts_walk_bit_for_bit_as_if_all_were_here() {
 #[test]
 fn a_remote_leg_killed_mid_walk_heals_as_it_would_here() {
     let dir = scratch();
-    let config = patient_config(&dir);
     let host = Host::start();
-    let place = host.place("L1,L2,R2");
-    let faulted = [RUN, &["--fault", "kill:L2@1.5"]].concat();
-    let (remote, supervisor) =
-        run_with_pid(&[&faulted[..], &["--config", config.to_str().unwrap(), "--place", &place]].concat(), &dir, "remote.json");
-    let (_, local) = run_summary(&[&faulted[..], &["--in-process"]].concat(), &dir, "local.json");
+    let (remote, local, supervisor) = placed_and_in_process(&["--fault", "kill:L2@1.5"], &[&host.place("L1,L2,R2")], &dir);
     let restarts = remote["restarts"].as_array().unwrap();
     assert_eq!(restarts.len(), 1, "{remote}");
     assert_eq!(restarts[0]["outcome"], "restarted", "{remote}");

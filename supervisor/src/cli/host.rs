@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use supervisor::run::remote;
+use supervisor::run::remote::{self, placement};
 use supervisor::run::remote::host::{self, HostOptions};
 
 use crate::cli::failure::Failure;
@@ -24,7 +24,7 @@ pub struct HostArgs {
 
 pub fn run(args: HostArgs) -> Result<(), Failure> {
     for endpoint in &args.listen {
-        if !endpoint.strip_prefix("tcp/").and_then(|a| a.rsplit_once(':')).is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) {
+        if !placement::is_tcp_endpoint(endpoint) {
             return Err(Failure::BadInput(format!("--listen {endpoint:?}: expected tcp/HOST:PORT (only the TCP transport is built in)")));
         }
     }

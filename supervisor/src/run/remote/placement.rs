@@ -92,9 +92,7 @@ impl HostPlacement {
             .split(',')
             .map(|name| name.trim().parse::<AgentId>().map_err(|_| PlacementError::NotAnAgent { value: value.into(), what: name.into() }))
             .collect::<Result<Vec<_>, _>>()?;
-        let tcp_port =
-            endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':')).map(|(host, port)| (host, port.parse::<u16>()));
-        if !matches!(tcp_port, Some((host, Ok(_))) if !host.is_empty()) {
+        if !is_tcp_endpoint(endpoint) {
             return Err(PlacementError::Endpoint { value: value.into(), endpoint: endpoint.into() });
         }
         if let Some(&agent) = agents.iter().enumerate().find(|(i, agent)| agents[..*i].contains(agent)).map(|(_, agent)| agent) {
@@ -102,6 +100,12 @@ impl HostPlacement {
         }
         Ok(HostPlacement { agents, endpoint: endpoint.to_string() })
     }
+}
+
+/// Whether `endpoint` is a Zenoh TCP endpoint, `tcp/HOST:PORT` (the only transport built in).
+pub fn is_tcp_endpoint(endpoint: &str) -> bool {
+    let address = endpoint.strip_prefix("tcp/").and_then(|address| address.rsplit_once(':'));
+    address.is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok())
 }
 
 impl fmt::Display for HostPlacement {
