@@ -241,22 +241,48 @@ impl LegKinematics {
     /// angles wrapped to (-pi, pi]. Up to four: coxa facing the foot or away from it, each
     /// with the knee bent either way.
     pub fn inverse(&self, foot: &Vector3<f64>) -> Result<Vec<JointAngles>, IkError> {
+        let shoulder = self.shoulder_frame();
+        let mut candidates = Vec::with_capacity(4);
+        self.each_candidate(&shoulder, foot, |q| {
+            candidates.push(q);
+            false
+        })?;
+        if candidates.is_empty() {
+            return Err(self.unreachable(&shoulder, foot));
+        }
+        candidates.dedup_by(|a, b| a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
+        let (valid, violations): (Vec<_>, Vec<_>) =
+            candidates.into_iter().map(|q| (q, self.limits.violation(&q))).partition(|(_, violation)| violation.is_none());
+        if valid.is_empty() {
+            let foot = [foot.x, foot.y, foot.z];
+            return Err(IkError::JointLimits { foot, violations: violations.into_iter().filter_map(|(_, v)| v).collect() });
+        }
+        Ok(valid.into_iter().map(|(q, _)| q).collect())
+    }
+
+    /// The closed form's candidate solutions for `foot`, limits not checked, in a fixed
+    /// order, each passed to `visit` until it returns true (stop). The one computation
+    /// behind [`Self::inverse`] and [`Self::reachability`]; the latter stops at the first
+    /// candidate within the limits and allocates nothing (rule 1's room samples a stride
+    /// axis every 5 mm, every time the axis turns).
+    fn each_candidate(
+        &self,
+        shoulder: &ShoulderFrame,
+        foot: &Vector3<f64>,
+        mut visit: impl FnMut(JointAngles) -> bool,
+    ) -> Result<(), IkError> {
         let foot_array = [foot.x, foot.y, foot.z];
         if !foot.iter().all(|v| v.is_finite()) {
             return Err(IkError::NonFinite(foot_array));
         }
         let g = &self.geometry;
-        let local = self.shoulder_rotation().transpose() * (foot - Vector3::new(g.x0, g.y0, g.z0));
+        let local = shoulder.to_leg * (foot - shoulder.origin);
         let horizontal = local.x.hypot(local.y);
         if horizontal < COXA_AXIS_TOLERANCE {
             return Err(IkError::OnCoxaAxis(foot_array));
         }
-        let (min_reach, max_reach) = ((g.l2 - g.l3).abs(), g.l2 + g.l3);
         let drop = -local.z;
         let facing = local.y.atan2(local.x);
-        let mut candidates = Vec::with_capacity(4);
-        // Reported when nothing reaches: the distance with the coxa facing the foot.
-        let facing_distance = (horizontal - g.l1).hypot(drop);
         for (theta1, reach) in [(facing, horizontal), (facing + PI, -horizontal)] {
             // Planar two-link problem: l2 C2 + l3 C23 = u, l2 S2 + l3 S23 = drop.
             let u = reach - g.l1;
@@ -269,19 +295,20 @@ impl LegKinematics {
             let magnitude3 = cos3.clamp(-1.0, 1.0).acos();
             for theta3 in [magnitude3, -magnitude3] {
                 let theta2 = drop.atan2(u) - (g.l3 * theta3.sin()).atan2(g.l2 + g.l3 * theta3.cos());
-                candidates.push([wrap(theta1), wrap(theta2), wrap(theta3)]);
+                if visit([wrap(theta1), wrap(theta2), wrap(theta3)]) {
+                    return Ok(());
+                }
             }
         }
-        if candidates.is_empty() {
-            return Err(IkError::Unreachable { foot: foot_array, distance: facing_distance, min: min_reach, max: max_reach });
-        }
-        candidates.dedup_by(|a, b| a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
-        let (valid, violations): (Vec<_>, Vec<_>) =
-            candidates.into_iter().map(|q| (q, self.limits.violation(&q))).partition(|(_, violation)| violation.is_none());
-        if valid.is_empty() {
-            return Err(IkError::JointLimits { foot: foot_array, violations: violations.into_iter().filter_map(|(_, v)| v).collect() });
-        }
-        Ok(valid.into_iter().map(|(q, _)| q).collect())
+        Ok(())
+    }
+
+    /// Reported when nothing reaches `foot`: its distance with the coxa facing it.
+    fn unreachable(&self, shoulder: &ShoulderFrame, foot: &Vector3<f64>) -> IkError {
+        let g = &self.geometry;
+        let local = shoulder.to_leg * (foot - shoulder.origin);
+        let distance = (local.x.hypot(local.y) - g.l1).hypot(-local.z);
+        IkError::Unreachable { foot: [foot.x, foot.y, foot.z], distance, min: (g.l2 - g.l3).abs(), max: g.l2 + g.l3 }
     }
 
     /// The solution closest (in joint space) to `reference`, e.g. the current joint angles.
@@ -293,12 +320,38 @@ impl LegKinematics {
 
     /// Whether a foot position (body frame) has a joint solution within the limits.
     pub fn reachable(&self, foot: &Vector3<f64>) -> bool {
-        self.inverse(foot).is_ok()
+        self.reachability()(foot)
+    }
+
+    /// [`Self::reachable`] for many points: the shoulder frame computed once.
+    pub fn reachability(&self) -> impl Fn(&Vector3<f64>) -> bool + '_ {
+        let shoulder = self.shoulder_frame();
+        move |foot| {
+            let mut within_limits = false;
+            let solvable = self.each_candidate(&shoulder, foot, |q| {
+                within_limits = self.limits.violation(&q).is_none();
+                within_limits
+            });
+            solvable.is_ok() && within_limits
+        }
     }
 
     fn shoulder_rotation(&self) -> Matrix3<f64> {
         self.shoulder_transform().fixed_view::<3, 3>(0, 0).into_owned()
     }
+
+    fn shoulder_frame(&self) -> ShoulderFrame {
+        let g = &self.geometry;
+        ShoulderFrame { to_leg: self.shoulder_rotation().transpose(), origin: Vector3::new(g.x0, g.y0, g.z0) }
+    }
+}
+
+/// Where the leg frame {0} is in the body: a body-frame point p is `to_leg * (p - origin)`
+/// in it.
+#[derive(Debug, Clone, Copy)]
+struct ShoulderFrame {
+    to_leg: Matrix3<f64>,
+    origin: Vector3<f64>,
 }
 
 /// One row of a D-H table: the link twist alpha_i and length a_i.

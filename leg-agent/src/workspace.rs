@@ -33,7 +33,8 @@ impl SagittalSection {
         let extent = g.l1 + g.l2 + g.l3 + resolution;
         let xs = grid(g.x0 - extent, g.x0 + extent, resolution);
         let zs = grid(g.z0 - extent, g.z0 + extent, resolution);
-        let reachable = zs.iter().map(|&z| xs.iter().map(|&x| kinematics.reachable(&Vector3::new(x, plane_y, z))).collect()).collect();
+        let is_reachable = kinematics.reachability();
+        let reachable = zs.iter().map(|&z| xs.iter().map(|&x| is_reachable(&Vector3::new(x, plane_y, z))).collect()).collect();
         SagittalSection { plane_y, resolution, xs, zs, reachable }
     }
 
@@ -70,10 +71,11 @@ impl StrideRectangle {
 
     /// The first sample point (boundary and interior, at `resolution`) outside the workspace.
     pub fn first_unreachable(&self, kinematics: &LegKinematics, resolution: f64) -> Option<[f64; 3]> {
+        let reachable = kinematics.reachability();
         grid(self.z_min, self.z_max, resolution).into_iter().find_map(|z| {
             grid(self.x_min, self.x_max, resolution).into_iter().find_map(|x| {
                 let point = Vector3::new(x, self.plane_y, z);
-                (!kinematics.reachable(&point)).then_some([x, self.plane_y, z])
+                (!reachable(&point)).then_some([x, self.plane_y, z])
             })
         })
     }
@@ -93,7 +95,8 @@ pub fn largest_stride_rectangle(
     let extent = g.l1 + g.l2 + g.l3 + resolution;
     let xs = grid(g.x0 - extent, g.x0 + extent, resolution);
     let zs = grid(height, height + lift, resolution);
-    let column_reachable = |x: f64| zs.iter().all(|&z| kinematics.reachable(&Vector3::new(x, plane_y, z)));
+    let reachable = kinematics.reachability();
+    let column_reachable = |x: f64| zs.iter().all(|&z| reachable(&Vector3::new(x, plane_y, z)));
     let mut best: Option<(usize, usize)> = None;
     let mut run_start = None;
     for (i, &x) in xs.iter().enumerate() {
@@ -167,9 +170,10 @@ const AXIS_STEP: f64 = 0.005;
 /// horizontal unit `direction`, up to `limit`, with the whole segment reachable on the stance
 /// plane and `lift` above it (sampled every 5 mm). `limit` itself if all of it is.
 pub fn reach_along(kinematics: &LegKinematics, start: &Vector3<f64>, direction: &Vector3<f64>, limit: f64, lift: f64) -> f64 {
+    let foot_reachable = kinematics.reachability();
     let reachable = |d: f64| {
         let point = start + direction * d;
-        kinematics.reachable(&point) && kinematics.reachable(&(point + Vector3::z() * lift))
+        foot_reachable(&point) && foot_reachable(&(point + Vector3::z() * lift))
     };
     let mut reached = 0.0;
     for d in grid(0.0, limit, AXIS_STEP) {
