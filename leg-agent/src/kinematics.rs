@@ -500,6 +500,27 @@ mod tests {
     }
 
     #[test]
+    fn reachability_answers_what_the_inverse_kinematics_does_everywhere() {
+        // Points in and far outside each leg's workspace and its joint limits, on the
+        // default robot and on random mounts.
+        let mut rng = StdRng::seed_from_u64(0x5eed_0004);
+        let random_legs: Vec<LegKinematics> = (0..6).map(|_| random_leg(&mut rng)).collect();
+        for leg in default_legs().into_iter().chain(random_legs) {
+            let reachable = leg.reachability();
+            let mut both = [0; 2];
+            for _ in 0..5_000 {
+                let g = &leg.geometry;
+                let offset = Vector3::from_fn(|_, _| rng.random_range(-0.4..0.4));
+                let foot = Vector3::new(g.x0, g.y0, g.z0) + offset;
+                let expected = leg.inverse(&foot).is_ok();
+                assert_eq!(reachable(&foot), expected, "leg {:?} at {foot:?}", leg.geometry);
+                both[usize::from(expected)] += 1;
+            }
+            assert!(both.iter().all(|&n| n > 100), "too few points on one side: {both:?}");
+        }
+    }
+
+    #[test]
     fn unreachable_points_are_errors_not_nan() {
         let leg = default_legs()[0];
         let far = Vector3::new(2.0, 2.0, -1.0);
