@@ -177,6 +177,22 @@
 //!   body command says how much the stability governor slows the body
 //!   (`BodyCommand::governor_scale`), which at 0.1 m/s dips to 0.065 m/s in the first step,
 //!   a wave's speed by the slots.
+//! - **Rule 14, a newcomer finishes its predecessor's swing** (`finish-swing`, ours): a leg
+//!   killed in its swing leaves its foot in the air (the motors hold their last targets).
+//!   Its new incarnation used to lower the foot where it found it; a leg killed early in its
+//!   swing holds its foot near the back of its stride, and standing there it stepped again
+//!   at once, out of turn, while its neighbours, the other half, waited through that extra
+//!   swing (measured: L3 killed 0.25 s into its swing, down and up again 0.14 s after its
+//!   restart, the other half's swing 0.66 s late, steady again after 2.07 cycles). Now a
+//!   newcomer whose foot is in the air more than half a stride short of its AEP swings on
+//!   to the AEP from where the foot is held, in the share of a swing the distance needs (at
+//!   most one), rising no higher than a swing does; nearer the AEP it lowers the foot where
+//!   it is, as before (a finishing swing there was a new lift for nothing: measured, a kill
+//!   late in a swing healed 0.17 cycles slower). Only a newcomer in the air at its first
+//!   tick: the starts and the steady gait are as they were. Tried instead and not kept: the
+//!   newcomer standing through the other half's swing and lifting off with its half's next
+//!   one (100 kills: p95 1.46 -> 1.83 cycles, walked 1 % less). Measured on vs off: README
+//!   ("Where the kills' tail comes from").
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -204,10 +220,11 @@ pub enum Rule {
     Recoordination,
     WaitForMyHalf,
     FirstStepWave,
+    FinishSwing,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 13] = [
+    pub const ALL: [Rule; 14] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -221,9 +238,10 @@ impl Rule {
         Rule::Recoordination,
         Rule::WaitForMyHalf,
         Rule::FirstStepWave,
+        Rule::FinishSwing,
     ];
 
-    /// The rule's number in the readings above (1-13).
+    /// The rule's number in the readings above (1-14).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -244,6 +262,7 @@ impl Rule {
             Rule::Recoordination => "recoordination",
             Rule::WaitForMyHalf => "wait-for-my-half",
             Rule::FirstStepWave => "first-step-wave",
+            Rule::FinishSwing => "finish-swing",
         }
     }
 
@@ -263,6 +282,7 @@ impl Rule {
             Rule::Recoordination => "a leg coming back or a new command makes the next step a first step",
             Rule::WaitForMyHalf => "a leg of my half waiting for a missing or searching neighbour holds me back",
             Rule::FirstStepWave => "at a wave's speed a first step waits for the leg behind it to land",
+            Rule::FinishSwing => "a new incarnation with its foot in the air far from its AEP swings on to it",
         }
     }
 

@@ -34,7 +34,7 @@ use self::lift_off::{LiftOff, Rule1Room};
 use self::recoordination::Recoordination;
 use crate::gaits::free_gait_stride;
 use crate::kinematics::{JointAngles, LegKinematics};
-use crate::rules::{self, Observations};
+use crate::rules::{self, Observations, Rule};
 use crate::trajectory::{SwingTrajectory, stance_velocity};
 
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
@@ -67,6 +67,9 @@ pub struct LegController {
     /// A new incarnation that started with its foot in the air is still lowering it to the
     /// expected ground (at the swing's descent speed, then it searches as usual).
     landing: bool,
+    /// A new incarnation whose foot was in the air at its first tick, until it chose how to
+    /// come down (rule 14, [`Self::land_or_finish_the_swing`]).
+    newcomer_in_air: bool,
     /// Where the current stance began; `None` if this incarnation has not touched down
     /// yet (it started standing): then there is no minimum stroke to complete.
     touch_down_foot: Option<Vector3<f64>>,
@@ -128,6 +131,7 @@ impl LegController {
             swing: None,
             swing_time: 0.0,
             landing: !sensors.contact,
+            newcomer_in_air: !sensors.contact,
             touch_down_foot: None,
             first_step: true,
             recoordination: Recoordination::new(),
@@ -229,6 +233,14 @@ impl LegController {
             }
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown if self.must_yield_first_swing(&seen) => self.put_foot_back(body),
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors, body, dt),
+            LegPhase::Search
+                if self.newcomer_in_air
+                    && self.config.mode == GaitMode::Free
+                    && axis.is_some()
+                    && self.config.switches.is_on(Rule::FinishSwing) =>
+            {
+                self.land_or_finish_the_swing(input.sensors.contact, body, axis.unwrap_or(Vector3::x()), ground_z)
+            }
             LegPhase::Search => self.continue_search(input.sensors.contact, body, dt, ground_z),
         }
 

@@ -37,13 +37,18 @@ impl LegController {
         aep
     }
 
-    pub(super) fn start_swing(&mut self, body: &BodyCommand, axis: Vector3<f64>, duration: f64, ground_z: f64) {
-        let target = self.aep(body, &axis, ground_z);
-        let buffers = if self.config.switches.is_on(Rule::VelocityMatching) {
+    /// Rule 4's lift-off and touch-down buffers (s), none with the rule off.
+    fn swing_buffers(&self) -> (f64, f64) {
+        if self.config.switches.is_on(Rule::VelocityMatching) {
             (self.config.gait.buffer_lift_off, self.config.gait.buffer_touch_down)
         } else {
             (0.0, 0.0)
-        };
+        }
+    }
+
+    pub(super) fn start_swing(&mut self, body: &BodyCommand, axis: Vector3<f64>, duration: f64, ground_z: f64) {
+        let target = self.aep(body, &axis, ground_z);
+        let buffers = self.swing_buffers();
         let swing = SwingTrajectory::new(
             self.foot,
             target,
@@ -57,6 +62,35 @@ impl LegController {
         self.swing_time = 0.0;
         self.forward_shift = 0.0;
         self.wave_predecessor_landed = false;
+        self.phase = swing.phase_at(0.0);
+    }
+
+    /// Rule 14: a new incarnation whose foot is in the air (its predecessor died mid-swing)
+    /// swings on to its AEP if the foot is more than half a stride short of it, taking the
+    /// share of a swing the distance needs; else it lowers the foot where it is (see
+    /// [`crate::rules`]).
+    pub(super) fn land_or_finish_the_swing(&mut self, contact: bool, body: &BodyCommand, axis: Vector3<f64>, ground_z: f64) {
+        self.newcomer_in_air = false;
+        let target = self.aep(body, &axis, ground_z);
+        let mut left = target - self.foot;
+        left.z = 0.0;
+        let share = left.norm() / self.stride.max(1e-6);
+        if share <= 0.5 {
+            self.continue_search(contact, body, self.config.dt, ground_z);
+            return;
+        }
+        let buffers = self.swing_buffers();
+        // A swing's path rises by `lift` over the straight line between its ends, whose
+        // middle is already half the foot's height up: the apex stays at a swing's height.
+        let height = (self.foot.z - ground_z).max(0.0);
+        let lift = (self.config.gait.lift - height / 2.0).max(0.0);
+        // The held foot stands still in the body frame.
+        let velocity = (Vector3::zeros(), stance_velocity(body, &target));
+        let duration = self.config.gait.t_swing * share.min(1.0);
+        let swing = SwingTrajectory::new(self.foot, target, velocity.0, velocity.1, duration, buffers, lift);
+        self.swing = Some(swing);
+        self.swing_time = 0.0;
+        self.landing = false;
         self.phase = swing.phase_at(0.0);
     }
 
