@@ -32,27 +32,37 @@ impl RestartPolicy {
     /// would exceed the intensity.
     pub fn check(&self, liveness: &Liveness, latest: &DownWindow) -> Result<(), IntensityExceeded> {
         let since = latest.from.saturating_sub(self.window_ticks.saturating_sub(1));
-        let recent = liveness.windows().iter().filter(|w| w.from >= since && w.from <= latest.from).count();
-        if recent as u64 <= u64::from(self.max_restarts) {
+        let counted: Vec<DownWindow> = liveness.windows().iter().filter(|w| w.from >= since && w.from <= latest.from).copied().collect();
+        if counted.len() as u64 <= u64::from(self.max_restarts) {
             return Ok(());
         }
-        Err(IntensityExceeded { window: *latest, at_s: latest.from as f64 * self.period, restarts: recent, policy: *self })
+        Err(IntensityExceeded { window: *latest, at_s: latest.from as f64 * self.period, counted, policy: *self })
     }
 }
 
 /// A restart the policy refuses: the run stops.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "restart intensity exceeded: {} went down ({}) at {at_s:.3} s, restart {restarts} within {} s; the policy allows at most {} \
-     (supervision.max_restarts = {} in supervision.restart_window = {} s of simulation time); the run was stopped",
-    window.agent, window.cause.status().as_str(), policy.window_s, policy.max_restarts, policy.max_restarts, policy.window_s
+    "restart intensity exceeded: {} went down ({}) at {at_s:.3} s, restart {} within {} s; the policy allows at most {} \
+     (supervision.max_restarts = {} in supervision.restart_window = {} s of simulation time); the run was stopped; \
+     the restarts counted: {}",
+    window.agent, window.cause.status().as_str(), counted.len(), policy.window_s, policy.max_restarts, policy.max_restarts,
+    policy.window_s, listing(counted, policy.period)
 )]
 pub struct IntensityExceeded {
     pub window: DownWindow,
     pub at_s: f64,
-    /// Restarts within the policy's window, this one included.
-    pub restarts: usize,
+    /// The down windows within the policy's window, this one included: each a restart.
+    pub counted: Vec<DownWindow>,
     pub policy: RestartPolicy,
+}
+
+/// `L2 dead at 21.000 s, R2 hung at 29.640 s, ...`: which restarts used up the intensity
+/// (several agents found hung at one tick point at a stalled machine, one agent hung over
+/// and over at an agent that cannot keep up).
+fn listing(windows: &[DownWindow], period: f64) -> String {
+    let each = windows.iter().map(|w| format!("{} {} at {:.3} s", w.agent, w.cause.status().as_str(), w.from as f64 * period));
+    each.collect::<Vec<_>>().join(", ")
 }
 
 /// What happened to an agent: a fault injected on purpose or one nobody asked for.
@@ -245,6 +255,7 @@ mod tests {
         let error = policy.check(&liveness, &third).unwrap_err();
         let error = error.to_string();
         assert!(error.contains("body") && error.contains("at most 2") && error.contains("1 s"), "{error}");
+        assert!(error.ends_with("the restarts counted: L2 dead at 0.500 s, L2 dead at 0.750 s, body hung at 1.495 s"), "{error}");
         // A window later the old restarts no longer count.
         let later = liveness.mark_down(L2, 400, Some(410), DownCause::Dead);
         assert_eq!(policy.check(&liveness, &later), Ok(()));
