@@ -58,10 +58,14 @@ impl LegController {
             buffers,
             self.config.gait.lift,
         );
-        self.swing = Some(swing);
-        self.swing_time = 0.0;
         self.forward_shift = 0.0;
         self.wave_predecessor_landed = false;
+        self.begin_swing(swing);
+    }
+
+    fn begin_swing(&mut self, swing: SwingTrajectory) {
+        self.swing = Some(swing);
+        self.swing_time = 0.0;
         self.phase = swing.phase_at(0.0);
     }
 
@@ -84,14 +88,11 @@ impl LegController {
         // middle is already half the foot's height up: the apex stays at a swing's height.
         let height = (self.foot.z - ground_z).max(0.0);
         let lift = (self.config.gait.lift - height / 2.0).max(0.0);
-        // The held foot stands still in the body frame.
-        let velocity = (Vector3::zeros(), stance_velocity(body, &target));
         let duration = self.config.gait.t_swing * share.min(1.0);
-        let swing = SwingTrajectory::new(self.foot, target, velocity.0, velocity.1, duration, buffers, lift);
-        self.swing = Some(swing);
-        self.swing_time = 0.0;
+        // The held foot starts from rest in the body frame.
+        let landing_velocity = stance_velocity(body, &target);
         self.landing = false;
-        self.phase = swing.phase_at(0.0);
+        self.begin_swing(SwingTrajectory::new(self.foot, target, Vector3::zeros(), landing_velocity, duration, buffers, lift));
     }
 
     pub(super) fn continue_swing(&mut self, sensors: &LegSensors, body: &BodyCommand, dt: f64) {
