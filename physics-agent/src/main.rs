@@ -28,7 +28,7 @@ use clap::Parser;
 use clock::SupervisedClock;
 use physics_agent::miss_causes::MissCauses;
 use physics_agent::schedule::Schedule;
-use physics_agent::tick_policy::{Answers, Heard, LockstepNext, RealtimeLedger, lockstep_next};
+use physics_agent::tick_policy::{AnswerWait, Answers, Heard, LockstepNext, RealtimeLedger, lockstep_next};
 use physics_agent::{PhysicsCore, Terrain};
 use runtime::bus::{self, BusError, EventListener, Sub};
 use runtime::latency::{LatencyRecorder, Series};
@@ -216,7 +216,7 @@ struct Window {
 
 /// Lockstep: the commands of `tick` from every agent that takes part in it (see
 /// `physics_agent::tick_policy`); an agent that has not answered by the hang deadline is
-/// hung, down from this tick.
+/// hung, down from this tick (time in which physics itself did not run excluded).
 fn lockstep_commands(
     inputs: &Inputs,
     clock: &mut SupervisedClock,
@@ -228,7 +228,7 @@ fn lockstep_commands(
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
     let mut answers = Answers::default();
     let mut events = bus::take_events(&inputs.inbox)?;
-    let started = Instant::now();
+    let mut wait = AnswerWait::new(Instant::now());
     loop {
         answers.woke(&events);
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
@@ -244,14 +244,14 @@ fn lockstep_commands(
         let answered = answers.answered();
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
-        match lockstep_next(expected, answered, started.elapsed(), hang_deadline) {
+        match lockstep_next(expected, answered, wait.waited(Instant::now()), hang_deadline) {
             LockstepNext::Step => break,
             LockstepNext::Hung(missing) => {
                 misses.hung(tick, missing);
                 clock.mark_down(missing, tick, DownCause::Hung)?;
                 break;
             }
-            LockstepNext::Wait(left) => events = bus::wait_events(&inputs.inbox, left)?,
+            LockstepNext::Wait(left) => events = bus::wait_events(&inputs.inbox, wait.slice(left))?,
         }
     }
     // Only the commands of agents that take part (a dead agent's late command is dropped).

@@ -8,13 +8,16 @@
 //!   reader after another; counting the sample alone, physics could publish the next sensors
 //!   while a body agent preempted mid-send had not yet delivered its command to every leg,
 //!   and a leg would take the body command of the tick before. An agent that has not
-//!   answered by the hang deadline is hung, down from this tick.
+//!   answered by the hang deadline is hung, down from this tick. The deadline counts only
+//!   time in which physics itself was running ([`AnswerWait`]): when the whole machine
+//!   stalls (a virtual machine paused, a host starved for seconds), the agents stall with
+//!   it, and finding all of them hung at once would restart healthy agents.
 //! - **Realtime** ([`RealtimeLedger`]): each tick lasts one control period; a command not in
 //!   by the tick's end is a deadline miss and the leg's newest command (possibly an older
 //!   tick's) is applied; an agent that sent nothing at all, not even a late command, for
 //!   `hang_periods` ticks in a row is hung, down from the first tick it sent no command of.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use schemas::{AgentId, LegCommand, LegId, Liveness};
 
@@ -65,6 +68,50 @@ pub fn lockstep_next(expected: u8, answered: u8, waited: Duration, hang_deadline
     match hang_deadline.saturating_sub(waited) {
         left if left.is_zero() => LockstepNext::Hung(missing),
         left => LockstepNext::Wait(left),
+    }
+}
+
+/// Lockstep: how long physics has waited for a tick's answers, without the time it was not
+/// running itself. Physics waits in slices of at most [`WAIT_SLICE`] and looks at the clock
+/// after each; a look later than the slice asked for (plus [`STALL_TOLERANCE`] for the work
+/// between looks) means physics was not scheduled for the difference, and neither, as far
+/// as physics can tell, were the agents. (Without slices a stall inside one long wait that
+/// an answer ended would hide in the wait.) A stopped or busy agent does not stall physics:
+/// its slices end on time and the deadline runs.
+#[derive(Debug, Clone, Copy)]
+pub struct AnswerWait {
+    started: Instant,
+    last_look: Instant,
+    asked: Duration,
+    stalled: Duration,
+}
+
+/// Work between two looks at the clock that is not a stall (draining the subscribers,
+/// telling the supervisor).
+pub const STALL_TOLERANCE: Duration = Duration::from_millis(2);
+
+/// The longest single wait for answers: a stall is measured to within this. Answers come
+/// within a millisecond, so the slices cost a wake-up only while an agent is late.
+pub const WAIT_SLICE: Duration = Duration::from_millis(10);
+
+impl AnswerWait {
+    pub fn new(now: Instant) -> AnswerWait {
+        AnswerWait { started: now, last_look: now, asked: Duration::ZERO, stalled: Duration::ZERO }
+    }
+
+    /// Physics may wait up to `left` of the deadline: how long to wait now (one slice).
+    pub fn slice(&mut self, left: Duration) -> Duration {
+        self.asked = left.min(WAIT_SLICE);
+        self.asked
+    }
+
+    /// Physics looks at the clock at `now`: how long it has waited, stalls excluded.
+    pub fn waited(&mut self, now: Instant) -> Duration {
+        let gap = now.saturating_duration_since(self.last_look);
+        self.stalled += gap.saturating_sub(self.asked + STALL_TOLERANCE);
+        self.last_look = now;
+        self.asked = Duration::ZERO;
+        now.saturating_duration_since(self.started).saturating_sub(self.stalled)
     }
 }
 
@@ -212,6 +259,20 @@ mod tests {
         assert_eq!(lockstep_next(all, all & !L2.bit(), 10 * MS, 50 * MS), LockstepNext::Wait(40 * MS));
         assert_eq!(lockstep_next(all, all & !L2.bit(), 50 * MS, 50 * MS), LockstepNext::Hung(L2.bit()));
         assert_eq!(lockstep_next(all & !L2.bit(), all & !L2.bit(), 90 * MS, 50 * MS), LockstepNext::Step, "a down agent is not waited for");
+    }
+
+    #[test]
+    fn a_lockstep_wait_counts_the_time_physics_ran_and_not_a_stall_of_the_machine() {
+        let start = Instant::now();
+        let mut wait = AnswerWait::new(start);
+        assert_eq!(wait.slice(40 * MS), WAIT_SLICE, "a long wait is cut into slices");
+        assert_eq!(wait.waited(start + 4 * MS), 4 * MS, "woken early by an answer");
+        assert_eq!(wait.slice(6 * MS), 6 * MS);
+        assert_eq!(wait.waited(start + 10 * MS), 10 * MS, "a slice that ends on time: the deadline runs");
+        wait.slice(40 * MS);
+        let back = start + 2020 * MS;
+        assert_eq!(wait.waited(back), 20 * MS + STALL_TOLERANCE, "a slice of 10 ms back after 2 s: physics was not running");
+        assert_eq!(wait.waited(back + MS), 21 * MS + STALL_TOLERANCE, "a millisecond of work between looks is no stall");
     }
 
     #[test]

@@ -148,6 +148,47 @@ fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
     assert_eq!(first["messages"]["dropped"], 0);
 }
 
+/// A whole machine that stalls (a virtual machine paused for seconds) stalls physics and
+/// the agents alike: nobody is hung, and the lockstep run is the run without the pause. The
+/// pause catches physics waiting for L1 (L1 stops first, the rest of the run a moment
+/// later), and L1 resumes last, so physics finds L1's answer still missing seconds of wall
+/// time after it began to wait, more than the (patient) hang deadline: only the time
+/// physics ran counts.
+#[test]
+fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
+    use nix::sys::signal::{Signal, kill, killpg};
+    use nix::unistd::Pid;
+    use std::os::unix::process::CommandExt;
+
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let args = ["run", "--init", "random", "--seed", "5", "--duration", "20", "--config", config.to_str().unwrap()];
+    let summary_path = dir.path().join("paused.json");
+    // Its own process group: the supervisor and every agent it starts.
+    let child = hexapod().args(args).arg("--summary").arg(&summary_path).process_group(0).stderr(Stdio::piped()).spawn().unwrap();
+    let group = Pid::from_raw(child.id() as i32);
+    let children = wait_for_children(child.id(), 8);
+    let pid_of = |name: &str| Pid::from_raw(children.iter().find(|(_, cmdline)| cmdline.contains(name)).unwrap().0 as i32);
+    let l1 = pid_of("--leg L1");
+    std::thread::sleep(Duration::from_millis(500));
+    kill(l1, Signal::SIGSTOP).unwrap();
+    std::thread::sleep(Duration::from_millis(20));
+    killpg(group, Signal::SIGSTOP).unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    for pid in children.iter().map(|(pid, _)| Pid::from_raw(*pid as i32)).filter(|&pid| pid != l1).chain([group]) {
+        kill(pid, Signal::SIGCONT).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    // Had physics found L1 hung, the supervisor would have killed it (the assertions say so).
+    let _ = kill(l1, Signal::SIGCONT);
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let paused: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    assert_eq!(restarts(&paused), Vec::<serde_json::Value>::new(), "{paused}");
+    let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
+    assert_eq!(deterministic(&paused), deterministic(&reference));
+}
+
 #[test]
 fn with_the_overlapped_schedule_a_faulted_run_equals_in_process() {
     let dir = scratch();
