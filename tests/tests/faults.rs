@@ -168,8 +168,7 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
     let child = hexapod().args(args).arg("--summary").arg(&summary_path).process_group(0).stderr(Stdio::piped()).spawn().unwrap();
     let group = Pid::from_raw(child.id() as i32);
     let children = wait_for_children(child.id(), 8);
-    let pid_of = |name: &str| Pid::from_raw(children.iter().find(|(_, cmdline)| cmdline.contains(name)).unwrap().0 as i32);
-    let l1 = pid_of("--leg L1");
+    let l1 = Pid::from_raw(children.iter().find(|(_, cmdline)| cmdline.contains("--leg L1")).unwrap().0 as i32);
     std::thread::sleep(Duration::from_millis(500));
     kill(l1, Signal::SIGSTOP).unwrap();
     std::thread::sleep(Duration::from_millis(20));

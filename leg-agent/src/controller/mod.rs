@@ -34,7 +34,7 @@ use self::lift_off::{LiftOff, Rule1Room};
 use self::recoordination::Recoordination;
 use crate::gaits::free_gait_stride;
 use crate::kinematics::{JointAngles, LegKinematics};
-use crate::rules::{self, Observations, Rule};
+use crate::rules::{self, Observations};
 use crate::trajectory::{SwingTrajectory, stance_velocity};
 
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
@@ -233,15 +233,10 @@ impl LegController {
             }
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown if self.must_yield_first_swing(&seen) => self.put_foot_back(body),
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors, body, dt),
-            LegPhase::Search
-                if self.newcomer_in_air
-                    && self.config.mode == GaitMode::Free
-                    && axis.is_some()
-                    && self.config.switches.is_on(Rule::FinishSwing) =>
-            {
-                self.land_or_finish_the_swing(input.sensors.contact, body, axis.unwrap_or(Vector3::x()), ground_z)
-            }
-            LegPhase::Search => self.continue_search(input.sensors.contact, body, dt, ground_z),
+            LegPhase::Search => match axis.filter(|_| self.chooses_how_to_come_down()) {
+                Some(axis) => self.land_or_finish_the_swing(input.sensors.contact, body, axis, ground_z),
+                None => self.continue_search(input.sensors.contact, body, dt, ground_z),
+            },
         }
 
         let command = self.joint_command(input.tick);

@@ -69,6 +69,12 @@ impl LegController {
         self.phase = swing.phase_at(0.0);
     }
 
+    /// Rule 14 applies: a new incarnation in the free gait whose foot was in the air at its
+    /// first tick has not yet chosen how to come down.
+    pub(super) fn chooses_how_to_come_down(&self) -> bool {
+        self.newcomer_in_air && self.config.mode == GaitMode::Free && self.config.switches.is_on(Rule::FinishSwing)
+    }
+
     /// Rule 14: a new incarnation whose foot is in the air (its predecessor died mid-swing)
     /// swings on to its AEP if the foot is more than half a stride short of it, taking the
     /// share of a swing the distance needs; else it lowers the foot where it is (see
