@@ -193,6 +193,27 @@
 //!   newcomer standing through the other half's swing and lifting off with its half's next
 //!   one (100 kills: p95 1.46 -> 1.83 cycles, walked 1 % less). Measured on vs off: README
 //!   ("Where the kills' tail comes from").
+//! - **Rule 15, a stance makes up a deep slowdown** (`make-up-slowdown`, ours): in the steady
+//!   tripod the rear legs go by distance (they lift off at their PEP: nobody behind them
+//!   promotes them), the middle and front legs by events (rules 2 and 3 promote them as the
+//!   legs behind them touch down, which happens a swing's duration after those lifted off,
+//!   whatever the body's speed). When the governor slows the body deeply, a rear leg's stance
+//!   takes longer while its half-mates' lift-offs do not move, so the half splits: measured
+//!   at 0.15 m/s (seed 0), the governor held the body at 0.13-0.5 of the walk's speed for
+//!   0.45 s of the first step, L3 then lifted off 0.19 s after its half-mates L1 and R2
+//!   (0.09 s in the steady gait), its neighbours waited for it, and the lags took two more
+//!   cycles to die out (steady after 2.6 cycles). So a stance that saw the governor's scale
+//!   fall below [`DEEP_SLOWDOWN_SCALE`] ends as if the body had not slowed: its PEP moves
+//!   forwards by the ground the slowing cost it (sum over its ticks of (1 - scale) x the
+//!   walk's speed x dt), within `max_forward_shift` with the promotions. Every leg does this
+//!   (a promoted leg is past its PEP anyway when rule 1 lets it go); the rear limit of rule
+//!   1, and so the governor's held-back room, does not move. Shallow slowdowns (the steady
+//!   gait's dips at each exchange of halves, 0.86-0.97) change nothing, so the steady gait is
+//!   as it was. Not in a stance that saw a fault (a disturbance, rule 11, or an observed
+//!   leg missing): there the slowing waits for a missing leg, and the legs should wait with
+//!   it (rule 12) rather than step on time (measured, 100 kills: median 0.60 -> 0.74 cycles
+//!   with the ground made up there too). Measured on vs off: README ("Results: the paper's
+//!   experiment over many starts").
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -221,10 +242,11 @@ pub enum Rule {
     WaitForMyHalf,
     FirstStepWave,
     FinishSwing,
+    MakeUpSlowdown,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 14] = [
+    pub const ALL: [Rule; 15] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -239,9 +261,10 @@ impl Rule {
         Rule::WaitForMyHalf,
         Rule::FirstStepWave,
         Rule::FinishSwing,
+        Rule::MakeUpSlowdown,
     ];
 
-    /// The rule's number in the readings above (1-14).
+    /// The rule's number in the readings above (1-15).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -263,6 +286,7 @@ impl Rule {
             Rule::WaitForMyHalf => "wait-for-my-half",
             Rule::FirstStepWave => "first-step-wave",
             Rule::FinishSwing => "finish-swing",
+            Rule::MakeUpSlowdown => "make-up-slowdown",
         }
     }
 
@@ -283,6 +307,7 @@ impl Rule {
             Rule::WaitForMyHalf => "a leg of my half waiting for a missing or searching neighbour holds me back",
             Rule::FirstStepWave => "at a wave's speed a first step waits for the leg behind it to land",
             Rule::FinishSwing => "a new incarnation with its foot in the air far from its AEP swings on to it",
+            Rule::MakeUpSlowdown => "after a deep slowdown of the body a stance ends as if the body had not slowed",
         }
     }
 
@@ -549,6 +574,42 @@ pub struct Walk {
 /// Rule 11: a change of the walk's speed that changes the steady gait's swing slots by at
 /// least this many is a new walk (0.1 -> 0.05 m/s: 2 -> 3, tripod to tetrapod).
 pub const RECOORDINATION_SLOT_CHANGE: f64 = 0.5;
+
+/// Rule 15: the governor's scale below which a slowdown is deep (the steady gait's dips at
+/// each exchange of halves go to 0.86-0.97; a first step from a bad start to 0.1-0.3).
+pub const DEEP_SLOWDOWN_SCALE: f64 = 0.5;
+
+/// Rule 15: the ground one stance has not covered because the governor slowed the body
+/// (m along the stride, at the walk's speed), and whether the slowdown was deep.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlowdownLoss {
+    pub lost: f64,
+    pub deep: bool,
+    /// A fault was seen in this stance: nothing is made up.
+    pub forgone: bool,
+}
+
+impl SlowdownLoss {
+    /// After one control period `dt` of stance with the body at `scale` of the walk's speed
+    /// `walk_speed` (m/s).
+    pub fn after_tick(self, scale: f64, walk_speed: f64, dt: f64) -> SlowdownLoss {
+        SlowdownLoss {
+            lost: self.lost + (1.0 - scale).max(0.0) * walk_speed * dt,
+            deep: self.deep || scale < DEEP_SLOWDOWN_SCALE,
+            ..self
+        }
+    }
+
+    /// After a tick on which a fault was seen.
+    pub fn forgo(self) -> SlowdownLoss {
+        SlowdownLoss { forgone: true, ..self }
+    }
+
+    /// How far the PEP moves forward: the ground lost, once the slowdown was deep.
+    pub fn made_up(self) -> f64 {
+        if self.deep && !self.forgone { self.lost } else { 0.0 }
+    }
+}
 
 /// Rule 11: is the walk commanded `now` another walk than `before`: the travel reversed,
 /// the stride axis turned by more than [`RECOORDINATION_TURN_DEG`], or the speed changed
@@ -869,6 +930,18 @@ mod tests {
         assert!(stopped_from_the_front(&[-8.0, 0.5, 3.0], &forward), "pushed back more than up: a riser");
         assert!(!stopped_from_the_front(&[-2.0, 0.0, 10.0], &forward), "held up, some friction: a floor");
         assert!(!stopped_from_the_front(&[5.0, 0.0, 1.0], &forward), "pushed forwards: not an obstacle ahead");
+    }
+
+    #[test]
+    fn a_stance_makes_up_the_ground_a_deep_slowdown_cost_it_and_nothing_else() {
+        let dt = 0.005;
+        let shallow = (0..20).fold(SlowdownLoss::default(), |loss, _| loss.after_tick(0.9, 0.15, dt));
+        assert!((shallow.lost - 20.0 * 0.1 * 0.15 * dt).abs() < 1e-12, "the ground lost is counted");
+        assert_eq!(shallow.made_up(), 0.0, "but a shallow slowdown is not made up");
+        let deep = shallow.after_tick(0.2, 0.15, dt);
+        assert!((deep.made_up() - (shallow.lost + 0.8 * 0.15 * dt)).abs() < 1e-12, "a deep one makes up all of it");
+        assert_eq!(deep.after_tick(1.0, 0.15, dt).made_up(), deep.made_up(), "full speed loses nothing");
+        assert_eq!(deep.forgo().after_tick(0.2, 0.15, dt).made_up(), 0.0, "a stance that saw a fault makes up nothing");
     }
 
     #[test]

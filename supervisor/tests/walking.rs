@@ -6,7 +6,7 @@ mod support;
 use body_agent::velocity::VelocityProfile;
 use leg_agent::GaitMode;
 use leg_agent::gaits::PeriodicGait;
-use leg_agent::rules::Rule;
+use leg_agent::rules::{Rule, RuleSwitches};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use supervisor::run::in_process::InProcess;
 use supervisor::run::setup::{InitialPose, RunSetup};
@@ -86,6 +86,25 @@ fn the_papers_experiment_converges_within_about_one_step_from_ten_fixed_random_s
     converged.sort_by(f64::total_cmp);
     assert_eq!(converged.len(), times.len(), "starts that did not converge: {times:?}");
     assert!(converged[converged.len() / 2] <= 1.5 && converged[converged.len() - 1] < 4.0, "convergence times: {times:?}");
+}
+
+/// Rule 15: at the fastest speed the first step slows the body deeply (the stride is 0.15 m
+/// and a standing rear leg nears its rear limit); without the slowdown made up, the rear
+/// legs fall behind their half-mates and the gait is steady only after about 2.7 cycles.
+/// Measured (seeds 0 and 1, 20 s): 0.58 and 0.63 cycles on, 2.59 and 2.70 off.
+#[test]
+fn at_the_fastest_speed_the_tripods_lock_within_a_cycle_because_a_stance_makes_up_a_deep_slowdown() {
+    for seed in [0, 1] {
+        let cycles = |setup: RunSetup| walk(&setup, 20.0).convergence_cycles();
+        let on = cycles(setup(GaitMode::Free, 0.15, InitialPose::Random, seed));
+        let off = cycles(RunSetup {
+            switches: RuleSwitches::ALL_ON.without(Rule::MakeUpSlowdown),
+            ..setup(GaitMode::Free, 0.15, InitialPose::Random, seed)
+        });
+        eprintln!("0.15 m/s, seed {seed}: steady after {on:?} cycles with rule 15, {off:?} without");
+        assert!(on.is_some_and(|c| c <= 1.0), "seed {seed}: {on:?} cycles");
+        assert!(off.is_none_or(|c| c > 2.0), "seed {seed}: without rule 15 {off:?} cycles");
+    }
 }
 
 #[test]

@@ -34,7 +34,7 @@ use self::lift_off::{LiftOff, Rule1Room};
 use self::recoordination::Recoordination;
 use crate::gaits::free_gait_stride;
 use crate::kinematics::{JointAngles, LegKinematics};
-use crate::rules::{self, Observations};
+use crate::rules::{self, Observations, Rule};
 use crate::trajectory::{SwingTrajectory, stance_velocity};
 
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
@@ -86,6 +86,8 @@ pub struct LegController {
     wave_predecessor_landed: bool,
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
+    /// Rule 15: the ground this stance lost to the governor's slowing.
+    slowdown: rules::SlowdownLoss,
     /// Periodic mode: the cycle in which this leg last lifted off.
     last_lift_off_cycle: Option<i64>,
     joint_reference: JointAngles,
@@ -138,6 +140,7 @@ impl LegController {
             swing_slots: 0.0,
             wave_predecessor_landed: false,
             forward_shift: 0.0,
+            slowdown: rules::SlowdownLoss::default(),
             last_lift_off_cycle: None,
             joint_reference: sensors.joint_angle,
             observed_before: [LegPhase::Unknown; 6],
@@ -194,7 +197,10 @@ impl LegController {
             self.update_rule1_room(axis);
         }
         self.swing_slots = rules::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
+        let disturbances_before = self.recoordination.count();
         self.notice_disturbances(&seen, body);
+        let fault_seen = self.recoordination.count() != disturbances_before
+            || self.leg.observed_legs().into_iter().any(|leg| seen.latest[leg.index()].is_none());
         self.wave_predecessor_landed |= rules::my_wave_predecessor_touched_down(self.leg, &seen);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
@@ -208,6 +214,10 @@ impl LegController {
                 self.config.rules.touch_down_promotion,
             );
             self.forward_shift = (self.forward_shift + promotion).min(self.config.rules.max_forward_shift);
+            if self.config.switches.is_on(Rule::MakeUpSlowdown) {
+                let slowdown = self.slowdown.after_tick(body.governor_scale, self.walk_speed, dt);
+                self.slowdown = if fault_seen { slowdown.forgo() } else { slowdown };
+            }
         }
 
         match self.phase {

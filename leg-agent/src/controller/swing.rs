@@ -59,6 +59,7 @@ impl LegController {
             self.config.gait.lift,
         );
         self.forward_shift = 0.0;
+        self.slowdown = rules::SlowdownLoss::default();
         self.wave_predecessor_landed = false;
         self.begin_swing(swing);
     }
