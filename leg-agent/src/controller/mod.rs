@@ -197,10 +197,8 @@ impl LegController {
             self.update_rule1_room(axis);
         }
         self.swing_slots = rules::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
-        let disturbances_before = self.recoordination.count();
-        self.notice_disturbances(&seen, body);
-        let fault_seen = self.recoordination.count() != disturbances_before
-            || self.leg.observed_legs().into_iter().any(|leg| seen.latest[leg.index()].is_none());
+        let disturbed = self.notice_disturbances(&seen, body);
+        let fault_seen = disturbed || self.an_observed_leg_is_missing(&seen);
         self.wave_predecessor_landed |= rules::my_wave_predecessor_touched_down(self.leg, &seen);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
@@ -254,6 +252,12 @@ impl LegController {
         self.observed_before = seen.latest.map(|s| s.map_or(LegPhase::Unknown, |s| s.phase()));
         self.last_state = state;
         LegOutputs { command, state }
+    }
+
+    /// Rule 15 makes nothing up in a stance that saw a fault: a rule-11 disturbance, or
+    /// this (an observed leg publishing nothing: down, or not yet started).
+    fn an_observed_leg_is_missing(&self, seen: &Observations) -> bool {
+        self.leg.observed_legs().into_iter().any(|leg| seen.latest[leg.index()].is_none())
     }
 
     /// Keep only what this leg may see: its observed legs' states; and remember when each

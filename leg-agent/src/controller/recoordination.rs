@@ -54,8 +54,9 @@ impl LegController {
     /// Rule 11: an observed leg came back, or the command is another walk, or an observed
     /// leg tells of a disturbance I did not know of: the next step is a first step (if I am
     /// swinging, the one after this swing's touch-down: the swing in the air cannot be taken
-    /// back). A standing body has no walk; its first command sets the reference.
-    pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) {
+    /// back). A standing body has no walk; its first command sets the reference. Returns
+    /// whether a disturbance was noticed this tick.
+    pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) -> bool {
         let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
         let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
@@ -68,10 +69,11 @@ impl LegController {
         }
         let applies = self.config.switches.is_on(Rule::Recoordination) && self.config.mode == GaitMode::Free;
         if !applies {
-            return;
+            return false;
         }
         let latest = rules::latest_disturbance(self.recoordination.disturbance, seen, came_back || new_walk);
-        if latest > self.recoordination.disturbance {
+        let noticed = latest > self.recoordination.disturbance;
+        if noticed {
             self.recoordination.disturbance = latest;
             match self.phase {
                 LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.recoordination.after_touch_down = true,
@@ -79,5 +81,6 @@ impl LegController {
             }
             self.recoordination.count += 1;
         }
+        noticed
     }
 }
