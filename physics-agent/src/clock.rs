@@ -127,17 +127,20 @@ impl SupervisedClock {
     }
 
     /// Hold the clock at `tick` until the supervisor has sent its faults; the agents it
-    /// killed are down from this tick.
-    pub fn hold(&mut self, tick: u64, inbox: &EventListener) -> Result<(), Box<dyn std::error::Error>> {
+    /// killed are down from their first tick physics has no command of (`first_missing`, by
+    /// agent index, at most `tick`): a leg killed before it answered the tick before (late on
+    /// the realtime clock, or stopped) sends nothing more of it, and a tick it took part in
+    /// would never be complete for the recorder.
+    pub fn hold(&mut self, tick: u64, first_missing: [u64; 7], inbox: &EventListener) -> Result<(), Box<dyn std::error::Error>> {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Holding, tick, 0))?;
         let started = Instant::now();
         loop {
-            self.take_deaths(tick, [tick; 7])?;
+            self.take_deaths(tick, first_missing)?;
             if let Some(at) = self.releases.iter().position(|n| n.stamp.tick == tick) {
                 let released = self.releases.remove(at);
                 let killed = released.agents & !self.already_down(tick);
-                if killed != 0 {
-                    self.mark_down(killed, tick, DownCause::Dead)?;
+                for agent in AgentId::in_mask(killed) {
+                    self.mark_down(agent.bit(), first_missing[agent.index()], DownCause::Dead)?;
                 }
                 return Ok(());
             }

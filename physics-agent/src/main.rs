@@ -125,10 +125,16 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(period));
     let mut last_step = Duration::ZERO;
     for tick in 0..launch.ticks {
+        // Lockstep: every agent up answered every tick before this one. Realtime: one that
+        // was late or stopped may not have, and is down from its first tick without a command.
+        let first_missing = match launch.clock {
+            schemas::Clock::Lockstep => [tick; 7],
+            schemas::Clock::Realtime => realtime.commanded_until().map(|until| until.min(tick)),
+        };
         if args.hold_ticks.contains(&tick) {
-            clock.hold(tick, &inputs.inbox)?;
+            clock.hold(tick, first_missing, &inputs.inbox)?;
         }
-        clock.take_deaths(tick, [tick; 7])?;
+        clock.take_deaths(tick, first_missing)?;
         if launch.clock == schemas::Clock::Lockstep {
             clock.await_joining(tick)?;
         }

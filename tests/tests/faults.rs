@@ -247,6 +247,37 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
 }
 
 #[test]
+fn on_the_realtime_clock_a_leg_killed_before_it_answered_its_last_ticks_stalls_no_tick() {
+    let dir = scratch();
+    let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
+    // L2 is stopped for 40 ms (8 ticks, too short to be hung) and killed 20 ms in, so it
+    // never answered the ticks since the stop. Down from the kill's tick, those ticks would
+    // wait for its messages forever and the run would stall (as it once did in CI, with a
+    // leg that was only late).
+    let (_, summary) = run_summary(
+        &[
+            "run",
+            "--clock",
+            "realtime",
+            "--duration",
+            "2",
+            "--config",
+            config.to_str().unwrap(),
+            "--fault",
+            "stop:L2@0.8+0.04",
+            "--fault",
+            "kill:L2@0.82",
+        ],
+        &dir,
+        "realtime.json",
+    );
+    let kill = &restarts(&summary)[1];
+    assert_eq!((&kill["fault"], &kill["outcome"]), (&"kill".into(), &"restarted".into()), "{kill}");
+    assert_eq!(summary["messages"]["dropped"], 0);
+    assert_nothing_left(&pids_of(&summary));
+}
+
+#[test]
 fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
     let dir = scratch();
     let config =

@@ -85,7 +85,7 @@ pub enum ScheduleError {
     #[error("--fault {first} and --fault {second}: the same agent twice at the same time")]
     SameTick { first: Fault, second: Fault },
     #[error(
-        "--fault {second}: {} is still restarting after --fault {first} (supervision.restart_delay = {restart_delay} s): allowed from {allowed_from} s on",
+        "--fault {second}: {} is still restarting after --fault {first} (supervision.restart_delay = {restart_delay} s): allowed from {allowed_from:.3} s on",
         second.target
     )]
     RestartPending { first: Fault, second: Fault, restart_delay: f64, allowed_from: f64 },
@@ -354,6 +354,8 @@ mod tests {
         assert!(schedule(&["kill:L2@0"], 20.0).unwrap_err().contains("outside the run"));
         assert!(schedule(&["kill:L2@5", "stop:L2@5+0.1"], 20.0).unwrap_err().contains("same agent twice"));
         assert!(schedule(&["kill:L2@5", "kill:L2@5.1"], 20.0).unwrap_err().contains("still restarting"));
+        // 0.9 + 0.25 + 0.005 s, in milliseconds (not 1.1549999999999998).
+        assert!(schedule(&["stop:L2@0.9+0.5", "kill:L2@1"], 20.0).unwrap_err().contains("allowed from 1.155 s on"));
         let ok = schedule(&["kill:L3@9", "kill:L2@5", "stop:L2@5.3+0.01", "kill:R1@5"], 20.0).unwrap();
         assert_eq!(ok.hold_ticks(), [1000, 1060, 1800]);
         assert_eq!(ok.at_tick(1000).count(), 2);

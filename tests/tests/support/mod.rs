@@ -20,28 +20,8 @@ pub fn profile_dir() -> PathBuf {
     exe.parent().and_then(Path::parent).expect("test executables live in target/<profile>/deps").to_path_buf()
 }
 
-/// The binaries these tests launch (`hexapod` finds the others next to itself), each with
-/// what it is built from (its crate and the crates it depends on): a change to any of these
-/// makes it stale.
-const BINARIES: [(&str, &[&str]); 5] = [
-    (
-        "hexapod",
-        &[
-            "schemas/src",
-            "leg-agent/src",
-            "body-agent/src",
-            "physics-agent/src",
-            "supervisor/src",
-            "config",
-            "assets/fonts",
-            "assets/foxglove",
-        ],
-    ),
-    ("latency-baseline", &["schemas/src", "leg-agent/src", "body-agent/src", "physics-agent/src", "supervisor/src", "config"]),
-    ("physics-agent", &["schemas/src", "physics-agent/src", "config"]),
-    ("body-agent", &["schemas/src", "body-agent/src", "config"]),
-    ("leg-agent", &["schemas/src", "leg-agent/src", "config"]),
-];
+/// The binaries these tests launch (`hexapod` finds the others next to itself).
+const BINARIES: [&str; 5] = ["hexapod", "latency-baseline", "physics-agent", "body-agent", "leg-agent"];
 
 /// The `hexapod` binary of this build, checked once to exist and to be newer than every
 /// source it is built from (`cargo test -p tests` does not build the other packages'
@@ -52,34 +32,30 @@ pub fn hexapod() -> Command {
     Command::new(profile_dir().join("hexapod"))
 }
 
+/// Each binary against the sources cargo's dep-info file (`<binary>.d`, written with it)
+/// says it was built from: a fixed list of source folders would call a binary stale after a
+/// change to a module it does not contain, which no rebuild mends.
 fn assert_binaries_fresh() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the tests crate is in the workspace");
-    for (name, sources) in BINARIES {
-        let (newest, source) = sources
-            .iter()
-            .flat_map(|dir| files_under(&root.join(dir)))
-            .filter_map(|file| Some((std::fs::metadata(&file).ok()?.modified().ok()?, file)))
-            .max()
-            .expect("the workspace has sources");
+    let rebuild = "rebuild the workspace first (cargo build --release --workspace, or cargo test --release --workspace)";
+    for name in BINARIES {
         let path = profile_dir().join(name);
-        let built = std::fs::metadata(&path).and_then(|m| m.modified()).unwrap_or_else(|_| {
-            panic!(
-                "{} is missing: build the workspace first (cargo build --release --workspace, or cargo test --release --workspace)",
-                path.display()
-            )
-        });
-        assert!(
-            built >= newest,
-            "{} is older than {}: rebuild the workspace first (cargo build --release --workspace, or cargo test --release --workspace)",
-            path.display(),
-            source.display()
-        );
+        let built = modified(&path).unwrap_or_else(|| panic!("{} is missing: {rebuild}", path.display()));
+        let dep_info = std::fs::read_to_string(profile_dir().join(format!("{name}.d"))).unwrap_or_default();
+        let newest = dep_info_sources(&dep_info).filter_map(|source| Some((modified(Path::new(source))?, source))).max();
+        if let Some((newest, source)) = newest {
+            assert!(built >= newest, "{} is older than {source}: {rebuild}", path.display());
+        }
     }
 }
 
-fn files_under(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    entries.flatten().map(|e| e.path()).flat_map(|p| if p.is_dir() { files_under(&p) } else { vec![p] }).collect()
+/// The sources of a dep-info file's first rule (`binary: source source ...`).
+fn dep_info_sources(dep_info: &str) -> impl Iterator<Item = &str> {
+    let first_rule = dep_info.lines().next().unwrap_or_default();
+    first_rule.split_once(": ").map_or("", |(_, sources)| sources).split_whitespace()
+}
+
+fn modified(path: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(path).ok()?.modified().ok()
 }
 
 pub fn scratch() -> tempfile::TempDir {

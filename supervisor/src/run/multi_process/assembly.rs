@@ -115,6 +115,27 @@ impl Assembler {
         Some(messages)
     }
 
+    /// What `tick` still lacks to be complete (for an error: the run ended without it).
+    pub fn missing(&self, tick: u64, liveness: &Liveness) -> Vec<String> {
+        let mut missing = Vec::new();
+        let mut lacks = |has: bool, what: String| {
+            if !has {
+                missing.push(what);
+            }
+        };
+        lacks(self.body_states.contains_key(&tick), "the body state".into());
+        lacks(!liveness.is_up(AgentId::Body, tick) || self.body_commands.contains_key(&tick), "the body command".into());
+        for leg in LegId::ALL {
+            let i = leg.index();
+            lacks(self.sensors.get(&tick).is_some_and(|s| s[i].is_some()), format!("{leg}'s sensors"));
+            if liveness.is_up(AgentId::Leg(leg), tick) {
+                lacks(self.states.get(&tick).is_some_and(|s| s[i].is_some()), format!("{leg}'s state"));
+                lacks(self.commands.get(&tick).is_some_and(|c| c[i].is_some()), format!("{leg}'s command"));
+            }
+        }
+        missing
+    }
+
     /// Drop what is left of ticks already taken (late messages of agents that were down).
     fn forget_up_to(&mut self, tick: u64) {
         fn keep_after<T>(map: &mut BTreeMap<u64, T>, tick: u64) {

@@ -379,8 +379,15 @@ impl<'a> Supervisor<'a> {
                         self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
                         Ok(())
                     }
+                    // An agent that stepped every tick waits for the recorder's finish, and
+                    // gives up after a while: the recorder is stuck at an incomplete tick.
                     (_, Ok(status)) if status.success() => {
-                        Err(RunError::Child { name, pid, what: format!("exited early, at tick {} of {}", self.next, self.ticks) })
+                        let missing = self.assembler.missing(self.next, &self.liveness).join(", ");
+                        let what = format!(
+                            "stepped every tick and stopped waiting for the recorder, which is stuck at tick {} of {}: it lacks {missing}",
+                            self.next, self.ticks
+                        );
+                        Err(RunError::Child { name, pid, what })
                     }
                     (_, status) => Err(RunError::Child { name, pid, what: describe(&status) }),
                 }
