@@ -29,7 +29,9 @@
 //!   front and rear legs). From its neighbours' published foot positions a leg can therefore
 //!   tell, locally, how far the centre of mass (the body origin) would be from the new
 //!   support edge; below `min_stability_margin` it does not lift off yet (it waits for a
-//!   neighbour to step), like an inhibited leg.
+//!   neighbour to step), like an inhibited leg. Our reading where the paper is silent: the
+//!   rest of the support lies on the side of that edge where the legs across the body stand,
+//!   so a foot standing inside its neighbours' edge (a middle leg turning) loses nothing.
 //! - Forward shifts add up to at most `max_forward_shift` and are cleared when the leg lifts
 //!   off: each stance starts from the nominal PEP.
 //! - **"Rear" is along the direction of travel** (`schemas::Travel`, from the body command
@@ -633,6 +635,13 @@ pub fn stopped_from_the_front(force: &[f64; 3], direction: &nalgebra::Vector3<f6
 /// `None` if a neighbour's state is missing or it is not in stance: then the rest of the
 /// polygon is unknown and the guard does not apply.
 ///
+/// The rest of the support lies on the side of that line where the legs across the body
+/// stand: the side of the point opposite my foot through the body's centre. (Not "the side
+/// away from my foot": walking straight my foot bulges the polygon beyond the line, but
+/// turning, a middle foot can stand inside the line of its front and rear neighbours, and
+/// lifting it loses no support at all. Read the other way, turning in place held the middle
+/// legs back so long that they stepped once for every two steps of the others.)
+///
 /// The guard looks at the moment of lift-off only. Predicting the end of the swing (the
 /// neighbours' feet drift back meanwhile) was tried and made legs wait until their rear
 /// limit, which is worse; the body agent's speed governor covers the drift instead.
@@ -648,10 +657,8 @@ pub fn support_margin_without(me: LegId, my_foot: [f64; 3], seen: &Observations)
     }
     // Signed distance of a point from line a-b (positive to its left).
     let side = |p: [f64; 2]| (dx * (p[1] - a[1]) - dy * (p[0] - a[0])) / length;
-    let (origin, mine) = (side([0.0, 0.0]), side(me));
-    // The lost triangle (a, me, b) lies on my side of the line: the centre of mass is safe
-    // when it is on the other side, or my foot is (nearly) on the line itself.
-    if origin * mine < 0.0 || mine.abs() < 1e-3 { Some(origin.abs()) } else { Some(-origin.abs()) }
+    let (origin, rest_of_support) = (side([0.0, 0.0]), side([-me[0], -me[1]]));
+    if origin * rest_of_support > 0.0 { Some(origin.abs()) } else { Some(-origin.abs()) }
 }
 
 /// The two legs whose feet border mine on the support polygon of a standing hexapod.
@@ -1014,6 +1021,9 @@ mod tests {
         o.latest[R3.index()] = Some(standing(R3, -0.2, -0.32));
         let middle = support_margin_without(R2, [0.0, -0.3205, -0.14], &o).unwrap();
         assert!((middle - 0.32).abs() < 1e-9, "{middle}");
+        // Turning: a middle foot inside its neighbours' line holds up nothing they do not.
+        let inside = support_margin_without(R2, [0.1, -0.28, -0.14], &o).unwrap();
+        assert!((inside - 0.32).abs() < 1e-9, "{inside}");
         // A swinging neighbour: unknown.
         o.latest[R3.index()] = Some(state(R3, LegPhase::Swing));
         assert_eq!(support_margin_without(R2, [0.0, -0.32, -0.14], &o), None);

@@ -74,27 +74,33 @@ fn a_circle_of_radius_1_m_closes_within_a_tenth_of_its_circumference() {
     assert!(!walk.body_ground_contact);
 }
 
+/// Measured: converged at 7.71 s (3.43 cycles), tripod-like. Irregular while rule 1's
+/// stability guard took a middle foot standing inside its neighbours' support edge for one
+/// holding the body up: the middle legs then stepped once for two steps of the others.
 #[test]
-fn turning_in_place_makes_a_full_turn_on_the_spot() {
+fn turning_in_place_makes_a_full_turn_on_the_spot_in_a_steady_gait() {
     let turn = BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.2 };
     let walk = walk(VelocityProfile::Constant(turn), InitialPose::Nominal, std::f64::consts::TAU / turn.yaw_rate);
+    let converged = walk.metrics.convergence_time();
+    let cycles = converged.zip(walk.metrics.gait().median_period()).map(|(t, period)| t / period);
+    assert!(cycles.is_some_and(|c| c < 4.0), "turning in place converged at {converged:?} s, {cycles:?} cycles");
+    assert_ne!(walk.metrics.pattern(), GaitPattern::Irregular);
     assert!((walk.turned - std::f64::consts::TAU).abs() < 0.1 * std::f64::consts::TAU, "turned {:.1} deg", walk.turned.to_degrees());
     assert!(walk.end[0].hypot(walk.end[1]) < 0.05, "drifted to {:?}", walk.end);
     assert!(!walk.body_ground_contact);
 }
 
-/// Measured: 2.70 cycles (5.41 s): after the reversal R3 lands just too late to step with
-/// its half, waits a step and rejoins it one cycle later. This start's reversal sits at such
-/// a tie for any step size: 1.51 cycles with the 1 ms steps of before 2026-12-21, 1.93 with
-/// 0.5 ms steps (whose nominal start puts the other tripod first). Over eight random starts
-/// (seeds 0-7) it takes 0-1.79 cycles, median 1.53 (1 ms steps: 0.81-2.01, median 1.30).
+/// Measured: 1.42 cycles (2.85 s). Without rule 15 (a stance making up a deep slowdown)
+/// 2.70 cycles: the governor slows the reversal's first step deeply, R3 lands just too late
+/// to step with its half, waits a step and rejoins it one cycle later. Over eight random
+/// starts (seeds 0-7) 0.01-1.77 cycles, median 1.15.
 #[test]
-fn reversing_on_the_way_the_gait_is_steady_again_within_three_cycles() {
+fn reversing_on_the_way_the_gait_is_steady_again_within_one_and_a_half_cycles() {
     let profile: VelocityProfile = "0:0.1,0,0;10:-0.1,0,0".parse().unwrap();
     let walk = walk(profile, InitialPose::Nominal, 25.0);
     let (settled, cycles) = steady_again(&walk, 10.0, 25.0);
     eprintln!("reversed at 10 s: steady again after {settled:?} s = {cycles:?} cycles; ended at {:?}", walk.end);
-    assert!(cycles.is_some_and(|c| c <= 2.75), "{settled:?} s, {cycles:?} cycles");
+    assert!(cycles.is_some_and(|c| c <= 1.5), "{settled:?} s, {cycles:?} cycles");
     assert!(walk.end[0].abs() < 0.6, "ended at {:?}", walk.end);
     assert!(!walk.body_ground_contact);
 }
