@@ -183,7 +183,14 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let paused: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
-    assert_eq!(restarts(&paused), Vec::<serde_json::Value>::new(), "{paused}");
+    // Failed twice (in a CI run; once in eight runs of this binary on 2 cores), not
+    // understood yet: say all we know.
+    assert_eq!(
+        restarts(&paused),
+        Vec::<serde_json::Value>::new(),
+        "{paused}\nstopped and continued: {children:?}\nstderr: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
     assert_eq!(deterministic(&paused), deterministic(&reference));
 }
@@ -203,28 +210,21 @@ fn with_the_overlapped_schedule_a_faulted_run_equals_in_process() {
     assert_nothing_left(&pids_of(&multi));
 }
 
+/// The summary of a run of `duration` s on the realtime clock with these faults; an agent
+/// is hung after 40 silent periods (0.2 s): a busy machine's agent is often late, not silent.
+fn realtime_run(duration: &str, faults: &[&str]) -> serde_json::Value {
+    let dir = scratch();
+    let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
+    let mut args = vec!["run", "--clock", "realtime", "--duration", duration, "--config", config.to_str().unwrap()];
+    for fault in faults {
+        args.extend(["--fault", fault]);
+    }
+    run_summary(&args, &dir, "realtime.json").1
+}
+
 #[test]
 fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
-    let dir = scratch();
-    // Hung after 40 silent periods (0.2 s): a busy debug build is often late, not silent.
-    let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
-    let (_, summary) = run_summary(
-        &[
-            "run",
-            "--clock",
-            "realtime",
-            "--duration",
-            "4",
-            "--config",
-            config.to_str().unwrap(),
-            "--fault",
-            "kill:L2@1",
-            "--fault",
-            "stop:R1@2+1.0",
-        ],
-        &dir,
-        "realtime.json",
-    );
+    let summary = realtime_run("4", &["kill:L2@1", "stop:R1@2+1.0"]);
     let restarts = restarts(&summary);
     assert_eq!(restarts.len(), 2, "{restarts:?}");
     for restart in &restarts {
@@ -248,29 +248,11 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
 
 #[test]
 fn on_the_realtime_clock_a_leg_killed_before_it_answered_its_last_ticks_stalls_no_tick() {
-    let dir = scratch();
-    let config = robot_config(&dir, "realtime.toml", &[("hang_periods = 10", "hang_periods = 40")]);
     // L2 is stopped for 40 ms (8 ticks, too short to be hung) and killed 20 ms in, so it
     // never answered the ticks since the stop. Down from the kill's tick, those ticks would
     // wait for its messages forever and the run would stall (as it once did in CI, with a
     // leg that was only late).
-    let (_, summary) = run_summary(
-        &[
-            "run",
-            "--clock",
-            "realtime",
-            "--duration",
-            "2",
-            "--config",
-            config.to_str().unwrap(),
-            "--fault",
-            "stop:L2@0.8+0.04",
-            "--fault",
-            "kill:L2@0.82",
-        ],
-        &dir,
-        "realtime.json",
-    );
+    let summary = realtime_run("2", &["stop:L2@0.8+0.04", "kill:L2@0.82"]);
     let kill = &restarts(&summary)[1];
     assert_eq!((&kill["fault"], &kill["outcome"]), (&"kill".into(), &"restarted".into()), "{kill}");
     assert_eq!(summary["messages"]["dropped"], 0);

@@ -59,14 +59,36 @@ fn each_leg<T: iceoryx2::prelude::ZeroCopySend + std::fmt::Debug + 'static>(
     LegId::ALL.iter().map(|&leg| bus::subscriber(node, &name(leg))).collect()
 }
 
-/// Whether every leg that took part sent its message.
-fn all_in<T>(legs: Option<&[Option<T>; 6]>, up: impl Fn(LegId) -> bool) -> bool {
-    LegId::ALL.iter().all(|&leg| !up(leg) || legs.is_some_and(|l| l[leg.index()].is_some()))
+/// Whether `leg`'s message is among a tick's.
+fn has<T>(legs: Option<&[Option<T>; 6]>, leg: LegId) -> bool {
+    legs.is_some_and(|l| l[leg.index()].is_some())
 }
 
 /// Only the messages of legs that took part.
 fn only_up<T: Copy>(legs: [Option<T>; 6], up: impl Fn(LegId) -> bool) -> [Option<T>; 6] {
     std::array::from_fn(|i| legs[i].filter(|_| up(LegId::ALL[i])))
+}
+
+/// A message a tick is waiting for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Part {
+    BodyState,
+    BodyCommand,
+    Sensors(LegId),
+    State(LegId),
+    Command(LegId),
+}
+
+impl std::fmt::Display for Part {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Part::BodyState => f.write_str("the body state"),
+            Part::BodyCommand => f.write_str("the body command"),
+            Part::Sensors(leg) => write!(f, "{leg}'s sensors"),
+            Part::State(leg) => write!(f, "{leg}'s state"),
+            Part::Command(leg) => write!(f, "{leg}'s command"),
+        }
+    }
 }
 
 /// Messages of ticks not yet complete.
@@ -91,16 +113,11 @@ impl Assembler {
         if !self.physics_moved_past(tick, physics_finished) {
             return None;
         }
-        let leg_up = |leg: LegId| liveness.is_up(AgentId::Leg(leg), tick);
-        let body_up = liveness.is_up(AgentId::Body, tick);
-        let complete = self.sensors.get(&tick)?.iter().all(Option::is_some)
-            && self.body_states.contains_key(&tick)
-            && all_in(self.states.get(&tick), leg_up)
-            && all_in(self.commands.get(&tick), leg_up)
-            && (!body_up || self.body_commands.contains_key(&tick));
-        if !complete {
+        if self.lacking(tick, liveness).next().is_some() {
             return None;
         }
+        let leg_up = |leg: LegId| liveness.is_up(AgentId::Leg(leg), tick);
+        let body_up = liveness.is_up(AgentId::Body, tick);
         let messages = TickMessages {
             tick,
             sensors: self.sensors.remove(&tick)?.map(Option::unwrap),
@@ -115,25 +132,23 @@ impl Assembler {
         Some(messages)
     }
 
-    /// What `tick` still lacks to be complete (for an error: the run ended without it).
-    pub fn missing(&self, tick: u64, liveness: &Liveness) -> Vec<String> {
-        let mut missing = Vec::new();
-        let mut lacks = |has: bool, what: String| {
-            if !has {
-                missing.push(what);
-            }
-        };
-        lacks(self.body_states.contains_key(&tick), "the body state".into());
-        lacks(!liveness.is_up(AgentId::Body, tick) || self.body_commands.contains_key(&tick), "the body command".into());
-        for leg in LegId::ALL {
-            let i = leg.index();
-            lacks(self.sensors.get(&tick).is_some_and(|s| s[i].is_some()), format!("{leg}'s sensors"));
-            if liveness.is_up(AgentId::Leg(leg), tick) {
-                lacks(self.states.get(&tick).is_some_and(|s| s[i].is_some()), format!("{leg}'s state"));
-                lacks(self.commands.get(&tick).is_some_and(|c| c[i].is_some()), format!("{leg}'s command"));
-            }
-        }
-        missing
+    /// The messages `tick` still lacks to be complete: the body state and every leg's
+    /// sensors always, a state and a command of every leg and a command of the body that
+    /// took part.
+    pub fn lacking<'a>(&'a self, tick: u64, liveness: &'a Liveness) -> impl Iterator<Item = Part> + 'a {
+        let body = [
+            (!self.body_states.contains_key(&tick)).then_some(Part::BodyState),
+            (liveness.is_up(AgentId::Body, tick) && !self.body_commands.contains_key(&tick)).then_some(Part::BodyCommand),
+        ];
+        let legs = LegId::ALL.into_iter().flat_map(move |leg| {
+            let up = liveness.is_up(AgentId::Leg(leg), tick);
+            [
+                (!has(self.sensors.get(&tick), leg)).then_some(Part::Sensors(leg)),
+                (up && !has(self.states.get(&tick), leg)).then_some(Part::State(leg)),
+                (up && !has(self.commands.get(&tick), leg)).then_some(Part::Command(leg)),
+            ]
+        });
+        body.into_iter().chain(legs).flatten()
     }
 
     /// Drop what is left of ticks already taken (late messages of agents that were down).
@@ -146,5 +161,43 @@ impl Assembler {
         keep_after(&mut self.states, tick);
         keep_after(&mut self.commands, tick);
         keep_after(&mut self.body_commands, tick);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use schemas::DownCause;
+
+    use super::*;
+
+    /// Tick 0 with every message but L2's state and command.
+    fn all_but_l2() -> Assembler {
+        let mut assembler = Assembler::default();
+        assembler.sensors.insert(0, [Some(LegSensors::default()); 6]);
+        let mut states = [Some(LegState::default()); 6];
+        states[LegId::L2.index()] = None;
+        assembler.states.insert(0, states);
+        let mut commands = [Some(LegCommand::default()); 6];
+        commands[LegId::L2.index()] = None;
+        assembler.commands.insert(0, commands);
+        assembler.body_states.insert(0, BodyState::default());
+        assembler.body_states.insert(1, BodyState::default());
+        assembler.body_commands.insert(0, BodyCommand::default());
+        assembler
+    }
+
+    #[test]
+    fn a_tick_waits_for_the_messages_of_every_leg_that_took_part_and_says_which_it_lacks() {
+        let mut assembler = all_but_l2();
+        let liveness = Liveness::new();
+        let lacking: Vec<String> = assembler.lacking(0, &liveness).map(|p| p.to_string()).collect();
+        assert_eq!(lacking, ["L2's state", "L2's command"]);
+        assert!(assembler.take(0, &liveness, false).is_none());
+
+        let mut l2_down = Liveness::new();
+        l2_down.mark_down(AgentId::Leg(LegId::L2), 0, None, DownCause::Dead);
+        assert_eq!(assembler.lacking(0, &l2_down).count(), 0);
+        let tick = assembler.take(0, &l2_down, false).expect("complete without the leg that was down");
+        assert_eq!(tick.leg_states[LegId::L2.index()], None);
     }
 }

@@ -382,7 +382,8 @@ impl<'a> Supervisor<'a> {
                     // An agent that stepped every tick waits for the recorder's finish, and
                     // gives up after a while: the recorder is stuck at an incomplete tick.
                     (_, Ok(status)) if status.success() => {
-                        let missing = self.assembler.missing(self.next, &self.liveness).join(", ");
+                        let missing: Vec<String> = self.assembler.lacking(self.next, &self.liveness).map(|p| p.to_string()).collect();
+                        let missing = missing.join(", ");
                         let what = format!(
                             "stepped every tick and stopped waiting for the recorder, which is stuck at tick {} of {}: it lacks {missing}",
                             self.next, self.ticks
