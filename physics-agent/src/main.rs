@@ -15,8 +15,8 @@
 //! period late, the schedule slips (`schedule.rs`).
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
 //! agents then) and, after its last tick, `clock_slips=S clock_slipped_us=U`,
-//! `leg_deadline_misses=L` and `deadline_misses=N` (legs and body; the last line says
-//! physics is done). Its latency histograms (`command`, `tick`; `tick_start` on the
+//! `leg_deadline_misses=L`, `thread_cpu_us=C` (the CPU time its stepping thread spent) and
+//! `deadline_misses=N` (legs and body; the last line says physics is done). Its latency histograms (`command`, `tick`; `tick_start` on the
 //! realtime clock) are in the run directory by then.
 
 mod clock;
@@ -180,6 +180,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     println!("clock_slips={slips} clock_slipped_us={}", slipped.as_micros());
     println!("{}", misses.causes.finish().to_line());
     println!("leg_deadline_misses={}", misses.legs);
+    println!("thread_cpu_us={}", runtime::cpu::this_thread().as_micros());
     println!("deadline_misses={}", misses.legs + misses.body);
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     bus::wait_events(&finish, Duration::from_secs(30))?;

@@ -12,16 +12,33 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
     let output = hexapod().args(["bench", "throughput", "--duration", "1", "--json"]).arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let table = String::from_utf8_lossy(&output.stdout);
-    for row in ["machine", "multi-process", "in-process", "ratio", "legs remote", "physics step", "control tick"] {
+    for row in ["machine", "multi-process", "in-process", "ratio", "cpu time", "ratio bound", "legs remote", "physics step", "control tick"] {
         assert!(table.contains(row), "{table}");
     }
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let throughput = &document["throughput"];
-    for key in
-        ["multi_process_rtf", "in_process_rtf", "ratio", "legs_remote_rtf", "physics_step_us", "physics_us_per_simulated_ms", "control_tick_us"]
-    {
+    for key in [
+        "multi_process_rtf",
+        "in_process_rtf",
+        "ratio",
+        "legs_remote_rtf",
+        "physics_step_us",
+        "physics_us_per_simulated_ms",
+        "control_tick_us",
+        "multi_process_cpu_s",
+        "physics_thread_cpu_s",
+        "in_process_cpu_s",
+        "ratio_bound_physics_thread",
+        "ratio_bound_cores",
+    ] {
         assert!(throughput[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {document}");
     }
+    // The bounds are bounds: physics' one thread cannot spend more CPU time than the run
+    // lasted, nor all processes more than the cores give (1 % for the accounting's grain).
+    let value = |key: &str| throughput[key].as_f64().unwrap();
+    assert!(value("physics_thread_cpu_s") < value("multi_process_cpu_s"), "{document}");
+    assert!(value("ratio") <= value("ratio_bound_physics_thread") * 1.01, "{document}");
+    assert!(value("ratio") <= value("ratio_bound_cores") * 1.01, "{document}");
     // The built-in robot's step, in ms of simulated time.
     let dt_ms = schemas::RobotDescription::default_robot().physics.dt * 1e3;
     let per_ms = throughput["physics_step_us"].as_f64().unwrap() / dt_ms;

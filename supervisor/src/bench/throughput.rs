@@ -4,11 +4,18 @@
 //! Real-time factor = simulated time / wall time of the whole run, start-up included; the
 //! physics step and control tick costs come from the in-process run, where each is timed
 //! on its own.
+//!
+//! What bounds the ratio, from the CPU time the kernel accounted to each run: the
+//! multi-process run cannot take less wall time than physics' stepping thread spent on the
+//! CPU (it steps every tick, one after the other), nor less than all its processes' CPU time
+//! spread over the machine's cores. So the ratio is at most in-process wall / physics'
+//! thread CPU, and at most cores x in-process wall / multi-process CPU.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use runtime::cpu;
 use schemas::{Clock, LegId};
 use serde::Serialize;
 
@@ -37,16 +44,36 @@ pub struct Throughput {
     pub in_process_wall_s: f64,
     /// When a tick's commands act: "serial" or "overlapped" (`physics.tick_schedule`).
     pub tick_schedule: &'static str,
+    /// CPU time (user + system) of all nine processes and the supervisor in the
+    /// multi-process run (s).
+    pub multi_process_cpu_s: f64,
+    /// Of that, physics' stepping thread (s).
+    pub physics_thread_cpu_s: f64,
+    /// CPU time of the in-process run (s).
+    pub in_process_cpu_s: f64,
+    /// The highest ratio physics' thread allows: in-process wall / physics' thread CPU.
+    pub ratio_bound_physics_thread: f64,
+    /// The highest ratio the machine's cores allow: cores x in-process wall / multi-process CPU.
+    pub ratio_bound_cores: f64,
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, BenchError> {
+pub fn measure(
+    setup: &RunSetup,
+    ticks: u64,
+    cores: usize,
+    stop: &Arc<AtomicBool>,
+    mut progress: impl FnMut(&str),
+) -> Result<Throughput, BenchError> {
     let period = setup.robot.physics.control_period;
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");
     let started = Instant::now();
-    multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?;
+    let (own_cpu, children_cpu) = (cpu::this_process(), cpu::reaped_children());
+    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?;
     let multi_wall = started.elapsed().as_secs_f64();
+    let multi_cpu = ((cpu::this_process() - own_cpu) + (cpu::reaped_children() - children_cpu)).as_secs_f64();
+    let physics_thread_cpu = facts.physics_thread_cpu_us as f64 * 1e-6;
 
     progress("multi-process lockstep run, L1, L2, L3 on a loopback host daemon over Zenoh");
     let host = LoopbackHost::start()?;
@@ -61,8 +88,10 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
 
     progress("in-process run");
     let started = Instant::now();
+    let own_cpu = cpu::this_process();
     let costs = in_process::run(setup, ticks, |_| {})?.costs;
     let in_wall = started.elapsed().as_secs_f64();
+    let in_cpu = (cpu::this_process() - own_cpu).as_secs_f64();
     let steps = costs.ticks * u64::from(setup.robot.physics.substeps());
     let physics_step_us = costs.physics.as_secs_f64() * 1e6 / steps.max(1) as f64;
     let (multi_process_rtf, in_process_rtf) = (sim_time / multi_wall, sim_time / in_wall);
@@ -78,5 +107,10 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
         multi_process_wall_s: multi_wall,
         in_process_wall_s: in_wall,
         tick_schedule: setup.robot.physics.tick_schedule.as_str(),
+        multi_process_cpu_s: multi_cpu,
+        physics_thread_cpu_s: physics_thread_cpu,
+        in_process_cpu_s: in_cpu,
+        ratio_bound_physics_thread: in_wall / physics_thread_cpu.max(f64::MIN_POSITIVE),
+        ratio_bound_cores: cores as f64 * in_wall / multi_cpu.max(f64::MIN_POSITIVE),
     })
 }

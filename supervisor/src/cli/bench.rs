@@ -95,7 +95,9 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
         BenchCommand::Throughput(args) => {
             let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             args.tick_schedule.apply_to(&mut setup.robot);
-            let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
+            let cores = Machine::this().cores;
+            let result =
+                throughput::measure(&setup, ticks, cores, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
             report(&args.json, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
         BenchCommand::Latency(args) => latency(&args, config),
@@ -286,6 +288,20 @@ fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Thro
         ),
         ("in-process", format!("{:.2} s wall: x{:.2} real time", result.in_process_wall_s, result.in_process_rtf)),
         ("ratio", format!("{:.2} (multi-process / in-process real-time factor)", result.ratio)),
+        (
+            "cpu time",
+            format!(
+                "multi-process {:.2} s (physics' stepping thread {:.2} s), in-process {:.2} s",
+                result.multi_process_cpu_s, result.physics_thread_cpu_s, result.in_process_cpu_s
+            ),
+        ),
+        (
+            "ratio bound",
+            format!(
+                "{:.2} from physics' thread (in-process wall / its CPU), {:.2} from the cores (cores x in-process wall / multi-process CPU)",
+                result.ratio_bound_physics_thread, result.ratio_bound_cores
+            ),
+        ),
         ("legs remote", format!("x{:.2} real time, L1, L2, L3 on a host daemon over Zenoh (loopback TCP, same cores)", result.legs_remote_rtf)),
         (
             "physics step",

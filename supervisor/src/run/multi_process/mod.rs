@@ -73,6 +73,8 @@ pub struct ProcessFacts {
     /// and the time lost in all (us).
     pub clock_slips: u64,
     pub clock_slipped_us: u64,
+    /// CPU time physics' stepping thread spent in the run (us): no run can take less wall time.
+    pub physics_thread_cpu_us: u64,
 }
 
 /// A fresh namespace for one run: process id and time, so parallel runs never collide.
@@ -355,6 +357,9 @@ impl<'a> Supervisor<'a> {
                 }
                 if let Some(n) = line.strip_prefix("leg_deadline_misses=") {
                     self.facts.leg_deadline_misses = n.trim().parse().unwrap_or(0);
+                }
+                if let Some(n) = line.strip_prefix("thread_cpu_us=") {
+                    self.facts.physics_thread_cpu_us = n.trim().parse().unwrap_or(0);
                 }
                 if let Some(n) = line.strip_prefix("deadline_misses=") {
                     self.facts.deadline_misses = n.trim().parse().unwrap_or(0);
