@@ -37,12 +37,17 @@
 //! - **"Rear" is along the direction of travel** (`schemas::Travel`, from the body command
 //!   every leg receives): walking backwards the front legs promote the middle ones, the
 //!   middle legs the rear ones, and the hindmost pair along the travel wins lift-off ties.
-//!   Sideways walking and turning in place have no rear along the travel; they keep the
-//!   body's rear-to-front order: rules 2 and 3 need *a* fixed wave order to coordinate, not
-//!   a particular one. Measured (in physics, nominal or random start): backwards at 0.1 m/s
-//!   settles tripod-like like forwards (seed 0: t_c 1.2 s); sideways at 0.05 m/s settles
-//!   tetrapod-like but late (20 s); turning in place at 0.2 rad/s walks but stays irregular,
-//!   which is still open.
+//!   Sideways walking has no rear along the travel; it keeps the body's rear-to-front
+//!   order: rules 2 and 3 need *a* fixed wave order to coordinate, not a particular one.
+//!   Turning tighter than the body is wide (in place) the two sides travel opposite ways,
+//!   and one order for both ran with one side's travel and against the other's: the sides
+//!   settled to periods 0.7 % apart and drifted against each other (0.2 rad/s: steady only
+//!   after 3.4 cycles from the nominal pose). There each side's rear is along its own travel
+//!   (`schemas::Travel::Spin`, [`travel`]) and the promotions run in one ring through both
+//!   sides, where the gait is two halves; a wave (slower turning) keeps the body's order.
+//!   Measured (in physics, nominal or random start): backwards at 0.1 m/s settles
+//!   tripod-like like forwards (seed 0: t_c 1.2 s); turning in place: README ("Walking in
+//!   other directions").
 //! - **Rule 5, a searching leg is no support** (ours, for uneven ground). A leg that found no
 //!   ground at its AEP keeps lowering its foot (`Search`); until it feels contact it carries
 //!   nothing, so for rule 1 it counts like a swinging neighbour: the legs next to it do not
@@ -494,9 +499,24 @@ pub fn other_half_swinging(me: LegId, seen: &Observations) -> bool {
 }
 
 /// Rule 10: in a clash of first swings (two diagonally opposite legs lifting off on the same
-/// tick) the front one of the two along the travel yields; the rear one swings on.
+/// tick) the front one of the two along the travel yields; the rear one swings on. Spinning,
+/// the two stand equally far back along their own sides' travels: the right one yields (as
+/// the handshake lets the left one go first).
 pub fn yields_in_a_clash(me: LegId, travel: Travel) -> bool {
-    me.hindmost_rank(travel) == 1
+    let rank = |leg: LegId| (leg.hindmost_rank(travel), u8::from(leg.side() == schemas::Side::Left));
+    match me.segment() {
+        schemas::Segment::Middle => false,
+        _ => rank(me) < rank(diagonal(me)),
+    }
+}
+
+/// The front or rear leg diagonally opposite a front or rear leg (L1 <-> R3, R1 <-> L3).
+fn diagonal(corner: LegId) -> LegId {
+    let segment = match corner.segment() {
+        schemas::Segment::Front => schemas::Segment::Rear,
+        _ => schemas::Segment::Front,
+    };
+    LegId::at(corner.side().opposite(), segment)
 }
 
 /// The legs two steps from `me` (a neighbour's neighbours, neither `me` nor my neighbours):
@@ -523,6 +543,53 @@ pub const FOLDED_WAVE_SLOTS: f64 = 3.05;
 pub fn swing_slots(stride: f64, speed: f64, t_swing: f64) -> f64 {
     if speed > 0.0 { stride / (speed * t_swing) + 1.0 } else { 0.0 }
 }
+
+/// Where the feet stand, for telling which way each side travels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// How far the feet stand either side of the body's centre line (m; a middle leg's
+    /// nominal foot).
+    pub side_width: f64,
+    /// The nominal feet's mean distance from the body's centre (m): turning in place at a
+    /// yaw rate w, the feet move at about w times this.
+    pub turn_radius: f64,
+}
+
+impl Footprint {
+    pub fn of(robot: &schemas::RobotDescription) -> Footprint {
+        let distance = |leg: LegId| {
+            let [x, y, _] = robot.nominal_foot(leg);
+            x.hypot(y)
+        };
+        Footprint {
+            side_width: robot.nominal_foot(LegId::L2)[1].abs(),
+            turn_radius: LegId::ALL.into_iter().map(distance).sum::<f64>() / LegId::ALL.len() as f64,
+        }
+    }
+}
+
+/// Which way each side travels for the rules' hierarchy (see `schemas::Travel`): along the
+/// body, or each side its own way when the body turns tighter than it is wide. Each side's
+/// own order is our reading for a tripod's two halves (rules 8-10): where the turn's steady
+/// gait is a wave instead (feet moving at `|yaw_rate| * turn_radius`, slow enough for
+/// [`WAVE_SLOTS`] slots), both sides keep the body's order, because rule 13 makes the
+/// hindmost pair each other's wave predecessors, and spinning the two hindmost legs stand
+/// diagonally apart (measured, turning in place at 0.1 rad/s, tetrapod-like, four random
+/// starts: 4.1-6.1 cycles with each side's order, 0.8-2.9 with the body's). Every leg
+/// computes this from the same body command and robot, so all agree.
+pub fn travel(body: &schemas::BodyCommand, footprint: Footprint, gait: &schemas::GaitSpec) -> Travel {
+    let travel = Travel::of_walk(body.forward_velocity, body.yaw_rate, footprint.side_width);
+    if !matches!(travel, Travel::Spin { .. }) {
+        return travel;
+    }
+    // The walk's speed at the feet, not the governed body's (see rule 13).
+    let speed = (body.yaw_rate * footprint.turn_radius).abs() / body.governor_scale.max(MIN_WALK_SCALE);
+    let stride = crate::gaits::free_gait_stride(gait.stride, gait.max_stride, speed, gait.t_swing);
+    if swing_slots(stride, speed, gait.t_swing) >= WAVE_SLOTS { Travel::Forward } else { travel }
+}
+
+/// Below this governor scale the command says nothing about the walk's speed.
+const MIN_WALK_SCALE: f64 = 1e-3;
 
 /// Rule 13: did a leg two steps away begin to be held back by a swing at most `window` (s)
 /// ago? For a foremost leg not held itself, the swing is its diagonal hindmost leg's.
@@ -727,6 +794,19 @@ mod tests {
             o.before[leg.index()] = phase;
         }
         o
+    }
+
+    #[test]
+    fn turning_in_place_each_side_has_its_own_rear_where_the_gait_is_two_halves_but_not_in_a_wave() {
+        let robot = schemas::RobotDescription::default_robot();
+        let footprint = Footprint::of(&robot);
+        let turning = |yaw_rate| schemas::BodyCommand { yaw_rate, governor_scale: 1.0, ..Default::default() };
+        assert_eq!(travel(&turning(0.2), footprint, &robot.gait), Travel::Spin { backward: schemas::Side::Left });
+        assert_eq!(travel(&turning(-0.3), footprint, &robot.gait), Travel::Spin { backward: schemas::Side::Right });
+        // Slow enough for rule 13's wave: the body's order.
+        assert_eq!(travel(&turning(0.1), footprint, &robot.gait), Travel::Forward);
+        let walking = schemas::BodyCommand { forward_velocity: 0.1, yaw_rate: 0.1, governor_scale: 1.0, ..Default::default() };
+        assert_eq!(travel(&walking, footprint, &robot.gait), Travel::Forward);
     }
 
     #[test]

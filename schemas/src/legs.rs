@@ -10,20 +10,51 @@ use serde::{Deserialize, Serialize};
 
 /// Which way the body travels along its own x axis. The rules' rear-to-front hierarchy
 /// (promotions, lift-off priority) runs along it: walking backwards, the front legs are the
-/// "rear" ones. Sideways walking and turning in place have no rear along the travel; they
-/// keep the body's own rear-to-front order (our reading: the rules need *a* fixed wave order,
-/// not a particular one). See `leg_agent::rules`.
+/// "rear" ones. Sideways walking has no rear along the travel; it keeps the body's own
+/// rear-to-front order (our reading: the rules need *a* fixed wave order, not a particular
+/// one). Turning tighter than the body is wide (in place) the two sides travel opposite
+/// ways, and each side's rear is along its own travel ([`Travel::Spin`]; the rules use it
+/// for a tripod's halves, see `leg_agent::rules::travel`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Travel {
     Forward,
     Backward,
+    /// The feet on the `backward` side swing backwards along the body, the other side's
+    /// forwards. Why each side its own order: with one order for both, one side's wave runs
+    /// against its travel and the other's with it, the two sides settle to periods 0.7 %
+    /// apart (turning in place at 0.2 rad/s: 2.239 s on the side walking backwards, 2.254 s
+    /// on the other, the same mirrored turning the other way) and drift against each other.
+    /// With each side's own order the rules are the same under the half turn about the
+    /// body's centre that maps one side onto the other (L1 <-> R3), as the robot is; the
+    /// hindmost legs are then diagonal (L1 and R3 turning counter-clockwise), and each
+    /// side's foremost leg promotes the other side's hindmost, its contralateral neighbour
+    /// (see [`LegId::promotion_targets`]).
+    Spin { backward: Side },
 }
 
 impl Travel {
-    /// The travel of a body commanded with this forward velocity (m/s): backwards only when
-    /// it is negative.
-    pub fn of(forward_velocity: f64) -> Travel {
-        if forward_velocity < 0.0 { Travel::Backward } else { Travel::Forward }
+    /// The travel of a body commanded to move forwards at `forward_velocity` (m/s) and turn
+    /// at `yaw_rate` (rad/s, counter-clockwise), its feet `side_width` (m) either side of its
+    /// centre line: a side travels backwards where its feet swing backwards, where
+    /// `forward_velocity - yaw_rate * y` at the side's feet is negative. Without turning, or
+    /// turning wider than `side_width`, both sides travel as the body does.
+    pub fn of_walk(forward_velocity: f64, yaw_rate: f64, side_width: f64) -> Travel {
+        let backward = |side: Side| forward_velocity - yaw_rate * side.sign() * side_width < 0.0;
+        match (backward(Side::Left), backward(Side::Right)) {
+            (false, false) => Travel::Forward,
+            (true, true) => Travel::Backward,
+            (true, false) => Travel::Spin { backward: Side::Left },
+            (false, true) => Travel::Spin { backward: Side::Right },
+        }
+    }
+
+    /// Whether the legs on `side` travel backwards.
+    pub fn backward_on(self, side: Side) -> bool {
+        match self {
+            Travel::Forward => false,
+            Travel::Backward => true,
+            Travel::Spin { backward } => side == backward,
+        }
     }
 }
 
@@ -151,27 +182,22 @@ impl LegId {
         [self.ipsilateral_front(), self.ipsilateral_rear(), Some(self.contralateral())].into_iter().flatten().collect()
     }
 
-    /// The ipsilateral leg ahead of this one in the direction of travel, if any.
+    /// The ipsilateral leg ahead of this one in its side's direction of travel, if any.
     pub fn ahead(self, travel: Travel) -> Option<LegId> {
-        match travel {
-            Travel::Forward => self.ipsilateral_front(),
-            Travel::Backward => self.ipsilateral_rear(),
-        }
+        if travel.backward_on(self.side()) { self.ipsilateral_rear() } else { self.ipsilateral_front() }
     }
 
-    /// The ipsilateral leg behind this one in the direction of travel, if any.
+    /// The ipsilateral leg behind this one in its side's direction of travel, if any.
     pub fn behind(self, travel: Travel) -> Option<LegId> {
-        match travel {
-            Travel::Forward => self.ipsilateral_rear(),
-            Travel::Backward => self.ipsilateral_front(),
-        }
+        if travel.backward_on(self.side()) { self.ipsilateral_front() } else { self.ipsilateral_rear() }
     }
 
-    /// How far back this leg stands along the direction of travel: 3 for the hindmost pair
-    /// (L3/R3 walking forwards, L1/R1 walking backwards), 1 for the foremost.
+    /// How far back this leg stands along its side's direction of travel: 3 for the hindmost
+    /// (L3/R3 walking forwards, L1/R1 walking backwards, L1/R3 spinning counter-clockwise),
+    /// 1 for the foremost.
     pub fn hindmost_rank(self, travel: Travel) -> u8 {
-        match (travel, self.segment()) {
-            (Travel::Forward, Segment::Rear) | (Travel::Backward, Segment::Front) => 3,
+        match (travel.backward_on(self.side()), self.segment()) {
+            (false, Segment::Rear) | (true, Segment::Front) => 3,
             (_, Segment::Middle) => 2,
             _ => 1,
         }
@@ -186,11 +212,21 @@ impl LegId {
     /// rear to front. "Rear" is along the direction of travel: walking backwards the front
     /// legs promote the middle ones (see [`Travel`]). The contralateral target is the leg
     /// *diagonally ahead*, which is not an adjacent leg in the rule-1 sense; the promoted leg
-    /// therefore also listens to its promoters (see [`LegId::promoters`]).
+    /// therefore also listens to its promoters (see [`LegId::promoters`]). Spinning, the
+    /// other side's hierarchy runs the other way, so the leg diagonally ahead is not ahead
+    /// along its own side: a leg promotes only its ipsilateral leg ahead, and the foremost
+    /// leg, which would promote nobody, promotes its contralateral neighbour, the other
+    /// side's hindmost. That closes the promotions into one ring through both sides
+    /// (L1 L2 L3 R3 R2 R1 turning counter-clockwise): without it the two hindmost legs go
+    /// by distance alone, one of them steps on its own period (0.6 % shorter) and drifts
+    /// through its half (measured, 0.2 rad/s: from random starts 2.0-8.0 cycles, median
+    /// 5.4, against 1.1-2.3, median 1.3 with the ring).
     pub fn promotion_targets(self, travel: Travel) -> Vec<LegId> {
-        match self.ahead(travel) {
-            None => Vec::new(),
-            Some(ahead) => vec![ahead, ahead.contralateral()],
+        match (self.ahead(travel), travel) {
+            (None, Travel::Spin { .. }) => vec![self.contralateral()],
+            (None, _) => Vec::new(),
+            (Some(ahead), Travel::Spin { .. }) => vec![ahead],
+            (Some(ahead), _) => vec![ahead, ahead.contralateral()],
         }
     }
 
@@ -312,13 +348,35 @@ mod tests {
     }
 
     #[test]
+    fn only_a_turn_tighter_than_the_body_is_wide_spins_and_each_side_then_has_its_own_rear() {
+        assert_eq!(Travel::of_walk(0.1, 0.0, 0.3), Travel::Forward);
+        assert_eq!(Travel::of_walk(-0.1, 0.0, 0.3), Travel::Backward);
+        assert_eq!(Travel::of_walk(0.0, 0.0, 0.3), Travel::Forward);
+        // A circle of radius 0.5 m: both sides travel forwards.
+        assert_eq!(Travel::of_walk(0.05, 0.1, 0.3), Travel::Forward);
+        // Turning in place counter-clockwise the left feet swing backwards.
+        let spin = Travel::of_walk(0.0, 0.2, 0.3);
+        assert_eq!(spin, Travel::Spin { backward: Side::Left });
+        assert_eq!(Travel::of_walk(0.0, -0.2, 0.3), Travel::Spin { backward: Side::Right });
+        assert_eq!((L1.hindmost_rank(spin), R3.hindmost_rank(spin)), (3, 3));
+        assert_eq!((L3.hindmost_rank(spin), R1.hindmost_rank(spin)), (1, 1));
+        // One ring of promotions through both sides: L1 L2 L3 R3 R2 R1 (L1).
+        assert_eq!(L1.promotion_targets(spin), vec![L2]);
+        assert_eq!(L3.promotion_targets(spin), vec![R3]);
+        assert_eq!(R2.promotion_targets(spin), vec![R1]);
+        assert_eq!(R1.promotion_targets(spin), vec![L1]);
+        assert_eq!(L2.promoters(spin), vec![(L1, 0)]);
+        assert_eq!(R3.promoters(spin), vec![(L3, 0)]);
+    }
+
+    #[test]
     fn a_leg_observes_what_it_needs_in_either_direction() {
         // R2, promoted second by L3 (forwards) and by L1 (backwards), must see its promoters
         // and their first choice L2.
         assert_eq!(R2.observed_legs(), vec![L1, L2, L3, R1, R3]);
         assert_eq!(L3.observed_legs(), vec![L2, R2, R3]);
         for leg in LegId::ALL {
-            for travel in [Travel::Forward, Travel::Backward] {
+            for travel in [Travel::Forward, Travel::Backward, Travel::Spin { backward: Side::Left }, Travel::Spin { backward: Side::Right }] {
                 for (promoter, _) in leg.promoters(travel) {
                     assert!(leg.observed_legs().contains(&promoter), "{leg} does not observe its promoter {promoter}");
                 }

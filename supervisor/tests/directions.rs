@@ -74,17 +74,19 @@ fn a_circle_of_radius_1_m_closes_within_a_tenth_of_its_circumference() {
     assert!(!walk.body_ground_contact);
 }
 
-/// Measured: converged at 7.71 s (3.43 cycles), tripod-like. Irregular while rule 1's
-/// stability guard took a middle foot standing inside its neighbours' support edge for one
-/// holding the body up: the middle legs then stepped once for two steps of the others.
+/// Measured: converged at 2.57 s (1.33 cycles), tripod-like, every leg at one period. At
+/// 3.43 cycles while both sides kept the body's one rear-to-front order (it ran with one
+/// side's travel and against the other's, and the sides drifted apart); irregular while rule
+/// 1's stability guard took a middle foot standing inside its neighbours' support edge for
+/// one holding the body up.
 #[test]
 fn turning_in_place_makes_a_full_turn_on_the_spot_in_a_steady_gait() {
     let turn = BodyVelocity { forward: 0.0, lateral: 0.0, yaw_rate: 0.2 };
     let walk = walk(VelocityProfile::Constant(turn), InitialPose::Nominal, std::f64::consts::TAU / turn.yaw_rate);
     let converged = walk.metrics.convergence_time();
     let cycles = converged.zip(walk.metrics.gait().median_period()).map(|(t, period)| t / period);
-    assert!(cycles.is_some_and(|c| c < 4.0), "turning in place converged at {converged:?} s, {cycles:?} cycles");
-    assert_ne!(walk.metrics.pattern(), GaitPattern::Irregular);
+    assert!(cycles.is_some_and(|c| c < 2.0), "turning in place converged at {converged:?} s, {cycles:?} cycles");
+    assert_eq!(walk.metrics.pattern(), GaitPattern::TripodLike);
     assert!((walk.turned - std::f64::consts::TAU).abs() < 0.1 * std::f64::consts::TAU, "turned {:.1} deg", walk.turned.to_degrees());
     assert!(walk.end[0].hypot(walk.end[1]) < 0.05, "drifted to {:?}", walk.end);
     assert!(!walk.body_ground_contact);

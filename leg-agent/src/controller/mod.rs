@@ -27,7 +27,7 @@ mod recoordination;
 mod swing;
 
 use nalgebra::Vector3;
-use schemas::{BodyCommand, LegId, LegPhase, LegSensors, LegState, Travel};
+use schemas::{BodyCommand, LegId, LegPhase, LegSensors, LegState};
 
 pub use self::api::{ControllerConfig, GaitMode, LegInputs, LegOutputs};
 use self::lift_off::{LiftOff, Rule1Room};
@@ -52,6 +52,8 @@ pub struct LegController {
     incarnation: u32,
     /// Foot the nominal stride is centred on (body frame).
     nominal_foot: Vector3<f64>,
+    /// Where the robot's feet stand (the same for every leg): which way each side travels.
+    footprint: rules::Footprint,
     /// The free gait's stride at the walk's speed (m; see `gaits::free_gait_stride`).
     stride: f64,
     /// The walk's stance speed at the nominal foot (m/s): the commanded one before the body
@@ -127,6 +129,7 @@ impl LegController {
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
+            footprint: rules::Footprint::of(robot),
             phase: if sensors.contact { LegPhase::Stance } else { LegPhase::Search },
             foot,
             foot_velocity: Vector3::zeros(),
@@ -264,7 +267,7 @@ impl LegController {
     /// began to be held back by a swing.
     fn observe(&mut self, tick: u64, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
         let mut seen = Observations::none();
-        seen.travel = Travel::of(body.forward_velocity);
+        seen.travel = rules::travel(body, self.footprint, &self.config.gait);
         for leg in self.leg.observed_legs() {
             let i = leg.index();
             seen.latest[i] = all[i];
