@@ -16,8 +16,9 @@
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
 //! agents then) and, after its last tick, `clock_slips=S clock_slipped_us=U`,
 //! `leg_deadline_misses=L`, `thread_cpu_us=C` (the CPU time its stepping thread spent) and
-//! `deadline_misses=N` (legs and body; the last line says physics is done). Its latency histograms (`command`, `tick`; `tick_start` on the
-//! realtime clock) are in the run directory by then.
+//! `deadline_misses=N` (legs and body; the last line says physics is done). Its latency
+//! histograms (`command`, `tick`; `tick_start` on the realtime clock) are in the run
+//! directory by then.
 
 mod clock;
 

@@ -29,7 +29,9 @@ pub enum Travel {
     /// hindmost legs are then diagonal (L1 and R3 turning counter-clockwise), and each
     /// side's foremost leg promotes the other side's hindmost, its contralateral neighbour
     /// (see [`LegId::promotion_targets`]).
-    Spin { backward: Side },
+    Spin {
+        backward: Side,
+    },
 }
 
 impl Travel {
@@ -376,7 +378,8 @@ mod tests {
         assert_eq!(R2.observed_legs(), vec![L1, L2, L3, R1, R3]);
         assert_eq!(L3.observed_legs(), vec![L2, R2, R3]);
         for leg in LegId::ALL {
-            for travel in [Travel::Forward, Travel::Backward, Travel::Spin { backward: Side::Left }, Travel::Spin { backward: Side::Right }] {
+            let spins = [Travel::Spin { backward: Side::Left }, Travel::Spin { backward: Side::Right }];
+            for travel in [Travel::Forward, Travel::Backward].into_iter().chain(spins) {
                 for (promoter, _) in leg.promoters(travel) {
                     assert!(leg.observed_legs().contains(&promoter), "{leg} does not observe its promoter {promoter}");
                 }

@@ -12,7 +12,9 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
     let output = hexapod().args(["bench", "throughput", "--duration", "1", "--json"]).arg(&path).output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let table = String::from_utf8_lossy(&output.stdout);
-    for row in ["machine", "multi-process", "in-process", "ratio", "cpu time", "ratio bound", "legs remote", "physics step", "control tick"] {
+    let rows =
+        ["machine", "multi-process", "in-process", "ratio", "cpu time", "ratio bound", "legs remote", "physics step", "control tick"];
+    for row in rows {
         assert!(table.contains(row), "{table}");
     }
     let document: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
