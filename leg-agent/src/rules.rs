@@ -503,10 +503,9 @@ pub fn other_half_swinging(me: LegId, seen: &Observations) -> bool {
 /// the two stand equally far back along their own sides' travels: the right one yields (as
 /// the handshake lets the left one go first).
 pub fn yields_in_a_clash(me: LegId, travel: Travel) -> bool {
-    let rank = |leg: LegId| (leg.hindmost_rank(travel), u8::from(leg.side() == schemas::Side::Left));
     match me.segment() {
         schemas::Segment::Middle => false,
-        _ => rank(me) < rank(diagonal(me)),
+        _ => seniority(me, travel) < seniority(diagonal(me), travel),
     }
 }
 
@@ -748,11 +747,16 @@ pub fn must_yield(me: LegId, mine: &LegState, seen: &Observations) -> bool {
     })
 }
 
-/// Ordering of lift-off requests: further through stance first, then rear legs, then left.
+/// Ordering of lift-off requests: further through stance first, then by [`seniority`].
 fn priority_key(leg: LegId, state: &LegState, travel: Travel) -> (f64, u8, u8) {
-    let rank_segment = leg.hindmost_rank(travel);
-    let rank_side = u8::from(leg.side() == schemas::Side::Left);
+    let (rank_segment, rank_side) = seniority(leg, travel);
     (state.progress, rank_segment, rank_side)
+}
+
+/// Which of two legs goes first where nothing else decides (rule 1's handshake, rule 10's
+/// clash): the one further back along its side's travel, then the left one. Higher first.
+fn seniority(leg: LegId, travel: Travel) -> (u8, u8) {
+    (leg.hindmost_rank(travel), u8::from(leg.side() == schemas::Side::Left))
 }
 
 /// Rules 2 and 3: the forward PEP shift that promoters' events on this tick give me.

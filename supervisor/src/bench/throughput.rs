@@ -20,6 +20,7 @@ use schemas::{Clock, LegId};
 use serde::Serialize;
 
 use crate::bench::BenchError;
+use crate::bench::machine::Machine;
 use crate::run::remote::loopback::LoopbackHost;
 use crate::run::setup::RunSetup;
 use crate::run::{in_process, multi_process};
@@ -58,13 +59,7 @@ pub struct Throughput {
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
-pub fn measure(
-    setup: &RunSetup,
-    ticks: u64,
-    cores: usize,
-    stop: &Arc<AtomicBool>,
-    mut progress: impl FnMut(&str),
-) -> Result<Throughput, BenchError> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, BenchError> {
     let period = setup.robot.physics.control_period;
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");
@@ -111,6 +106,6 @@ pub fn measure(
         physics_thread_cpu_s: physics_thread_cpu,
         in_process_cpu_s: in_cpu,
         ratio_bound_physics_thread: in_wall / physics_thread_cpu.max(f64::MIN_POSITIVE),
-        ratio_bound_cores: cores as f64 * in_wall / multi_cpu.max(f64::MIN_POSITIVE),
+        ratio_bound_cores: Machine::this().cores as f64 * in_wall / multi_cpu.max(f64::MIN_POSITIVE),
     })
 }

@@ -95,9 +95,7 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
         BenchCommand::Throughput(args) => {
             let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             args.tick_schedule.apply_to(&mut setup.robot);
-            let cores = Machine::this().cores;
-            let result =
-                throughput::measure(&setup, ticks, cores, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
+            let result = throughput::measure(&setup, ticks, &stop, |what| eprintln!("running: {what}, {} s simulated", args.duration))?;
             report(&args.json, "throughput", throughput_rows(&args, &setup, &result), &result)
         }
         BenchCommand::Latency(args) => latency(&args, config),
