@@ -8,8 +8,10 @@
 //!   of; one that misses the hang deadline (lockstep), or sends nothing for `hang_periods`
 //!   ticks (realtime), is down, hung, from the first tick it missed.
 //! - Lockstep: a down agent's new incarnation joins `restart_delay` later; physics waits at
-//!   the tick before for it to connect, so it hears that tick's states. Realtime: it joins
-//!   with its first command.
+//!   the tick before for it to connect, so it hears that tick's states. One that has not
+//!   connected within [`RESTART_CONNECT_TIMEOUT`] (it died or is stuck while starting) is
+//!   down again, hung from its join tick, and the supervisor starts another. Realtime: it
+//!   joins with its first command (one that never sends any stays down; the clock goes on).
 //!
 //! Every decision is announced as a [`NoteKind::Down`] (or `Joined`) note, before the
 //! sensors of the next tick: the supervisor's record of down windows is physics' own.
@@ -19,8 +21,13 @@ use std::time::{Duration, Instant};
 use runtime::bus::{self, BusError, EventListener, EventNotifier, Pub, Sub};
 use schemas::{AgentId, DownCause, Liveness, NoteKind, SupervisionNote};
 
-/// How long physics waits for the supervisor or a restarted agent before giving up.
+/// How long physics waits for the supervisor before giving up.
 const SUPERVISOR_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// How long a new incarnation may take to connect (lockstep; the clock waits meanwhile).
+/// Process start and iceoryx2 ports take 5-50 ms on a loaded machine; one still not
+/// connected after this is not going to be.
+pub const RESTART_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 
 pub struct SupervisedClock {
     pub liveness: Liveness,
@@ -151,8 +158,13 @@ impl SupervisedClock {
         }
     }
 
-    /// Lockstep: wait until the new incarnations that join at `tick + 1` are connected.
-    pub fn await_joining(&mut self, tick: u64) -> Result<(), Box<dyn std::error::Error>> {
+    /// Lockstep: wait until the new incarnations that join at `tick + 1` are connected; the
+    /// ones not connected within [`RESTART_CONNECT_TIMEOUT`] are down again from that tick.
+    ///
+    /// A stale announcement is possible: a stuck incarnation that connects after the timeout
+    /// but before the supervisor has killed it counts for its successor, which then only has
+    /// until the hang deadline of the join tick to answer (else it is hung and restarted).
+    pub fn await_joining(&mut self, tick: u64) -> Result<(), BusError> {
         let joining = self.liveness.joining_at(tick + 1);
         let started = Instant::now();
         while self.announced & joining != joining {
@@ -162,9 +174,16 @@ impl SupervisedClock {
                 }
             }
             self.take_deaths(tick, [tick; 7])?;
-            if started.elapsed() > SUPERVISOR_TIMEOUT {
-                let missing: Vec<String> = AgentId::in_mask(joining & !self.announced).map(|a| a.to_string()).collect();
-                return Err(format!("restarted {} not connected within {} s", missing.join(", "), SUPERVISOR_TIMEOUT.as_secs()).into());
+            if started.elapsed() > RESTART_CONNECT_TIMEOUT {
+                let missing = joining & !self.announced;
+                let names: Vec<String> = AgentId::in_mask(missing).map(|a| a.to_string()).collect();
+                eprintln!(
+                    "physics-agent: warning: restarted {} not connected within {} s: down again from tick {}, the supervisor starts another",
+                    names.join(", "),
+                    RESTART_CONNECT_TIMEOUT.as_secs(),
+                    tick + 1
+                );
+                return self.mark_down(missing, tick + 1, DownCause::Hung);
             }
         }
         Ok(())

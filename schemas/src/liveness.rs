@@ -73,9 +73,11 @@ impl Liveness {
         self.windows.iter().any(|w| w.agent == agent && w.join.is_none())
     }
 
-    /// Agents whose new incarnation joins exactly at `tick`, as a bit mask.
+    /// Agents whose new incarnation joins exactly at `tick`, as a bit mask (not one down
+    /// again from that tick: its incarnation never connected, the next joins later).
     pub fn joining_at(&self, tick: u64) -> u8 {
-        self.windows.iter().filter(|w| w.join == Some(tick)).fold(0, |mask, w| mask | w.agent.bit())
+        let joining = self.windows.iter().filter(|w| w.join == Some(tick) && self.is_up(w.agent, tick));
+        joining.fold(0, |mask, w| mask | w.agent.bit())
     }
 
     /// The incarnation of `agent` that acts at `tick` (the first is 1).
@@ -150,5 +152,17 @@ mod tests {
         liveness.set_join(AgentId::Body, 42);
         assert!(liveness.is_up(AgentId::Body, 42));
         assert!(!liveness.is_down_open(AgentId::Body));
+    }
+
+    #[test]
+    fn an_incarnation_that_never_connected_is_down_again_from_its_join_tick_and_the_next_joins_later() {
+        let mut liveness = Liveness::new();
+        liveness.mark_down(L2, 100, Some(150), DownCause::Dead);
+        liveness.mark_down(L2, 150, Some(200), DownCause::Hung);
+        assert_eq!(liveness.joining_at(150), 0);
+        assert_eq!(liveness.status(L2, 150), AgentStatus::Hung);
+        assert_eq!(liveness.joining_at(200), L2.bit());
+        assert_eq!((liveness.incarnation(L2, 199), liveness.incarnation(L2, 200)), (2, 3));
+        assert_eq!(liveness.restarts(L2, 200), 2);
     }
 }

@@ -317,8 +317,11 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     for fault in &faults {
         command.args(["--fault", fault]);
     }
-    let child = command.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut child = command.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
     let supervisor = child.id();
+    // Read the run's stderr while it runs: a full pipe would block whichever agent writes
+    // next (a warning, an iceoryx2 error) and stall the run.
+    let stderr = read_in_background(child.stderr.take().unwrap());
     let mut samples = Vec::new();
     let started = Instant::now();
     while support::alive(u64::from(supervisor)) && started.elapsed() < Duration::from_secs(600) {
@@ -330,20 +333,24 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
             break;
         }
     }
-    let output = child.wait_with_output().unwrap();
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let status = child.wait().unwrap();
+    let stderr = stderr.join().unwrap();
+    assert!(status.success(), "{stderr}");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
-    let restarted = restarts(&summary).iter().filter(|r| r["outcome"] == "restarted").count();
-    assert_eq!(restarted, 100, "{summary}");
+    // (An incarnation that did not connect in time is a restart of its own, a hang.)
+    let restarted = restarts(&summary).iter().filter(|r| r["fault"] == "kill" && r["outcome"] == "restarted").count();
+    assert_eq!(restarted, 100, "{summary}\n{stderr}");
     // While it ran: what it held late in the run is no more than early on. Compared by the
     // level each quarter returns to between kills, its most frequent count: at any instant
     // one agent may be dead with its files gone (a dip of ~20 shared-memory entries) or a
     // killed agent's files may not be cleaned up yet while its new incarnation holds its own
     // (a spike), and a quarter's median or maximum depends on how many of those instants it
     // samples, that is on the machine's load (at x6 real time a kill falls every 50 ms of
-    // wall time; the median moved by +9 on CI without any trend). A leak raises the level
-    // itself: one item per kill would put the late level 25 to 100 above the early one, so
-    // the bound is a third of that.
+    // wall time; the median moved by +9 on CI without any trend). With few samples a
+    // quarter's most frequent count can itself be such a spike: one agent's files counted
+    // twice (+15 iceoryx2 files, seen once in ten runs of this binary). A leak raises the
+    // level itself: one item per kill would put the late level 50 to 100 above the early
+    // one, so the bound is half of the least of that.
     assert!(samples.len() >= 20, "{} samples", samples.len());
     let quarter = samples.len() / 4;
     let level = |values: &[Holdings], f: fn(&Holdings) -> usize| {
@@ -359,11 +366,61 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     for (what, f) in
         [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
     {
-        assert!(late(f) <= early(f) + 8, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
+        assert!(late(f) <= early(f) + 25, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
     }
     // And after it: nothing.
     assert_nothing_left(&pids_of(&summary));
     assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+}
+
+fn read_in_background(mut pipe: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = pipe.read_to_string(&mut text);
+        text
+    })
+}
+
+/// A new incarnation that never connects (stuck while it starts) does not stall the run:
+/// physics gives it 5 s, takes it down again, hung, from its join tick, and the supervisor
+/// kills it and starts the next, which walks on. The stuck start is a `leg-agent` beside a
+/// hard-linked `hexapod` that, for L2's second incarnation only, sleeps instead.
+#[test]
+fn a_restarted_leg_that_never_connects_is_down_again_and_its_next_incarnation_walks_on() {
+    let bin = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+    drop(hexapod()); // the binaries are fresh
+    for name in ["hexapod", "physics-agent", "body-agent"] {
+        std::fs::hard_link(profile_dir().join(name), bin.path().join(name)).unwrap();
+    }
+    let real_leg = profile_dir().join("leg-agent");
+    let stuck = format!(
+        "#!/bin/sh\ncase \" $* \" in *' --incarnation 2 '*' --leg L2 '*) exec sleep 60 ;; esac\nexec '{}' \"$@\"\n",
+        real_leg.display()
+    );
+    let wrapper = bin.path().join("leg-agent");
+    std::fs::write(&wrapper, stuck).unwrap();
+    std::fs::set_permissions(&wrapper, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+
+    let dir = scratch();
+    let summary_path = dir.path().join("stuck.json");
+    let output = std::process::Command::new(bin.path().join("hexapod"))
+        .args(["run", "--duration", "3", "--fault", "kill:L2@1", "--summary"])
+        .arg(&summary_path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("restarted L2 not connected within 5 s: down again"), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    let restarts: Vec<_> =
+        restarts(&summary).iter().map(|r| (r["leg"].clone(), r["fault"].clone(), r["outcome"].clone(), r["at_s"].clone())).collect();
+    let l2 = serde_json::Value::from("L2");
+    assert_eq!(
+        restarts,
+        [(l2.clone(), "kill".into(), "restarted".into(), 1.0.into()), (l2, "hang".into(), "restarted".into(), 1.25.into())],
+        "{summary}"
+    );
+    assert_nothing_left(&pids_of(&summary));
 }
 
 #[test]

@@ -378,8 +378,11 @@ impl<'a> Supervisor<'a> {
                     (_, Ok(status)) if status.success() && self.next == self.ticks => Ok(()),
                     // Before the first tick a death is a failure to start, not a fault to heal.
                     (Some(_), status) if self.next == 0 => Err(RunError::Child { name, pid, what: describe(&status) }),
-                    (Some(agent), _) if !self.physics_finished => {
-                        // Died by itself (or by a signal from outside): physics takes it down.
+                    (Some(agent), status) if !self.physics_finished => {
+                        // Died by itself (or by a signal from outside): physics takes it down
+                        // (a new incarnation that dies before it connects: when it has not
+                        // connected in time, see `physics_agent::clock`).
+                        eprintln!("warning: {name} (pid {pid}) {}", describe(&status));
                         self.log.detected(agent, at_ns);
                         self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
                         Ok(())
