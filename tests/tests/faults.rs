@@ -340,33 +340,29 @@ fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     // (An incarnation that did not connect in time is a restart of its own, a hang.)
     let restarted = restarts(&summary).iter().filter(|r| r["fault"] == "kill" && r["outcome"] == "restarted").count();
     assert_eq!(restarted, 100, "{summary}\n{stderr}");
-    // While it ran: what it held late in the run is no more than early on. Compared by the
-    // level each quarter returns to between kills, its most frequent count: at any instant
-    // one agent may be dead with its files gone (a dip of ~20 shared-memory entries) or a
-    // killed agent's files may not be cleaned up yet while its new incarnation holds its own
-    // (a spike), and a quarter's median or maximum depends on how many of those instants it
-    // samples, that is on the machine's load (at x6 real time a kill falls every 50 ms of
-    // wall time; the median moved by +9 on CI without any trend). With few samples a
-    // quarter's most frequent count can itself be such a spike: one agent's files counted
-    // twice (+15 iceoryx2 files, seen once in ten runs of this binary). A leak raises the
-    // level itself: one item per kill would put the late level 50 to 100 above the early
-    // one, so the bound is half of the least of that.
+    // While it ran: what it held late in the run is no more than early on, compared by the
+    // level each quarter returns to when every agent is up, the top of its distribution (its
+    // 90th percentile). Below it lie the instants an agent is dead with its files gone or
+    // its new incarnation still opening its ports (up to one agent's files, ~30 iceoryx2
+    // files, ~20 shared-memory entries: a quarter's median or most frequent count moves with
+    // how many of those instants it samples, that is with the machine's load, by +26 on
+    // 2 cores with no trend); above it only rare spikes. Measured every 50 ms in one run:
+    // 344 iceoryx2 files and 146 shared-memory entries in every quarter. A leak raises
+    // that level itself: one item per kill would put the late level 50 to 100 above the
+    // early one.
     assert!(samples.len() >= 20, "{} samples", samples.len());
     let quarter = samples.len() / 4;
     let level = |values: &[Holdings], f: fn(&Holdings) -> usize| {
-        let mut counts = std::collections::BTreeMap::<usize, usize>::new();
-        for value in values.iter().map(f) {
-            *counts.entry(value).or_default() += 1;
-        }
-        // The most frequent count; of equally frequent ones the highest.
-        counts.into_iter().max_by_key(|&(value, times)| (times, value)).map(|(value, _)| value).unwrap()
+        let mut sorted: Vec<usize> = values.iter().map(f).collect();
+        sorted.sort_unstable();
+        sorted[sorted.len() * 9 / 10]
     };
     let early = |f: fn(&Holdings) -> usize| level(&samples[..quarter], f);
     let late = |f: fn(&Holdings) -> usize| level(&samples[samples.len() - quarter..], f);
     for (what, f) in
         [("fds", (|h: &Holdings| h.fds) as fn(&Holdings) -> usize), ("shm", |h| h.shm), ("iceoryx2 files", |h| h.iceoryx_files)]
     {
-        assert!(late(f) <= early(f) + 25, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
+        assert!(late(f) <= early(f) + 10, "{what} grew from {} to {}: {:?} .. {:?}", early(f), late(f), samples[0], samples.last());
     }
     // And after it: nothing.
     assert_nothing_left(&pids_of(&summary));
