@@ -221,6 +221,23 @@
 //!   it (rule 12) rather than step on time (measured, 100 kills: median 0.60 -> 0.74 cycles
 //!   with the ground made up there too). Measured on vs off: README ("Results: the paper's
 //!   experiment over many starts").
+//! - **Rule 16, each foot's stride in proportion to its speed** (`stride-to-speed`, ours): the
+//!   paper gives every leg the same stride S. Walking straight every foot moves at the body's
+//!   speed, so every stance lasts S / v; on a curve the feet on the inside move slower than
+//!   those outside (radius 0.5 m: at a quarter of their speed), a stance of S lasts longer
+//!   there, and the legs cannot share one period: measured, the inner legs stepped once for
+//!   every two steps of the outer ones, steady but two to one. Our reading of how a leg should
+//!   choose its stride where the paper is silent, as insects turning shorten their inner
+//!   steps: the walk's stride (S, lengthened at speed, `gaits::free_gait_stride`) belongs to
+//!   the fastest foot, and my stride is that times my foot's speed over the fastest foot's;
+//!   so are the other distances along my stride, the promotions (rules 2 and 3), their limit
+//!   and the minimum stance stroke, which are times at my foot's speed (with a fixed 5 cm
+//!   minimum stroke the inner middle leg of the 0.5 m curve, striding 2 cm, still stood
+//!   through two of the others' steps). Every stance then lasts as long, and rule 13's slots
+//!   are the same at every foot. Every
+//!   leg knows the body command and where all the feet stand ([`Footprint`]), so this is
+//!   local. Walking straight or sideways every foot is the fastest: nothing changes there.
+//!   Measured on vs off: README ("Walking in other directions").
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -250,10 +267,11 @@ pub enum Rule {
     FirstStepWave,
     FinishSwing,
     MakeUpSlowdown,
+    StrideToSpeed,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 15] = [
+    pub const ALL: [Rule; 16] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -269,9 +287,10 @@ impl Rule {
         Rule::FirstStepWave,
         Rule::FinishSwing,
         Rule::MakeUpSlowdown,
+        Rule::StrideToSpeed,
     ];
 
-    /// The rule's number in the readings above (1-15).
+    /// The rule's number in the readings above (1-16).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -294,6 +313,7 @@ impl Rule {
             Rule::FirstStepWave => "first-step-wave",
             Rule::FinishSwing => "finish-swing",
             Rule::MakeUpSlowdown => "make-up-slowdown",
+            Rule::StrideToSpeed => "stride-to-speed",
         }
     }
 
@@ -315,6 +335,7 @@ impl Rule {
             Rule::FirstStepWave => "at a wave's speed a first step waits for the leg behind it to land",
             Rule::FinishSwing => "a new incarnation with its foot in the air far from its AEP swings on to it",
             Rule::MakeUpSlowdown => "after a deep slowdown of the body a stance ends as if the body had not slowed",
+            Rule::StrideToSpeed => "on a curve each foot's stride is in proportion to its speed, so every stance lasts as long",
         }
     }
 
@@ -543,9 +564,12 @@ pub fn swing_slots(stride: f64, speed: f64, t_swing: f64) -> f64 {
     if speed > 0.0 { stride / (speed * t_swing) + 1.0 } else { 0.0 }
 }
 
-/// Where the feet stand, for telling which way each side travels.
+/// Where the feet stand, for telling which way each side travels and how fast the fastest
+/// foot moves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Footprint {
+    /// Every leg's nominal foot (body frame, by leg index).
+    pub nominal_feet: [[f64; 3]; 6],
     /// How far the feet stand either side of the body's centre line (m; a middle leg's
     /// nominal foot).
     pub side_width: f64,
@@ -561,10 +585,27 @@ impl Footprint {
             x.hypot(y)
         };
         Footprint {
+            nominal_feet: LegId::ALL.map(|leg| robot.nominal_foot(leg)),
             side_width: robot.nominal_foot(LegId::L2)[1].abs(),
             turn_radius: LegId::ALL.into_iter().map(distance).sum::<f64>() / LegId::ALL.len() as f64,
         }
     }
+}
+
+impl Footprint {
+    /// Rule 16: the ground speed of the fastest nominal foot under `body`'s command (m/s).
+    pub fn fastest_ground_speed(&self, body: &schemas::BodyCommand) -> f64 {
+        let speed = |foot: &[f64; 3]| crate::trajectory::ground_stance_velocity(body, &(*foot).into()).norm();
+        self.nominal_feet.iter().map(speed).fold(0.0, f64::max)
+    }
+}
+
+/// Rule 16: how much of the walk's stride is mine, my foot's speed over the fastest foot's
+/// (exactly 1 for the fastest foot, and for every foot walking straight). Every distance
+/// along my stride scales with it: the stride, the promotions and their limit, the minimum
+/// stance stroke.
+pub fn stride_scale(my_speed: f64, fastest_speed: f64) -> f64 {
+    if fastest_speed > 0.0 { my_speed / fastest_speed } else { 1.0 }
 }
 
 /// Which way each side travels for the rules' hierarchy (see `schemas::Travel`): along the
@@ -811,6 +852,27 @@ mod tests {
         assert_eq!(travel(&turning(0.1), footprint, &robot.gait), Travel::Forward);
         let walking = schemas::BodyCommand { forward_velocity: 0.1, yaw_rate: 0.1, governor_scale: 1.0, ..Default::default() };
         assert_eq!(travel(&walking, footprint, &robot.gait), Travel::Forward);
+    }
+
+    #[test]
+    fn on_a_curve_each_foot_strides_in_proportion_to_its_speed_so_every_stance_lasts_as_long() {
+        let robot = schemas::RobotDescription::default_robot();
+        let footprint = Footprint::of(&robot);
+        let speed_at = |body: &schemas::BodyCommand, leg: LegId| {
+            crate::trajectory::ground_stance_velocity(body, &robot.nominal_foot(leg).into()).norm()
+        };
+        // Radius 0.5 m, turning left: the left feet are the inner ones.
+        let curve = schemas::BodyCommand { forward_velocity: 0.05, yaw_rate: 0.1, governor_scale: 1.0, ..Default::default() };
+        let fastest = footprint.fastest_ground_speed(&curve);
+        let stride = |leg| 0.1 * stride_scale(speed_at(&curve, leg), fastest);
+        for leg in LegId::ALL {
+            assert!((stride(leg) / speed_at(&curve, leg) - 0.1 / fastest).abs() < 1e-12, "{leg}'s stance lasts as long");
+        }
+        assert!(stride(L2) < 0.5 * stride(R2), "{} against {}", stride(L2), stride(R2));
+        // Walking straight every foot is the fastest: the walk's stride, exactly.
+        let straight = schemas::BodyCommand { forward_velocity: 0.1, governor_scale: 1.0, ..Default::default() };
+        let fastest = footprint.fastest_ground_speed(&straight);
+        assert!(LegId::ALL.into_iter().all(|leg| stride_scale(speed_at(&straight, leg), fastest) == 1.0));
     }
 
     #[test]

@@ -27,6 +27,13 @@ pub fn stance_velocity(command: &BodyCommand, foot: &Vector3<f64>) -> Vector3<f6
     Vector3::from(command.stance_velocity_at([foot.x, foot.y, foot.z]))
 }
 
+/// The stance velocity at `foot` along the ground (its horizontal part).
+pub fn ground_stance_velocity(command: &BodyCommand, foot: &Vector3<f64>) -> Vector3<f64> {
+    let mut stance = stance_velocity(command, foot);
+    stance.z = 0.0;
+    stance
+}
+
 /// Advance a stance foot by `dt` (midpoint rule: exact for pure translation).
 pub fn stance_step(command: &BodyCommand, foot: &Vector3<f64>, dt: f64) -> Vector3<f64> {
     let half = foot + stance_velocity(command, foot) * (dt / 2.0);

@@ -5,6 +5,7 @@ mod support;
 
 use body_agent::gait_analysis::GaitPattern;
 use body_agent::velocity::{BodyVelocity, VelocityProfile};
+use leg_agent::rules::{Rule, RuleSwitches};
 use supervisor::analyse::metrics::Metrics;
 use supervisor::run::setup::{InitialPose, RunSetup};
 use support::{default_setup, walk_watching};
@@ -74,7 +75,25 @@ fn a_circle_of_radius_1_m_closes_within_a_tenth_of_its_circumference() {
     assert!(!walk.body_ground_contact);
 }
 
-/// Measured: converged at 2.57 s (1.33 cycles), tripod-like, every leg at one period. At
+/// Rule 16: on a curve of radius 0.5 m the inner feet move at a quarter of the outer feet's
+/// speed; with every leg striding S the inner middle leg stepped once for every two steps of
+/// the others (steady, but not one period: irregular by the metric). With each foot striding
+/// in proportion to its speed every stance lasts as long. Measured (30 s, nominal start):
+/// 1.72 cycles, tripod-like; irregular without the rule.
+#[test]
+fn on_a_tight_curve_all_six_legs_step_at_one_period_because_each_foot_strides_in_proportion_to_its_speed() {
+    let curve = VelocityProfile::Constant(BodyVelocity { forward: 0.05, lateral: 0.0, yaw_rate: 0.1 });
+    let on = walk(curve.clone(), InitialPose::Nominal, 30.0);
+    let cycles = on.metrics.convergence_time().zip(on.metrics.gait().median_period()).map(|(t, period)| t / period);
+    assert!(cycles.is_some_and(|c| c < 2.0), "the 0.5 m curve converged after {cycles:?} cycles");
+    assert_eq!(on.metrics.pattern(), GaitPattern::TripodLike);
+    let setup = RunSetup { profile: curve, switches: RuleSwitches::ALL_ON.without(Rule::StrideToSpeed), ..default_setup() };
+    let off = walk_watching(&setup, 30.0, |_| {});
+    assert_eq!(off.pattern(), GaitPattern::Irregular, "without rule 16 the inner middle leg steps every other time");
+}
+
+/// Measured: converged at 0.84 cycles (1.63 s), tripod-like, every leg at one period; 1.33
+/// cycles before each foot strode in proportion to its speed (rule 16). At
 /// 3.43 cycles while both sides kept the body's one rear-to-front order (it ran with one
 /// side's travel and against the other's, and the sides drifted apart); irregular while rule
 /// 1's stability guard took a middle foot standing inside its neighbours' support edge for

@@ -28,9 +28,10 @@ impl LegController {
     /// PEP moved forwards by the promotions, never before the minimum stance stroke, never
     /// behind the rear limit.
     pub(super) fn pep_threshold(&self, axis: &Vector3<f64>) -> f64 {
-        let promoted = self.nominal_pep() + (self.forward_shift + self.slowdown.made_up()).min(self.config.rules.max_forward_shift);
+        let scale = self.stride_scale();
+        let promoted = self.nominal_pep() + (self.forward_shift + self.slowdown.made_up()).min(self.config.rules.max_forward_shift * scale);
         let threshold = match &self.touch_down_foot {
-            Some(start) => promoted.min(self.along(start, axis) - self.config.rules.min_stance_stroke),
+            Some(start) => promoted.min(self.along(start, axis) - self.config.rules.min_stance_stroke * scale),
             None => promoted,
         };
         threshold.max(self.rear_limit())

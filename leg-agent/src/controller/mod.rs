@@ -35,7 +35,7 @@ use self::recoordination::Recoordination;
 use crate::gaits::free_gait_stride;
 use crate::kinematics::{JointAngles, LegKinematics};
 use crate::rules::{self, Observations, Rule};
-use crate::trajectory::{SwingTrajectory, stance_velocity};
+use crate::trajectory::{SwingTrajectory, ground_stance_velocity, stance_velocity};
 
 /// Below this stance speed (m/s) a leg has no stride direction and does not step.
 const STANDING_SPEED: f64 = 1e-6;
@@ -60,6 +60,8 @@ pub struct LegController {
     /// agent's governor slowed it (`BodyCommand::governor_scale`), kept while the governor
     /// holds the body still. The stride and rule 13 follow the walk, not the governor.
     walk_speed: f64,
+    /// The same at the fastest nominal foot (rule 16).
+    fastest_walk_speed: f64,
     phase: LegPhase,
     /// Commanded foot position and velocity (body frame).
     foot: Vector3<f64>,
@@ -126,6 +128,7 @@ impl LegController {
             kinematics,
             stride: config.gait.stride,
             walk_speed: 0.0,
+            fastest_walk_speed: 0.0,
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
@@ -193,9 +196,9 @@ impl LegController {
         let axis = self.stride_axis(body);
         if body.governor_scale > MIN_GOVERNOR_SCALE {
             self.walk_speed = self.ground_stance_velocity(body).norm() / body.governor_scale;
+            self.fastest_walk_speed = self.footprint.fastest_ground_speed(body) / body.governor_scale;
         }
-        let gait = &self.config.gait;
-        self.stride = free_gait_stride(gait.stride, gait.max_stride, self.walk_speed, gait.t_swing);
+        self.stride = self.walk_stride();
         if let Some(axis) = axis {
             self.update_rule1_room(axis);
         }
@@ -207,14 +210,15 @@ impl LegController {
         let mut swing_request = false;
 
         if self.phase == LegPhase::Stance {
+            let scale = self.stride_scale();
             let promotion = rules::promotion(
                 self.leg,
                 &seen,
                 self.config.switches,
-                self.config.rules.lift_off_promotion,
-                self.config.rules.touch_down_promotion,
+                self.config.rules.lift_off_promotion * scale,
+                self.config.rules.touch_down_promotion * scale,
             );
-            self.forward_shift = (self.forward_shift + promotion).min(self.config.rules.max_forward_shift);
+            self.forward_shift = (self.forward_shift + promotion).min(self.config.rules.max_forward_shift * scale);
             if self.config.switches.is_on(Rule::MakeUpSlowdown) {
                 let slowdown = self.slowdown.after_tick(body.governor_scale, self.walk_speed, dt);
                 self.slowdown = if fault_seen { slowdown.forgo() } else { slowdown };
@@ -284,6 +288,22 @@ impl LegController {
         seen
     }
 
+    /// My stride at the walk's speed: the free gait's (`gaits::free_gait_stride`), or with
+    /// rule 16 the fastest foot's, scaled by [`Self::stride_scale`].
+    fn walk_stride(&self) -> f64 {
+        let gait = &self.config.gait;
+        if !self.config.switches.is_on(Rule::StrideToSpeed) {
+            return free_gait_stride(gait.stride, gait.max_stride, self.walk_speed, gait.t_swing);
+        }
+        free_gait_stride(gait.stride, gait.max_stride, self.fastest_walk_speed, gait.t_swing) * self.stride_scale()
+    }
+
+    /// Rule 16: the share of the walk's distances along the stride that is mine (1 with the
+    /// rule off).
+    pub(super) fn stride_scale(&self) -> f64 {
+        if self.config.switches.is_on(Rule::StrideToSpeed) { rules::stride_scale(self.walk_speed, self.fastest_walk_speed) } else { 1.0 }
+    }
+
     /// Unit direction of the foot's swing (opposite to its stance motion, the posture
     /// correction's vertical part included) at the nominal foot position; `None` when the body
     /// stands still.
@@ -300,9 +320,7 @@ impl LegController {
 
     /// The nominal foot's stance velocity along the ground (horizontal).
     fn ground_stance_velocity(&self, body: &BodyCommand) -> Vector3<f64> {
-        let mut stance = stance_velocity(body, &self.nominal_foot);
-        stance.z = 0.0;
-        stance
+        ground_stance_velocity(body, &self.nominal_foot)
     }
 
     /// Where a swing aims and a search starts from: the ground's z in the body frame if the
