@@ -27,7 +27,7 @@ const SUPERVISOR_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long a new incarnation may take to connect (lockstep; the clock waits meanwhile).
 /// Process start and iceoryx2 ports take 5-50 ms on a loaded machine; one still not
 /// connected after this is not going to be.
-pub const RESTART_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
+const RESTART_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 
 pub struct SupervisedClock {
     pub liveness: Liveness,
