@@ -384,11 +384,11 @@ fn read_in_background(mut pipe: impl std::io::Read + Send + 'static) -> std::thr
 #[test]
 fn a_restarted_leg_that_never_connects_is_down_again_and_its_next_incarnation_walks_on() {
     let bin = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
-    drop(hexapod()); // the binaries are fresh
+    let built = fresh_profile_dir();
     for name in ["hexapod", "physics-agent", "body-agent"] {
-        std::fs::hard_link(profile_dir().join(name), bin.path().join(name)).unwrap();
+        std::fs::hard_link(built.join(name), bin.path().join(name)).unwrap();
     }
-    let real_leg = profile_dir().join("leg-agent");
+    let real_leg = built.join("leg-agent");
     let stuck = format!(
         "#!/bin/sh\ncase \" $* \" in *' --incarnation 2 '*' --leg L2 '*) exec sleep 60 ;; esac\nexec '{}' \"$@\"\n",
         real_leg.display()

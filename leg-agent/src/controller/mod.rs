@@ -60,8 +60,9 @@ pub struct LegController {
     /// agent's governor slowed it (`BodyCommand::governor_scale`), kept while the governor
     /// holds the body still. The stride and rule 13 follow the walk, not the governor.
     walk_speed: f64,
-    /// The same at the fastest nominal foot (rule 16).
-    fastest_walk_speed: f64,
+    /// The same at the foot whose stride is the walk's: the fastest nominal foot (rule 16),
+    /// or mine with the rule off.
+    stride_owner_speed: f64,
     phase: LegPhase,
     /// Commanded foot position and velocity (body frame).
     foot: Vector3<f64>,
@@ -128,7 +129,7 @@ impl LegController {
             kinematics,
             stride: config.gait.stride,
             walk_speed: 0.0,
-            fastest_walk_speed: 0.0,
+            stride_owner_speed: 0.0,
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
@@ -196,7 +197,11 @@ impl LegController {
         let axis = self.stride_axis(body);
         if body.governor_scale > MIN_GOVERNOR_SCALE {
             self.walk_speed = self.ground_stance_velocity(body).norm() / body.governor_scale;
-            self.fastest_walk_speed = self.footprint.fastest_ground_speed(body) / body.governor_scale;
+            self.stride_owner_speed = if self.config.switches.is_on(Rule::StrideToSpeed) {
+                self.footprint.fastest_ground_speed(body) / body.governor_scale
+            } else {
+                self.walk_speed
+            };
         }
         self.stride = self.walk_stride();
         if let Some(axis) = axis {
@@ -288,20 +293,17 @@ impl LegController {
         seen
     }
 
-    /// My stride at the walk's speed: the free gait's (`gaits::free_gait_stride`), or with
-    /// rule 16 the fastest foot's, scaled by [`Self::stride_scale`].
+    /// My stride at the walk's speed: the free gait's (`gaits::free_gait_stride`) at the
+    /// stride owner's speed, scaled by [`Self::stride_scale`].
     fn walk_stride(&self) -> f64 {
         let gait = &self.config.gait;
-        if !self.config.switches.is_on(Rule::StrideToSpeed) {
-            return free_gait_stride(gait.stride, gait.max_stride, self.walk_speed, gait.t_swing);
-        }
-        free_gait_stride(gait.stride, gait.max_stride, self.fastest_walk_speed, gait.t_swing) * self.stride_scale()
+        free_gait_stride(gait.stride, gait.max_stride, self.stride_owner_speed, gait.t_swing) * self.stride_scale()
     }
 
-    /// Rule 16: the share of the walk's distances along the stride that is mine (1 with the
-    /// rule off).
+    /// Rule 16: the share of the walk's distances along the stride that is mine (exactly 1
+    /// with the rule off: I own my stride).
     pub(super) fn stride_scale(&self) -> f64 {
-        if self.config.switches.is_on(Rule::StrideToSpeed) { rules::stride_scale(self.walk_speed, self.fastest_walk_speed) } else { 1.0 }
+        rules::stride_scale(self.walk_speed, self.stride_owner_speed)
     }
 
     /// Unit direction of the foot's swing (opposite to its stance motion, the posture

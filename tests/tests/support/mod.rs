@@ -27,9 +27,14 @@ const BINARIES: [&str; 5] = ["hexapod", "latency-baseline", "physics-agent", "bo
 /// source it is built from (`cargo test -p tests` does not build the other packages'
 /// binaries, and would otherwise test stale ones).
 pub fn hexapod() -> Command {
+    Command::new(fresh_profile_dir().join("hexapod"))
+}
+
+/// [`profile_dir`], its binaries checked once to exist and to be fresh.
+pub fn fresh_profile_dir() -> PathBuf {
     static CHECKED: OnceLock<()> = OnceLock::new();
     CHECKED.get_or_init(assert_binaries_fresh);
-    Command::new(profile_dir().join("hexapod"))
+    profile_dir()
 }
 
 /// Each binary against the sources cargo's dep-info file (`<binary>.d`, written with it)
