@@ -8,7 +8,8 @@
 //!   its *steady phase* is the circular mean of its relative phases over the last third;
 //! - a leg has settled from its lift-off at t_i on if from there every one of its step
 //!   periods is within [`PERIOD_TOLERANCE`] (5 %) of P* and every relative phase within
-//!   [`PHASE_TOLERANCE`] (0.05 cycle) of its steady phase;
+//!   [`PHASE_TOLERANCE`] (0.05 cycle) of its steady phase, a phase being judged only in a
+//!   cycle of L1 that is itself a steady step (in a disturbed one the period alone judges);
 //! - the gait has *converged at t_c* = the latest t_i over the six legs, provided at least
 //!   [`MIN_STEADY_CYCLES`] steady periods follow t_c in the record. Otherwise it has not
 //!   converged (too short a record, or still drifting).
@@ -84,10 +85,30 @@ impl GaitRecorder {
         Some(stance as f64 / (6 * window.len()) as f64)
     }
 
+    /// The cycle of L1 (from one of its lift-offs to the next) that `t` falls in.
+    fn reference_cycle(&self, t: f64) -> Option<(f64, f64)> {
+        let l1 = &self.lift_offs[LegId::L1.index()];
+        l1.windows(2).find(|w| w[0] <= t && t < w[1]).map(|w| (w[0], w[1]))
+    }
+
     /// Relative phase of a lift-off at `t` in L1's cycle; `None` outside a complete cycle.
     fn relative_phase(&self, t: f64) -> Option<f64> {
-        let l1 = &self.lift_offs[LegId::L1.index()];
-        l1.windows(2).find(|w| w[0] <= t && t < w[1]).map(|w| (t - w[0]) / (w[1] - w[0]))
+        self.reference_cycle(t).map(|(start, end)| (t - start) / (end - start))
+    }
+
+    /// The relative phase the convergence metric judges a lift-off at `t` by: its phase in
+    /// L1's cycle, if that cycle is itself a steady step (within [`PERIOD_TOLERANCE`] of
+    /// `steady_period`). In a disturbed cycle of L1 (L1 waited for a missing neighbour, or
+    /// stood through a reversal) the phase says how L1 stepped, not how the leg did: `None`,
+    /// and the leg's period alone judges that lift-off. Measured, the reversal of the
+    /// directions table: R1 lifted off 1.0 s before L1 and 1.0 s after it, periods 2.00
+    /// and 2.01 s of 2.005, but its first lift-off fell in L1's 3.41 s cycle across the
+    /// reversal, at phase 0.70 there against 0.51 in the steady ones, and the metric dated
+    /// R1 a whole step late. This costs the metric nothing: a leg's lift-offs in a disturbed
+    /// cycle of L1 come before L1 itself is steady again, which dates the gait.
+    fn judged_phase(&self, t: f64, steady_period: f64) -> Option<f64> {
+        let (start, end) = self.reference_cycle(t)?;
+        is_steady_period(end - start, steady_period).then(|| (t - start) / (end - start))
     }
 
     /// Each lift-off of `leg` inside a complete L1 cycle, with its relative phase there:
@@ -129,7 +150,8 @@ impl GaitRecorder {
     /// steady again before `until` (the next disturbance, or the end of the record), as time
     /// since `from`: the earliest time after which every leg steps with the median period
     /// (within [`PERIOD_TOLERANCE`]) and keeps its phase in L1's cycle from one step to the
-    /// next (within [`PHASE_TOLERANCE`]), each leg confirming it with at least one such step.
+    /// next (within [`PHASE_TOLERANCE`]; judged in L1's steady cycles only, see
+    /// [`Self::judged_phase`]), each leg confirming it with at least one such step.
     /// A leg whose step across `from` was already steady was not disturbed: 0 s for it.
     /// This needs no reference pattern: after a fault the legs may lock into the same
     /// pattern or another one. `None` if some leg is not steady again before `until`.
@@ -150,10 +172,12 @@ impl GaitRecorder {
             let window: Vec<f64> = lift_offs[first..].iter().copied().filter(|&t| t < until).collect();
             // Step i runs from lift-off i-1 to lift-off i.
             let steady_step = |i: usize| {
-                let period_ok = ((window[i] - window[i - 1]) / steady_period - 1.0).abs() < PERIOD_TOLERANCE;
-                let phase_ok = match (self.relative_phase(window[i - 1]), self.relative_phase(window[i])) {
+                let period_ok = is_steady_period(window[i] - window[i - 1], steady_period);
+                let phase = |t| self.judged_phase(t, steady_period);
+                let phase_ok = match (phase(window[i - 1]), phase(window[i])) {
                     (Some(a), Some(b)) => circular_distance(a, b) < PHASE_TOLERANCE,
-                    // Outside a complete L1 cycle (the record's last): the period decides.
+                    // Outside a complete, steady L1 cycle (the record's last, or L1's
+                    // disturbed step): the period decides.
                     _ => true,
                 };
                 period_ok && phase_ok
@@ -178,17 +202,17 @@ impl GaitRecorder {
 
         let mut converged_at = first;
         for lift_offs in &self.lift_offs {
-            let tail_phases: Vec<f64> = lift_offs.iter().filter(|&&t| t >= tail_start).filter_map(|&t| self.relative_phase(t)).collect();
+            let phase = |t| self.judged_phase(t, steady_period);
+            let tail_phases: Vec<f64> = lift_offs.iter().filter(|&&t| t >= tail_start).filter_map(|&t| phase(t)).collect();
             let steady_phase = circular_mean(&tail_phases)?;
-            let phase_ok = |t: f64| self.relative_phase(t).is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE);
+            let phase_ok = |t: f64| phase(t).is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE);
             // Walk back from the last lift-off while periods and phases stay steady.
             let mut settled = lift_offs.len().checked_sub(1)?;
             if !phase_ok(lift_offs[settled]) {
                 return None;
             }
             while settled > 0 {
-                let period = lift_offs[settled] - lift_offs[settled - 1];
-                let period_ok = (period / steady_period - 1.0).abs() < PERIOD_TOLERANCE;
+                let period_ok = is_steady_period(lift_offs[settled] - lift_offs[settled - 1], steady_period);
                 if !(period_ok && phase_ok(lift_offs[settled - 1])) {
                     break;
                 }
@@ -250,6 +274,11 @@ impl GaitPattern {
             GaitPattern::Irregular => "irregular",
         }
     }
+}
+
+/// Whether a step period is within [`PERIOD_TOLERANCE`] of the steady period.
+fn is_steady_period(period: f64, steady_period: f64) -> bool {
+    (period / steady_period - 1.0).abs() < PERIOD_TOLERANCE
 }
 
 /// Mean of phases on the unit circle; `None` for no phases or no mean direction.
@@ -329,6 +358,33 @@ mod tests {
     }
 
     #[test]
+    fn a_leg_stepping_steadily_through_a_disturbed_cycle_of_l1_is_judged_by_its_period_there() {
+        // A tripod of period 2 s. At 9.5 s the walk is disturbed (a reversal): the half of
+        // L2, R1, R3 steps again at 10.5 s and on, every 2 s; L1's half, due at 10 s, only at
+        // 11.5 s, so L1's cycle across the disturbance lasts 3.5 s.
+        let half_swinging = |lift_offs: &[f64], t: f64| lift_offs.iter().any(|&l| (l..l + 0.9).contains(&t));
+        let l1_half: Vec<f64> = (0..5).map(|k| 2.0 * k as f64).chain((0..9).map(|k| 11.5 + 2.0 * k as f64)).collect();
+        let l2_half: Vec<f64> = (0..5).map(|k| 1.0 + 2.0 * k as f64).chain((0..10).map(|k| 10.5 + 2.0 * k as f64)).collect();
+        let mut recorder = GaitRecorder::new();
+        for k in 0..3000 {
+            let t = k as f64 * 0.01;
+            let swinging = LegId::ALL.map(|leg| {
+                let in_l1_half = matches!(leg, LegId::L1 | LegId::L3 | LegId::R2);
+                half_swinging(if in_l1_half { &l1_half } else { &l2_half }, t)
+            });
+            recorder.record(t, swinging);
+        }
+        // R1's lift-off at 10.5 s falls in L1's 3.5 s cycle, at phase 0.71 there against 0.5 in
+        // every steady cycle: that phase is L1's delay, not R1's, so R1 is steady from 10.5 s.
+        let legs = recorder.legs_steady_again(9.5, 30.0);
+        let r1 = legs[LegId::R1.index()].unwrap();
+        assert!((r1 - 1.0).abs() < 0.02, "R1 steady again after {r1} s");
+        // The gait is dated by L1's half, steady from its first step after the disturbance.
+        let gait = recorder.reconvergence_time(9.5, 30.0).unwrap();
+        assert!((gait - 2.0).abs() < 0.02, "steady again after {gait} s");
+    }
+
+    #[test]
     fn a_drifting_gait_does_not_converge() {
         // R3's period differs from the others': its phase relative to L1 keeps drifting.
         let mut recorder = GaitRecorder::new();
@@ -361,10 +417,12 @@ mod tests {
             });
             recorder.record(t, swinging);
         }
-        // Phases are measured in L1's cycles; its first regular cycle starts at 9 s, so the
-        // legs that stepped at 7 and 8 s are dated from their next step.
+        // L1's first regular lift-off is at 9 s: the legs that stepped regularly from 7 and
+        // 8 s on are steady from there (their phases in L1's irregular cycle before 9 s are
+        // not judged), and the gait from L1's first regular step. (Judging those phases dated
+        // it at 11 s, two steps late.)
         let t_c = recorder.convergence_time().unwrap();
-        assert!((7.0..=11.0).contains(&t_c), "{t_c}");
+        assert!((8.9..=9.1).contains(&t_c), "{t_c}");
     }
 
     #[test]

@@ -111,10 +111,13 @@ fn turning_in_place_makes_a_full_turn_on_the_spot_in_a_steady_gait() {
     assert!(!walk.body_ground_contact);
 }
 
-/// Measured: 1.42 cycles (2.85 s). Without rule 15 (a stance making up a deep slowdown)
-/// 2.70 cycles: the governor slows the reversal's first step deeply, R3 lands just too late
-/// to step with its half, waits a step and rejoins it one cycle later. Over eight random
-/// starts (seeds 0-7) 0.01-1.77 cycles, median 1.15.
+/// Measured: 0.93 cycles (1.86 s: L1's half lifts off 1.86 s after the reversal, the other
+/// half 1.0 s before it, every period after within 3 % of P*); 1.42 cycles while the metric
+/// judged R1's first lift-off by its phase in L1's 3.41 s cycle across the reversal. Without
+/// rule 15 (a stance making up a deep slowdown) the governor slows the reversal's first step
+/// deeply, R3 lands just too late to step with its half, waits a step and rejoins it one
+/// cycle later (2.70 cycles by the metric of before). Over eight random starts (seeds 0-7)
+/// 0-1.77 cycles, median 0.67.
 #[test]
 fn reversing_on_the_way_the_gait_is_steady_again_within_one_and_a_half_cycles() {
     let profile: VelocityProfile = "0:0.1,0,0;10:-0.1,0,0".parse().unwrap();
