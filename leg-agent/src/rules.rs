@@ -238,6 +238,24 @@
 //!   leg knows the body command and where all the feet stand ([`Footprint`]), so this is
 //!   local. Walking straight or sideways every foot is the fastest: nothing changes there.
 //!   Measured on vs off: README ("Walking in other directions").
+//! - **Rule 17, a first step late for its half lands with it** (`land-with-my-half`, ours):
+//!   a leg killed shortly before its turn to lift off misses it: its half-mates lift off on
+//!   time, its new incarnation about 0.25 s later, and with a whole swing of its own it
+//!   lands that much after them. Its neighbours are the other half; rule 1 holds them until
+//!   it lands, so the whole gait slips by the lateness once, and every leg's period across
+//!   the slip is off by more than the convergence metric's 5 % (measured, 100 kills at
+//!   0.1 m/s: every kill healing in more than a cycle was of this kind or a newcomer
+//!   finishing its predecessor's swing, rule 14, late the same way; seed 2, R3 killed 0.24 s
+//!   before its turn, lifted off 0.29 s after its half-mates, the other half 0.26 s late,
+//!   steady again after 1.08 cycles). Now a first step that lifts off while legs of its half
+//!   are in the air, and not as their swing began (that is rule 8's join), plans its swing to
+//!   land when the last of them lands: what their swings have left, read from the phase and
+//!   progress they publish (`trajectory::SwingTiming`; every leg plans its swings alike), at
+//!   most twice a swing's speed ([`CATCH_UP_SHARE`]; the joints then still move at about a
+//!   third of their limit). So does a newcomer finishing its predecessor's swing (rule 14).
+//!   A first step that catches up lands with its half and is not out of turn (rule 11); one
+//!   that cannot quite lands as soon as it can, and is. In the steady gait no leg makes a
+//!   first step, so it is as it was. Measured on vs off: README ("Faults and healing").
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
@@ -246,6 +264,8 @@
 //!   cannot step. When its new incarnation publishes again it takes part as before.
 
 use schemas::{LegId, LegPhase, LegState, Travel};
+
+use crate::trajectory::SwingTiming;
 
 /// A rule that can be switched off (`--disable-rule NAME`): the readings above say what
 /// each does. Its name, number and one-line description all come from here.
@@ -268,10 +288,11 @@ pub enum Rule {
     FinishSwing,
     MakeUpSlowdown,
     StrideToSpeed,
+    LandWithMyHalf,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 16] = [
+    pub const ALL: [Rule; 17] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -288,9 +309,10 @@ impl Rule {
         Rule::FinishSwing,
         Rule::MakeUpSlowdown,
         Rule::StrideToSpeed,
+        Rule::LandWithMyHalf,
     ];
 
-    /// The rule's number in the readings above (1-16).
+    /// The rule's number in the readings above (1-17).
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -314,6 +336,7 @@ impl Rule {
             Rule::FinishSwing => "finish-swing",
             Rule::MakeUpSlowdown => "make-up-slowdown",
             Rule::StrideToSpeed => "stride-to-speed",
+            Rule::LandWithMyHalf => "land-with-my-half",
         }
     }
 
@@ -336,11 +359,12 @@ impl Rule {
             Rule::FinishSwing => "a new incarnation with its foot in the air far from its AEP swings on to it",
             Rule::MakeUpSlowdown => "after a deep slowdown of the body a stance ends as if the body had not slowed",
             Rule::StrideToSpeed => "on a curve each foot's stride is in proportion to its speed, so every stance lasts as long",
+            Rule::LandWithMyHalf => "a first step that misses its half's lift-off swings faster to land with it",
         }
     }
 
-    fn bit(self) -> u16 {
-        1 << self as u16
+    fn bit(self) -> u32 {
+        1 << self as u32
     }
 }
 
@@ -370,7 +394,7 @@ impl std::str::FromStr for Rule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RuleSwitches {
     /// One bit per [`Rule`] that is off.
-    off: u16,
+    off: u32,
 }
 
 impl RuleSwitches {
@@ -547,6 +571,36 @@ fn two_steps_away(me: LegId) -> Vec<LegId> {
         .into_iter()
         .filter(|leg| !neighbours.contains(leg) && leg.neighbours().iter().any(|n| neighbours.contains(n)))
         .collect()
+}
+
+/// Rule 17: how long the swing of my half has left: the most that any observed leg of my
+/// half (two steps away) that is in the air has left of its swing, read from its published
+/// phase and progress as a swing of `timing` (every leg plans its swings alike); `None`
+/// when none of them is in the air.
+pub fn my_half_swing_left(me: LegId, seen: &Observations, timing: SwingTiming) -> Option<f64> {
+    two_steps_away(me)
+        .into_iter()
+        .filter_map(|leg| seen.latest[leg.index()])
+        .filter_map(|state| timing.left(state.phase(), state.progress))
+        .reduce(f64::max)
+}
+
+/// Rule 17: a swing made shorter to land with its half takes at least this share of its
+/// own duration (at most twice its speed; the joints then still move at a third of their
+/// limit).
+pub const CATCH_UP_SHARE: f64 = 0.5;
+
+/// Rule 17: how long a swing that would take `natural` (s) lasts to end with my half's,
+/// which has `left` (s): `left`, or as close to it as [`CATCH_UP_SHARE`] allows; `None` if
+/// it lands in time as it is.
+pub fn catch_up_duration(natural: f64, left: f64) -> Option<f64> {
+    (left < natural).then(|| left.max(CATCH_UP_SHARE * natural))
+}
+
+/// Rule 17: does a swing that would take `natural` (s) land with my half's, which has `left`
+/// (s), when it catches up? (Else it lands late, and rule 11 counts it out of turn.)
+pub fn lands_with_my_half(natural: f64, left: f64) -> bool {
+    left >= CATCH_UP_SHARE * natural
 }
 
 /// Rule 13: a steady gait with at least this many swing slots per cycle is a wave.
@@ -956,6 +1010,27 @@ mod tests {
         assert!(!my_half_began_to_swing(L3, &o, 0.1), "too late to join");
         o.held_for[L2.index()] = None;
         assert!(!my_half_began_to_swing(L3, &o, 0.1), "not seen to begin");
+    }
+
+    #[test]
+    fn a_first_step_late_for_its_half_swings_faster_to_land_with_it_but_at_most_twice_as_fast() {
+        let timing = SwingTiming::new(1.0, (0.2, 0.2));
+        // R3 (new) sees its half-mate L2 0.3 s into its swing: 0.7 s of it are left.
+        let mut o = Observations::none();
+        o.latest[L2.index()] = Some(LegState { progress: 0.1 / 0.6, ..state(L2, LegPhase::Swing) });
+        let left = my_half_swing_left(R3, &o, timing).unwrap();
+        assert!((left - 0.7).abs() < 1e-12, "{left}");
+        assert_eq!(catch_up_duration(1.0, left), Some(left));
+        assert!(lands_with_my_half(1.0, left));
+        // 0.8 s into it, twice a swing's speed lands 0.3 s after it.
+        assert_eq!(catch_up_duration(1.0, 0.2), Some(0.5));
+        assert!(!lands_with_my_half(1.0, 0.2));
+        // A swing short enough already (a newcomer near its AEP) is left as it is.
+        assert_eq!(catch_up_duration(0.6, 0.7), None);
+        // Legs of the other half (R3's neighbours R2 and L3) are no half of mine.
+        let mut o = Observations::none();
+        o.latest[R2.index()] = Some(state(R2, LegPhase::Swing));
+        assert_eq!(my_half_swing_left(R3, &o, timing), None);
     }
 
     #[test]

@@ -58,6 +58,42 @@ pub struct SwingTrajectory {
     raised: Option<(f64, f64)>,
 }
 
+/// When a swing's phases begin and end: its duration and its buffers, each at most half
+/// the swing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingTiming {
+    pub duration: f64,
+    pub buffer_lift_off: f64,
+    pub buffer_touch_down: f64,
+}
+
+impl SwingTiming {
+    pub fn new(duration: f64, buffers: (f64, f64)) -> SwingTiming {
+        SwingTiming { duration, buffer_lift_off: buffers.0.clamp(0.0, duration / 2.0), buffer_touch_down: buffers.1.clamp(0.0, duration / 2.0) }
+    }
+
+    /// When `phase` begins and ends (s after lift-off); a phase that is no part of a swing
+    /// is taken as the touch-down's.
+    fn span(&self, phase: LegPhase) -> (f64, f64) {
+        match phase {
+            LegPhase::LiftOff => (0.0, self.buffer_lift_off),
+            LegPhase::Swing => (self.buffer_lift_off, self.duration - self.buffer_touch_down),
+            _ => (self.duration - self.buffer_touch_down, self.duration),
+        }
+    }
+
+    /// How long a swing of this timing has left when it publishes `progress` through
+    /// `phase` (the inverse of [`SwingTrajectory::phase_progress`]); `None` when `phase` is
+    /// not one of a swing's three (a search has no end in time).
+    pub fn left(&self, phase: LegPhase, progress: f64) -> Option<f64> {
+        let in_the_air = matches!(phase, LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown);
+        in_the_air.then(|| {
+            let (begin, end) = self.span(phase);
+            self.duration - (begin + progress.clamp(0.0, 1.0) * (end - begin))
+        })
+    }
+}
+
 /// How long the elevator reflex takes to raise the foot (s).
 const RAISE_TIME: f64 = 0.15;
 
@@ -72,8 +108,7 @@ impl SwingTrajectory {
         buffers: (f64, f64),
         lift: f64,
     ) -> SwingTrajectory {
-        let buffer_lift_off = buffers.0.clamp(0.0, duration / 2.0);
-        let buffer_touch_down = buffers.1.clamp(0.0, duration / 2.0);
+        let SwingTiming { buffer_lift_off, buffer_touch_down, .. } = SwingTiming::new(duration, buffers);
         let mut swing = SwingTrajectory {
             start,
             target,
@@ -163,12 +198,12 @@ impl SwingTrajectory {
 
     /// Progress 0..1 through the phase that `t` is in.
     pub fn phase_progress(&self, t: f64) -> f64 {
-        let (begin, end) = match self.phase_at(t) {
-            LegPhase::LiftOff => (0.0, self.buffer_lift_off),
-            LegPhase::Swing => (self.buffer_lift_off, self.duration - self.buffer_touch_down),
-            _ => (self.duration - self.buffer_touch_down, self.duration),
-        };
+        let (begin, end) = self.timing().span(self.phase_at(t));
         if end > begin { ((t - begin) / (end - begin)).clamp(0.0, 1.0) } else { 1.0 }
+    }
+
+    fn timing(&self) -> SwingTiming {
+        SwingTiming { duration: self.duration, buffer_lift_off: self.buffer_lift_off, buffer_touch_down: self.buffer_touch_down }
     }
 
     /// The stance velocity, blended linearly from lift-off to touch-down.
@@ -236,6 +271,18 @@ mod tests {
         assert_eq!(s.phase_at(0.1), LegPhase::LiftOff);
         assert_eq!(s.phase_at(0.5), LegPhase::Swing);
         assert_eq!(s.phase_at(0.9), LegPhase::TouchDown);
+    }
+
+    #[test]
+    fn a_swings_time_left_is_read_back_from_the_phase_and_progress_it_publishes() {
+        let s = swing(&walking(0.1), (0.2, 0.2));
+        let timing = SwingTiming::new(1.0, (0.2, 0.2));
+        for t in [0.0, 0.1, 0.3, 0.5, 0.85, 0.99] {
+            let left = timing.left(s.phase_at(t), s.phase_progress(t)).unwrap();
+            assert!((left - (1.0 - t)).abs() < 1e-12, "at {t}: {left}");
+        }
+        assert_eq!(timing.left(LegPhase::Search, 0.0), None);
+        assert_eq!(timing.left(LegPhase::Stance, 0.5), None);
     }
 
     /// Ground-relative foot velocity = body-frame velocity minus the stance velocity at the

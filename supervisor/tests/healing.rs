@@ -1,5 +1,5 @@
-//! The gait heals from faults and changes of direction within about one cycle (rules 11 and
-//! 12, `leg_agent::rules`), in physics (the in-process harness, deterministic).
+//! The gait heals from faults and changes of direction within about one cycle (rules 11,
+//! 12 and 17, `leg_agent::rules`), in physics (the in-process harness, deterministic).
 
 mod support;
 
@@ -13,10 +13,15 @@ use supervisor::run::setup::RunSetup;
 /// The paper's experiment (seed 9) with R3 killed at 6.05 s, just before its lift-off, for
 /// 14 s: the one fault's entry.
 fn kill_r3(switches: RuleSwitches) -> RestartEntry {
+    kill(9, "kill:R3@6.05", switches)
+}
+
+/// The paper's experiment from `seed` with one `fault`, for 14 s: the fault's entry.
+fn kill(seed: u64, fault: &str, switches: RuleSwitches) -> RestartEntry {
     let robot = schemas::RobotDescription::default_robot();
-    let kill: Fault = "kill:R3@6.05".parse().unwrap();
+    let kill: Fault = fault.parse().unwrap();
     let faults = FaultSchedule::new(vec![kill], 14.0, robot.physics.control_period, &robot.supervision).unwrap();
-    let setup = RunSetup { faults, switches, ..RunSetup::paper_experiment(robot, 9) };
+    let setup = RunSetup { faults, switches, ..RunSetup::paper_experiment(robot, seed) };
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
     let ran = in_process::run(&setup, setup.ticks_for(14.0), |tick| metrics.record(tick)).expect("within the restart policy");
     let mut entries = restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), setup.robot.physics.control_period);
@@ -37,4 +42,17 @@ fn without_re_coordination_the_same_kill_heals_later() {
     let without = kill_r3(RuleSwitches::all_on_but(&[Rule::Recoordination, Rule::WaitForMyHalf]));
     eprintln!("steady again after {with:.2} s with rules 11 and 12, {:?} s without", without.healing.reconverged_after_s);
     assert!(without.healing.reconverged_after_s.is_none_or(|s| s > with + 0.5), "{without:?}");
+}
+
+/// Rule 17: R3 killed 0.27 s into its swing (seed 70, 6.34 s). Its new incarnation, back
+/// 0.25 s later, finishes the swing (rule 14); at a swing's speed it landed 0.3 s after its
+/// half-mates, the other half waited for it and the whole gait slipped. Measured: steady
+/// again after 0.70 cycles, 1.42 without the rule.
+#[test]
+fn a_newcomer_late_for_its_half_swings_faster_to_land_with_it_and_the_gait_does_not_slip() {
+    let cycles = |switches| kill(70, "kill:R3@6.34", switches).healing.reconverged_after_cycles;
+    let (on, off) = (cycles(RuleSwitches::ALL_ON), cycles(RuleSwitches::ALL_ON.without(Rule::LandWithMyHalf)));
+    eprintln!("R3 killed mid-swing: steady again after {on:?} cycles with rule 17, {off:?} without");
+    assert!(on.is_some_and(|c| c < 1.0), "{on:?}");
+    assert!(off.is_none_or(|c| c > 1.2), "{off:?}");
 }

@@ -8,7 +8,7 @@ use schemas::{BodyCommand, LegPhase};
 use super::{GaitMode, LegController};
 use crate::gaits::PeriodicGait;
 use crate::rules::{self, Observations, Rule};
-use crate::trajectory::stance_velocity;
+use crate::trajectory::{SwingTiming, stance_velocity};
 use crate::workspace::reach_along;
 
 /// The room behind the PEP is kept while the stride axis stays this close to the one it was
@@ -113,7 +113,29 @@ impl LegController {
         }
         let joined = self.my_half_just_lifted_off(seen);
         let swinging = rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen);
-        !joined && swinging
+        let catches_up = self.late_for_my_half(seen).is_some_and(|left| rules::lands_with_my_half(self.planned_swing(), left));
+        !joined && swinging && !catches_up
+    }
+
+    /// Rule 17: the duration of a swing that would take `natural` (s): shorter, for a first
+    /// step late for its half's swing, to land with it.
+    pub(super) fn swing_duration(&self, seen: &Observations, natural: f64) -> f64 {
+        self.late_for_my_half(seen).and_then(|left| rules::catch_up_duration(natural, left)).unwrap_or(natural)
+    }
+
+    /// Rule 17 applies: a first step lifting off while legs of my half are in the air, not
+    /// as their swing began (that is rule 8's join): how long their swing has left (s).
+    fn late_for_my_half(&self, seen: &Observations) -> Option<f64> {
+        let applies = self.config.switches.is_on(Rule::LandWithMyHalf) && self.config.mode == GaitMode::Free && self.first_step_in_halves();
+        if !applies || self.my_half_just_lifted_off(seen) {
+            return None;
+        }
+        rules::my_half_swing_left(self.leg, seen, self.swing_timing())
+    }
+
+    /// How a lift-off's swing is planned (rule 17 reads the swings of my half by it).
+    fn swing_timing(&self) -> SwingTiming {
+        SwingTiming::new(self.planned_swing(), self.swing_buffers())
     }
 
     /// Rule 13 applies: a first step at a speed whose steady gait is a wave.
@@ -178,7 +200,8 @@ impl LegController {
     ///
     /// A first step may also lift off before its PEP to join its half (rule 8), and waits
     /// while the other half swings (rule 9); at a wave's speed it lifts off at its turn in
-    /// the wave, wherever its foot is, and waits for it (rule 13).
+    /// the wave, wherever its foot is, and waits for it (rule 13). A first step lifting off
+    /// after its half's swing began swings faster to land with it (rule 17).
     pub(super) fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
         let along = self.along(&self.foot, &axis);
         let in_a_wave = self.first_step_in_a_wave();
@@ -206,7 +229,7 @@ impl LegController {
             if inhibited {
                 self.forced_lift_offs += 1;
             }
-            LiftOff::Now { duration: self.planned_swing() }
+            LiftOff::Now { duration: self.swing_duration(seen, self.planned_swing()) }
         } else {
             LiftOff::Request
         }

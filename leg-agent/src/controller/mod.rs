@@ -254,7 +254,7 @@ impl LegController {
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown if self.must_yield_first_swing(&seen) => self.put_foot_back(body),
             LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown => self.continue_swing(input.sensors, body, dt),
             LegPhase::Search => match axis.filter(|_| self.chooses_how_to_come_down()) {
-                Some(axis) => self.land_or_finish_the_swing(input.sensors.contact, body, axis, ground_z),
+                Some(axis) => self.land_or_finish_the_swing(input.sensors.contact, body, axis, ground_z, &seen),
                 None => self.continue_search(input.sensors.contact, body, dt, ground_z),
             },
         }

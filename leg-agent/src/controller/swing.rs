@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use schemas::{BodyCommand, LegPhase, LegSensors};
 
 use super::{GaitMode, LegController};
-use crate::rules::{self, Rule};
+use crate::rules::{self, Observations, Rule};
 use crate::trajectory::{SwingTrajectory, stance_step, stance_velocity};
 
 impl LegController {
@@ -38,7 +38,7 @@ impl LegController {
     }
 
     /// Rule 4's lift-off and touch-down buffers (s), none with the rule off.
-    fn swing_buffers(&self) -> (f64, f64) {
+    pub(super) fn swing_buffers(&self) -> (f64, f64) {
         if self.config.switches.is_on(Rule::VelocityMatching) {
             (self.config.gait.buffer_lift_off, self.config.gait.buffer_touch_down)
         } else {
@@ -78,9 +78,17 @@ impl LegController {
 
     /// Rule 14: a new incarnation whose foot is in the air (its predecessor died mid-swing)
     /// swings on to its AEP if the foot is more than half a stride short of it, taking the
-    /// share of a swing the distance needs; else it lowers the foot where it is (see
+    /// share of a swing the distance needs (less, to land with my half if it is in the air:
+    /// rule 17); else it lowers the foot where it is (see
     /// [`crate::rules`]).
-    pub(super) fn land_or_finish_the_swing(&mut self, contact: bool, body: &BodyCommand, axis: Vector3<f64>, ground_z: f64) {
+    pub(super) fn land_or_finish_the_swing(
+        &mut self,
+        contact: bool,
+        body: &BodyCommand,
+        axis: Vector3<f64>,
+        ground_z: f64,
+        seen: &Observations,
+    ) {
         self.newcomer_in_air = false;
         let target = self.aep(body, &axis, ground_z);
         let mut left = target - self.foot;
@@ -95,7 +103,7 @@ impl LegController {
         // middle is already half the foot's height up: the apex stays at a swing's height.
         let height = (self.foot.z - ground_z).max(0.0);
         let lift = (self.config.gait.lift - height / 2.0).max(0.0);
-        let duration = self.config.gait.t_swing * share.min(1.0);
+        let duration = self.swing_duration(seen, self.config.gait.t_swing * share.min(1.0));
         // The held foot starts from rest in the body frame.
         let landing_velocity = stance_velocity(body, &target);
         self.landing = false;
