@@ -255,7 +255,10 @@
 //!   third of their limit). So does a newcomer finishing its predecessor's swing (rule 14).
 //!   A first step that catches up lands with its half and is not out of turn (rule 11); one
 //!   that cannot quite lands as soon as it can, and is. In the steady gait no leg makes a
-//!   first step, so it is as it was. Measured on vs off: README ("Faults and healing").
+//!   first step, so it is as it was; nor did any random start we ran change. Measured on vs
+//!   off: README ("Faults and healing": 100 kills, 0.51 / 1.00 / 1.42 -> 0.52 / 0.93 / 1.00
+//!   cycles median / p95 / max). Made worse: turning in place at 0.3 rad/s from the nominal
+//!   pose, a tangle of urgent first steps, 3.80 -> 5.73 cycles.
 //! - **A neighbour whose state is missing** (dead, restarting, or not started yet) is
 //!   treated deliberately as a leg that gives no support: for rule 1 it counts like a
 //!   swinging neighbour (my PEP moves to my rear limit, and I do not lift off unless I am
