@@ -136,11 +136,11 @@
 //!   does, at the leg's next touch-down after a swing, unless that swing was *out of turn*:
 //!   a first step that lifted off while legs swung, not with its half's swing that just
 //!   began (its foot reached its rear limit while it waited: a newcomer whose predecessor
-//!   died mid-swing lands far back). Its touch-down is then a disturbance of its own,
-//!   announced like the others, so that it joins its half's next swing (rule 8) and its
-//!   half waits for it (rule 9) instead of stepping a fraction of a cycle apart for several
-//!   cycles (measured: R3 killed mid-swing, steady again after 6.5 s without this, 1 cycle
-//!   with it).
+//!   died mid-swing lands far back), and that does not land with its half (rule 17). Its
+//!   touch-down is then a disturbance of its own, announced like the others, so that it
+//!   joins its half's next swing (rule 8) and its half waits for it (rule 9) instead of
+//!   stepping a fraction of a cycle apart for several cycles (measured: R3 killed
+//!   mid-swing, steady again after 6.5 s without this, 1 cycle with it).
 //! - **Rule 12, a half waits for its legs** (`wait-for-my-half`, ours): a leg past its PEP
 //!   that rule 1 holds back because a neighbour gives no support without swinging (it is
 //!   missing, restarting, or searching for the ground) publishes it
