@@ -251,8 +251,8 @@
 //!   are in the air, and not as their swing began (that is rule 8's join), plans its swing to
 //!   land when the last of them lands: what their swings have left, read from the phase and
 //!   progress they publish (`trajectory::SwingTiming`; every leg plans its swings alike), at
-//!   most twice a swing's speed ([`CATCH_UP_SHARE`]; the joints then still move at about a
-//!   third of their limit). So does a newcomer finishing its predecessor's swing (rule 14).
+//!   most twice a swing's speed ([`CATCH_UP_SHARE`]; over 100 kills the joints' fastest was
+//!   3.2 rad/s, 1.6 without the rule, of their 6 rad/s limit). So does a newcomer finishing its predecessor's swing (rule 14).
 //!   A first step that catches up lands with its half and is not out of turn (rule 11); one
 //!   that cannot quite lands as soon as it can, and is. In the steady gait no leg makes a
 //!   first step, so it is as it was; nor did any random start we ran change. Measured on vs
@@ -589,8 +589,8 @@ pub fn my_half_swing_left(me: LegId, seen: &Observations, timing: SwingTiming) -
 }
 
 /// Rule 17: a swing made shorter to land with its half takes at least this share of its
-/// own duration (at most twice its speed; the joints then still move at a third of their
-/// limit).
+/// own duration (at most twice its speed; the joints stay within their limit, see the
+/// module docs).
 pub const CATCH_UP_SHARE: f64 = 0.5;
 
 /// Rule 17: how long a swing that would take `natural` (s) lasts to end with my half's,
