@@ -36,11 +36,14 @@ fn a_leg_killed_mid_walk_is_steady_again_within_one_and_a_half_cycles() {
     assert!(healed.healing.reconverged_after_cycles.is_some_and(|c| c <= 1.5), "{healed:?}");
 }
 
+/// Rules 11 and 12 re-form the halves around the newcomer, rule 17 lands it with its half;
+/// for this kill either does it. Measured: 1.74 s with all three, the same without 11 and
+/// 12, 1.97 s without 17, 2.93 s without all three.
 #[test]
 fn without_re_coordination_the_same_kill_heals_later() {
     let with = kill_r3(RuleSwitches::ALL_ON).healing.reconverged_after_s.expect("heals with the rules");
-    let without = kill_r3(RuleSwitches::all_on_but(&[Rule::Recoordination, Rule::WaitForMyHalf]));
-    eprintln!("steady again after {with:.2} s with rules 11 and 12, {:?} s without", without.healing.reconverged_after_s);
+    let without = kill_r3(RuleSwitches::all_on_but(&[Rule::Recoordination, Rule::WaitForMyHalf, Rule::LandWithMyHalf]));
+    eprintln!("steady again after {with:.2} s with rules 11, 12 and 17, {:?} s without", without.healing.reconverged_after_s);
     assert!(without.healing.reconverged_after_s.is_none_or(|s| s > with + 0.5), "{without:?}");
 }
 
