@@ -164,6 +164,7 @@ impl GaitRecorder {
     /// not steady again before `until`.
     pub fn legs_steady_again(&self, from: f64, until: f64) -> [Option<f64>; 6] {
         let Some(steady_period) = self.median_period() else { return [None; 6] };
+        let phase = |t| self.judged_phase(t, steady_period);
         std::array::from_fn(|leg| {
             let lift_offs = &self.lift_offs[leg];
             // From the last lift-off before the disturbance: a leg whose step across it was
@@ -173,7 +174,6 @@ impl GaitRecorder {
             // Step i runs from lift-off i-1 to lift-off i.
             let steady_step = |i: usize| {
                 let period_ok = is_steady_period(window[i] - window[i - 1], steady_period);
-                let phase = |t| self.judged_phase(t, steady_period);
                 let phase_ok = match (phase(window[i - 1]), phase(window[i])) {
                     (Some(a), Some(b)) => circular_distance(a, b) < PHASE_TOLERANCE,
                     // Outside a complete, steady L1 cycle (the record's last, or L1's
@@ -200,9 +200,9 @@ impl GaitRecorder {
         let tail_start = self.tail_start()?;
         let steady_period = self.steady_period()?;
 
+        let phase = |t| self.judged_phase(t, steady_period);
         let mut converged_at = first;
         for lift_offs in &self.lift_offs {
-            let phase = |t| self.judged_phase(t, steady_period);
             let tail_phases: Vec<f64> = lift_offs.iter().filter(|&&t| t >= tail_start).filter_map(|&t| phase(t)).collect();
             let steady_phase = circular_mean(&tail_phases)?;
             let phase_ok = |t: f64| phase(t).is_none_or(|phase| circular_distance(phase, steady_phase) < PHASE_TOLERANCE);

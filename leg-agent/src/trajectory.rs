@@ -48,9 +48,8 @@ pub struct SwingTrajectory {
     /// Body-frame stance velocity at lift-off and at touch-down.
     pub start_velocity: Vector3<f64>,
     pub target_velocity: Vector3<f64>,
-    pub duration: f64,
-    pub buffer_lift_off: f64,
-    pub buffer_touch_down: f64,
+    /// Its duration and buffers.
+    pub timing: SwingTiming,
     pub lift: f64,
     /// Peak ground-relative horizontal velocity, reached between the buffers.
     cruise_velocity: Vector3<f64>,
@@ -72,6 +71,23 @@ impl SwingTiming {
         SwingTiming { duration, buffer_lift_off: buffers.0.clamp(0.0, duration / 2.0), buffer_touch_down: buffers.1.clamp(0.0, duration / 2.0) }
     }
 
+    /// Which phase of the swing `t` seconds after lift-off is in.
+    pub fn phase_at(&self, t: f64) -> LegPhase {
+        if t < self.buffer_lift_off {
+            LegPhase::LiftOff
+        } else if t < self.duration - self.buffer_touch_down {
+            LegPhase::Swing
+        } else {
+            LegPhase::TouchDown
+        }
+    }
+
+    /// Progress 0..1 through the phase that `t` is in.
+    pub fn progress(&self, t: f64) -> f64 {
+        let (begin, end) = self.span(self.phase_at(t));
+        if end > begin { ((t - begin) / (end - begin)).clamp(0.0, 1.0) } else { 1.0 }
+    }
+
     /// When `phase` begins and ends (s after lift-off); a phase that is no part of a swing
     /// is taken as the touch-down's.
     fn span(&self, phase: LegPhase) -> (f64, f64) {
@@ -83,7 +99,7 @@ impl SwingTiming {
     }
 
     /// How long a swing of this timing has left when it publishes `progress` through
-    /// `phase` (the inverse of [`SwingTrajectory::phase_progress`]); `None` when `phase` is
+    /// `phase` (the inverse of [`Self::progress`]); `None` when `phase` is
     /// not one of a swing's three (a search has no end in time).
     pub fn left(&self, phase: LegPhase, progress: f64) -> Option<f64> {
         let in_the_air = matches!(phase, LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown);
@@ -108,30 +124,28 @@ impl SwingTrajectory {
         buffers: (f64, f64),
         lift: f64,
     ) -> SwingTrajectory {
-        let SwingTiming { buffer_lift_off, buffer_touch_down, .. } = SwingTiming::new(duration, buffers);
+        let timing = SwingTiming::new(duration, buffers);
         let mut swing = SwingTrajectory {
             start,
             target,
             start_velocity,
             target_velocity,
-            duration,
-            buffer_lift_off,
-            buffer_touch_down,
+            timing,
             lift,
             cruise_velocity: Vector3::zeros(),
             raised: None,
         };
         let mut horizontal_gap = target - start - swing.stance_displacement(duration);
         horizontal_gap.z = 0.0;
-        let shape_area = duration - (buffer_lift_off + buffer_touch_down) / 2.0;
+        let shape_area = duration - (timing.buffer_lift_off + timing.buffer_touch_down) / 2.0;
         swing.cruise_velocity = horizontal_gap / shape_area;
         swing
     }
 
     /// Foot position (body frame) `t` seconds after lift-off, `t` clamped to the swing.
     pub fn position(&self, t: f64) -> Vector3<f64> {
-        let t = t.clamp(0.0, self.duration);
-        let x = t / self.duration;
+        let t = t.clamp(0.0, self.timing.duration);
+        let x = t / self.timing.duration;
         let mut p = self.start + self.stance_displacement(t) + self.cruise_velocity * self.shape_integral(t);
         let blend = (1.0 - (PI * x).cos()) / 2.0;
         p.z = self.start.z + (self.target.z - self.start.z) * blend + self.lift * (1.0 - (2.0 * PI * x).cos()) / 2.0 + self.raise_at(t).0;
@@ -151,13 +165,13 @@ impl SwingTrajectory {
     /// Where the swing ends: its target, raised by the elevator reflex if it was.
     pub fn end(&self) -> Vector3<f64> {
         let mut end = self.target;
-        end.z += self.raise_at(self.duration).0;
+        end.z += self.raise_at(self.timing.duration).0;
         end
     }
 
     /// The swing's horizontal direction over the ground (unit; zero for a swing in place).
     pub fn ground_direction(&self) -> Vector3<f64> {
-        let mut gap = self.target - self.start - self.stance_displacement(self.duration);
+        let mut gap = self.target - self.start - self.stance_displacement(self.timing.duration);
         gap.z = 0.0;
         gap.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)
     }
@@ -176,49 +190,43 @@ impl SwingTrajectory {
 
     /// Foot velocity (body frame) `t` seconds after lift-off.
     pub fn velocity(&self, t: f64) -> Vector3<f64> {
-        let t = t.clamp(0.0, self.duration);
-        let x = t / self.duration;
+        let t = t.clamp(0.0, self.timing.duration);
+        let x = t / self.timing.duration;
         let mut v = self.stance_velocity_at(t) + self.cruise_velocity * self.shape(t);
-        v.z = (self.target.z - self.start.z) * PI / (2.0 * self.duration) * (PI * x).sin()
-            + self.lift * PI / self.duration * (2.0 * PI * x).sin()
+        v.z = (self.target.z - self.start.z) * PI / (2.0 * self.timing.duration) * (PI * x).sin()
+            + self.lift * PI / self.timing.duration * (2.0 * PI * x).sin()
             + self.raise_at(t).1;
         v
     }
 
     /// Which phase of the swing `t` seconds after lift-off is in.
     pub fn phase_at(&self, t: f64) -> LegPhase {
-        if t < self.buffer_lift_off {
-            LegPhase::LiftOff
-        } else if t < self.duration - self.buffer_touch_down {
-            LegPhase::Swing
-        } else {
-            LegPhase::TouchDown
-        }
+        self.timing.phase_at(t)
     }
 
     /// Progress 0..1 through the phase that `t` is in.
     pub fn phase_progress(&self, t: f64) -> f64 {
-        let (begin, end) = self.timing().span(self.phase_at(t));
-        if end > begin { ((t - begin) / (end - begin)).clamp(0.0, 1.0) } else { 1.0 }
+        self.timing.progress(t)
     }
 
-    fn timing(&self) -> SwingTiming {
-        SwingTiming { duration: self.duration, buffer_lift_off: self.buffer_lift_off, buffer_touch_down: self.buffer_touch_down }
+    /// How long the swing lasts (s).
+    pub fn duration(&self) -> f64 {
+        self.timing.duration
     }
 
     /// The stance velocity, blended linearly from lift-off to touch-down.
     fn stance_velocity_at(&self, t: f64) -> Vector3<f64> {
-        self.start_velocity + (self.target_velocity - self.start_velocity) * (t / self.duration)
+        self.start_velocity + (self.target_velocity - self.start_velocity) * (t / self.timing.duration)
     }
 
     /// Integral of [`Self::stance_velocity_at`] from 0 to `t`.
     fn stance_displacement(&self, t: f64) -> Vector3<f64> {
-        self.start_velocity * t + (self.target_velocity - self.start_velocity) * (t * t / (2.0 * self.duration))
+        self.start_velocity * t + (self.target_velocity - self.start_velocity) * (t * t / (2.0 * self.timing.duration))
     }
 
     /// Shape of the ground-relative velocity: 0 -> 1 over B1, 1, 1 -> 0 over B2.
     fn shape(&self, t: f64) -> f64 {
-        let (b1, b2, end) = (self.buffer_lift_off, self.buffer_touch_down, self.duration);
+        let (b1, b2, end) = (self.timing.buffer_lift_off, self.timing.buffer_touch_down, self.timing.duration);
         if t < b1 {
             (1.0 - (PI * t / b1).cos()) / 2.0
         } else if t <= end - b2 {
@@ -230,7 +238,7 @@ impl SwingTrajectory {
 
     /// Integral of [`Self::shape`] from 0 to `t`.
     fn shape_integral(&self, t: f64) -> f64 {
-        let (b1, b2, end) = (self.buffer_lift_off, self.buffer_touch_down, self.duration);
+        let (b1, b2, end) = (self.timing.buffer_lift_off, self.timing.buffer_touch_down, self.timing.duration);
         let ramp_up = |t: f64| t / 2.0 - b1 / (2.0 * PI) * (PI * t / b1).sin();
         if t < b1 {
             ramp_up(t)

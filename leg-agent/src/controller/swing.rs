@@ -116,7 +116,7 @@ impl LegController {
             return;
         };
         self.swing_time += dt;
-        let descending = self.swing_time >= swing.duration / 2.0;
+        let descending = self.swing_time >= swing.duration() / 2.0;
         let contact = sensors.contact;
         if contact
             && self.config.switches.is_on(Rule::Elevator)
@@ -131,7 +131,7 @@ impl LegController {
             return;
         }
         let swing = *swing;
-        if self.swing_time >= swing.duration {
+        if self.swing_time >= swing.duration() {
             self.foot = swing.end();
             self.foot_velocity = swing.target_velocity;
             self.phase = LegPhase::Search;
