@@ -336,9 +336,11 @@ pub fn remove_dead_nodes(node: &Node) -> u64 {
 
 /// Remove what a run can leave behind after all its processes are gone: its directory (with
 /// the iceoryx2 root) and its shared-memory segments (iceoryx2 keeps a node-counter segment
-/// by design, and a killed process leaves its ports).
+/// by design, and a killed process leaves its ports). The directory goes last: it is the
+/// record that the run has something to remove, so a cleaner that finds it gone knows the
+/// segments are gone too (also when another process was cleaning the run at the same time),
+/// and one interrupted half-way leaves the record for the next.
 pub fn remove_run_resources(run: &RunPaths) {
-    let _ = std::fs::remove_dir_all(&run.dir);
     let prefix = run_prefix(&run.namespace);
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
@@ -347,4 +349,5 @@ pub fn remove_run_resources(run: &RunPaths) {
             }
         }
     }
+    let _ = std::fs::remove_dir_all(&run.dir);
 }
