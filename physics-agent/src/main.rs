@@ -255,6 +255,12 @@ fn lockstep_commands(
         match lockstep_next(expected, answered, wait.waited(Instant::now()), hang_deadline) {
             LockstepNext::Step => break,
             LockstepNext::Hung(missing) => {
+                eprintln!(
+                    "warning: physics: hung at tick {tick}, no answer within the hang deadline ({:.2} s; physics itself stalled {:.2} s more): {}",
+                    hang_deadline.as_secs_f64(),
+                    wait.stalled().as_secs_f64(),
+                    answers.describe_missing(missing)
+                );
                 misses.hung(tick, missing);
                 clock.mark_down(missing, tick, DownCause::Hung)?;
                 break;

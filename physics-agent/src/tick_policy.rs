@@ -45,6 +45,15 @@ impl Answers {
     pub fn answered(&self) -> u8 {
         self.sent & self.notified
     }
+
+    /// Why each agent of `missing` has not answered, for the hang warning: `L1 (no command,
+    /// no wake-up), body (command in, no wake-up)`.
+    pub fn describe_missing(&self, missing: u8) -> String {
+        let half = |mask: u8, agent: AgentId| if mask & agent.bit() != 0 { "in" } else { "not in" };
+        let each = AgentId::in_mask(missing)
+            .map(|agent| format!("{agent} (command {}, wake-up {})", half(self.sent, agent), half(self.notified, agent)));
+        each.collect::<Vec<_>>().join(", ")
+    }
 }
 
 /// What physics does next at a lockstep tick.
@@ -103,6 +112,11 @@ impl AnswerWait {
     pub fn slice(&mut self, left: Duration) -> Duration {
         self.asked = left.min(WAIT_SLICE);
         self.asked
+    }
+
+    /// The time physics itself was not running while it waited (see [`AnswerWait`]).
+    pub fn stalled(&self) -> Duration {
+        self.stalled
     }
 
     /// Physics looks at the clock at `now`: how long it has waited, stalls excluded.

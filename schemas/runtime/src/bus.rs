@@ -261,8 +261,10 @@ pub fn keep_newest<T>(history: &mut Vec<T>, fresh: Vec<T>) {
 /// Consume a listener's pending events; returns their ids.
 pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusError> {
     let mut ids = Vec::new();
-    listener.try_wait(|activation| ids.push(activation.id.as_value())).map_err(|e| bus_error("listen", e))?;
-    Ok(ids)
+    match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
+        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
+        Err(e) => Err(bus_error("listen", e)),
+    }
 }
 
 /// Wait up to `timeout` for a listener's events; returns their ids (empty on timeout or
@@ -271,23 +273,52 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 /// Why not `Listener::timed_wait`: it switches the listener's Unix datagram socket to
 /// blocking, sets a receive timeout, receives, and switches back around every wait: seven
 /// system calls per wake-up (measured with strace on a leg agent, 1,000 lockstep ticks:
-/// 4.3 fcntl, 1.0 setsockopt, 2.0 recvfrom per tick). Waiting once on the socket's file
-/// descriptor (`ppoll`, nanosecond timeout) and then draining it without blocking
-/// (`try_wait`) needs three: ppoll, the receive, the receive that finds it empty.
+/// 4.3 fcntl, 1.0 setsockopt, 2.0 recvfrom per tick). Waiting on the socket's file
+/// descriptor (`ppoll`, nanosecond timeout) and draining it without blocking (`try_wait`)
+/// needs four: the first drain, ppoll, the receive, the receive that finds it empty.
+///
+/// Why the first drain: a notification is not always a datagram. iceoryx2 sets the event's
+/// bit in shared memory, and sends a datagram only if the listener's notification state is
+/// not "notified" yet. A notifier that sends while the listener drains can leave that state
+/// "notified" with its datagram already read; every later notifier then sets its bit and
+/// sends nothing, and a listener that only polls the descriptor sleeps on events that are
+/// there (physics once found six agents hung whose commands were all in: their wake-ups
+/// were bits without datagrams). `try_wait` resets the state as it drains, so draining
+/// first, and again after every poll (also one that timed out), sees every bit; a drain
+/// that finds nothing leaves the state idle, so the next notifier sends a datagram that
+/// wakes the poll.
 pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
+    let pending = take_events(listener)?;
+    if !pending.is_empty() {
+        return Ok(pending);
+    }
+    poll_readable(&[listener], timeout)?;
+    take_events(listener)
+}
+
+/// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
+/// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
+/// their descriptors, drained before and after as [`wait_events`] does for one (the bridge
+/// waits on several).
+pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
+    let take_all = || listeners.iter().map(|l| take_events(l)).collect::<Result<Vec<_>, _>>();
+    let pending = take_all()?;
+    if pending.iter().any(|ids| !ids.is_empty()) {
+        return Ok(pending);
+    }
+    poll_readable(listeners, timeout)?;
+    take_all()
+}
+
+/// Block until one of the listeners' descriptors is readable, `timeout` passed or a signal
+/// arrived.
+fn poll_readable(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<(), BusError> {
     use nix::poll::{PollFd, PollFlags, ppoll};
     use nix::sys::time::TimeSpec;
 
-    let mut fds = [PollFd::new(descriptor(listener), PollFlags::POLLIN)];
+    let mut fds: Vec<PollFd> = listeners.iter().map(|l| PollFd::new(descriptor(l), PollFlags::POLLIN)).collect();
     match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
-        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(Vec::new()),
-        Ok(_) => {
-            let mut ids = Vec::new();
-            match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
-                Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
-                Err(e) => Err(bus_error("listen", e)),
-            }
-        }
+        Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
         Err(e) => Err(bus_error("poll the listener", e)),
     }
 }
@@ -300,31 +331,6 @@ fn descriptor(listener: &Listener<ipc::Service>) -> std::os::fd::BorrowedFd<'_> 
     // SAFETY: the borrow lives as long as the listener, which owns the descriptor and closes
     // it only when dropped.
     unsafe { std::os::fd::BorrowedFd::borrow_raw(listener.file_descriptor().native_handle()) }
-}
-
-/// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
-/// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
-/// their descriptors, as [`wait_events`] does for one (the bridge waits on several).
-pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
-    use nix::poll::{PollFd, PollFlags, ppoll};
-    use nix::sys::time::TimeSpec;
-
-    let mut fds: Vec<PollFd> = listeners.iter().map(|l| PollFd::new(descriptor(l), PollFlags::POLLIN)).collect();
-    let mut ids = vec![Vec::new(); listeners.len()];
-    match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
-        Ok(0) | Err(nix::errno::Errno::EINTR) => Ok(ids),
-        Ok(_) => {
-            // Each is drained without blocking, whichever woke the poll.
-            for (listener, ids) in listeners.iter().zip(&mut ids) {
-                match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
-                    Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-                    Err(e) => return Err(bus_error("listen", e)),
-                }
-            }
-            Ok(ids)
-        }
-        Err(e) => Err(bus_error("poll the listener", e)),
-    }
 }
 
 /// Remove the iceoryx2 resources of the run's dead nodes (a killed agent leaves its node,
@@ -350,4 +356,53 @@ pub fn remove_run_resources(run: &RunPaths) {
         }
     }
     let _ = std::fs::remove_dir_all(&run.dir);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run root of its own under /tmp, removed when dropped.
+    struct ScratchRun(RunPaths);
+
+    impl ScratchRun {
+        fn new(name: &str) -> ScratchRun {
+            let namespace = Namespace::new(&format!("{name}-{}", std::process::id())).unwrap();
+            let paths = RunPaths::new(namespace.clone(), format!("/tmp/hx-{namespace}"));
+            std::fs::create_dir_all(&paths.dir).unwrap();
+            ScratchRun(paths)
+        }
+    }
+
+    impl Drop for ScratchRun {
+        fn drop(&mut self) {
+            remove_run_resources(&self.0);
+        }
+    }
+
+    /// The race's outcome, made by hand: the notification state is "notified" and its
+    /// datagram is gone (read here behind iceoryx2's back, as a listener's own drain can read
+    /// it while a notifier sends), so later notifiers only set their bits.
+    fn swallow_the_datagram(listener: &Listener<ipc::Service>) {
+        let mut byte = [0u8; 16];
+        nix::unistd::read(descriptor(listener), &mut byte).expect("one datagram is waiting");
+    }
+
+    #[test]
+    fn a_wait_sees_notifications_that_came_without_a_datagram() {
+        let run = ScratchRun::new("bus-bits");
+        let node = open_node(&run.0, "test").unwrap();
+        let listener = listener(&node, "hexapod/test/inbox").unwrap();
+        let notifier = notifier(&node, "hexapod/test/inbox").unwrap();
+        notify(&notifier, 3).unwrap();
+        swallow_the_datagram(&listener);
+        notify(&notifier, 5).unwrap();
+        // Polling the descriptor alone would time out here: no datagram is waiting.
+        let mut ids = wait_events(&listener, Duration::from_millis(10)).unwrap();
+        ids.sort();
+        assert_eq!(ids, [3, 5]);
+        // The drain left the state idle: the next notification sends a datagram again.
+        notify(&notifier, 4).unwrap();
+        assert_eq!(wait_any(&[&listener], Duration::from_secs(5)).unwrap(), [vec![4]]);
+    }
 }
