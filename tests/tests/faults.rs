@@ -435,18 +435,7 @@ fn a_fault_from_a_second_shell_is_healed_and_ps_shows_the_run() {
         .unwrap();
     let supervisor = child.id();
     // `hexapod ps` lists it, with its agents, once it runs.
-    let started = Instant::now();
-    let status = loop {
-        let ps = hexapod().args(["ps", "--json"]).output().unwrap();
-        assert!(ps.status.success());
-        let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();
-        let ours = runs.as_array().unwrap().iter().find(|r| r["supervisor_pid"] == supervisor).cloned();
-        if let Some(run) = ours.filter(|r| r["sim_time_s"].as_f64().unwrap() > 1.0) {
-            break run;
-        }
-        assert!(started.elapsed() < Duration::from_secs(60), "the run never showed in hexapod ps");
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let status = await_sim_time(supervisor, 1.0);
     assert_eq!(status["agents"].as_array().unwrap().len(), 7, "{status}");
     let namespace = status["namespace"].as_str().unwrap().to_string();
     let readable = hexapod().arg("ps").output().unwrap();

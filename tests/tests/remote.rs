@@ -134,14 +134,15 @@ fn a_remote_leg_killed_mid_walk_heals_as_it_would_here() {
     assert_both_sides_clean(&remote, supervisor, &host);
 }
 
-/// Wait until `host` runs `count` agents, then a little longer (they are walking).
-fn await_agents(host: &Host, count: usize) -> Vec<u64> {
+/// Wait until `host` runs `count` agents and the run of `supervisor` walks (half a second
+/// simulated); their pids.
+fn await_agents(host: &Host, count: usize, supervisor: u32) -> Vec<u64> {
     let started = Instant::now();
     while children_of(host.pid()).len() < count {
         assert!(started.elapsed() < Duration::from_secs(60), "the host never ran its agents");
         std::thread::sleep(Duration::from_millis(50));
     }
-    std::thread::sleep(Duration::from_millis(500));
+    await_sim_time(supervisor, 0.5);
     children_of(host.pid()).iter().map(|(pid, _)| u64::from(*pid)).collect()
 }
 
@@ -160,7 +161,7 @@ fn a_host_daemon_killed_mid_walk_has_its_legs_restarted_here_and_the_robot_walks
         .spawn()
         .unwrap();
     let supervisor = run.id();
-    let remote_legs = await_agents(&host, 3);
+    let remote_legs = await_agents(&host, 3, supervisor);
     host.child.kill().unwrap();
     host.child.wait().unwrap();
     let output = run.wait_with_output().unwrap();
@@ -199,8 +200,8 @@ fn a_host_daemon_killed_mid_walk_stops_the_run_naming_it_by_that_policy() {
         .spawn()
         .unwrap();
     let supervisor = run.id();
-    // Once the remote legs run, the daemon dies (and its legs with it).
-    let remote_legs = await_agents(&host, 3);
+    // Once the remote legs walk, the daemon dies (and its legs with it).
+    let remote_legs = await_agents(&host, 3, supervisor);
     host.child.kill().unwrap();
     let killed = Instant::now();
     host.child.wait().unwrap();
@@ -262,7 +263,7 @@ fn a_supervisor_killed_mid_walk_has_its_remote_legs_stopped_by_their_host() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let remote_legs = await_agents(&host, 3);
+    let remote_legs = await_agents(&host, 3, run.id());
     // `hexapod ps` says where each agent runs.
     let ps = hexapod().args(["ps", "--json"]).output().unwrap();
     let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();

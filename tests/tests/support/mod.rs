@@ -98,6 +98,24 @@ pub fn run_summary(args: &[&str], dir: &tempfile::TempDir, name: &str) -> (Outpu
     (output, summary)
 }
 
+/// The live run of `supervisor` as `hexapod ps --json` shows it, once it has simulated more
+/// than `seconds` (it is walking, not starting: on a loaded machine the processes exist
+/// long before the first tick).
+pub fn await_sim_time(supervisor: u32, seconds: f64) -> serde_json::Value {
+    let started = Instant::now();
+    loop {
+        let ps = hexapod().args(["ps", "--json"]).output().unwrap();
+        assert!(ps.status.success(), "{}", String::from_utf8_lossy(&ps.stderr));
+        let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();
+        let ours = runs.as_array().unwrap().iter().find(|r| r["supervisor_pid"] == supervisor).cloned();
+        if let Some(run) = ours.filter(|r| r["sim_time_s"].as_f64().unwrap() > seconds) {
+            return run;
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "run {supervisor} never reached {seconds} s in hexapod ps");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 pub fn alive(pid: u64) -> bool {
     Path::new(&format!("/proc/{pid}")).exists()
         && !std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default().contains(") Z ")
