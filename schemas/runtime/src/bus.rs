@@ -292,7 +292,7 @@ pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Resu
     if !pending.is_empty() {
         return Ok(pending);
     }
-    poll_readable(&[listener], timeout)?;
+    sleep_until_notified(&[listener], timeout)?;
     take_events(listener)
 }
 
@@ -306,13 +306,15 @@ pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Res
     if pending.iter().any(|ids| !ids.is_empty()) {
         return Ok(pending);
     }
-    poll_readable(listeners, timeout)?;
+    sleep_until_notified(listeners, timeout)?;
     take_all()
 }
 
-/// Block until one of the listeners' descriptors is readable, `timeout` passed or a signal
-/// arrived.
-fn poll_readable(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<(), BusError> {
+/// Block until one of the listeners' descriptors is readable (a notification's datagram),
+/// `timeout` passed or a signal arrived. Only right after a [`take_events`] of each that
+/// found nothing (see [`wait_events`] why): for a reader that drains its events before every
+/// read anyway and would otherwise drain twice in a row.
+pub fn sleep_until_notified(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<(), BusError> {
     use nix::poll::{PollFd, PollFlags, ppoll};
     use nix::sys::time::TimeSpec;
 

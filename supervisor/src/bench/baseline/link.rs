@@ -266,7 +266,8 @@ impl Link for IceoryxLink {
 
     fn receive(&mut self, wait: Wait, into: &mut Vec<Received>) -> Result<(), LinkError> {
         let this = &*self;
-        wait_with(wait, into, |into| this.try_receive(into), |timeout| Ok(bus::wait_events(&this.wake, timeout).map(|_| ())?))
+        // `try_receive` drains the events before it reads, so the block only sleeps.
+        wait_with(wait, into, |into| this.try_receive(into), |timeout| Ok(bus::sleep_until_notified(&[&this.wake], timeout)?))
     }
 }
 
