@@ -275,7 +275,8 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 /// system calls per wake-up (measured with strace on a leg agent, 1,000 lockstep ticks:
 /// 4.3 fcntl, 1.0 setsockopt, 2.0 recvfrom per tick). Waiting on the socket's file
 /// descriptor (`ppoll`, nanosecond timeout) and draining it without blocking (`try_wait`)
-/// needs four: the first drain, ppoll, the receive, the receive that finds it empty.
+/// needs about five (strace, same run: 1.00 ppoll + 3.67 recvfrom per tick): the first
+/// drain (two receives that find nothing), ppoll, the receive, the one that finds it empty.
 ///
 /// Why the first drain: a notification is not always a datagram. iceoryx2 sets the event's
 /// bit in shared memory, and sends a datagram only if the listener's notification state is
