@@ -235,10 +235,11 @@ fn lockstep_commands(
 ) -> Result<[Option<LegCommand>; 6], Box<dyn std::error::Error>> {
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
     let mut answers = Answers::default();
-    let mut events = bus::take_events(&inputs.inbox)?;
     let mut wait = AnswerWait::new(Instant::now());
     loop {
-        answers.woke(&events);
+        // Wake-ups before commands: an agent notifies after its send, so a wake-up seen means
+        // its command is readable. Drained here each time round, the wait below only sleeps.
+        answers.woke(&bus::take_events(&inputs.inbox)?);
         for (leg, subscriber) in LegId::ALL.into_iter().zip(&inputs.commands) {
             if let Some(command) = bus::drain(subscriber)?.into_iter().find(|c| c.stamp.tick == tick) {
                 latency.record_since(Series::Command, command.stamp.publish_ns, bus::monotonic_ns());
@@ -265,7 +266,7 @@ fn lockstep_commands(
                 clock.mark_down(missing, tick, DownCause::Hung)?;
                 break;
             }
-            LockstepNext::Wait(left) => events = bus::wait_events(&inputs.inbox, wait.slice(left))?,
+            LockstepNext::Wait(left) => bus::sleep_until_notified(&[&inputs.inbox], wait.slice(left))?,
         }
     }
     // Only the commands of agents that take part (a dead agent's late command is dropped).

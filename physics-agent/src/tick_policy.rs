@@ -46,8 +46,8 @@ impl Answers {
         self.sent & self.notified
     }
 
-    /// Why each agent of `missing` has not answered, for the hang warning: `L1 (no command,
-    /// no wake-up), body (command in, no wake-up)`.
+    /// Why each agent of `missing` has not answered, for the hang warning: `L1 (command not
+    /// in, wake-up not in), body (command in, wake-up not in)`.
     pub fn describe_missing(&self, missing: u8) -> String {
         let half = |mask: u8, agent: AgentId| if mask & agent.bit() != 0 { "in" } else { "not in" };
         let each = AgentId::in_mask(missing)
