@@ -80,7 +80,8 @@ impl PhysicsCore {
         }
     }
 
-    fn overlapped(&self) -> bool {
+    /// Whether this core steps with the previous tick's commands (the overlapped schedule).
+    pub fn overlapped(&self) -> bool {
         self.world.spec().tick_schedule == TickSchedule::Overlapped
     }
 

@@ -5,7 +5,8 @@
 //! them and step one control period. With the overlapped tick schedule
 //! (`physics.tick_schedule`) physics steps that period with the commands(k-1) right after
 //! publishing, while the agents compute theirs, and then collects the commands(k) for the
-//! next tick: the agents' wake-ups hide behind the step. The legs of agents that are down
+//! next tick: the agents' wake-ups hide behind the step, which runs on a thread of its own
+//! (`stepping.rs`) while this one does the bus work. The legs of agents that are down
 //! go limp or hold (by config). An agent that has not answered within the hang deadline is
 //! hung: down from tick k, and the supervisor kills and restarts it (see `clock.rs` for
 //! holds, deaths and joins). With `--clock realtime` it steps on the wall clock instead: each tick lasts one
@@ -15,12 +16,13 @@
 //! period late, the schedule slips (`schedule.rs`).
 //! It prints `ready` on stdout once its listeners exist (the supervisor starts the other
 //! agents then) and, after its last tick, `clock_slips=S clock_slipped_us=U`,
-//! `leg_deadline_misses=L`, `thread_cpu_us=C` (the CPU time its stepping thread spent) and
+//! `leg_deadline_misses=L`, `thread_cpu_us=C` (the CPU time of the thread that ran its steps) and
 //! `deadline_misses=N` (legs and body; the last line says physics is done). Its latency
 //! histograms (`command`, `tick`; `tick_start` on the realtime clock) are in the run
 //! directory by then.
 
 mod clock;
+mod stepping;
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -35,6 +37,7 @@ use runtime::bus::{self, BusError, EventListener, Sub};
 use runtime::latency::{LatencyRecorder, Series};
 use runtime::launch::AgentLaunch;
 use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
+use stepping::Stepping;
 
 #[derive(Debug, Parser)]
 #[command(name = "physics-agent", about = "The physics world and the clock, on the run's iceoryx2 bus")]
@@ -118,7 +121,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     clock.await_start(Duration::from_secs_f64(args.connect_timeout))?;
 
-    let mut core = PhysicsCore::new(&robot, &terrain, angles, robot.standing_body_height());
+    let mut stepping = Stepping::new(PhysicsCore::new(&robot, &terrain, angles, robot.standing_body_height()));
     let hang_deadline = Duration::from_secs_f64(robot.supervision.hang_deadline);
     let mut realtime = RealtimeLedger::new(robot.supervision.hang_periods);
     let mut misses = Misses::default();
@@ -139,7 +142,10 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         if launch.clock == schemas::Clock::Lockstep {
             clock.await_joining(tick)?;
         }
-        let observation = core.observe();
+        let observation = stepping.core().observe();
+        // Overlapped, the period's step (with the commands of k-1) starts now, beside what
+        // follows; serial, this does nothing.
+        stepping.before_commands();
         // How late this tick starts beyond the previous tick's own step: physics was stalled.
         let mut stalled = Duration::ZERO;
         if launch.clock == schemas::Clock::Realtime {
@@ -158,7 +164,6 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         bus::send(&body_out, body)?;
         bus::notify(&body_wake, 0)?;
         clock.tick_published()?;
-        core.before_commands();
 
         let commands = match launch.clock {
             schemas::Clock::Lockstep => {
@@ -171,17 +176,17 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
                 realtime_commands(&mut realtime, &inputs, &mut clock, &window, &mut misses)?
             }
         };
-        // Overlapped, the step is inside the tick's window and this takes no time.
-        let stepping = Instant::now();
-        core.take_commands(commands);
-        last_step = stepping.elapsed();
+        // Overlapped, the step ran beside the tick's window and this takes no time.
+        let step_started = Instant::now();
+        stepping.core().take_commands(commands);
+        last_step = step_started.elapsed();
     }
     run.save_latency("physics", 0, &latency)?;
     let (slips, slipped) = schedule.slips();
     println!("clock_slips={slips} clock_slipped_us={}", slipped.as_micros());
     println!("{}", misses.causes.finish().to_line());
     println!("leg_deadline_misses={}", misses.legs);
-    println!("thread_cpu_us={}", runtime::cpu::this_thread().as_micros());
+    println!("thread_cpu_us={}", stepping.stepping_cpu().as_micros());
     println!("deadline_misses={}", misses.legs + misses.body);
     std::io::Write::flush(&mut std::io::stdout()).map_err(|e| e.to_string())?;
     bus::wait_events(&finish, Duration::from_secs(30))?;
