@@ -117,7 +117,8 @@ fn faulted_walk(config: &std::path::Path) -> Vec<String> {
 
 /// Each fault of the faulted walk healed as it should: the kills and the stop past the 0.5 s
 /// deadline restarted.
-const FAULTED_WALK_HEALED: [(&str, &str, &str); 3] = [("L2", "kill", "restarted"), ("body", "kill", "restarted"), ("R3", "stop", "restarted")];
+const FAULTED_WALK_HEALED: [(&str, &str, &str); 3] =
+    [("L2", "kill", "restarted"), ("body", "kill", "restarted"), ("R3", "stop", "restarted")];
 
 /// Each restart's agent, fault and outcome.
 fn healed(summary: &serde_json::Value) -> Vec<(&str, &str, &str)> {

@@ -265,9 +265,7 @@ fn a_supervisor_killed_mid_walk_has_its_remote_legs_stopped_by_their_host() {
         .unwrap();
     let remote_legs = await_agents(&host, 3, run.id());
     // `hexapod ps` says where each agent runs.
-    let ps = hexapod().args(["ps", "--json"]).output().unwrap();
-    let runs: serde_json::Value = serde_json::from_slice(&ps.stdout).unwrap();
-    let ours = runs.as_array().unwrap().iter().find(|r| r["supervisor_pid"] == run.id()).cloned().unwrap();
+    let ours = await_sim_time(run.id(), 0.5);
     let host_of = |agent: &str| ours["agents"].as_array().unwrap().iter().find(|a| a["agent"] == agent).unwrap()["host"].clone();
     assert!(host_of("L2").as_str().unwrap().ends_with(&format!("at {}", host.endpoint)), "{ours}");
     assert_eq!(host_of("R2"), "local", "{ours}");

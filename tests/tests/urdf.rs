@@ -41,7 +41,9 @@ fn fk(leg: LegId, angles: [f64; 3]) -> [f64; 3] {
 fn random_configurations(robot: &RobotDescription, count: usize) -> Vec<[[f64; 3]; 6]> {
     let mut rng = StdRng::seed_from_u64(0x0bd1);
     let links = robot.links();
-    (0..count).map(|_| std::array::from_fn(|_| std::array::from_fn(|j| rng.random_range(links[j].angle_min..=links[j].angle_max)))).collect()
+    (0..count)
+        .map(|_| std::array::from_fn(|_| std::array::from_fn(|j| rng.random_range(links[j].angle_min..=links[j].angle_max))))
+        .collect()
 }
 
 fn nominal_pose(robot: &RobotDescription) -> [[f64; 3]; 6] {

@@ -289,17 +289,12 @@ pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusE
 /// that finds nothing leaves the state idle, so the next notifier sends a datagram that
 /// wakes the poll.
 pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Result<Vec<usize>, BusError> {
-    let pending = take_events(listener)?;
-    if !pending.is_empty() {
-        return Ok(pending);
-    }
-    sleep_until_notified(&[listener], timeout)?;
-    take_events(listener)
+    Ok(wait_any(&[listener], timeout)?.swap_remove(0))
 }
 
 /// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
 /// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
-/// their descriptors, drained before and after as [`wait_events`] does for one (the bridge
+/// their descriptors, each drained before and after it (see [`wait_events`] why; the bridge
 /// waits on several).
 pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
     let take_all = || listeners.iter().map(|l| take_events(l)).collect::<Result<Vec<_>, _>>();
