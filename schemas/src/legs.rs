@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 /// rear-to-front order (our reading: the rules need *a* fixed wave order, not a particular
 /// one). Turning tighter than the body is wide (in place) the two sides travel opposite
 /// ways, and each side's rear is along its own travel ([`Travel::Spin`]; the rules use it
-/// for a tripod's halves, see `leg_agent::rules::travel`).
+/// for a tripod's halves, see `leg_agent::rules::wave::travel`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Travel {
     Forward,

@@ -67,15 +67,15 @@ impl LegController {
         self.config.switches.is_on(Rule::FirstStepJoin) && self.first_step_in_halves() && self.my_half_just_lifted_off(seen)
     }
 
-    /// Rule 8's condition: a swing of my half began at most [`rules::JOIN_WINDOW`] of a
+    /// Rule 8's condition: a swing of my half began at most [`rules::halves::JOIN_WINDOW`] of a
     /// swing ago.
     fn my_half_just_lifted_off(&self, seen: &Observations) -> bool {
-        rules::my_half_began_to_swing(self.leg, seen, rules::JOIN_WINDOW * self.config.gait.t_swing)
+        rules::halves::my_half_began_to_swing(self.leg, seen, rules::halves::JOIN_WINDOW * self.config.gait.t_swing)
     }
 
     /// Rule 9: a first step does not lift off into the other half's swing.
     pub(super) fn waits_for_the_other_half(&self, seen: &Observations) -> bool {
-        self.config.switches.is_on(Rule::FirstStepWait) && self.first_step_in_halves() && rules::other_half_swinging(self.leg, seen)
+        self.config.switches.is_on(Rule::FirstStepWait) && self.first_step_in_halves() && rules::halves::other_half_swinging(self.leg, seen)
     }
 
     /// Rule 10: a first swing that clashes with the other half's, from the front leg of the two.
@@ -85,8 +85,8 @@ impl LegController {
             && self.may_yield
             && !self.wave()
             && self.phase == LegPhase::LiftOff
-            && rules::yields_in_a_clash(self.leg, seen.travel)
-            && rules::other_half_swinging(self.leg, seen)
+            && rules::halves::yields_in_a_clash(self.leg, seen.travel)
+            && rules::halves::other_half_swinging(self.leg, seen)
     }
 
     /// Rule 10's way back: the foot, barely raised (the clash is seen within a few ticks of
@@ -112,15 +112,15 @@ impl LegController {
             return !self.wave_turn(seen);
         }
         let joined = self.my_half_just_lifted_off(seen);
-        let swinging = rules::my_half_swinging(self.leg, seen) || rules::other_half_swinging(self.leg, seen);
-        let catches_up = self.late_for_my_half(seen).is_some_and(|left| rules::lands_with_my_half(self.planned_swing(), left));
+        let swinging = rules::halves::my_half_swinging(self.leg, seen) || rules::halves::other_half_swinging(self.leg, seen);
+        let catches_up = self.late_for_my_half(seen).is_some_and(|left| rules::halves::lands_with_my_half(self.planned_swing(), left));
         !joined && swinging && !catches_up
     }
 
     /// Rule 17: the duration of a swing that would take `natural` (s): shorter, for a first
     /// step late for its half's swing, to land with it.
     pub(super) fn swing_duration(&self, seen: &Observations, natural: f64) -> f64 {
-        self.late_for_my_half(seen).and_then(|left| rules::catch_up_duration(natural, left)).unwrap_or(natural)
+        self.late_for_my_half(seen).and_then(|left| rules::halves::catch_up_duration(natural, left)).unwrap_or(natural)
     }
 
     /// Rule 17 applies: a first step lifting off while legs of my half are in the air, not
@@ -130,7 +130,7 @@ impl LegController {
         if !applies || self.my_half_just_lifted_off(seen) {
             return None;
         }
-        rules::my_half_swing_left(self.leg, seen, self.swing_timing())
+        rules::halves::my_half_swing_left(self.leg, seen, self.swing_timing())
     }
 
     /// How a lift-off's swing is planned (rule 17 reads the swings of my half by it).
@@ -144,15 +144,15 @@ impl LegController {
     }
 
     fn wave(&self) -> bool {
-        self.swing_slots >= rules::WAVE_SLOTS
+        self.swing_slots >= rules::wave::WAVE_SLOTS
     }
 
     /// Rule 13: my turn in the wave: my predecessor landed, or I am of the hindmost pair, which
     /// starts the wave (the handshake picks one of the two, the other follows it).
     fn wave_turn(&self, seen: &Observations) -> bool {
-        let folded_start = self.swing_slots <= rules::FOLDED_WAVE_SLOTS
+        let folded_start = self.swing_slots <= rules::wave::FOLDED_WAVE_SLOTS
             && self.leg.ahead(seen.travel).is_none()
-            && rules::other_half_began_to_swing(self.leg, seen, rules::JOIN_WINDOW * self.config.gait.t_swing);
+            && rules::wave::other_half_began_to_swing(self.leg, seen, rules::halves::JOIN_WINDOW * self.config.gait.t_swing);
         self.wave_predecessor_landed || self.leg.behind(seen.travel).is_none() || folded_start
     }
 
@@ -166,7 +166,7 @@ impl LegController {
     /// step lets a neighbour that waits for support go first.
     pub(super) fn waits_with_my_half(&self, seen: &Observations) -> bool {
         self.config.switches.is_on(Rule::WaitForMyHalf)
-            && (rules::my_half_waiting(self.leg, seen) || (self.first_step() && rules::a_neighbour_waiting(self.leg, seen)))
+            && (rules::support::my_half_waiting(self.leg, seen) || (self.first_step() && rules::support::a_neighbour_waiting(self.leg, seen)))
     }
 
     /// Rule 12: past my PEP, held back by a neighbour that gives no support without swinging.
@@ -174,24 +174,24 @@ impl LegController {
         self.phase == LegPhase::Stance
             && self.config.switches.is_on(Rule::Inhibition)
             && self.along(&self.foot, axis) <= self.pep_threshold(axis)
-            && rules::waiting_for_support(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
+            && rules::support::waiting_for_support(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
     }
 
     pub(super) fn neighbour_not_supporting(&self, seen: &Observations) -> bool {
         self.config.switches.is_on(Rule::Inhibition)
-            && rules::neighbour_not_supporting(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
+            && rules::support::neighbour_not_supporting(self.leg, seen, self.config.switches.is_on(Rule::SearchInhibition))
     }
 
     /// Rule 1's stability guard: lifting off now would leave the centre of mass too close
     /// to the edge of the support.
     pub(super) fn would_destabilise(&self, seen: &Observations) -> bool {
         self.config.switches.is_on(Rule::Inhibition)
-            && rules::support_margin_without(self.leg, self.foot.into(), seen)
+            && rules::support::support_margin_without(self.leg, self.foot.into(), seen)
                 .is_some_and(|margin| margin < self.config.rules.min_stability_margin)
     }
 
     /// Free gait. Past its PEP a leg requests to lift off (the handshake of
-    /// [`rules::must_yield`]) and lifts off on the next tick unless an adjacent leg swings or
+    /// [`rules::support::must_yield`]) and lifts off on the next tick unless an adjacent leg swings or
     /// an adjacent leg with priority requests too. An inhibited leg requests only when it is
     /// *urgent*: so close to its rear limit that one more neighbour's swing would carry it
     /// past. Its request then makes the other neighbours wait for it, so a leg is never held
@@ -225,7 +225,7 @@ impl LegController {
         }
         let requested_before = self.last_state.swing_request && self.last_state.phase() == LegPhase::Stance;
         let clear = !inhibited || room <= 0.0;
-        if requested_before && clear && !rules::must_yield(self.leg, &self.last_state, seen) {
+        if requested_before && clear && !rules::support::must_yield(self.leg, &self.last_state, seen) {
             if inhibited {
                 self.forced_lift_offs += 1;
             }

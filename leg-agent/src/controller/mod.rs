@@ -53,7 +53,7 @@ pub struct LegController {
     /// Foot the nominal stride is centred on (body frame).
     nominal_foot: Vector3<f64>,
     /// Where the robot's feet stand (the same for every leg): which way each side travels.
-    footprint: rules::Footprint,
+    footprint: rules::wave::Footprint,
     /// The free gait's stride at the walk's speed (m; see `gaits::free_gait_stride`).
     stride: f64,
     /// The walk's stance speed at the nominal foot (m/s): the commanded one before the body
@@ -84,7 +84,7 @@ pub struct LegController {
     first_step: bool,
     recoordination: Recoordination,
     /// Rule 13: swing slots per cycle of the steady gait at the walk's speed (a wave from
-    /// `rules::WAVE_SLOTS` on, two halves below).
+    /// `rules::wave::WAVE_SLOTS` on, two halves below).
     swing_slots: f64,
     /// Rule 13: my wave predecessor touched down since my last lift-off: in a first step, my
     /// turn to lift off (the hindmost pair's turn is always; see `wave_turn`).
@@ -92,7 +92,7 @@ pub struct LegController {
     /// Sum of rule 2 and 3 promotions in this stance (m).
     forward_shift: f64,
     /// Rule 15: the ground this stance lost to the governor's slowing.
-    slowdown: rules::SlowdownLoss,
+    slowdown: rules::disturbance::SlowdownLoss,
     /// Periodic mode: the cycle in which this leg last lifted off.
     last_lift_off_cycle: Option<i64>,
     joint_reference: JointAngles,
@@ -133,7 +133,7 @@ impl LegController {
             config,
             incarnation,
             nominal_foot: Vector3::from(robot.nominal_foot(leg)),
-            footprint: rules::Footprint::of(robot),
+            footprint: rules::wave::Footprint::of(robot),
             phase: if sensors.contact { LegPhase::Stance } else { LegPhase::Search },
             foot,
             foot_velocity: Vector3::zeros(),
@@ -147,7 +147,7 @@ impl LegController {
             swing_slots: 0.0,
             wave_predecessor_landed: false,
             forward_shift: 0.0,
-            slowdown: rules::SlowdownLoss::default(),
+            slowdown: rules::disturbance::SlowdownLoss::default(),
             last_lift_off_cycle: None,
             joint_reference: sensors.joint_angle,
             observed_before: [LegPhase::Unknown; 6],
@@ -207,16 +207,16 @@ impl LegController {
         if let Some(axis) = axis {
             self.update_rule1_room(axis);
         }
-        self.swing_slots = rules::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
+        self.swing_slots = rules::wave::swing_slots(self.stride, self.walk_speed, self.config.gait.t_swing);
         let disturbed = self.notice_disturbances(&seen, body);
         let fault_seen = disturbed || self.an_observed_leg_is_missing(&seen);
-        self.wave_predecessor_landed |= rules::my_wave_predecessor_touched_down(self.leg, &seen);
+        self.wave_predecessor_landed |= rules::wave::my_wave_predecessor_touched_down(self.leg, &seen);
         let ground_z = self.expected_ground_z(body);
         let mut swing_request = false;
 
         if self.phase == LegPhase::Stance {
             let scale = self.stride_scale();
-            let promotion = rules::promotion(
+            let promotion = rules::promotion::promotion(
                 self.leg,
                 &seen,
                 self.config.switches,
@@ -243,7 +243,7 @@ impl LegController {
                     LiftOff::Stay => {}
                     LiftOff::Request => swing_request = true,
                     LiftOff::Now { duration } => {
-                        self.may_yield = self.first_step() && !rules::other_half_swinging(self.leg, &seen);
+                        self.may_yield = self.first_step() && !rules::halves::other_half_swinging(self.leg, &seen);
                         if self.out_of_turn(&seen) {
                             self.recoordination.stepped_out_of_turn();
                         }
@@ -276,12 +276,12 @@ impl LegController {
     /// began to be held back by a swing.
     fn observe(&mut self, tick: u64, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
         let mut seen = Observations::none();
-        seen.travel = rules::travel(body, self.footprint, &self.config.gait);
+        seen.travel = rules::wave::travel(body, self.footprint, &self.config.gait);
         for leg in self.leg.observed_legs() {
             let i = leg.index();
             seen.latest[i] = all[i];
             seen.before[i] = self.observed_before[i];
-            let held = seen.latest[i].map(|_| rules::published_held_by_swing(leg, &seen));
+            let held = seen.latest[i].map(|_| rules::halves::published_held_by_swing(leg, &seen));
             self.held_since[i] = match (self.held_before[i], held) {
                 (Some(false), Some(true)) => Some(tick),
                 (_, Some(true)) => self.held_since[i],
@@ -303,7 +303,7 @@ impl LegController {
     /// Rule 16: the share of the walk's distances along the stride that is mine (exactly 1
     /// with the rule off: I own my stride).
     pub(super) fn stride_scale(&self) -> f64 {
-        rules::stride_scale(self.walk_speed, self.stride_owner_speed)
+        rules::wave::stride_scale(self.walk_speed, self.stride_owner_speed)
     }
 
     /// Unit direction of the foot's swing (opposite to its stance motion, the posture

@@ -66,7 +66,7 @@ impl LegController {
             leg: self.leg as u8,
             held_by_swing: self.phase == LegPhase::Stance
                 && self.config.switches.is_on(Rule::Inhibition)
-                && rules::held_by_swing(self.leg, seen),
+                && rules::support::held_by_swing(self.leg, seen),
             waiting_for_support: axis.is_some_and(|axis| self.waiting_for_support(seen, &axis)),
             disturbance: self.recoordination.disturbance(),
         }

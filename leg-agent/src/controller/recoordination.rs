@@ -4,7 +4,8 @@
 use schemas::{BodyCommand, LegPhase};
 
 use super::{GaitMode, LegController};
-use crate::rules::{self, Observations, Rule, Walk};
+use crate::rules::disturbance::Walk;
+use crate::rules::{self, Observations, Rule};
 
 /// What rule 11 compares each tick with: the incarnations the observed legs published the
 /// tick before, and the walk the legs last formed their gait for.
@@ -57,11 +58,11 @@ impl LegController {
     /// back). A standing body has no walk; its first command sets the reference. Returns
     /// whether a disturbance was noticed this tick.
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) -> bool {
-        let came_back = rules::a_leg_came_back(seen, &self.recoordination.incarnations_before);
+        let came_back = rules::disturbance::a_leg_came_back(seen, &self.recoordination.incarnations_before);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
         let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
         let new_walk = match (self.recoordination.walk, now) {
-            (Some(before), Some(now)) => rules::a_new_walk(before, now),
+            (Some(before), Some(now)) => rules::disturbance::a_new_walk(before, now),
             _ => false,
         };
         if self.recoordination.walk.is_none() || new_walk {
@@ -71,7 +72,7 @@ impl LegController {
         if !applies {
             return false;
         }
-        let latest = rules::latest_disturbance(self.recoordination.disturbance, seen, came_back || new_walk);
+        let latest = rules::disturbance::latest_disturbance(self.recoordination.disturbance, seen, came_back || new_walk);
         let noticed = latest > self.recoordination.disturbance;
         if noticed {
             self.recoordination.disturbance = latest;

@@ -59,7 +59,7 @@ impl LegController {
             self.config.gait.lift,
         );
         self.forward_shift = 0.0;
-        self.slowdown = rules::SlowdownLoss::default();
+        self.slowdown = rules::disturbance::SlowdownLoss::default();
         self.wave_predecessor_landed = false;
         self.begin_swing(swing);
     }
@@ -121,7 +121,7 @@ impl LegController {
         if contact
             && self.config.switches.is_on(Rule::Elevator)
             && !swing.is_raised()
-            && rules::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction())
+            && rules::elevator::stopped_from_the_front(&sensors.foot_force, &swing.ground_direction())
         {
             // Rule 7: something in the way (a step's riser): rise over it and carry on.
             swing.raise(self.swing_time, self.config.rules.elevator_height);
