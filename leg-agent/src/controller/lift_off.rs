@@ -166,7 +166,8 @@ impl LegController {
     /// step lets a neighbour that waits for support go first.
     pub(super) fn waits_with_my_half(&self, seen: &Observations) -> bool {
         self.config.switches.is_on(Rule::WaitForMyHalf)
-            && (rules::support::my_half_waiting(self.leg, seen) || (self.first_step() && rules::support::a_neighbour_waiting(self.leg, seen)))
+            && (rules::support::my_half_waiting(self.leg, seen)
+                || (self.first_step() && rules::support::a_neighbour_waiting(self.leg, seen)))
     }
 
     /// Rule 12: past my PEP, held back by a neighbour that gives no support without swinging.

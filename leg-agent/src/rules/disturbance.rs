@@ -65,11 +65,7 @@ impl SlowdownLoss {
     /// After one control period `dt` of stance with the body at `scale` of the walk's speed
     /// `walk_speed` (m/s).
     pub fn after_tick(self, scale: f64, walk_speed: f64, dt: f64) -> SlowdownLoss {
-        SlowdownLoss {
-            lost: self.lost + (1.0 - scale).max(0.0) * walk_speed * dt,
-            deep: self.deep || scale < DEEP_SLOWDOWN_SCALE,
-            ..self
-        }
+        SlowdownLoss { lost: self.lost + (1.0 - scale).max(0.0) * walk_speed * dt, deep: self.deep || scale < DEEP_SLOWDOWN_SCALE, ..self }
     }
 
     /// After a tick on which a fault was seen.

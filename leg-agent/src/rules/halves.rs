@@ -14,7 +14,7 @@
 
 use schemas::{LegId, LegPhase, Travel};
 
-use super::{began_to_be_held, seniority, two_steps_away, Observations};
+use super::{Observations, began_to_be_held, seniority, two_steps_away};
 use crate::trajectory::SwingTiming;
 
 /// Rule 8 joins a swing of my half only this soon after it began, as a fraction of a swing's

@@ -35,8 +35,8 @@ pub mod wave;
 
 use schemas::{LegId, LegPhase, LegState, Travel};
 
-/// A rule that can be switched off (`--disable-rule NAME`): the readings above say what
-/// each does. Its name, number and one-line description all come from here.
+/// A rule that can be switched off (`--disable-rule NAME`): its topic's module says what it
+/// does. Its name, number and one-line description all come from here.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Rule {
     Inhibition,

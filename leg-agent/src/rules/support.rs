@@ -18,7 +18,7 @@
 
 use schemas::{LegId, LegPhase, LegState, Travel};
 
-use super::{seniority, two_steps_away, Observations};
+use super::{Observations, seniority, two_steps_away};
 
 /// Rule 1: is an adjacent leg not supporting the body: swinging, missing (dead), or (rule 5,
 /// when `search_inhibits`) searching for the ground?

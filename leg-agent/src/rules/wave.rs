@@ -13,7 +13,7 @@
 
 use schemas::{LegId, Travel};
 
-use super::{began_to_be_held, two_steps_away, Observations};
+use super::{Observations, began_to_be_held, two_steps_away};
 
 /// Rule 13: a steady gait with at least this many swing slots per cycle is a wave.
 pub const WAVE_SLOTS: f64 = 2.5;
