@@ -13,7 +13,7 @@ use body_agent::velocity::VelocityProfile;
 use clap::Parser;
 use runtime::bus::{self, BusError};
 use runtime::launch::AgentLaunch;
-use schemas::{BodyCommand, BodyState, LegId, LegState, Namespace};
+use schemas::{AgentId, BodyCommand, BodyState, LegId, LegState, Namespace};
 
 #[derive(Debug, Parser)]
 #[command(name = "body-agent", about = "The body agent (walking command, stability governor), on the run's iceoryx2 bus")]
@@ -42,7 +42,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let namespace = &run.namespace;
     let profile = args.velocity.parse::<VelocityProfile>().map_err(|e| format!("--velocity {:?}: {e}", args.velocity))?;
     let mut controller = BodyController::new(&robot, profile, robot.physics.control_period, args.free_gait);
-    let node = bus::open_node(&run, "body")?;
+    let node = bus::open_node(&run, &AgentId::Body.node_name())?;
     let body_state = bus::subscriber::<BodyState>(&node, &namespace.body_state())?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.body_state()))?;
     let legs: Vec<_> =

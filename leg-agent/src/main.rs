@@ -23,7 +23,7 @@ use leg_agent::{ControllerConfig, GaitMode, LegController, LegInputs};
 use runtime::bus::{self, BusError};
 use runtime::latency::{LatencyRecorder, Series};
 use runtime::launch::AgentLaunch;
-use schemas::{BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
+use schemas::{AgentId, BodyCommand, LegCommand, LegId, LegSensors, LegState, Namespace};
 
 #[derive(Debug, Parser)]
 #[command(name = "leg-agent", about = "One leg's local controller, on the run's iceoryx2 bus")]
@@ -34,7 +34,7 @@ struct Args {
     launch: AgentLaunch,
     #[arg(long, default_value = "free")]
     gait: GaitMode,
-    /// Rules to switch off, comma-separated (names as `RuleSwitches::NAMES`).
+    /// Rules to switch off, comma-separated (names as `Rule::name` gives them, e.g. `elevator,load-seeking`).
     #[arg(long, default_value = "")]
     disable_rules: String,
     /// Give up if no sensors arrive for this long (s).
@@ -53,7 +53,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let run = launch.run_paths()?;
     let robot = launch.robot(&run)?;
     let namespace = &run.namespace;
-    let node = bus::open_node(&run, &format!("leg-{leg}"))?;
+    let node = bus::open_node(&run, &AgentId::Leg(leg).node_name())?;
     let sensors = bus::subscriber::<LegSensors>(&node, &namespace.leg_sensors(leg))?;
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.leg_sensors(leg)))?;
     let body = bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?;

@@ -22,6 +22,7 @@
 //! directory by then.
 
 mod clock;
+mod starvation;
 mod stepping;
 
 use std::process::ExitCode;
@@ -33,10 +34,11 @@ use physics_agent::miss_causes::MissCauses;
 use physics_agent::schedule::Schedule;
 use physics_agent::tick_policy::{AnswerWait, Answers, Heard, LockstepNext, RealtimeLedger, lockstep_next};
 use physics_agent::{PhysicsCore, Terrain};
-use runtime::bus::{self, BusError, EventListener, Sub};
+use runtime::bus::{self, BusError, EventListener, RunPaths, Sub};
 use runtime::latency::{LatencyRecorder, Series};
 use runtime::launch::AgentLaunch;
 use schemas::{AgentId, BodyCommand, BodyState, DownCause, LegCommand, LegId, LegSensors, Namespace};
+use starvation::Starvation;
 use stepping::Stepping;
 
 #[derive(Debug, Parser)]
@@ -167,7 +169,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
 
         let commands = match launch.clock {
             schemas::Clock::Lockstep => {
-                let commands = lockstep_commands(&inputs, &mut clock, tick, hang_deadline, &mut misses, &mut latency)?;
+                let commands = lockstep_commands(&inputs, &mut clock, &run, tick, hang_deadline, &mut misses, &mut latency)?;
                 latency.record_since(Series::Tick, tick_published_ns, bus::monotonic_ns());
                 commands
             }
@@ -229,10 +231,12 @@ struct Window {
 
 /// Lockstep: the commands of `tick` from every agent that takes part in it (see
 /// `physics_agent::tick_policy`); an agent that has not answered by the hang deadline is
-/// hung, down from this tick (time in which physics itself did not run excluded).
+/// hung, down from this tick (time in which physics itself did not run, and time in which
+/// the agent waited for a core, excluded).
 fn lockstep_commands(
     inputs: &Inputs,
     clock: &mut SupervisedClock,
+    run: &RunPaths,
     tick: u64,
     hang_deadline: Duration,
     misses: &mut Misses,
@@ -241,6 +245,7 @@ fn lockstep_commands(
     let mut commands: [Option<LegCommand>; 6] = [None; 6];
     let mut answers = Answers::default();
     let mut wait = AnswerWait::new(Instant::now());
+    let mut starvation = Starvation::default();
     loop {
         // Wake-ups before commands: an agent notifies after its send, so a wake-up seen means
         // its command is readable. Drained here each time round, the wait below only sleeps.
@@ -258,18 +263,22 @@ fn lockstep_commands(
         let answered = answers.answered();
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
-        match lockstep_next(expected, answered, wait.waited(Instant::now()), hang_deadline) {
+        let waited = wait.waited(Instant::now());
+        let starved = starvation.since_first_look(run, expected & !answered, waited)?;
+        match lockstep_next(expected, answered, waited, &starved, hang_deadline) {
             LockstepNext::Step => break,
-            LockstepNext::Hung(missing) => {
+            LockstepNext::Hung(hung) => {
+                let starved_s = |agent: AgentId| starved[agent.index()].as_secs_f64();
                 eprintln!(
-                    "warning: physics: hung at tick {tick}, no answer within the hang deadline ({:.2} s; physics itself stalled {:.2} s more): {}",
+                    "warning: physics: hung at tick {tick}, no answer within the hang deadline ({:.2} s; physics itself stalled {:.2} s more, the agent waited for a core {}): {}",
                     hang_deadline.as_secs_f64(),
                     wait.stalled().as_secs_f64(),
-                    answers.describe_missing(missing)
+                    AgentId::in_mask(hung).map(|a| format!("{a} {:.3} s", starved_s(a))).collect::<Vec<_>>().join(", "),
+                    answers.describe_missing(hung)
                 );
-                misses.hung(tick, missing);
-                clock.mark_down(missing, tick, DownCause::Hung)?;
-                break;
+                misses.hung(tick, hung);
+                clock.mark_down(hung, tick, DownCause::Hung)?;
+                // The others still missing (starved of a core) keep their deadline.
             }
             LockstepNext::Wait(left) => bus::sleep_until_notified(&[&inputs.inbox], wait.slice(left))?,
         }

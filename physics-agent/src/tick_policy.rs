@@ -68,15 +68,19 @@ pub enum LockstepNext {
 }
 
 /// Lockstep: `expected` agents take part in the tick, `answered` have; physics has waited
-/// `waited` of `hang_deadline`.
-pub fn lockstep_next(expected: u8, answered: u8, waited: Duration, hang_deadline: Duration) -> LockstepNext {
+/// `waited` of `hang_deadline`, of which each agent (by index) was `starved` of a core:
+/// runnable, but waiting on the kernel's run queue (zero where physics cannot read it, an
+/// agent on another machine). An agent is hung once the wait, less its own starvation,
+/// reaches the deadline: a stopped or stuck agent is found as before, one that a busy
+/// machine gives no core is not (12 runs at once on 2 cores once restarted healthy agents).
+pub fn lockstep_next(expected: u8, answered: u8, waited: Duration, starved: &[Duration; 7], hang_deadline: Duration) -> LockstepNext {
     let missing = expected & !answered;
-    if missing == 0 {
-        return LockstepNext::Step;
-    }
-    match hang_deadline.saturating_sub(waited) {
-        left if left.is_zero() => LockstepNext::Hung(missing),
-        left => LockstepNext::Wait(left),
+    let left = |agent: AgentId| hang_deadline.saturating_sub(waited.saturating_sub(starved[agent.index()]));
+    let hung = AgentId::in_mask(missing).filter(|&agent| left(agent).is_zero()).fold(0, |mask, agent| mask | agent.bit());
+    match AgentId::in_mask(missing).map(left).min() {
+        None => LockstepNext::Step,
+        Some(_) if hung != 0 => LockstepNext::Hung(hung),
+        Some(soonest) => LockstepNext::Wait(soonest),
     }
 }
 
@@ -269,10 +273,29 @@ mod tests {
     #[test]
     fn lockstep_steps_when_all_have_answered_waits_while_in_time_and_finds_the_rest_hung_after() {
         let all = AgentId::ALL.iter().fold(0, |m, a| m | a.bit());
-        assert_eq!(lockstep_next(all, all, 10 * MS, 50 * MS), LockstepNext::Step);
-        assert_eq!(lockstep_next(all, all & !L2.bit(), 10 * MS, 50 * MS), LockstepNext::Wait(40 * MS));
-        assert_eq!(lockstep_next(all, all & !L2.bit(), 50 * MS, 50 * MS), LockstepNext::Hung(L2.bit()));
-        assert_eq!(lockstep_next(all & !L2.bit(), all & !L2.bit(), 90 * MS, 50 * MS), LockstepNext::Step, "a down agent is not waited for");
+        let fed = [Duration::ZERO; 7];
+        assert_eq!(lockstep_next(all, all, 10 * MS, &fed, 50 * MS), LockstepNext::Step);
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 10 * MS, &fed, 50 * MS), LockstepNext::Wait(40 * MS));
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 50 * MS, &fed, 50 * MS), LockstepNext::Hung(L2.bit()));
+        assert_eq!(
+            lockstep_next(all & !L2.bit(), all & !L2.bit(), 90 * MS, &fed, 50 * MS),
+            LockstepNext::Step,
+            "a down agent is not waited for"
+        );
+    }
+
+    #[test]
+    fn an_agent_waiting_for_a_core_is_not_hung_but_a_stopped_one_beside_it_is() {
+        let all = AgentId::ALL.iter().fold(0, |m, a| m | a.bit());
+        let r1 = AgentId::Leg(LegId::R1);
+        let mut starved = [Duration::ZERO; 7];
+        starved[L2.index()] = 45 * MS;
+        let late = all & !L2.bit() & !r1.bit();
+        // 60 ms in: R1 (stopped: never on the run queue) is hung, L2 ran only 15 ms of it.
+        assert_eq!(lockstep_next(all, late, 60 * MS, &starved, 50 * MS), LockstepNext::Hung(r1.bit()));
+        assert_eq!(lockstep_next(all & !r1.bit(), late, 60 * MS, &starved, 50 * MS), LockstepNext::Wait(35 * MS));
+        // Starved or not, an agent that had its cores for the whole deadline is hung.
+        assert_eq!(lockstep_next(all & !r1.bit(), late, 95 * MS, &starved, 50 * MS), LockstepNext::Hung(L2.bit()));
     }
 
     #[test]

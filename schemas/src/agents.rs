@@ -49,6 +49,15 @@ impl AgentId {
         AgentId::ALL.into_iter().filter(move |a| mask & a.bit() != 0)
     }
 
+    /// The name of this agent's iceoryx2 node in a run (`leg-L2`, `body`): physics finds an
+    /// agent's process by it.
+    pub fn node_name(self) -> String {
+        match self {
+            AgentId::Leg(leg) => format!("leg-{leg}"),
+            AgentId::Body => "body".to_string(),
+        }
+    }
+
     /// The process name the supervisor gives this agent (`leg-agent L2`, `body-agent`).
     pub fn process_name(self) -> String {
         match self {

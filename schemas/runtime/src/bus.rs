@@ -356,6 +356,25 @@ pub fn remove_run_resources(run: &RunPaths) {
     let _ = std::fs::remove_dir_all(&run.dir);
 }
 
+/// The process of each node alive in a run, by node name (`leg-L1`, `body`; see
+/// `schemas::AgentId::node_name`): the pid iceoryx2 recorded as it created the node. Nodes
+/// whose process is dead, or whose details cannot be read, are left out.
+pub fn alive_node_pids(run: &RunPaths) -> Result<Vec<(String, u32)>, BusError> {
+    use iceoryx2::node::NodeView;
+    let config = run_config(run)?;
+    let mut pids = Vec::new();
+    Node::list(&config, |state| {
+        if let NodeState::Alive(node) = state
+            && let (Some(details), Ok(pid)) = (node.details(), node.id().pid::<ipc::Service>())
+        {
+            pids.push((details.name().as_str().to_string(), pid.value() as u32));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| bus_error("list the run's nodes", e))?;
+    Ok(pids)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,9 @@
 //! CPU time (user + system) spent so far, as the kernel accounts it (`getrusage`): by the
 //! calling thread, by this whole process, and by its children that have been waited for
 //! (with their own waited-for descendants). The throughput benchmark compares them with
-//! wall time to show what bounds a run.
+//! wall time to show what bounds a run. And the time another process on this machine has
+//! been runnable but given no core ([`run_queue_wait`]): physics does not call an agent
+//! hung for the time a busy machine kept it waiting.
 
 use std::time::Duration;
 
@@ -33,6 +35,14 @@ fn duration(time: TimeVal) -> Duration {
     Duration::new(time.tv_sec().max(0) as u64, (time.tv_usec().max(0) as u32) * 1000)
 }
 
+/// How long process `pid`'s main thread has waited on a run queue so far: runnable, but
+/// given no core (`/proc/PID/schedstat`, its second field, ns). `None` when it cannot be read
+/// (the process is gone, or the kernel keeps no scheduler statistics).
+pub fn run_queue_wait(pid: u32) -> Option<Duration> {
+    let stats = std::fs::read_to_string(format!("/proc/{pid}/schedstat")).ok()?;
+    stats.split_whitespace().nth(1)?.parse().ok().map(Duration::from_nanos)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -48,5 +58,16 @@ mod tests {
         let spent = this_thread() - thread_before;
         assert!(spent >= Duration::from_millis(10), "spent {spent:?} in 50 ms of spinning");
         assert!(this_process() - process_before >= spent);
+    }
+
+    #[test]
+    fn a_process_that_waited_for_a_core_has_its_run_queue_wait_read_and_a_gone_one_has_none() {
+        let mine = run_queue_wait(std::process::id()).expect("this process's schedstat");
+        // Yielding puts this thread back on the run queue; the total never goes down.
+        for _ in 0..100 {
+            std::thread::yield_now();
+        }
+        assert!(run_queue_wait(std::process::id()).unwrap() >= mine);
+        assert_eq!(run_queue_wait(u32::MAX), None);
     }
 }
