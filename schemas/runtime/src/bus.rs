@@ -9,11 +9,16 @@ use std::fmt::Debug;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::service_name::ServiceNameError;
 
 use schemas::Namespace;
 
@@ -81,13 +86,45 @@ impl RunPaths {
     }
 }
 
-/// A failure of the bus, with what was being done.
+/// A failure of the bus: the operation, the service or name it was on where the call knows
+/// it, and iceoryx2's own error as the source.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("iceoryx2: {0}")]
-pub struct BusError(pub String);
-
-fn bus_error(what: &str, error: impl Debug) -> BusError {
-    BusError(format!("{what}: {error:?}"))
+pub enum BusError {
+    #[error("iceoryx2: root path {path:?}: {source}")]
+    RootPath { path: String, source: SemanticStringError },
+    #[error("iceoryx2: shared-memory prefix {prefix:?}: {source}")]
+    Prefix { prefix: String, source: SemanticStringError },
+    #[error("iceoryx2: node name {name:?}: {source}")]
+    NodeName { name: String, source: SemanticStringError },
+    #[error("iceoryx2: cannot create node {name}: {source}")]
+    CreateNode { name: String, source: NodeCreationFailure },
+    #[error("iceoryx2: service name {name:?}: {source}")]
+    ServiceName { name: String, source: ServiceNameError },
+    #[error("iceoryx2: cannot open {service}: {source}")]
+    OpenPubSub { service: String, source: PublishSubscribeOpenOrCreateError },
+    #[error("iceoryx2: cannot open event {service}: {source}")]
+    OpenEvent { service: String, source: EventOpenOrCreateError },
+    #[error("iceoryx2: cannot create a publisher of {service}: {source}")]
+    CreatePublisher { service: String, source: PublisherCreateError },
+    #[error("iceoryx2: cannot create a subscriber of {service}: {source}")]
+    CreateSubscriber { service: String, source: SubscriberCreateError },
+    #[error("iceoryx2: cannot create a notifier of {service}: {source}")]
+    CreateNotifier { service: String, source: NotifierCreateError },
+    #[error("iceoryx2: cannot create a listener of {service}: {source}")]
+    CreateListener { service: String, source: ListenerCreateError },
+    #[error("iceoryx2: cannot send: {source}")]
+    Send { source: SendError },
+    #[error("iceoryx2: cannot receive: {source}")]
+    Receive { source: ReceiveError },
+    #[error("iceoryx2: cannot notify: {source}")]
+    Notify { source: NotifierNotifyError },
+    #[error("iceoryx2: cannot take a listener's events: {source}")]
+    Listen { source: ListenerWaitError },
+    #[error("iceoryx2: cannot poll the listeners: {source}")]
+    Poll { source: nix::errno::Errno },
+    /// [`next_batch`]: nothing arrived for this long (the run is gone).
+    #[error("no input for {seconds} s")]
+    Idle { seconds: f64 },
 }
 
 pub type Node = iceoryx2::node::Node<ipc::Service>;
@@ -104,9 +141,11 @@ pub fn run_prefix(namespace: &Namespace) -> String {
 /// The iceoryx2 configuration of a run.
 pub fn run_config(run: &RunPaths) -> Result<Config, BusError> {
     let mut config = Config::default();
-    let root = Path::new(run.iceoryx_root().as_bytes()).map_err(|e| bus_error("root path", e))?;
+    let path = run.iceoryx_root();
+    let root = Path::new(path.as_bytes()).map_err(|source| BusError::RootPath { path: path.clone(), source })?;
     config.global.set_root_path(&root);
-    config.global.prefix = FileName::new(run_prefix(&run.namespace).as_bytes()).map_err(|e| bus_error("prefix", e))?;
+    let prefix = run_prefix(&run.namespace);
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|source| BusError::Prefix { prefix: prefix.clone(), source })?;
     Ok(config)
 }
 
@@ -114,12 +153,16 @@ pub fn run_config(run: &RunPaths) -> Result<Config, BusError> {
 pub fn open_node(run: &RunPaths, name: &str) -> Result<Node, BusError> {
     set_log_level(LogLevel::Error);
     let config = run_config(run)?;
-    let node_name = NodeName::new(name).map_err(|e| bus_error("node name", e))?;
-    NodeBuilder::new().name(&node_name).config(&config).create::<ipc::Service>().map_err(|e| bus_error(&format!("create node {name}"), e))
+    let node_name = NodeName::new(name).map_err(|source| BusError::NodeName { name: name.to_string(), source })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|source| BusError::CreateNode { name: name.to_string(), source })
 }
 
 fn service_name(name: &str) -> Result<ServiceName, BusError> {
-    ServiceName::new(name).map_err(|e| bus_error(&format!("service name {name}"), e))
+    ServiceName::new(name).map_err(|source| BusError::ServiceName { name: name.to_string(), source })
 }
 
 fn pubsub<T: ZeroCopySend + Debug + 'static>(
@@ -136,7 +179,7 @@ fn pubsub<T: ZeroCopySend + Debug + 'static>(
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| bus_error(&format!("open {name}"), e))
+        .map_err(|source| BusError::OpenPubSub { service: name.to_string(), source })
 }
 
 fn event(node: &Node, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
@@ -147,26 +190,29 @@ fn event(node: &Node, name: &str) -> Result<iceoryx2::service::port_factory::eve
         .max_nodes(MAX_NODES)
         .event_id_max_value(15)
         .open_or_create()
-        .map_err(|e| bus_error(&format!("open event {name}"), e))
+        .map_err(|source| BusError::OpenEvent { service: name.to_string(), source })
 }
 
 pub fn publisher<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Publisher<ipc::Service, T, ()>, BusError> {
-    pubsub::<T>(node, name)?.publisher_builder().create().map_err(|e| bus_error(&format!("publisher {name}"), e))
+    pubsub::<T>(node, name)?.publisher_builder().create().map_err(|source| BusError::CreatePublisher { service: name.to_string(), source })
 }
 
 pub fn subscriber<T: ZeroCopySend + Debug + 'static>(node: &Node, name: &str) -> Result<Subscriber<ipc::Service, T, ()>, BusError> {
-    pubsub::<T>(node, name)?.subscriber_builder().create().map_err(|e| bus_error(&format!("subscriber {name}"), e))
+    pubsub::<T>(node, name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|source| BusError::CreateSubscriber { service: name.to_string(), source })
 }
 
 /// A notifier of the event service `name` (e.g. `Namespace::event_of(pubsub)`, the
 /// companion event of a pub-sub service).
 pub fn notifier(node: &Node, name: &str) -> Result<Notifier<ipc::Service>, BusError> {
-    event(node, name)?.notifier_builder().create().map_err(|e| bus_error(&format!("notifier {name}"), e))
+    event(node, name)?.notifier_builder().create().map_err(|source| BusError::CreateNotifier { service: name.to_string(), source })
 }
 
 /// A listener of the event service `name`.
 pub fn listener(node: &Node, name: &str) -> Result<Listener<ipc::Service>, BusError> {
-    event(node, name)?.listener_builder().create().map_err(|e| bus_error(&format!("listener {name}"), e))
+    event(node, name)?.listener_builder().create().map_err(|source| BusError::CreateListener { service: name.to_string(), source })
 }
 
 /// `CLOCK_MONOTONIC` in nanoseconds: the publish time stamped on every message.
@@ -204,18 +250,18 @@ pub const SUPERVISOR_PID_ENV: &str = "HEXAPOD_SUPERVISOR_PID";
 
 /// Publish one sample (copied into shared memory).
 pub fn send<T: ZeroCopySend + Debug + Copy + 'static>(publisher: &Publisher<ipc::Service, T, ()>, value: T) -> Result<(), BusError> {
-    publisher.send_copy(value).map(|_| ()).map_err(|e| bus_error("send", e))
+    publisher.send_copy(value).map(|_| ()).map_err(|source| BusError::Send { source })
 }
 
 /// Wake the listeners of an event service, with an event id.
 pub fn notify(notifier: &Notifier<ipc::Service>, id: usize) -> Result<(), BusError> {
-    notifier.notify_with_custom_event_id(EventId::new(id)).map(|_| ()).map_err(|e| bus_error("notify", e))
+    notifier.notify_with_custom_event_id(EventId::new(id)).map(|_| ()).map_err(|source| BusError::Notify { source })
 }
 
 /// Every sample waiting in a subscriber's queue, oldest first.
 pub fn drain<T: ZeroCopySend + Debug + Copy + 'static>(subscriber: &Subscriber<ipc::Service, T, ()>) -> Result<Vec<T>, BusError> {
     let mut samples = Vec::new();
-    while let Some(sample) = subscriber.receive().map_err(|e| bus_error("receive", e))? {
+    while let Some(sample) = subscriber.receive().map_err(|source| BusError::Receive { source })? {
         samples.push(*sample.payload());
     }
     Ok(samples)
@@ -236,7 +282,7 @@ pub fn next_batch<T: ZeroCopySend + Debug + Copy + 'static>(
             return Ok(batch);
         }
         if started.elapsed() > idle_timeout {
-            return Err(BusError(format!("no input for {} s", idle_timeout.as_secs_f64())));
+            return Err(BusError::Idle { seconds: idle_timeout.as_secs_f64() });
         }
     }
 }
@@ -262,8 +308,8 @@ pub fn keep_newest<T>(history: &mut Vec<T>, fresh: Vec<T>) {
 pub fn take_events(listener: &Listener<ipc::Service>) -> Result<Vec<usize>, BusError> {
     let mut ids = Vec::new();
     match listener.try_wait(|activation| ids.push(activation.id.as_value())) {
-        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(ids),
-        Err(e) => Err(bus_error("listen", e)),
+        Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(ids),
+        Err(source) => Err(BusError::Listen { source }),
     }
 }
 
@@ -317,7 +363,7 @@ pub fn sleep_until_notified(listeners: &[&Listener<ipc::Service>], timeout: Dura
     let mut fds: Vec<PollFd> = listeners.iter().map(|l| PollFd::new(descriptor(l), PollFlags::POLLIN)).collect();
     match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
         Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
-        Err(e) => Err(bus_error("poll the listener", e)),
+        Err(source) => Err(BusError::Poll { source }),
     }
 }
 
