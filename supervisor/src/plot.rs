@@ -8,7 +8,16 @@ use plotters::prelude::*;
 
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-pub type PlotResult = Result<(), Box<dyn std::error::Error>>;
+/// The error of the bitmap backend every figure is drawn on (plotters does not name it).
+type BitMapError = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
+
+/// Why a figure could not be drawn: plotters' error, from the drawing area or from its
+/// bitmap backend (which also reports the io error of writing the PNG).
+#[derive(Debug, thiserror::Error)]
+#[error(transparent)]
+pub struct PlotError(#[from] DrawingAreaErrorKind<BitMapError>);
+
+pub type PlotResult = Result<(), PlotError>;
 
 /// A chart's legend: a framed, lightly opaque box at `position`, labels at `font_size`.
 pub(crate) fn legend_box<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
@@ -17,7 +26,7 @@ pub(crate) fn legend_box<'a, DB: DrawingBackend + 'a, CT: plotters::coord::Coord
     font_size: u32,
 ) -> PlotResult
 where
-    DB::ErrorType: 'static,
+    PlotError: From<DrawingAreaErrorKind<DB::ErrorType>>,
 {
     chart
         .configure_series_labels()
@@ -44,7 +53,7 @@ pub(crate) fn draw_rectangle<'a, DB: DrawingBackend + 'a>(
     label: String,
 ) -> PlotResult
 where
-    DB::ErrorType: 'static,
+    PlotError: From<DrawingAreaErrorKind<DB::ErrorType>>,
 {
     let corners = vec![
         (rectangle.x_min, rectangle.z_min),

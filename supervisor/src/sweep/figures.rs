@@ -4,14 +4,14 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::plot::{legend_box, register_font};
+use crate::plot::{PlotError, legend_box, register_font};
 use crate::sweep::{SweepDocument, SweepEntry, SweepRun};
 
 /// A sweep's figures from its JSON document: `convergence.png` (a histogram of the
 /// convergence times per speed) and `duty_factor.png` (each run's emergent duty factor
 /// against its speed, with the paper's beta = S / (S + v t_swing) for the stride used).
 /// Draw a sweep's figures into `dir`; returns the files written.
-pub fn sweep_figures(dir: &Path, sweep: &SweepDocument) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
+pub fn sweep_figures(dir: &Path, sweep: &SweepDocument) -> Result<Vec<std::path::PathBuf>, PlotError> {
     register_font();
     let (runs, entries) = (&sweep.runs, &sweep.speeds);
     let several_terrains = entries.iter().any(|e| e.terrain() != entries[0].terrain());
@@ -94,7 +94,7 @@ pub fn sweep_figures(dir: &Path, sweep: &SweepDocument) -> Result<Vec<std::path:
 
 /// Success rate against the amplitude of rough ground, one line per speed, when the sweep
 /// walked on flat ground (amplitude 0) and on rough grounds of more than one amplitude.
-fn success_figure(dir: &Path, entries: &[SweepEntry], title: &str) -> Result<Option<std::path::PathBuf>, Box<dyn std::error::Error>> {
+fn success_figure(dir: &Path, entries: &[SweepEntry], title: &str) -> Result<Option<std::path::PathBuf>, PlotError> {
     let amplitude = |entry: &SweepEntry| -> Option<f64> {
         let terrain: physics_agent::Terrain = entry.terrain().parse().ok()?;
         match terrain.features() {

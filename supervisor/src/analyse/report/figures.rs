@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use schemas::{LegId, LegPhase, RobotDescription};
 
 use crate::analyse::report::series::Series;
-use crate::plot::{PlotResult, draw_rectangle, legend_box, register_font};
+use crate::plot::{PlotError, PlotResult, draw_rectangle, legend_box, register_font};
 
 /// Width and height of every figure (px): readable at 100 % with 16-24 px text.
 const SIZE: (u32, u32) = (1600, 900);
@@ -47,7 +47,7 @@ fn phase_colour(phase: LegPhase) -> Option<RGBColor> {
     }
 }
 
-fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, Box<dyn std::error::Error>> {
+fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, PlotError> {
     register_font();
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;

@@ -21,6 +21,7 @@ use crate::analyse::metrics::Metrics;
 use crate::analyse::restarts::Healing;
 use crate::analyse::summary::Measured;
 use crate::observe::channels::topic_leg;
+use crate::plot::PlotError;
 use crate::run::identity::RunIdentity;
 use page::Figure;
 use physics_agent::Terrain;
@@ -39,7 +40,7 @@ pub enum ReportError {
     #[error("{recording}: the recorded terrain {terrain:?}: {why}")]
     Terrain { recording: PathBuf, terrain: String, why: String },
     #[error("cannot draw {path}: {source}")]
-    Draw { path: PathBuf, source: Box<dyn std::error::Error> },
+    Draw { path: PathBuf, source: PlotError },
 }
 
 impl ReportError {
