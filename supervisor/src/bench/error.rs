@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use crate::bench::baseline::link::LinkError;
 use crate::observe::live::LiveError;
 use crate::run::RunError;
+use crate::run::multi_process::FindBinaryError;
 use crate::run::registry::RegistryError;
 use crate::run::supervision::IntensityExceeded;
 
@@ -20,6 +21,8 @@ pub enum BenchError {
     Registry(#[from] RegistryError),
     #[error(transparent)]
     Link(#[from] LinkError),
+    #[error(transparent)]
+    Binary(#[from] FindBinaryError),
     #[error("cannot start {binary}: {source}")]
     Spawn { binary: PathBuf, source: std::io::Error },
     #[error("cannot pin pid {pid} to CPU {cpu}: {source}")]

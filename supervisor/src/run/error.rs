@@ -3,6 +3,7 @@
 use runtime::bus::BusError;
 
 use crate::run::control::ControlError;
+use crate::run::multi_process::FindBinaryError;
 use crate::run::registry::RegistryError;
 use crate::run::supervision::IntensityExceeded;
 
@@ -12,6 +13,8 @@ pub enum RunError {
     /// What a run needs could not be set up (its directory, a binary, a socket).
     #[error("{0}")]
     Setup(String),
+    #[error(transparent)]
+    Binary(#[from] FindBinaryError),
     #[error(transparent)]
     Registry(#[from] RegistryError),
     #[error(transparent)]

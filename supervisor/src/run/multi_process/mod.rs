@@ -83,17 +83,26 @@ pub fn unique_namespace() -> Namespace {
     Namespace::new(&format!("r{}-{nanos:09}", std::process::id())).expect("a valid namespace")
 }
 
+/// A binary of the workspace that could not be found next to this executable.
+#[derive(Debug, thiserror::Error)]
+pub enum FindBinaryError {
+    #[error("cannot locate myself: {source}")]
+    CurrentExe { source: std::io::Error },
+    #[error("executable {} has no directory", exe.display())]
+    NoDirectory { exe: PathBuf },
+    #[error("cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)", exe.display())]
+    NotFound { name: String, exe: PathBuf },
+}
+
 /// The agent binaries, found next to this executable.
-pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
-    let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
-    let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
+pub(crate) fn sibling(name: &str) -> Result<PathBuf, FindBinaryError> {
+    let exe = std::env::current_exe().map_err(|source| FindBinaryError::CurrentExe { source })?;
+    let directory = exe.parent().ok_or_else(|| FindBinaryError::NoDirectory { exe: exe.clone() })?;
     // Test binaries live one level deeper (target/<profile>/deps).
-    [directory.join(name), directory.join("..").join(name)].into_iter().find(|p| p.is_file()).ok_or_else(|| {
-        RunError::Setup(format!(
-            "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
-            exe.display()
-        ))
-    })
+    [directory.join(name), directory.join("..").join(name)]
+        .into_iter()
+        .find(|p| p.is_file())
+        .ok_or_else(|| FindBinaryError::NotFound { name: name.to_string(), exe: exe.clone() })
 }
 
 /// Run `ticks` control ticks of `setup` as separate processes; `on_tick` sees every tick's
