@@ -1,5 +1,7 @@
 //! Why a run stopped before its end (exit code 1: the run was valid, the system failed).
 
+use std::path::PathBuf;
+
 use runtime::bus::BusError;
 
 use crate::run::control::ControlError;
@@ -10,11 +12,16 @@ use crate::run::supervision::IntensityExceeded;
 /// A run, in-process or multi-process, that did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    /// What a run needs could not be set up (its directory, a binary, a socket).
-    #[error("{0}")]
-    Setup(String),
     #[error(transparent)]
     Binary(#[from] FindBinaryError),
+    /// The robot description the agents read, written into the run's directory.
+    #[error("cannot write {}: {source}", path.display())]
+    WriteRobot { path: PathBuf, source: std::io::Error },
+    #[error("physics-agent did not get ready within {seconds} s")]
+    PhysicsNotReady { seconds: u64 },
+    /// The benchmarks' host daemon on this machine ([`crate::run::remote::loopback`]).
+    #[error("no free loopback port: {source}")]
+    NoLoopbackPort { source: std::io::Error },
     #[error(transparent)]
     Registry(#[from] RegistryError),
     #[error(transparent)]
@@ -25,9 +32,9 @@ pub enum RunError {
     NotReaped { name: String, pid: u32, seconds: f64 },
     #[error("process {name} (pid {pid}) {what}")]
     Child { name: String, pid: u32, what: String },
-    /// A fault could not be injected or healed as the supervisor meant to.
-    #[error("{0}")]
-    Supervision(String),
+    /// A fault could not be injected: its target has no process now.
+    #[error("cannot signal {name}: it is not running (restarting?)")]
+    NotRunning { name: String },
     #[error(transparent)]
     RestartIntensity(#[from] IntensityExceeded),
     #[error("the run's latency histograms: {0}")]

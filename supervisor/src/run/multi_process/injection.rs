@@ -39,7 +39,7 @@ impl Supervisor<'_> {
     /// knows); a stop is continued later. Returns the signal's time and the reap's (ns).
     pub(super) fn inject(&mut self, kind: FaultKind, target: AgentId) -> Result<(u64, Option<u64>), RunError> {
         let name = target.process_name();
-        let not_running = || RunError::Supervision(format!("cannot signal {name}: it is not running (restarting?)"));
+        let not_running = || RunError::NotRunning { name: name.clone() };
         let signal_ns = bus::monotonic_ns();
         match kind {
             FaultKind::Kill => {

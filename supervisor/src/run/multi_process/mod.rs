@@ -49,6 +49,8 @@ use crate::tick::{TickMessages, expected_message_count};
 
 /// How long the supervisor waits for a killed child to be reaped.
 const REAP_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long physics may take to say it is ready.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// What only a multi-process run knows.
 #[derive(Debug, Clone, Default)]
@@ -174,8 +176,7 @@ impl<'a> Supervisor<'a> {
         children: &'a mut Children,
     ) -> Result<Supervisor<'a>, RunError> {
         let config = paths.robot_config();
-        std::fs::write(&config, setup.robot.to_toml_string())
-            .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
+        std::fs::write(&config, setup.robot.to_toml_string()).map_err(|source| RunError::WriteRobot { path: config.clone(), source })?;
         let control = ControlSocket::bind(&paths.control_socket())?;
         let namespace = &paths.namespace;
         let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
@@ -460,8 +461,8 @@ fn wait_for_physics_line(children: &mut Children, expected: &str) -> Result<(), 
                 children.reaped(&name, pid);
                 return Err(RunError::Child { name, pid, what: format!("exited before it was ready: {status:?}") });
             }
-            None if started.elapsed() > Duration::from_secs(30) => {
-                return Err(RunError::Setup("physics-agent did not get ready within 30 s".into()));
+            None if started.elapsed() > READY_TIMEOUT => {
+                return Err(RunError::PhysicsNotReady { seconds: READY_TIMEOUT.as_secs() });
             }
             None => {}
         }

@@ -23,7 +23,7 @@ impl LoopbackHost {
     pub fn start() -> Result<LoopbackHost, RunError> {
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
-            .map_err(|e| RunError::Setup(format!("no free loopback port: {e}")))?
+            .map_err(|source| RunError::NoLoopbackPort { source })?
             .port();
         let endpoint = format!("tcp/127.0.0.1:{port}");
         let mut child = Command::new(crate::run::multi_process::sibling("hexapod")?)
