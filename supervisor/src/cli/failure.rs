@@ -53,7 +53,13 @@ failure_from!(
     supervisor::sweep::MergeError,
     supervisor::analyse::report::recording::RecordingError
 );
-failure_from!(Runtime: supervisor::bench::BenchError, supervisor::run::RunError, supervisor::run::supervision::IntensityExceeded, supervisor::run::control::ControlError);
+failure_from!(
+    Runtime: supervisor::bench::BenchError,
+    supervisor::run::RunError,
+    supervisor::run::supervision::IntensityExceeded,
+    supervisor::run::control::ControlError,
+    supervisor::run::remote::host::ServeError
+);
 
 /// Errors that are bad input or a runtime failure by their variant.
 macro_rules! failure_by_variant {

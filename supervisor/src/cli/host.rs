@@ -32,7 +32,7 @@ pub fn run(args: HostArgs) -> Result<(), Failure> {
         Some(path) => {
             let bad = |e: String| Failure::BadInput(format!("--zenoh-config {}: {e}", path.display()));
             let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-            remote::zenoh_config(&text).map_err(bad)?;
+            remote::zenoh_config(&text).map_err(|e| bad(e.to_string()))?;
             Some(text)
         }
         None => None,
@@ -42,5 +42,5 @@ pub fn run(args: HostArgs) -> Result<(), Failure> {
     host::serve(&options, &stop, |name| {
         eprintln!("hexapod host {name}: listening on {} (unauthenticated unless --zenoh-config sets it up)", args.listen.join(", "));
     })
-    .map_err(Failure::Runtime)
+    .map_err(Failure::from)
 }

@@ -22,6 +22,7 @@ use zenoh::Wait;
 
 use super::bridge::{Bridge, BridgeSpec, Side};
 use super::protocol::{self, Exited, Launch, Reply, Request};
+use super::{SessionError, without_location};
 use crate::run::registry;
 
 /// What `hexapod host` is given.
@@ -49,14 +50,29 @@ struct Reaped {
     exit: Exited,
 }
 
+/// Why `hexapod host` could not serve.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    /// The host's liveliness token, its queryable or its subscriber of supervisors' tokens.
+    #[error("cannot declare the host's {what}: {}", without_location(.source))]
+    Declare { what: &'static str, source: zenoh::Error },
+}
+
 /// Serve until `stop` is set; `on_ready` is told the host's name once it listens.
-pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnce(&str)) -> Result<(), String> {
+pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnce(&str)) -> Result<(), ServeError> {
     registry::clean_stale();
     let session = super::open_session(options.zenoh_config.as_deref(), &options.listen, &[])?;
     let name = format!("{}-{}", hostname(), std::process::id());
-    let _token = session.liveliness().declare_token(protocol::host_token(&name)).wait().map_err(|e| e.to_string())?;
-    let queryable = session.declare_queryable(protocol::REQUESTS).wait().map_err(|e| e.to_string())?;
-    let supervisors = session.liveliness().declare_subscriber(protocol::SUPERVISOR_TOKENS).wait().map_err(|e| e.to_string())?;
+    let declare = |what| move |source| ServeError::Declare { what, source };
+    let _token = session.liveliness().declare_token(protocol::host_token(&name)).wait().map_err(declare("liveliness token"))?;
+    let queryable = session.declare_queryable(protocol::REQUESTS).wait().map_err(declare("queryable of requests"))?;
+    let supervisors = session
+        .liveliness()
+        .declare_subscriber(protocol::SUPERVISOR_TOKENS)
+        .wait()
+        .map_err(declare("subscriber of supervisors' tokens"))?;
     let (reaped_tx, reaped_rx) = mpsc::channel();
     let mut host = Host { name: name.clone(), session: session.clone(), runs: BTreeMap::new(), reaped_tx, reaped_rx };
     on_ready(&name);
