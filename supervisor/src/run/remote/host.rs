@@ -14,16 +14,21 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
+use nix::errno::Errno;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use runtime::bus::{self, RunPaths};
+use runtime::bus::{self, BusError, RunPaths};
+use schemas::agents::AgentParseError;
+use schemas::clock::UnknownClock;
+use schemas::services::InvalidNamespace;
 use schemas::{AgentId, Namespace};
 use zenoh::Wait;
 
-use super::bridge::{Bridge, BridgeSpec, Side};
+use super::bridge::{Bridge, BridgeError, BridgeSpec, Side};
 use super::protocol::{self, Exited, Launch, Reply, Request};
 use super::{SessionError, without_location};
-use crate::run::registry;
+use crate::run::multi_process::{self, FindBinaryError};
+use crate::run::registry::{self, RegistryError};
 
 /// What `hexapod host` is given.
 #[derive(Debug, Clone)]
@@ -102,6 +107,53 @@ pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnc
     Ok(())
 }
 
+/// Why this host does not open a run (the supervisor is sent the text).
+#[derive(Debug, thiserror::Error)]
+enum OpenRefusal {
+    #[error("run {run} is already open here")]
+    AlreadyOpen { run: String },
+    #[error(transparent)]
+    Namespace(#[from] InvalidNamespace),
+    #[error(transparent)]
+    Agent(#[from] AgentParseError),
+    #[error(transparent)]
+    Registry(#[from] RegistryError),
+    #[error("cannot write the robot description: {source}")]
+    RobotDescription { source: std::io::Error },
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error(transparent)]
+    Bridge(#[from] BridgeError),
+}
+
+/// Why this host does not start an agent (the supervisor is sent the text).
+#[derive(Debug, thiserror::Error)]
+enum SpawnRefusal {
+    #[error("run {run} is not open here")]
+    NotOpen { run: String },
+    #[error("binary {binary:?} is not an agent this host runs (allowed: leg-agent, body-agent)")]
+    NotAnAgent { binary: String },
+    #[error("clock: {0}")]
+    Clock(#[from] UnknownClock),
+    #[error(transparent)]
+    Binary(#[from] FindBinaryError),
+    #[error("cannot start {agent}: {source}")]
+    Start { agent: String, source: std::io::Error },
+}
+
+/// Why this host does not signal an agent (the supervisor is sent the text).
+#[derive(Debug, thiserror::Error)]
+enum SignalRefusal {
+    #[error("run {run} is not open here")]
+    NotOpen { run: String },
+    #[error("{agent} (pid {pid}) is not running here")]
+    NotRunning { agent: String, pid: u32 },
+    #[error("signal {signal}: {source}")]
+    NoSuchSignal { signal: i32, source: Errno },
+    #[error("cannot signal {agent}: {source}")]
+    Kill { agent: String, source: Errno },
+}
+
 struct Host {
     name: String,
     session: zenoh::Session,
@@ -114,32 +166,34 @@ impl Host {
     fn handle(&mut self, request: Request) -> Reply {
         let outcome = match request {
             Request::Open { run, robot_toml, agents } => {
-                self.open(&run, &robot_toml, &agents).map(|()| Reply::Opened { host: self.name.clone() })
+                self.open(&run, &robot_toml, &agents).map(|()| Reply::Opened { host: self.name.clone() }).map_err(|e| e.to_string())
             }
             Request::Spawn { run, agent, binary, launch, extra } => {
-                self.spawn(&run, &agent, &binary, &launch, &extra).map(|pid| Reply::Spawned { pid })
+                self.spawn(&run, &agent, &binary, &launch, &extra).map(|pid| Reply::Spawned { pid }).map_err(|e| e.to_string())
             }
-            Request::Signal { run, agent, pid, signal } => self.signal(&run, &agent, pid, signal).map(|()| Reply::Done),
+            Request::Signal { run, agent, pid, signal } => {
+                self.signal(&run, &agent, pid, signal).map(|()| Reply::Done).map_err(|e| e.to_string())
+            }
             Request::Close { run } => Ok(Reply::Closed { latency_files: self.close(&run) }),
         };
         outcome.unwrap_or_else(|why| Reply::Refused { why })
     }
 
-    fn open(&mut self, run: &str, robot_toml: &str, agents: &[String]) -> Result<(), String> {
+    fn open(&mut self, run: &str, robot_toml: &str, agents: &[String]) -> Result<(), OpenRefusal> {
         if self.runs.contains_key(run) {
-            return Err(format!("run {run} is already open here"));
+            return Err(OpenRefusal::AlreadyOpen { run: run.to_string() });
         }
-        let namespace = Namespace::new(run).map_err(|e| e.to_string())?;
+        let namespace = Namespace::new(run)?;
         // The local namespace differs from the run's, so that this root's shared memory never
         // shares a name with the run's home root (they may be on one machine).
-        let local = Namespace::new(&format!("{run}-h{}", std::process::id())).map_err(|e| e.to_string())?;
-        let away = agents.iter().map(|a| a.parse::<AgentId>().map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()?;
-        let paths = registry::create_hosted(&local).map_err(|e| e.to_string())?;
-        let start = || -> Result<HostedRun, String> {
-            std::fs::write(paths.robot_config(), robot_toml).map_err(|e| format!("cannot write the robot description: {e}"))?;
-            let node = bus::open_node(&paths, "host").map_err(|e| e.to_string())?;
+        let local = Namespace::new(&format!("{run}-h{}", std::process::id()))?;
+        let away = agents.iter().map(|a| a.parse::<AgentId>()).collect::<Result<Vec<_>, _>>()?;
+        let paths = registry::create_hosted(&local)?;
+        let start = || -> Result<HostedRun, OpenRefusal> {
+            std::fs::write(paths.robot_config(), robot_toml).map_err(|source| OpenRefusal::RobotDescription { source })?;
+            let node = bus::open_node(&paths, "host")?;
             let spec = BridgeSpec { run: namespace, local: paths.clone(), away, side: Side::Away };
-            let bridge = Bridge::start(spec, self.session.clone()).map_err(|e| e.to_string())?;
+            let bridge = Bridge::start(spec, self.session.clone())?;
             Ok(HostedRun { paths: paths.clone(), node, bridge, agents: BTreeMap::new() })
         };
         match start() {
@@ -155,17 +209,17 @@ impl Host {
         }
     }
 
-    fn spawn(&mut self, run: &str, agent: &str, binary: &str, launch: &Launch, extra: &[String]) -> Result<u32, String> {
-        let hosted = self.runs.get_mut(run).ok_or_else(|| format!("run {run} is not open here"))?;
+    fn spawn(&mut self, run: &str, agent: &str, binary: &str, launch: &Launch, extra: &[String]) -> Result<u32, SpawnRefusal> {
+        let hosted = self.runs.get_mut(run).ok_or_else(|| SpawnRefusal::NotOpen { run: run.to_string() })?;
         if !["leg-agent", "body-agent"].contains(&binary) {
-            return Err(format!("binary {binary:?} is not an agent this host runs (allowed: leg-agent, body-agent)"));
+            return Err(SpawnRefusal::NotAnAgent { binary: binary.to_string() });
         }
         let launch = launch.at(&hosted.paths)?;
-        let path = crate::run::multi_process::sibling(binary).map_err(|e| e.to_string())?;
+        let path = multi_process::sibling(binary)?;
         let mut command = Command::new(path);
         command.args(launch.to_args()).args(extra).env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
         command.stdin(Stdio::null()).stdout(Stdio::null());
-        let mut child = command.spawn().map_err(|e| format!("cannot start {agent}: {e}"))?;
+        let mut child = command.spawn().map_err(|source| SpawnRefusal::Start { agent: agent.to_string(), source })?;
         let pid = child.id();
         hosted.agents.insert(pid, agent.to_string());
         let (sender, run, agent) = (self.reaped_tx.clone(), run.to_string(), agent.to_string());
@@ -176,13 +230,13 @@ impl Host {
         Ok(pid)
     }
 
-    fn signal(&self, run: &str, agent: &str, pid: u32, signal: i32) -> Result<(), String> {
-        let hosted = self.runs.get(run).ok_or_else(|| format!("run {run} is not open here"))?;
+    fn signal(&self, run: &str, agent: &str, pid: u32, signal: i32) -> Result<(), SignalRefusal> {
+        let hosted = self.runs.get(run).ok_or_else(|| SignalRefusal::NotOpen { run: run.to_string() })?;
         if hosted.agents.get(&pid).map(String::as_str) != Some(agent) {
-            return Err(format!("{agent} (pid {pid}) is not running here"));
+            return Err(SignalRefusal::NotRunning { agent: agent.to_string(), pid });
         }
-        let signal = Signal::try_from(signal).map_err(|e| e.to_string())?;
-        kill(Pid::from_raw(pid as i32), signal).map_err(|e| format!("cannot signal {agent}: {e}"))
+        let signal = Signal::try_from(signal).map_err(|source| SignalRefusal::NoSuchSignal { signal, source })?;
+        kill(Pid::from_raw(pid as i32), signal).map_err(|source| SignalRefusal::Kill { agent: agent.to_string(), source })
     }
 
     /// Every agent reaped so far: its dead node removed, then its exit reported (so a

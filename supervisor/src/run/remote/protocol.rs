@@ -4,6 +4,7 @@
 
 use runtime::bus::RunPaths;
 use runtime::launch::AgentLaunch;
+use schemas::clock::UnknownClock;
 use serde::{Deserialize, Serialize};
 
 /// The host daemon's queryable: every [`Request`].
@@ -64,12 +65,12 @@ impl Launch {
     }
 
     /// The full launch arguments for the run's part at `paths`.
-    pub fn at(&self, paths: &RunPaths) -> Result<AgentLaunch, String> {
+    pub fn at(&self, paths: &RunPaths) -> Result<AgentLaunch, UnknownClock> {
         Ok(AgentLaunch {
             namespace: paths.namespace.to_string(),
             run_dir: paths.dir.clone(),
             ticks: self.ticks,
-            clock: self.clock.parse().map_err(|e| format!("clock: {e}"))?,
+            clock: self.clock.parse()?,
             incarnation: self.incarnation,
             join_tick: self.join_tick,
         })
