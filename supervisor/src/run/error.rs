@@ -7,6 +7,7 @@ use runtime::bus::BusError;
 use crate::run::control::ControlError;
 use crate::run::multi_process::FindBinaryError;
 use crate::run::registry::RegistryError;
+use crate::run::remote::link;
 use crate::run::supervision::IntensityExceeded;
 
 /// A run, in-process or multi-process, that did not finish.
@@ -43,7 +44,15 @@ pub enum RunError {
     Interrupted,
     #[error(transparent)]
     Bus(#[from] BusError),
-    /// A host daemon could not be reached, or did not do what it was asked.
-    #[error("{0}")]
-    Remote(String),
+    #[error(transparent)]
+    OpenHost(#[from] link::OpenError),
+    #[error(transparent)]
+    SpawnOnHost(#[from] link::SpawnError),
+    /// The host's liveliness token went away while the placement's policy says stop (or
+    /// before the first tick).
+    #[error("the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)")]
+    HostLost { placement: String },
+    /// The benchmarks' host daemon on this machine did not say it listens (what it said).
+    #[error("the loopback host daemon did not start: {said}")]
+    LoopbackHost { said: String },
 }

@@ -80,7 +80,7 @@ impl Children {
             }),
             lost: Box::new(move || drop(lost.send(Event::HostLost { placement: named.clone() }))),
         };
-        let link = HostLink::open(run, robot_toml, placement, zenoh_config, callbacks).map_err(RunError::Remote)?;
+        let link = HostLink::open(run, robot_toml, placement, zenoh_config, callbacks)?;
         self.hosts.push(link);
         Ok(self.hosts.len() - 1)
     }
@@ -100,7 +100,7 @@ impl Children {
 
     /// Start an agent on host `host` (see [`Children::add_host`]).
     pub fn spawn_remote(&mut self, name: &str, host: usize, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, RunError> {
-        let pid = self.hosts[host].spawn(name, binary, launch, extra).map_err(RunError::Remote)?;
+        let pid = self.hosts[host].spawn(name, binary, launch, extra)?;
         self.pids.insert(name.to_string(), pid);
         self.running.insert(name.to_string(), pid);
         self.remote.insert(name.to_string(), host);

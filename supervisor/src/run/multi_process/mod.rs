@@ -419,16 +419,16 @@ impl Supervisor<'_> {
     /// A host daemon vanished, and its agents with it: by the placement's policy, stop the
     /// run naming it, or tell physics they died (their restarts start here, `spawn_agent`).
     fn host_lost(&mut self, placement: &str) -> Result<(), RunError> {
-        let gone = || format!("the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)");
+        let gone = RunError::HostLost { placement: placement.to_string() };
         if self.physics_finished {
             return Ok(());
         }
         if self.next == 0 || self.setup.placement.on_host_loss == HostLossPolicy::Stop {
-            return Err(RunError::Remote(gone()));
+            return Err(gone);
         }
         let host = self.setup.placement.hosts.iter().find(|h| h.to_string() == placement);
         let agents: Vec<AgentId> = host.map(|h| h.agents.clone()).unwrap_or_default();
-        eprintln!("warning: {}: restarting {} here", gone(), agents.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
+        eprintln!("warning: {gone}: restarting {} here", agents.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
         let now = bus::monotonic_ns();
         let mut mask = 0;
         for agent in agents {

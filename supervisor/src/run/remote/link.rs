@@ -10,12 +10,68 @@ use runtime::bus::RunPaths;
 use runtime::launch::AgentLaunch;
 use zenoh::Wait;
 
-use super::bridge::{Bridge, BridgeSpec, Side};
+use super::bridge::{Bridge, BridgeError, BridgeSpec, Side};
 use super::placement::HostPlacement;
 use super::protocol::{self, Exited, Reply, Request};
+use super::{SessionError, without_location};
 
 /// How long a request to a host may take to be answered.
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Why a request to a host daemon got no answer that could be read.
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    #[error("cannot send a request to {at}: {}", without_location(.source))]
+    Send { at: String, source: zenoh::Error },
+    /// The query ended without a reply.
+    #[error("no host daemon answered at {at} within {seconds} s")]
+    NoAnswer { at: String, seconds: u64 },
+    /// Zenoh's error reply (e.g. `Timeout`), its payload as text.
+    #[error("the request to {at} failed: {reason}")]
+    Failed { at: String, reason: String },
+    #[error("{at}: unreadable answer: {source}")]
+    Decode { at: String, source: serde_json::Error },
+}
+
+/// Why a host could not be linked to the run.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    #[error("no host daemon reachable at {endpoint} (is `hexapod host --listen {endpoint}` running there?): {source}")]
+    Unreachable { endpoint: String, source: SessionError },
+    /// The run's liveliness token, or a subscriber of the host's exits or of its token.
+    #[error("{at}: cannot declare the {what}: {}", without_location(.source))]
+    Declare { at: String, what: &'static str, source: zenoh::Error },
+    #[error("bridge to {at}: {source}")]
+    Bridge { at: String, source: BridgeError },
+    #[error(transparent)]
+    Request(#[from] RequestError),
+    #[error("host at {at} refused to open the run: {reason}")]
+    Refused { at: String, reason: String },
+    #[error("host at {at} answered {reply:?} to opening the run")]
+    Unexpected { at: String, reply: Reply },
+}
+
+/// Why a host did not start an agent.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    #[error("cannot ask host {host} to start {agent}: {source}")]
+    Request { host: String, agent: String, source: RequestError },
+    #[error("host {host} did not start {agent}: {reason}")]
+    Refused { host: String, agent: String, reason: String },
+    #[error("host {host} did not start {agent}: it answered {reply:?}")]
+    Unexpected { host: String, agent: String, reply: Reply },
+}
+
+/// Why a host did not signal an agent.
+#[derive(Debug, thiserror::Error)]
+pub enum SignalError {
+    #[error("cannot ask host {host} to signal {agent}: {source}")]
+    Request { host: String, agent: String, source: RequestError },
+    #[error("host {host} did not signal {agent}: {reason}")]
+    Refused { host: String, agent: String, reason: String },
+    #[error("host {host} did not signal {agent}: it answered {reply:?}")]
+    Unexpected { host: String, agent: String, reply: Reply },
+}
 
 /// How the supervisor hears from a host.
 pub struct HostCallbacks {
@@ -60,22 +116,24 @@ impl HostLink {
         placement: &HostPlacement,
         zenoh_config: Option<&str>,
         callbacks: HostCallbacks,
-    ) -> Result<HostLink, String> {
-        let session = super::open_session(zenoh_config, &[], std::slice::from_ref(&placement.endpoint)).map_err(|e| {
-            format!("no host daemon reachable at {0} (is `hexapod host --listen {0}` running there?): {e}", placement.endpoint)
-        })?;
+    ) -> Result<HostLink, OpenError> {
+        let session = super::open_session(zenoh_config, &[], std::slice::from_ref(&placement.endpoint))
+            .map_err(|source| OpenError::Unreachable { endpoint: placement.endpoint.clone(), source })?;
         let name = run.namespace.to_string();
         let at = &placement.endpoint;
-        let _token = session.liveliness().declare_token(protocol::supervisor_token(&name)).wait().map_err(|e| format!("{at}: {e}"))?;
+        let declare = |what| move |source| OpenError::Declare { at: at.clone(), what, source };
+        let _token =
+            session.liveliness().declare_token(protocol::supervisor_token(&name)).wait().map_err(declare("run's liveliness token"))?;
         let bridge = Bridge::start(
             BridgeSpec { run: run.namespace.clone(), local: run.clone(), away: placement.agents.clone(), side: Side::Home },
             session.clone(),
         )
-        .map_err(|e| format!("bridge to {at}: {e}"))?;
+        .map_err(|source| OpenError::Bridge { at: at.clone(), source })?;
         let agents = placement.agents.iter().map(|a| a.to_string()).collect();
         let host = match request(&session, at, &Request::Open { run: name.clone(), robot_toml, agents })? {
             Reply::Opened { host } => host,
-            other => return Err(format!("host at {at} answered {other:?} to opening the run")),
+            Reply::Refused { why } => return Err(OpenError::Refused { at: at.clone(), reason: why }),
+            reply => return Err(OpenError::Unexpected { at: at.clone(), reply }),
         };
         let exited = callbacks.exited;
         let _exits = session
@@ -86,7 +144,7 @@ impl HostLink {
                 }
             })
             .wait()
-            .map_err(|e| format!("{at}: {e}"))?;
+            .map_err(declare("subscriber of the host's exits"))?;
         let lost = callbacks.lost;
         let _watch = session
             .liveliness()
@@ -97,13 +155,13 @@ impl HostLink {
                 }
             })
             .wait()
-            .map_err(|e| format!("{at}: {e}"))?;
+            .map_err(declare("subscriber of the host's liveliness token"))?;
         let latency_dir = run.latency_dir();
         Ok(HostLink { placement: placement.clone(), host, run: name, latency_dir, session, bridge: Some(bridge), _token, _exits, _watch })
     }
 
     /// Start `binary` (an agent) on the host; its pid there.
-    pub fn spawn(&self, agent: &str, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, String> {
+    pub fn spawn(&self, agent: &str, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, SpawnError> {
         let spawn = Request::Spawn {
             run: self.run.clone(),
             agent: agent.to_string(),
@@ -111,18 +169,24 @@ impl HostLink {
             launch: protocol::Launch::of(launch),
             extra,
         };
-        match request(&self.session, &self.placement.endpoint, &spawn)? {
-            Reply::Spawned { pid } => Ok(pid),
-            other => Err(format!("host {} did not start {agent}: {other:?}", self.host)),
+        let (host, agent) = (self.host.clone(), agent.to_string());
+        match request(&self.session, &self.placement.endpoint, &spawn) {
+            Ok(Reply::Spawned { pid }) => Ok(pid),
+            Ok(Reply::Refused { why }) => Err(SpawnError::Refused { host, agent, reason: why }),
+            Ok(reply) => Err(SpawnError::Unexpected { host, agent, reply }),
+            Err(source) => Err(SpawnError::Request { host, agent, source }),
         }
     }
 
     /// Send `signal` to the agent's process on the host.
-    pub fn signal(&self, agent: &str, pid: u32, signal: nix::sys::signal::Signal) -> Result<(), String> {
+    pub fn signal(&self, agent: &str, pid: u32, signal: nix::sys::signal::Signal) -> Result<(), SignalError> {
         let request_signal = Request::Signal { run: self.run.clone(), agent: agent.to_string(), pid, signal: signal as i32 };
-        match request(&self.session, &self.placement.endpoint, &request_signal)? {
-            Reply::Done => Ok(()),
-            other => Err(format!("host {} did not signal {agent}: {other:?}", self.host)),
+        let (host, agent) = (self.host.clone(), agent.to_string());
+        match request(&self.session, &self.placement.endpoint, &request_signal) {
+            Ok(Reply::Done) => Ok(()),
+            Ok(Reply::Refused { why }) => Err(SignalError::Refused { host, agent, reason: why }),
+            Ok(reply) => Err(SignalError::Unexpected { host, agent, reply }),
+            Err(source) => Err(SignalError::Request { host, agent, source }),
         }
     }
 
@@ -156,10 +220,18 @@ impl HostLink {
 }
 
 /// One request, answered by the host's queryable.
-fn request(session: &zenoh::Session, at: &str, request: &Request) -> Result<Reply, String> {
+fn request(session: &zenoh::Session, at: &str, request: &Request) -> Result<Reply, RequestError> {
+    let at = || at.to_string();
     let payload = serde_json::to_vec(request).expect("requests serialise");
-    let replies = session.get(protocol::REQUESTS).payload(payload).timeout(REQUEST_TIMEOUT).wait().map_err(|e| format!("{at}: {e}"))?;
-    let reply = replies.recv().map_err(|_| format!("no host daemon answered at {at} within {} s", REQUEST_TIMEOUT.as_secs()))?;
-    let sample = reply.result().map_err(|e| format!("{at}: {:?}", e.payload().to_bytes()))?;
-    serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| format!("{at}: unreadable answer: {e}"))
+    let replies = session
+        .get(protocol::REQUESTS)
+        .payload(payload)
+        .timeout(REQUEST_TIMEOUT)
+        .wait()
+        .map_err(|source| RequestError::Send { at: at(), source })?;
+    let reply = replies.recv().map_err(|_| RequestError::NoAnswer { at: at(), seconds: REQUEST_TIMEOUT.as_secs() })?;
+    let sample = reply
+        .result()
+        .map_err(|e| RequestError::Failed { at: at(), reason: String::from_utf8_lossy(&e.payload().to_bytes()).into_owned() })?;
+    serde_json::from_slice(&sample.payload().to_bytes()).map_err(|source| RequestError::Decode { at: at(), source })
 }

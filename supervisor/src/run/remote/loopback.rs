@@ -38,7 +38,7 @@ impl LoopbackHost {
         let _ = log.read_line(&mut line);
         let host = LoopbackHost { child, endpoint };
         if !line.contains("listening on") {
-            return Err(RunError::Remote(format!("the loopback host daemon did not start: {}", line.trim())));
+            return Err(RunError::LoopbackHost { said: line.trim().to_string() });
         }
         // Drain its log so that it never blocks on a full pipe.
         std::thread::spawn(move || log.lines().for_each(drop));
