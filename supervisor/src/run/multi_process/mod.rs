@@ -49,6 +49,8 @@ use crate::tick::{TickMessages, expected_message_count};
 
 /// How long the supervisor waits for a killed child to be reaped.
 const REAP_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long physics may take to say it is ready.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// What only a multi-process run knows.
 #[derive(Debug, Clone, Default)]
@@ -83,17 +85,26 @@ pub fn unique_namespace() -> Namespace {
     Namespace::new(&format!("r{}-{nanos:09}", std::process::id())).expect("a valid namespace")
 }
 
+/// A binary of the workspace that could not be found next to this executable.
+#[derive(Debug, thiserror::Error)]
+pub enum FindBinaryError {
+    #[error("cannot locate myself: {source}")]
+    CurrentExe { source: std::io::Error },
+    #[error("executable {} has no directory", exe.display())]
+    NoDirectory { exe: PathBuf },
+    #[error("cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)", exe.display())]
+    NotFound { name: String, exe: PathBuf },
+}
+
 /// The agent binaries, found next to this executable.
-pub(crate) fn sibling(name: &str) -> Result<PathBuf, RunError> {
-    let exe = std::env::current_exe().map_err(|e| RunError::Setup(format!("cannot locate myself: {e}")))?;
-    let directory = exe.parent().ok_or_else(|| RunError::Setup("executable has no directory".into()))?;
+pub(crate) fn sibling(name: &str) -> Result<PathBuf, FindBinaryError> {
+    let exe = std::env::current_exe().map_err(|source| FindBinaryError::CurrentExe { source })?;
+    let directory = exe.parent().ok_or_else(|| FindBinaryError::NoDirectory { exe: exe.clone() })?;
     // Test binaries live one level deeper (target/<profile>/deps).
-    [directory.join(name), directory.join("..").join(name)].into_iter().find(|p| p.is_file()).ok_or_else(|| {
-        RunError::Setup(format!(
-            "cannot find the {name} binary next to {}: build the whole workspace (cargo build --workspace)",
-            exe.display()
-        ))
-    })
+    [directory.join(name), directory.join("..").join(name)]
+        .into_iter()
+        .find(|p| p.is_file())
+        .ok_or_else(|| FindBinaryError::NotFound { name: name.to_string(), exe: exe.clone() })
 }
 
 /// Run `ticks` control ticks of `setup` as separate processes; `on_tick` sees every tick's
@@ -165,8 +176,7 @@ impl<'a> Supervisor<'a> {
         children: &'a mut Children,
     ) -> Result<Supervisor<'a>, RunError> {
         let config = paths.robot_config();
-        std::fs::write(&config, setup.robot.to_toml_string())
-            .map_err(|e| RunError::Setup(format!("cannot write {}: {e}", config.display())))?;
+        std::fs::write(&config, setup.robot.to_toml_string()).map_err(|source| RunError::WriteRobot { path: config.clone(), source })?;
         let control = ControlSocket::bind(&paths.control_socket())?;
         let namespace = &paths.namespace;
         let angles: Vec<String> = setup.initial_joint_angles().iter().flatten().map(|a| format!("{a:?}")).collect();
@@ -409,16 +419,16 @@ impl Supervisor<'_> {
     /// A host daemon vanished, and its agents with it: by the placement's policy, stop the
     /// run naming it, or tell physics they died (their restarts start here, `spawn_agent`).
     fn host_lost(&mut self, placement: &str) -> Result<(), RunError> {
-        let gone = || format!("the host daemon of --place {placement} is gone (its liveliness token was dropped: it died or the link was cut)");
+        let gone = RunError::HostLost { placement: placement.to_string() };
         if self.physics_finished {
             return Ok(());
         }
         if self.next == 0 || self.setup.placement.on_host_loss == HostLossPolicy::Stop {
-            return Err(RunError::Remote(gone()));
+            return Err(gone);
         }
         let host = self.setup.placement.hosts.iter().find(|h| h.to_string() == placement);
         let agents: Vec<AgentId> = host.map(|h| h.agents.clone()).unwrap_or_default();
-        eprintln!("warning: {}: restarting {} here", gone(), agents.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
+        eprintln!("warning: {gone}: restarting {} here", agents.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
         let now = bus::monotonic_ns();
         let mut mask = 0;
         for agent in agents {
@@ -451,8 +461,8 @@ fn wait_for_physics_line(children: &mut Children, expected: &str) -> Result<(), 
                 children.reaped(&name, pid);
                 return Err(RunError::Child { name, pid, what: format!("exited before it was ready: {status:?}") });
             }
-            None if started.elapsed() > Duration::from_secs(30) => {
-                return Err(RunError::Setup("physics-agent did not get ready within 30 s".into()));
+            None if started.elapsed() > READY_TIMEOUT => {
+                return Err(RunError::PhysicsNotReady { seconds: READY_TIMEOUT.as_secs() });
             }
             None => {}
         }
