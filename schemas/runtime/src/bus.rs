@@ -9,7 +9,7 @@ use std::fmt::Debug;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
@@ -122,6 +122,8 @@ pub enum BusError {
     Listen { source: ListenerWaitError },
     #[error("iceoryx2: cannot poll the listeners: {source}")]
     Poll { source: nix::errno::Errno },
+    #[error("iceoryx2: cannot list the run's nodes: {source}")]
+    ListNodes { source: NodeListFailure },
     /// [`next_batch`]: nothing arrived for this long (the run is gone).
     #[error("no input for {seconds} s")]
     Idle { seconds: f64 },
@@ -417,7 +419,7 @@ pub fn alive_node_pids(run: &RunPaths) -> Result<Vec<(String, u32)>, BusError> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| bus_error("list the run's nodes", e))?;
+    .map_err(|source| BusError::ListNodes { source })?;
     Ok(pids)
 }
 
