@@ -341,17 +341,40 @@ pub fn wait_events(listener: &Listener<ipc::Service>, timeout: Duration) -> Resu
 }
 
 /// Wait up to `timeout` until any of `listeners` has events; the ids of each, in the order
-/// given (all empty on timeout or when a signal interrupted the wait). One `ppoll` on all
-/// their descriptors, each drained before and after it (see [`wait_events`] why; the bridge
-/// waits on several).
+/// given (all empty on timeout or when a signal interrupted the wait). `ppoll` on all
+/// their descriptors, each drained before and after (see [`wait_events`] why; the bridge
+/// waits on several), in slices of at most [`LOST_WAKE_UP_SLICE`].
 pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Vec<Vec<usize>>, BusError> {
     let take_all = || listeners.iter().map(|l| take_events(l)).collect::<Result<Vec<_>, _>>();
-    let pending = take_all()?;
-    if pending.iter().any(|ids| !ids.is_empty()) {
-        return Ok(pending);
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        let pending = take_all()?;
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if pending.iter().any(|ids| !ids.is_empty()) || left.is_zero() {
+            return Ok(pending);
+        }
+        if poll(listeners, left.min(LOST_WAKE_UP_SLICE))? == Woken::Interrupted {
+            return take_all();
+        }
     }
-    sleep_until_notified(listeners, timeout)?;
-    take_all()
+}
+
+/// The longest a wait sleeps before it drains again. A wake-up can still be lost: a
+/// notifier that sent its datagram while the listener drained (the drain reads it) and only
+/// then marks the listener "notified" leaves that state with no datagram behind it, and
+/// every notifier after it sets its bit and sends nothing (iceoryx2 0.10's
+/// `notification_state`; iceoryx2's own blocking wait checks the state first, our poll
+/// cannot). The drain after each slice finds those bits: a lost wake-up costs at most this,
+/// not a whole wait (12-24 runs at once on 2 cores found agents asleep in their 200 ms
+/// wait for sensors that had come: hung at a 50 ms deadline).
+pub const LOST_WAKE_UP_SLICE: Duration = Duration::from_millis(10);
+
+/// How a poll of listeners' descriptors ended: a datagram came or the time ran out, or a
+/// signal interrupted it (the caller may want to look at why).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Woken {
+    ReadableOrTimedOut,
+    Interrupted,
 }
 
 /// Block until one of the listeners' descriptors is readable (a notification's datagram),
@@ -359,12 +382,17 @@ pub fn wait_any(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Res
 /// found nothing (see [`wait_events`] why): for a reader that drains its events before every
 /// read anyway and would otherwise drain twice in a row.
 pub fn sleep_until_notified(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<(), BusError> {
+    poll(listeners, timeout).map(|_| ())
+}
+
+fn poll(listeners: &[&Listener<ipc::Service>], timeout: Duration) -> Result<Woken, BusError> {
     use nix::poll::{PollFd, PollFlags, ppoll};
     use nix::sys::time::TimeSpec;
 
     let mut fds: Vec<PollFd> = listeners.iter().map(|l| PollFd::new(descriptor(l), PollFlags::POLLIN)).collect();
     match ppoll(&mut fds, Some(TimeSpec::from_duration(timeout)), None) {
-        Ok(_) | Err(nix::errno::Errno::EINTR) => Ok(()),
+        Ok(_) => Ok(Woken::ReadableOrTimedOut),
+        Err(nix::errno::Errno::EINTR) => Ok(Woken::Interrupted),
         Err(source) => Err(BusError::Poll { source }),
     }
 }
@@ -469,5 +497,12 @@ mod tests {
         // The drain left the state idle: the next notification sends a datagram again.
         notify(&notifier, 4).unwrap();
         assert_eq!(wait_any(&[&listener], Duration::from_secs(5)).unwrap(), [vec![4]]);
+    }
+
+    #[test]
+    fn a_runs_live_nodes_are_found_by_name_with_their_process() {
+        let run = ScratchRun::new("bus-pids");
+        let _node = open_node(&run.0, "leg-L2").unwrap();
+        assert_eq!(alive_node_pids(&run.0).unwrap(), [("leg-L2".to_string(), std::process::id())]);
     }
 }

@@ -2,7 +2,7 @@
 //! calling thread, by this whole process, and by its children that have been waited for
 //! (with their own waited-for descendants). The throughput benchmark compares them with
 //! wall time to show what bounds a run. And the time another process on this machine has
-//! been runnable but given no core ([`run_queue_wait`]): physics does not call an agent
+//! been runnable but given no core ([`scheduling`]): physics does not call an agent
 //! hung for the time a busy machine kept it waiting.
 
 use std::time::Duration;
@@ -35,12 +35,29 @@ fn duration(time: TimeVal) -> Duration {
     Duration::new(time.tv_sec().max(0) as u64, (time.tv_usec().max(0) as u32) * 1000)
 }
 
-/// How long process `pid`'s main thread has waited on a run queue so far: runnable, but
-/// given no core (`/proc/PID/schedstat`, its second field, ns). `None` when it cannot be read
-/// (the process is gone, or the kernel keeps no scheduler statistics).
-pub fn run_queue_wait(pid: u32) -> Option<Duration> {
-    let stats = std::fs::read_to_string(format!("/proc/{pid}/schedstat")).ok()?;
-    stats.split_whitespace().nth(1)?.parse().ok().map(Duration::from_nanos)
+/// What the kernel's scheduler says of a process's main thread so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Scheduling {
+    /// Time it ran on a core (`/proc/PID/schedstat`, first field).
+    pub on_cpu: Duration,
+    /// Time it waited on a run queue, runnable but given no core, counting the waits that
+    /// have ended (the kernel adds a wait when the thread gets its core: one in progress is
+    /// not in it yet; schedstat's second field).
+    pub run_queue_waits: Duration,
+    /// Runnable now: running, or on a run queue (state R in `/proc/PID/stat`).
+    pub runnable: bool,
+}
+
+/// The scheduler's view of process `pid` (see [`Scheduling`]); `None` when it cannot be
+/// read (the process is gone, or the kernel keeps no scheduler statistics).
+pub fn scheduling(pid: u32) -> Option<Scheduling> {
+    let schedstat = std::fs::read_to_string(format!("/proc/{pid}/schedstat")).ok()?;
+    let mut fields = schedstat.split_whitespace().map(|field| field.parse().ok().map(Duration::from_nanos));
+    let (on_cpu, run_queue_waits) = (fields.next()??, fields.next()??);
+    // The state follows the command name, which is in parentheses and may hold anything.
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let state = stat.rsplit_once(')')?.1.split_whitespace().next()?;
+    Some(Scheduling { on_cpu, run_queue_waits, runnable: state == "R" })
 }
 
 #[cfg(test)]
@@ -61,13 +78,27 @@ mod tests {
     }
 
     #[test]
-    fn a_process_that_waited_for_a_core_has_its_run_queue_wait_read_and_a_gone_one_has_none() {
-        let mine = run_queue_wait(std::process::id()).expect("this process's schedstat");
-        // Yielding puts this thread back on the run queue; the total never goes down.
-        for _ in 0..100 {
+    fn a_running_process_is_runnable_and_its_times_grow_and_a_gone_one_has_none() {
+        // This test's own thread (a tid reads like a pid; the process's main thread waits).
+        let me = nix::unistd::gettid().as_raw() as u32;
+        let before = scheduling(me).expect("this thread's schedstat");
+        assert!(before.runnable, "reading it, this thread runs");
+        let started = std::time::Instant::now();
+        while started.elapsed() < Duration::from_millis(20) {
             std::thread::yield_now();
         }
-        assert!(run_queue_wait(std::process::id()).unwrap() >= mine);
-        assert_eq!(run_queue_wait(u32::MAX), None);
+        let after = scheduling(me).unwrap();
+        assert!(after.on_cpu > before.on_cpu && after.run_queue_waits >= before.run_queue_waits, "{before:?} -> {after:?}");
+        assert_eq!(scheduling(u32::MAX), None);
+    }
+
+    #[test]
+    fn a_sleeping_child_is_not_runnable() {
+        let mut child = std::process::Command::new("sleep").arg("5").spawn().unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        let sleeping = scheduling(child.id());
+        child.kill().unwrap();
+        child.wait().unwrap();
+        assert!(!sleeping.expect("the child's schedstat").runnable);
     }
 }
