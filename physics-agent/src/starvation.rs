@@ -82,8 +82,8 @@ mod tests {
 
     const MS: Duration = Duration::from_millis(1);
 
-    fn seen(on_cpu_ms: u64, waits_ms: u64, runnable: bool) -> Scheduling {
-        Scheduling { on_cpu: on_cpu_ms * MS, run_queue_waits: waits_ms * MS, runnable }
+    fn seen(on_cpu_ms: u32, waits_ms: u32, runnable: bool) -> Scheduling {
+        Scheduling { on_cpu: MS * on_cpu_ms, run_queue_waits: MS * waits_ms, runnable }
     }
 
     #[test]

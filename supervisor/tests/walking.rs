@@ -158,7 +158,9 @@ fn buffers_keep_the_joints_smooth() {
 fn the_same_seed_gives_the_same_walk_bit_for_bit() {
     let setup = setup(GaitMode::Free, 0.1, InitialPose::Random, 7);
     let (a, b) = (walk(&setup, 5.0), walk(&setup, 5.0));
+    // The digest folds in every field of every message: the same messages, bit for bit.
+    assert_eq!(a.digest(), b.digest());
     assert_eq!(a.final_pose().map(f64::to_bits), b.final_pose().map(f64::to_bits));
     let other = walk(&RunSetup { seed: 8, ..setup }, 5.0);
-    assert_ne!(a.final_pose(), other.final_pose());
+    assert_ne!(a.digest(), other.digest(), "another seed, another walk");
 }

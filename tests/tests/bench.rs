@@ -48,7 +48,8 @@ fn bench_throughput_reports_both_runs_their_ratio_and_the_machine() {
     let ratio = throughput["multi_process_rtf"].as_f64().unwrap() / throughput["in_process_rtf"].as_f64().unwrap();
     assert!((throughput["ratio"].as_f64().unwrap() - ratio).abs() < 1e-9);
     assert!(document["machine"]["cores"].as_u64().unwrap() >= 1);
-    assert!(["debug", "release"].contains(&document["machine"]["build"].as_str().unwrap()));
+    // The suite runs the release build (`cargo test --workspace --release`).
+    assert_eq!(document["machine"]["build"], "release");
 }
 
 #[test]
@@ -77,7 +78,8 @@ fn bench_live_times_the_run_without_the_live_view_without_a_client_and_with_one(
 fn bench_realtime_reports_misses_per_10k_leg_ticks_and_tick_jitter() {
     let dir = scratch();
     let path = dir.path().join("realtime.json");
-    // Patient hang deadlines: a busy debug build must not restart agents mid-benchmark.
+    // Patient hang deadlines: a benchmark sharing 2 cores with the suite must not restart
+    // agents mid-benchmark.
     let config = patient_config(&dir);
     let output =
         hexapod().args(["bench", "realtime", "--duration", "1", "--config"]).arg(&config).arg("--json").arg(&path).output().unwrap();

@@ -170,13 +170,17 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
     let group = Pid::from_raw(child.id() as i32);
     let children = wait_for_children(child.id(), 8);
     let l1 = Pid::from_raw(children.iter().find(|(_, cmdline)| cmdline.contains("--leg L1")).unwrap().0 as i32);
-    std::thread::sleep(Duration::from_millis(500));
+    // Walking, not starting: on a loaded machine the processes exist long before tick 0.
+    support::await_sim_time(child.id(), 0.5);
     kill(l1, Signal::SIGSTOP).unwrap();
     std::thread::sleep(Duration::from_millis(20));
     killpg(group, Signal::SIGSTOP).unwrap();
     std::thread::sleep(Duration::from_secs(3));
-    for pid in children.iter().map(|(pid, _)| Pid::from_raw(*pid as i32)).filter(|&pid| pid != l1).chain([group]) {
-        kill(pid, Signal::SIGCONT).unwrap();
+    // Every member of the group, as it is now (not the children listed at the start: a
+    // process missing from that list would stay stopped and be found hung), but L1.
+    let stopped = group_members(child.id());
+    for &pid in stopped.iter().filter(|&&pid| pid != l1.as_raw() as u32) {
+        kill(Pid::from_raw(pid as i32), Signal::SIGCONT).unwrap();
     }
     std::thread::sleep(Duration::from_millis(100));
     // Had physics found L1 hung, the supervisor would have killed it (the assertions say so).
@@ -184,12 +188,10 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let paused: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
-    // Failed twice (in a CI run; once in eight runs of this binary on 2 cores), not
-    // understood yet: say all we know.
     assert_eq!(
         restarts(&paused),
         Vec::<serde_json::Value>::new(),
-        "{paused}\nstopped and continued: {children:?}\nstderr: {}",
+        "{paused}\nstopped and continued: {stopped:?} (L1 {l1})\nstderr: {}",
         String::from_utf8_lossy(&output.stderr)
     );
     let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
@@ -239,10 +241,11 @@ fn on_the_realtime_clock_an_agent_is_down_as_long_as_its_restart_takes() {
     assert!(restarts[1]["detected_after_ms"].as_f64().unwrap() >= 100.0, "{}", restarts[1]);
     assert!(restarts[0]["detected_after_ms"].as_f64().unwrap() < 100.0, "{}", restarts[0]);
     // The stopped leg's silent ticks before it was found hung are its misses, down (also
-    // those physics started late: the silence explains them).
+    // those physics started late: the silence explains them): at least the 40 of the
+    // silence that made it hung. Every leg miss has its cause.
     let causes = &summary["leg_deadline_miss_causes"];
-    assert!(support::attributed_misses(causes) <= summary["deadline_misses"].as_u64().unwrap(), "{causes}");
-    assert!(causes["agent_down"].as_u64().unwrap() >= 30, "{causes}");
+    assert_eq!(support::attributed_misses(causes), summary["leg_deadline_misses"].as_u64().unwrap(), "{summary}");
+    assert!(causes["agent_down"].as_u64().unwrap() >= 40, "{causes}");
     assert_eq!(summary["messages"]["dropped"], 0);
     assert_nothing_left(&pids_of(&summary));
 }
@@ -399,9 +402,13 @@ fn a_restarted_leg_that_never_connects_is_down_again_and_its_next_incarnation_wa
     std::fs::set_permissions(&wrapper, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
 
     let dir = scratch();
+    // The patient deadline: the exact restarts below must not gain a spurious hang.
+    let config = patient_config(&dir);
     let summary_path = dir.path().join("stuck.json");
     let output = std::process::Command::new(bin.path().join("hexapod"))
-        .args(["run", "--duration", "3", "--fault", "kill:L2@1", "--summary"])
+        .args(["run", "--duration", "3", "--fault", "kill:L2@1", "--config"])
+        .arg(&config)
+        .arg("--summary")
         .arg(&summary_path)
         .output()
         .unwrap();

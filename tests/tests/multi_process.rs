@@ -131,9 +131,11 @@ fn the_realtime_clock_walks_and_counts_late_commands() {
     let (_, summary) =
         run_summary(&["run", "--clock", "realtime", "--duration", "3", "--config", config.to_str().unwrap()], &dir, "rt.json");
     assert_eq!(summary["clock"], "realtime");
-    let misses = summary["deadline_misses"].as_u64().unwrap();
-    // 600 ticks x 6 legs; on a busy 2-core machine some commands are late, not most.
-    assert!(misses < 1800, "{misses} of 3600 leg commands late");
+    // 600 ticks x 6 legs; on a busy 2-core machine some commands are late, not most, and
+    // each late one has its cause.
+    let leg_misses = summary["leg_deadline_misses"].as_u64().unwrap();
+    assert!(leg_misses < 1800, "{leg_misses} of 3600 leg commands late");
+    assert_eq!(attributed_misses(&summary["leg_deadline_miss_causes"]), leg_misses, "{summary}");
     assert!(summary["distance_m"].as_f64().unwrap() > 0.1, "{summary}");
     assert_eq!(summary["messages"]["dropped"], 0);
     assert_nothing_left(&pids_of(&summary));

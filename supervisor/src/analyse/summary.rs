@@ -101,7 +101,9 @@ pub struct Summary {
     /// Process ids of the agents (multi-process runs).
     pub pids: std::collections::BTreeMap<String, u32>,
     pub deadline_misses: u64,
-    /// Why the legs' misses happened (multi-process runs; `physics_agent::miss_causes`).
+    /// Of those, the legs' (multi-process runs; the rest are the body's).
+    pub leg_deadline_misses: Option<u64>,
+    /// Why each of the legs' misses happened (multi-process runs; `physics_agent::miss_causes`).
     pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
@@ -160,6 +162,7 @@ pub struct RunFacts {
     pub wall_time: f64,
     pub dropped: u64,
     pub deadline_misses: u64,
+    pub leg_deadline_misses: Option<u64>,
     pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
@@ -213,6 +216,7 @@ impl Summary {
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             pids: facts.pids,
             deadline_misses: facts.deadline_misses,
+            leg_deadline_misses: facts.leg_deadline_misses,
             leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: facts.record,

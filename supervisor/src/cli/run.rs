@@ -66,7 +66,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "flat", allow_hyphen_values = true, value_parser = |s: &str| s.parse::<Terrain>())]
     terrain: Terrain,
     /// Switch a local rule off (repeatable or comma-separated; an experiment, not a mode; the
-    /// readings are in leg-agent/src/rules.rs).
+    /// readings are in docs/gait.md, the code in leg-agent/src/rules/).
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = values::rule())]
     disable_rule: Vec<Rule>,
     #[command(flatten)]
@@ -222,6 +222,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         let ran = multi_process::run(&setup, args.clock, ticks, &values::stop_on_signals()?, &mut observe)?;
         RanFacts {
             deadline_misses: ran.deadline_misses,
+            leg_deadline_misses: Some(ran.leg_deadline_misses),
             leg_deadline_miss_causes: Some(ran.leg_miss_causes),
             faults: ran.faults,
             dropped: ran.dropped,
@@ -247,6 +248,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             wall_time: started.elapsed().as_secs_f64(),
             dropped: facts.dropped,
             deadline_misses: facts.deadline_misses,
+            leg_deadline_misses: facts.leg_deadline_misses,
             leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: args.record.as_ref().map(|p| p.display().to_string()),
@@ -267,6 +269,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
 struct RanFacts {
     faults: FaultLog,
     deadline_misses: u64,
+    leg_deadline_misses: Option<u64>,
     leg_deadline_miss_causes: Option<MissCounts>,
     dropped: u64,
     pids: BTreeMap<String, u32>,

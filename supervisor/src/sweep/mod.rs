@@ -202,6 +202,7 @@ impl SweepSpec {
             wall_time: started.elapsed().as_secs_f64(),
             dropped: 0,
             deadline_misses: ran.deadline_misses(),
+            leg_deadline_misses: None,
             leg_deadline_miss_causes: None,
             ik_failures: ran.ik_failures,
             record: None,

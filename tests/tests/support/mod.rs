@@ -83,9 +83,9 @@ pub fn robot_config(dir: &tempfile::TempDir, name: &str, replace: &[(&str, &str)
 }
 
 /// A config whose hang deadlines are generous (2 s in lockstep, 400 periods on the realtime
-/// clock): on a loaded 2-core test machine a healthy debug-build agent may be late by more
-/// than the default 50 ms, and a run that must equal its in-process reference cannot afford
-/// a spurious restart.
+/// clock): for tests that count restarts exactly or must equal an in-process reference, so
+/// that no agent of a run that shares 2 cores with the rest of the suite is restarted for
+/// being late (the lockstep deadline already discounts a late agent's wait for a core).
 pub fn patient_config(dir: &tempfile::TempDir) -> PathBuf {
     robot_config(dir, "patient.toml", &[("hang_deadline = 0.05", "hang_deadline = 2.0"), ("hang_periods = 10", "hang_periods = 400")])
 }
@@ -168,6 +168,17 @@ pub fn children_of(pid: u32) -> Vec<(u32, String)> {
             (child, cmdline.replace('\0', " "))
         })
         .collect()
+}
+
+/// The processes of process group `group`, however they were started.
+pub fn group_members(group: u32) -> Vec<u32> {
+    let pids = std::fs::read_dir("/proc").unwrap().filter_map(|entry| entry.ok()?.file_name().to_str()?.parse::<u32>().ok());
+    pids.filter(|pid| {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        // pid (comm) state ppid pgrp ...: the fields after the command name's parenthesis.
+        stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(2)?.parse::<u32>().ok()) == Some(group)
+    })
+    .collect()
 }
 
 /// Wait until a process has at least `count` children.
