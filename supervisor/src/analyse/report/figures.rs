@@ -30,6 +30,8 @@ const LEG_COLOURS: [RGBColor; 6] = [
 const JOINT_COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), RGBColor(44, 160, 44)];
 const JOINT_NAMES: [&str; 3] = ["body-coxa (yaw)", "coxa-femur (pitch)", "femur-tibia (pitch)"];
 const DOWN: RGBColor = RGBColor(230, 60, 60);
+/// The gait diagram's right margin, where its legend stands (px; its longest label fits).
+const GAIT_LEGEND_WIDTH: u32 = 340;
 /// Where a leg stepped steadily again after a fault.
 const STEADY: RGBColor = RGBColor(20, 160, 60);
 /// Lines of series with steps (velocities, margins) are drawn 1 px wide: plotters joins wider
@@ -60,19 +62,19 @@ fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, PlotErro
 pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, steady_again: &[(LegId, f64)], title: &str) -> PlotResult {
     let root = canvas(path)?;
     let end = series.duration().max(1e-3);
-    // Row r (L1 first) is centred on y = 5 - r; the right quarter is room for the legend.
+    // Row r (L1 first) is centred on y = 5 - r; the legend stands right of the data, in a
+    // margin of its own, so the time axis ends where the run does.
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("Gait diagram: {title}"), ("sans-serif", TITLE))
         .margin(20)
+        .margin_right(GAIT_LEGEND_WIDTH)
         .x_label_area_size(50)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..end * 1.3, -0.5..5.5)?;
+        .build_cartesian_2d(0.0..end, -0.5..5.5)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
-        .x_label_formatter(&|x: &f64| {
-            if *x <= end { format!("{x:.0}") } else { String::new() }
-        })
+        .x_label_formatter(&|x: &f64| format!("{x:.0}"))
         .y_labels(6)
         .y_label_formatter(&|y: &f64| {
             let row = 5.0 - y.round();
@@ -98,35 +100,54 @@ pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, stea
         chart.draw_series(std::iter::once(Rectangle::new([(from, -0.5), (to, 5.5)], DOWN.mix(0.15).filled())))?;
     }
     let row_of = |leg: LegId| 5.0 - LEG_ORDER.iter().position(|&l| l == leg).unwrap_or(0) as f64;
+    let mut legend = Vec::new();
     if !steady_again.is_empty() {
-        chart
-            .draw_series(steady_again.iter().map(|&(leg, t)| Cross::new((t, row_of(leg)), 9, STEADY.stroke_width(4))))?
-            .label("steady again after a fault")
-            .legend(|(x, y)| Cross::new((x + 8, y), 6, STEADY.stroke_width(3)));
+        chart.draw_series(steady_again.iter().map(|&(leg, t)| Cross::new((t, row_of(leg)), 9, STEADY.stroke_width(4))))?;
+        legend.push(("steady again after a fault".to_string(), Mark::Cross(STEADY.stroke_width(3))));
     }
-    // The legend: one entry per kind of bar.
-    let bar = |phase| phase_colour(phase).expect("drawn phases have a colour").filled();
-    let entries: [(&str, ShapeStyle); 5] = [
-        ("stance", bar(LegPhase::Stance)),
-        ("lift-off buffer B1", bar(LegPhase::LiftOff)),
-        ("touch-down buffer B2", bar(LegPhase::TouchDown)),
-        ("search (no ground at AEP)", bar(LegPhase::Search)),
-        ("agent down (killed, hung, restarting)", DOWN.mix(0.45).filled()),
-    ];
-    for (label, style) in entries {
-        chart
-            .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
-            .label(label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 16, y + 6)], style));
-    }
+    // One entry per kind of bar.
+    let bar = |phase| Mark::Bar(phase_colour(phase).expect("drawn phases have a colour").filled());
+    legend.extend([
+        ("stance".to_string(), bar(LegPhase::Stance)),
+        ("lift-off buffer B1".to_string(), bar(LegPhase::LiftOff)),
+        ("touch-down buffer B2".to_string(), bar(LegPhase::TouchDown)),
+        ("search (no ground at AEP)".to_string(), bar(LegPhase::Search)),
+        ("agent down (killed, hung, restarting)".to_string(), Mark::Bar(DOWN.mix(0.45).filled())),
+    ]);
     if let Some(t) = convergence {
-        chart
-            .draw_series(DashedLineSeries::new([(t, -0.5), (t, 5.5)], 8, 5, BLUE.stroke_width(3)))?
-            .label(format!("converged at {t:.2} s"))
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLUE.stroke_width(3)));
+        chart.draw_series(DashedLineSeries::new([(t, -0.5), (t, 5.5)], 8, 5, BLUE.stroke_width(3)))?;
+        legend.push((format!("converged at {t:.2} s"), Mark::Line(BLUE.stroke_width(3))));
     }
-    legend_box(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
+    let (data_x, data_y) = chart.plotting_area().get_pixel_range();
+    legend_beside(&root, (data_x.end + 15, data_y.start), &legend)?;
     root.present()?;
+    Ok(())
+}
+
+/// What stands beside a legend entry's label.
+#[derive(Debug, Clone, Copy)]
+enum Mark {
+    Bar(ShapeStyle),
+    Cross(ShapeStyle),
+    Line(ShapeStyle),
+}
+
+/// A framed legend drawn on the canvas itself, its top-left corner at `at` (px): beside the
+/// data rather than over it (plotters' series labels are drawn inside the plotting area).
+fn legend_beside(root: &DrawingArea<BitMapBackend<'_>, Shift>, at: (i32, i32), entries: &[(String, Mark)]) -> PlotResult {
+    const ROW: i32 = 24;
+    let (x, top) = (at.0, at.1);
+    let bottom = top + ROW * entries.len() as i32 + 12;
+    root.draw(&Rectangle::new([(x, top), (x + GAIT_LEGEND_WIDTH as i32 - 35, bottom)], BLACK.stroke_width(1)))?;
+    for (i, (label, mark)) in entries.iter().enumerate() {
+        let (mark_x, y) = (x + 10, top + 18 + ROW * i as i32);
+        match *mark {
+            Mark::Bar(style) => root.draw(&Rectangle::new([(mark_x, y - 6), (mark_x + 16, y + 6)], style))?,
+            Mark::Cross(style) => root.draw(&Cross::new((mark_x + 8, y), 6, style))?,
+            Mark::Line(style) => root.draw(&PathElement::new([(mark_x, y), (mark_x + 16, y)], style))?,
+        }
+        root.draw(&Text::new(label.as_str(), (mark_x + 26, y - 8), ("sans-serif", 15)))?;
+    }
     Ok(())
 }
 

@@ -21,7 +21,7 @@ pub fn index_html(heading: &str, figures: &[Figure], skipped: &[(String, String)
         "<style>body{font-family:sans-serif;max-width:1650px;margin:2em auto;padding:0 1em;color:#222}\
          img{max-width:100%;border:1px solid #ccc}figure{margin:2em 0}figcaption{margin-top:.4em}\
          table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left}\
-         td.v{font-family:monospace}</style>\n</head>\n<body>\n",
+         td.v{font-family:monospace;overflow-wrap:anywhere}</style>\n</head>\n<body>\n",
     );
     html.push_str(&format!("<h1>{}</h1>\n", escape(heading)));
     for figure in figures {
