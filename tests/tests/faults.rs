@@ -199,6 +199,22 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
 }
 
 #[test]
+fn a_leg_hung_too_late_to_come_back_stays_down_and_the_run_ends_cleanly() {
+    // Hung at about 4.95 s, its new incarnation would join 0.25 s later: after the last
+    // tick. Started anyway, it once waited 30 s for sensors and failed the run.
+    let dir = scratch();
+    let args = ["run", "--duration", "5", "--fault", "stop:L2@4.9+1"];
+    let (_, late) = run_summary(&args, &dir, "late.json");
+    let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
+    let entries = restarts(&late);
+    assert_eq!(entries.len(), 1, "{late}");
+    assert_eq!((&entries[0]["leg"], &entries[0]["outcome"]), (&"L2".into(), &"down".into()), "{late}");
+    assert_eq!(restarts(&reference)[0]["outcome"], "down", "{reference}");
+    assert_eq!(deterministic(&late), deterministic(&reference));
+    assert_nothing_left(&pids_of(&late));
+}
+
+#[test]
 fn with_the_overlapped_schedule_a_faulted_run_equals_in_process() {
     let dir = scratch();
     let config = robot_config(&dir, "deadline.toml", &[("hang_deadline = 0.05", "hang_deadline = 0.5")]);

@@ -68,7 +68,8 @@ pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_
     log.records()
         .iter()
         .map(|record| {
-            let join_s = record.window.and_then(|w| w.join).map(|j| j as f64 * control_period);
+            // A join at the end or after it never happened: the agent stayed down.
+            let join_s = record.window.and_then(|w| w.join).map(|j| j as f64 * control_period).filter(|&join| join < end_s - 1e-9);
             let healing_from = match record.window {
                 Some(_) => join_s,
                 None => record.at_tick.map(|t| t as f64 * control_period),

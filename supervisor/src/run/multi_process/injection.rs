@@ -67,6 +67,11 @@ impl Supervisor<'_> {
             self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
         }
         self.remove_dead_nodes()?;
+        // Lockstep: an incarnation that would join after the last tick could take part in
+        // none; started, it would wait for sensors that never come. The agent stays down.
+        if window.join.is_some_and(|join| join >= self.ticks) {
+            return Ok(());
+        }
         let incarnation = self.liveness.newest_incarnation(window.agent);
         self.spawn_agent(window.agent, incarnation, window.join.unwrap_or(0))?;
         Ok(())
