@@ -29,6 +29,18 @@ const SUPERVISOR_TIMEOUT: Duration = Duration::from_secs(30);
 /// connected after this is not going to be.
 const RESTART_CONNECT_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// Why the clock could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum ClockError {
+    /// Not every agent (bit mask of the ready event ids, `connected`) connected before tick 0.
+    #[error("agents not connected after {seconds} s (mask {connected:#b})")]
+    NotConnected { seconds: f64, connected: u16 },
+    #[error("the supervisor did not release tick {tick} within {seconds} s")]
+    NotReleased { tick: u64, seconds: u64 },
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}
+
 pub struct SupervisedClock {
     pub liveness: Liveness,
     notes_out: Pub<SupervisionNote>,
@@ -75,7 +87,7 @@ impl SupervisedClock {
     }
 
     /// Start barrier: wait until every leg, the body and the supervisor have their ports.
-    pub fn await_start(&mut self, timeout: Duration) -> Result<(), Box<dyn std::error::Error>> {
+    pub fn await_start(&mut self, timeout: Duration) -> Result<(), ClockError> {
         let everyone = (1u16 << (schemas::services::READY_SUPERVISOR + 1)) - 1;
         let started = Instant::now();
         let mut connected = 0u16;
@@ -84,7 +96,7 @@ impl SupervisedClock {
                 connected |= 1 << id;
             }
             if started.elapsed() > timeout {
-                return Err(format!("agents not connected after {} s (mask {connected:#b})", timeout.as_secs_f64()).into());
+                return Err(ClockError::NotConnected { seconds: timeout.as_secs_f64(), connected });
             }
         }
         Ok(())
@@ -138,7 +150,7 @@ impl SupervisedClock {
     /// agent index, at most `tick`): a leg killed before it answered the tick before (late on
     /// the realtime clock, or stopped) sends nothing more of it, and a tick it took part in
     /// would never be complete for the recorder.
-    pub fn hold(&mut self, tick: u64, first_missing: [u64; 7], inbox: &EventListener) -> Result<(), Box<dyn std::error::Error>> {
+    pub fn hold(&mut self, tick: u64, first_missing: [u64; 7], inbox: &EventListener) -> Result<(), ClockError> {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Holding, tick, 0))?;
         let started = Instant::now();
         loop {
@@ -152,7 +164,7 @@ impl SupervisedClock {
                 return Ok(());
             }
             if started.elapsed() > SUPERVISOR_TIMEOUT {
-                return Err(format!("the supervisor did not release tick {tick} within {} s", SUPERVISOR_TIMEOUT.as_secs()).into());
+                return Err(ClockError::NotReleased { tick, seconds: SUPERVISOR_TIMEOUT.as_secs() });
             }
             bus::wait_events(inbox, Duration::from_millis(100))?;
         }

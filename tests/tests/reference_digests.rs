@@ -51,19 +51,27 @@ fn the_reference_file_names_each_run_once_with_a_digest_and_known_modes() {
 #[test]
 fn every_reference_run_gives_its_checked_in_digest() {
     let dir = scratch();
-    let mut moved = Vec::new();
-    for (i, run) in reference_runs().iter().enumerate() {
-        for mode in &run.modes {
-            let mut args: Vec<&str> = run.args.iter().map(String::as_str).collect();
-            if mode == "in-process" {
-                args.push("--in-process");
-            }
-            let (_, summary) = run_summary(&args, &dir, &format!("{i}-{mode}.json"));
-            let digest = summary["message_digest"].as_str().unwrap().to_string();
-            if digest != run.digest {
-                moved.push(format!("{} ({mode}, hexapod {}): {digest}, checked in {}", run.name, run.args.join(" "), run.digest));
-            }
-        }
-    }
+    let reference = reference_runs();
+    let runs: Vec<(usize, &ReferenceRun, &String)> =
+        reference.iter().enumerate().flat_map(|(i, run)| run.modes.iter().map(move |mode| (i, run, mode))).collect::<Vec<_>>();
+    // Two at a time, one a core: each run is one process, or nine that take turns.
+    let moved: Vec<String> = std::thread::scope(|scope| {
+        let halves: Vec<_> = runs
+            .chunks(runs.len().div_ceil(2))
+            .map(|half| scope.spawn(|| half.iter().filter_map(|&(i, run, mode)| moved(&dir, i, run, mode)).collect::<Vec<_>>()))
+            .collect();
+        halves.into_iter().flat_map(|half| half.join().unwrap()).collect()
+    });
     assert!(moved.is_empty(), "digests moved (update tests/reference-digests.toml in the same commit, saying why):\n{}", moved.join("\n"));
+}
+
+/// How `run`'s digest in `mode` moved from the checked-in one, if it did.
+fn moved(dir: &tempfile::TempDir, i: usize, run: &ReferenceRun, mode: &str) -> Option<String> {
+    let mut args: Vec<&str> = run.args.iter().map(String::as_str).collect();
+    if mode == "in-process" {
+        args.push("--in-process");
+    }
+    let (_, summary) = run_summary(&args, dir, &format!("{i}-{mode}.json"));
+    let digest = summary["message_digest"].as_str().unwrap();
+    (digest != run.digest).then(|| format!("{} ({mode}, hexapod {}): {digest}, checked in {}", run.name, run.args.join(" "), run.digest))
 }

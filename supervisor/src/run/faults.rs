@@ -296,9 +296,10 @@ mod tests {
 
     use super::*;
 
-    fn schedule(specs: &[&str], duration: f64) -> Result<FaultSchedule, String> {
-        let faults = specs.iter().map(|s| s.parse()).collect::<Result<Vec<Fault>, _>>().map_err(|e| e.to_string())?;
-        FaultSchedule::new(faults, duration, 0.005, &SupervisionSpec::default()).map_err(|e| e.to_string())
+    /// The schedule of these (valid) specs for a run of `duration` s.
+    fn schedule(specs: &[&str], duration: f64) -> Result<FaultSchedule, ScheduleError> {
+        let faults = specs.iter().map(|s| s.parse().unwrap()).collect::<Vec<Fault>>();
+        FaultSchedule::new(faults, duration, 0.005, &SupervisionSpec::default())
     }
 
     #[test]
@@ -350,12 +351,12 @@ mod tests {
 
     #[test]
     fn schedules_are_checked_against_the_run() {
-        assert!(schedule(&["kill:L2@25"], 20.0).unwrap_err().contains("outside the run"));
-        assert!(schedule(&["kill:L2@0"], 20.0).unwrap_err().contains("outside the run"));
-        assert!(schedule(&["kill:L2@5", "stop:L2@5+0.1"], 20.0).unwrap_err().contains("same agent twice"));
-        assert!(schedule(&["kill:L2@5", "kill:L2@5.1"], 20.0).unwrap_err().contains("still restarting"));
+        assert!(schedule(&["kill:L2@25"], 20.0).unwrap_err().to_string().contains("outside the run"));
+        assert!(schedule(&["kill:L2@0"], 20.0).unwrap_err().to_string().contains("outside the run"));
+        assert!(schedule(&["kill:L2@5", "stop:L2@5+0.1"], 20.0).unwrap_err().to_string().contains("same agent twice"));
+        assert!(schedule(&["kill:L2@5", "kill:L2@5.1"], 20.0).unwrap_err().to_string().contains("still restarting"));
         // 0.9 + 0.25 + 0.005 s, in milliseconds (not 1.1549999999999998).
-        assert!(schedule(&["stop:L2@0.9+0.5", "kill:L2@1"], 20.0).unwrap_err().contains("allowed from 1.155 s on"));
+        assert!(schedule(&["stop:L2@0.9+0.5", "kill:L2@1"], 20.0).unwrap_err().to_string().contains("allowed from 1.155 s on"));
         let ok = schedule(&["kill:L3@9", "kill:L2@5", "stop:L2@5.3+0.01", "kill:R1@5"], 20.0).unwrap();
         assert_eq!(ok.hold_ticks(), [1000, 1060, 1800]);
         assert_eq!(ok.at_tick(1000).count(), 2);
