@@ -263,9 +263,10 @@ fn lockstep_commands(
         let answered = answers.answered();
         clock.take_deaths(tick, std::array::from_fn(|i| if answered & (1 << i) != 0 { tick + 1 } else { tick }))?;
         let expected = AgentId::ALL.into_iter().filter(|&a| clock.liveness.is_up(a, tick)).fold(0u8, |mask, a| mask | a.bit());
-        let waited = wait.waited(Instant::now());
-        let starved = starvation.since_first_look(run, expected & !answered, waited)?;
-        match lockstep_next(expected, answered, waited, &starved, hang_deadline) {
+        let now = Instant::now();
+        let waited = wait.waited(now);
+        let starved = starvation.since_first_look(run, expected & !answered, waited);
+        match lockstep_next(expected, answered, waited, wait.wall(now), &starved, hang_deadline) {
             LockstepNext::Step => break,
             LockstepNext::Hung(hung) => {
                 let starved_s = |agent: AgentId| starved[agent.index()].as_secs_f64();

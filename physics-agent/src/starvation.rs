@@ -4,15 +4,15 @@
 //! their iceoryx2 node names at that first look, and their scheduling read from `/proc` at
 //! every look. Starved is the run-queue waits that ended since the first look, plus a wait
 //! in progress (the kernel counts a wait only once it ends): the time an agent has been
-//! runnable at every look since its CPU time last grew. The starvation before the first
-//! look (at most a slice) is not counted: the deadline is then that much less patient,
-//! never more. An agent whose process is not on this machine (a placed leg's bridge stands
-//! in for it) counts as never starved; so does one whose scheduling cannot be read.
+//! runnable at every look since its CPU time last grew. A wait still in progress at the
+//! first look counts whole once it ends: the deadline is then at most a slice more patient.
+//! An agent whose process is not on this machine (a placed leg's bridge stands in for it)
+//! counts as never starved; so does one whose scheduling or node cannot be read.
 
 use std::time::{Duration, Instant};
 
 use physics_agent::tick_policy::WAIT_SLICE;
-use runtime::bus::{self, BusError, RunPaths};
+use runtime::bus::{self, RunPaths};
 use runtime::cpu::{self, Scheduling};
 use schemas::AgentId;
 
@@ -28,6 +28,7 @@ pub struct Starvation {
 struct Watched {
     pid: u32,
     waits_at_first_look: Duration,
+    run_queue_waits: Duration,
     on_cpu: Duration,
     /// Since when it has been runnable at every look without its CPU time growing.
     waiting_since: Instant,
@@ -35,15 +36,24 @@ struct Watched {
 
 impl Watched {
     fn new(pid: u32, seen: Scheduling, now: Instant) -> Watched {
-        Watched { pid, waits_at_first_look: seen.run_queue_waits, on_cpu: seen.on_cpu, waiting_since: now }
+        Watched {
+            pid,
+            waits_at_first_look: seen.run_queue_waits,
+            run_queue_waits: seen.run_queue_waits,
+            on_cpu: seen.on_cpu,
+            waiting_since: now,
+        }
     }
 
     /// How long it has been starved since the first look, as of `seen` at `now`.
     fn starved(&mut self, seen: Scheduling, now: Instant) -> Duration {
-        if !seen.runnable || seen.on_cpu > self.on_cpu {
+        // Not waiting now, or a wait just ended (its CPU time may lag a moment behind):
+        // what it waited is in the ended waits, not in progress.
+        if !seen.runnable || seen.on_cpu > self.on_cpu || seen.run_queue_waits > self.run_queue_waits {
             self.waiting_since = now;
         }
         self.on_cpu = seen.on_cpu;
+        self.run_queue_waits = seen.run_queue_waits;
         let in_progress = if seen.runnable { now - self.waiting_since } else { Duration::ZERO };
         seen.run_queue_waits.saturating_sub(self.waits_at_first_look) + in_progress
     }
@@ -52,14 +62,15 @@ impl Watched {
 impl Starvation {
     /// Each agent's starvation since the first look, once physics has `waited` longer than
     /// a slice for the `missing` agents; zero before, and for agents it cannot read.
-    pub fn since_first_look(&mut self, run: &RunPaths, missing: u8, waited: Duration) -> Result<[Duration; AgentId::COUNT], BusError> {
+    pub fn since_first_look(&mut self, run: &RunPaths, missing: u8, waited: Duration) -> [Duration; AgentId::COUNT] {
         if waited < WAIT_SLICE || missing == 0 {
-            return Ok([Duration::ZERO; AgentId::COUNT]);
+            return [Duration::ZERO; AgentId::COUNT];
         }
         let now = Instant::now();
         if !self.looked {
             self.looked = true;
-            let pids = bus::alive_node_pids(run)?;
+            // A listing that fails (a signal during it) leaves every agent unread.
+            let pids = bus::alive_node_pids(run).unwrap_or_default();
             for agent in AgentId::in_mask(missing) {
                 let name = agent.node_name();
                 // Two live nodes of one name (an incarnation being killed beside its
@@ -69,10 +80,10 @@ impl Starvation {
                 self.watched[agent.index()] = pid.and_then(|pid| Some(Watched::new(pid, cpu::scheduling(pid)?, now)));
             }
         }
-        Ok(std::array::from_fn(|i| match &mut self.watched[i] {
+        std::array::from_fn(|i| match &mut self.watched[i] {
             Some(watched) => cpu::scheduling(watched.pid).map_or(Duration::ZERO, |seen| watched.starved(seen, now)),
             None => Duration::ZERO,
-        }))
+        })
     }
 }
 
@@ -93,6 +104,9 @@ mod tests {
         assert_eq!(agent.starved(seen(5, 100, true), start + 30 * MS), 30 * MS, "a wait in progress");
         // It got its core: the kernel adds the whole wait (40 ms, 10 before the first look).
         assert_eq!(agent.starved(seen(6, 140, true), start + 40 * MS), 40 * MS);
+        // A wait that ended before its CPU time moved is not also in progress.
+        let mut lagging = Watched::new(2, seen(5, 100, true), start);
+        assert_eq!(lagging.starved(seen(5, 130, true), start + 30 * MS), 30 * MS);
         assert_eq!(agent.starved(seen(6, 140, false), start + 60 * MS), 40 * MS, "asleep: no more");
     }
 

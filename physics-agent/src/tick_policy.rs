@@ -67,15 +67,30 @@ pub enum LockstepNext {
     Hung(u8),
 }
 
-/// Lockstep: `expected` agents take part in the tick, `answered` have; physics has waited
-/// `waited` of `hang_deadline`, of which each agent (by index) was `starved` of a core:
-/// runnable, but waiting on the kernel's run queue (zero where physics cannot read it, an
-/// agent on another machine). An agent is hung once the wait, less its own starvation,
-/// reaches the deadline: a stopped or stuck agent is found as before, one that a busy
-/// machine gives no core is not (12 runs at once on 2 cores once restarted healthy agents).
-pub fn lockstep_next(expected: u8, answered: u8, waited: Duration, starved: &[Duration; 7], hang_deadline: Duration) -> LockstepNext {
+/// Lockstep: `expected` agents take part in the tick, `answered` have. Physics has waited
+/// `wall` since the tick's wait began, `waited` of it while running itself; each agent (by
+/// index) was `starved` of a core for part of `wall`: runnable, but waiting on the kernel's
+/// run queue (zero where physics cannot read it, an agent on another machine). An agent's
+/// wait is the time both it and physics could run, `min(waited, wall - starved)`, and it
+/// is hung once that reaches the deadline, or once `wall` reaches [`HANG_CEILING`]
+/// deadlines whatever it says (a kernel whose statistics never move would otherwise keep a
+/// spinning agent "starved" for ever). A stopped or stuck agent is found as before; one
+/// that a busy machine gives no core is not (12 runs at once on 2 cores once restarted
+/// healthy agents).
+pub fn lockstep_next(
+    expected: u8,
+    answered: u8,
+    waited: Duration,
+    wall: Duration,
+    starved: &[Duration; 7],
+    hang_deadline: Duration,
+) -> LockstepNext {
     let missing = expected & !answered;
-    let left = |agent: AgentId| hang_deadline.saturating_sub(waited.saturating_sub(starved[agent.index()]));
+    let ceiling = hang_deadline * HANG_CEILING;
+    let left = |agent: AgentId| {
+        let ran = waited.min(wall.saturating_sub(starved[agent.index()]));
+        hang_deadline.saturating_sub(ran).min(ceiling.saturating_sub(wall))
+    };
     let hung = AgentId::in_mask(missing).filter(|&agent| left(agent).is_zero()).fold(0, |mask, agent| mask | agent.bit());
     match AgentId::in_mask(missing).map(left).min() {
         None => LockstepNext::Step,
@@ -83,6 +98,10 @@ pub fn lockstep_next(expected: u8, answered: u8, waited: Duration, starved: &[Du
         Some(soonest) => LockstepNext::Wait(soonest),
     }
 }
+
+/// However starved it reads, an agent that has not answered within this many hang
+/// deadlines of wall time is hung.
+pub const HANG_CEILING: u32 = 10;
 
 /// Lockstep: how long physics has waited for a tick's answers, without the time it was not
 /// running itself. Physics waits in slices of at most [`WAIT_SLICE`] and looks at the clock
@@ -116,6 +135,11 @@ impl AnswerWait {
     pub fn slice(&mut self, left: Duration) -> Duration {
         self.asked = left.min(WAIT_SLICE);
         self.asked
+    }
+
+    /// How long since the wait began, stalls included.
+    pub fn wall(&self, now: Instant) -> Duration {
+        now.saturating_duration_since(self.started)
     }
 
     /// The time physics itself was not running while it waited (see [`AnswerWait`]).
@@ -274,11 +298,11 @@ mod tests {
     fn lockstep_steps_when_all_have_answered_waits_while_in_time_and_finds_the_rest_hung_after() {
         let all = AgentId::ALL.iter().fold(0, |m, a| m | a.bit());
         let fed = [Duration::ZERO; 7];
-        assert_eq!(lockstep_next(all, all, 10 * MS, &fed, 50 * MS), LockstepNext::Step);
-        assert_eq!(lockstep_next(all, all & !L2.bit(), 10 * MS, &fed, 50 * MS), LockstepNext::Wait(40 * MS));
-        assert_eq!(lockstep_next(all, all & !L2.bit(), 50 * MS, &fed, 50 * MS), LockstepNext::Hung(L2.bit()));
+        assert_eq!(lockstep_next(all, all, 10 * MS, 10 * MS, &fed, 50 * MS), LockstepNext::Step);
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 10 * MS, 10 * MS, &fed, 50 * MS), LockstepNext::Wait(40 * MS));
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 50 * MS, 50 * MS, &fed, 50 * MS), LockstepNext::Hung(L2.bit()));
         assert_eq!(
-            lockstep_next(all & !L2.bit(), all & !L2.bit(), 90 * MS, &fed, 50 * MS),
+            lockstep_next(all & !L2.bit(), all & !L2.bit(), 90 * MS, 90 * MS, &fed, 50 * MS),
             LockstepNext::Step,
             "a down agent is not waited for"
         );
@@ -292,10 +316,28 @@ mod tests {
         starved[L2.index()] = 45 * MS;
         let late = all & !L2.bit() & !r1.bit();
         // 60 ms in: R1 (stopped: never on the run queue) is hung, L2 ran only 15 ms of it.
-        assert_eq!(lockstep_next(all, late, 60 * MS, &starved, 50 * MS), LockstepNext::Hung(r1.bit()));
-        assert_eq!(lockstep_next(all & !r1.bit(), late, 60 * MS, &starved, 50 * MS), LockstepNext::Wait(35 * MS));
+        assert_eq!(lockstep_next(all, late, 60 * MS, 60 * MS, &starved, 50 * MS), LockstepNext::Hung(r1.bit()));
+        assert_eq!(lockstep_next(all & !r1.bit(), late, 60 * MS, 60 * MS, &starved, 50 * MS), LockstepNext::Wait(35 * MS));
         // Starved or not, an agent that had its cores for the whole deadline is hung.
-        assert_eq!(lockstep_next(all & !r1.bit(), late, 95 * MS, &starved, 50 * MS), LockstepNext::Hung(L2.bit()));
+        assert_eq!(lockstep_next(all & !r1.bit(), late, 95 * MS, 95 * MS, &starved, 50 * MS), LockstepNext::Hung(L2.bit()));
+    }
+
+    #[test]
+    fn a_stall_of_physics_and_the_agents_wait_for_a_core_are_not_taken_off_twice() {
+        let all = AgentId::ALL.iter().fold(0, |m, a| m | a.bit());
+        let mut starved = [Duration::ZERO; 7];
+        // 100 ms: physics ran 55 of them, L2 waited 60 for a core, much of it beside physics.
+        starved[L2.index()] = 60 * MS;
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 55 * MS, 100 * MS, &starved, 50 * MS), LockstepNext::Wait(10 * MS));
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 60 * MS, 110 * MS, &starved, 50 * MS), LockstepNext::Hung(L2.bit()));
+    }
+
+    #[test]
+    fn however_starved_it_reads_an_agent_silent_for_ten_deadlines_is_hung() {
+        let all = AgentId::ALL.iter().fold(0, |m, a| m | a.bit());
+        let starved = [490 * MS; 7];
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 490 * MS, 490 * MS, &starved, 50 * MS), LockstepNext::Wait(10 * MS));
+        assert_eq!(lockstep_next(all, all & !L2.bit(), 500 * MS, 500 * MS, &starved, 50 * MS), LockstepNext::Hung(L2.bit()));
     }
 
     #[test]

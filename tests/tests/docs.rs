@@ -1,5 +1,6 @@
-//! The documents link only within the repository, and every link resolves: each relative
-//! link in `README.md`, `ARCHITECTURE.md` and `docs/` names a file that exists, and each
+//! The documents link only within the repository, and every link resolves: each inline
+//! link and image (`[text](target)`, the only kind these pages use) in `README.md`,
+//! `ARCHITECTURE.md` and `docs/` names a file that exists, and each
 //! `#anchor` a heading of the page it points at (GitHub's anchors: the heading lowercased,
 //! punctuation but `-` and `_` dropped, spaces as `-`, a repeated one numbered `-1`, `-2`).
 

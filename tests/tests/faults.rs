@@ -200,10 +200,12 @@ fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
 
 #[test]
 fn a_leg_hung_too_late_to_come_back_stays_down_and_the_run_ends_cleanly() {
-    // Hung at about 4.95 s, its new incarnation would join 0.25 s later: after the last
-    // tick. Started anyway, it once waited 30 s for sensors and failed the run.
+    // Stopped at 4.9 s past the (patient, 2 s) deadline, L2 is down from that tick; its new
+    // incarnation would join 0.25 s later, after the last tick. Started anyway, it once
+    // waited 30 s for sensors and failed the run.
     let dir = scratch();
-    let args = ["run", "--duration", "5", "--fault", "stop:L2@4.9+1"];
+    let config = patient_config(&dir);
+    let args = ["run", "--duration", "5", "--fault", "stop:L2@4.9+3", "--config", config.to_str().unwrap()];
     let (_, late) = run_summary(&args, &dir, "late.json");
     let (_, reference) = run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
     let entries = restarts(&late);

@@ -35,7 +35,7 @@ pub fn latest_disturbance(mine: u32, seen: &Observations, saw: bool) -> u32 {
 }
 
 /// A walk at one foot: its unit stride axis along the ground, the body's travel, and the
-/// swing slots of the steady gait at the walk's speed ([`swing_slots`]).
+/// swing slots of the steady gait at the walk's speed ([`super::wave::swing_slots`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Walk {
     pub axis: nalgebra::Vector3<f64>,

@@ -24,7 +24,7 @@
 //!
 //! The legs fall into two *halves*, the tripods L1-L3-R2 and L2-R1-R3: every adjacent pair
 //! has one leg in each (rule 1's neighbour graph is bipartite), so a leg two steps away is
-//! in my half and my neighbours are in the other ([`two_steps_away`]).
+//! in my half and my neighbours are in the other (`two_steps_away`).
 
 pub mod disturbance;
 pub mod elevator;
@@ -80,7 +80,7 @@ impl Rule {
         Rule::LandWithMyHalf,
     ];
 
-    /// The rule's number in the readings above (1-17).
+    /// The rule's number (1-17), as the docs and the topic modules count them.
     pub fn number(self) -> usize {
         self as usize + 1
     }

@@ -94,11 +94,16 @@ mod tests {
 
     #[test]
     fn a_sleeping_child_is_not_runnable() {
-        let mut child = std::process::Command::new("sleep").arg("5").spawn().unwrap();
-        std::thread::sleep(Duration::from_millis(100));
-        let sleeping = scheduling(child.id());
+        let mut child = std::process::Command::new("sleep").arg("30").spawn().unwrap();
+        // On a loaded machine the child may take a while to exec and fall asleep.
+        let started = std::time::Instant::now();
+        let mut seen = scheduling(child.id());
+        while seen.is_some_and(|s| s.runnable) && started.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(20));
+            seen = scheduling(child.id());
+        }
         child.kill().unwrap();
         child.wait().unwrap();
-        assert!(!sleeping.expect("the child's schedstat").runnable);
+        assert!(!seen.expect("the child's schedstat").runnable);
     }
 }
