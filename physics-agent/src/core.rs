@@ -60,6 +60,7 @@ impl PhysicsCore {
     fn run_period(&mut self) {
         self.previous_velocity = self.world.body_state(self.tick, [0.0; 3], 1.0).linear_velocity;
         self.forces.reset();
+        self.world.follow_robot();
         for _ in 0..self.world.spec().substeps() {
             self.world.step();
             self.forces.add_step(&self.world);

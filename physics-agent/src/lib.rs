@@ -2,6 +2,7 @@
 //! Pure library code (no IO, no clock); the `physics-agent` binary wires it to the bus.
 //!
 //! - [`world`]: bodies, joints, motors, ground; limp and hold modes;
+//! - [`ground`]: the ground's colliders around the robot as it walks (no edge);
 //! - [`terrain`]: the ground's shape from its description (flat, rough, slope, step);
 //! - [`sensors`]: joint angles, velocities and torques, foot forces, body pose, IMU;
 //! - [`core`]: one control tick (apply commands, step, report);
@@ -10,6 +11,7 @@
 //! - [`miss_causes`]: why each leg's deadline miss on the realtime clock happened.
 
 pub mod core;
+pub mod ground;
 pub mod miss_causes;
 pub mod schedule;
 pub mod sensors;

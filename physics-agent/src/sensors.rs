@@ -39,18 +39,21 @@ impl ForceAccumulator {
     }
 }
 
-/// The contact impulse of the last step on leg `leg`'s foot, from the ground (world frame).
+/// The contact impulse of the last step on leg `leg`'s foot, from the ground (world frame):
+/// the sum over the ground's colliders it touches (two tiles on a seam). A foot collides with
+/// nothing but the ground.
 fn foot_impulse(world: &HexapodWorld, leg: usize) -> [f64; 3] {
     let foot = world.legs[leg].foot;
-    match world.world.narrow_phase.contact_pair(foot, world.ground) {
-        Some(pair) if pair.has_any_active_contact() => {
-            let impulse = pair.total_impulse();
-            // The pair's impulse acts on its first collider; turn it to act on the foot.
-            let sign = if pair.collider1 == foot { -1.0 } else { 1.0 };
-            [sign * impulse.x as f64, sign * impulse.y as f64, sign * impulse.z as f64]
+    let mut sum = [0.0; 3];
+    for pair in world.world.narrow_phase.contact_pairs_with(foot).filter(|pair| pair.has_any_active_contact()) {
+        let impulse = pair.total_impulse();
+        // The pair's impulse acts on its first collider; turn it to act on the foot.
+        let sign = if pair.collider1 == foot { -1.0 } else { 1.0 };
+        for (total, component) in sum.iter_mut().zip([impulse.x, impulse.y, impulse.z]) {
+            *total += sign * component;
         }
-        _ => [0.0; 3],
     }
+    sum
 }
 
 impl HexapodWorld {
@@ -63,13 +66,13 @@ impl HexapodWorld {
         for (joint, handle) in self.legs[i].joints.iter().enumerate() {
             let (multibody, link_id) = self.world.multibody_joints.get(*handle).expect("joint exists");
             let link = multibody.link(link_id).expect("link exists");
-            angle[joint] = link.joint.coords()[3] as f64;
-            velocity[joint] = multibody.joint_velocity(link)[0] as f64;
+            angle[joint] = link.joint.coords()[3];
+            velocity[joint] = multibody.joint_velocity(link)[0];
             torque[joint] = self.motor_torque(i, joint, angle[joint], velocity[joint]);
         }
         let body_rotation = *self.world.bodies[self.body].rotation();
-        let force = body_rotation.inverse() * Vector::new(world_force[0] as f32, world_force[1] as f32, world_force[2] as f32);
-        let force = [force.x as f64, force.y as f64, force.z as f64];
+        let force = body_rotation.inverse() * Vector::new(world_force[0], world_force[1], world_force[2]);
+        let force = [force.x, force.y, force.z];
         let magnitude = (force[0].powi(2) + force[1].powi(2) + force[2].powi(2)).sqrt();
         LegSensors {
             stamp: Stamp { tick, publish_ns: 0 },
@@ -91,27 +94,27 @@ impl HexapodWorld {
         let v = body.linvel();
         let w = body.angvel();
         let acceleration = Vector::new(
-            ((v.x as f64 - previous_velocity[0]) / period) as f32,
-            ((v.y as f64 - previous_velocity[1]) / period) as f32,
-            ((v.z as f64 - previous_velocity[2]) / period) as f32,
+            (v.x - previous_velocity[0]) / period,
+            (v.y - previous_velocity[1]) / period,
+            (v.z - previous_velocity[2]) / period,
         );
         // An accelerometer measures specific force: acceleration minus gravity, body frame.
         let specific_force = q.inverse() * (acceleration - self.world.gravity);
         let gyro = q.inverse() * w;
         BodyState {
             stamp: Stamp { tick, publish_ns: 0 },
-            position: [p.x as f64, p.y as f64, p.z as f64],
-            orientation: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
-            linear_velocity: [v.x as f64, v.y as f64, v.z as f64],
-            angular_velocity: [w.x as f64, w.y as f64, w.z as f64],
-            imu_acceleration: [specific_force.x as f64, specific_force.y as f64, specific_force.z as f64],
-            imu_angular_rate: [gyro.x as f64, gyro.y as f64, gyro.z as f64],
+            position: [p.x, p.y, p.z],
+            orientation: [q.x, q.y, q.z, q.w],
+            linear_velocity: [v.x, v.y, v.z],
+            angular_velocity: [w.x, w.y, w.z],
+            imu_acceleration: [specific_force.x, specific_force.y, specific_force.z],
+            imu_angular_rate: [gyro.x, gyro.y, gyro.z],
             body_ground_contact: self.body_touches_ground(),
         }
     }
 
     fn body_touches_ground(&self) -> bool {
-        self.world.narrow_phase.contact_pair(self.body_collider, self.ground).is_some_and(|pair| pair.has_any_active_contact())
+        self.world.narrow_phase.contact_pairs_with(self.body_collider).any(|pair| pair.has_any_active_contact())
     }
 
     /// World poses of the body and of every link (for the recorder and viewers):
@@ -120,7 +123,7 @@ impl HexapodWorld {
         let pose = |handle: RigidBodyHandle| {
             let body = &self.world.bodies[handle];
             let (p, q) = (body.translation(), *body.rotation());
-            [p.x, p.y, p.z, q.x, q.y, q.z, q.w].map(|v| v as f64)
+            [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
         };
         (pose(self.body), self.legs.map(|leg| leg.links.map(pose)))
     }

@@ -25,35 +25,70 @@ pub const START_PAD: f64 = 0.45;
 /// Distance (m) over which roughness fades in beyond the start pad.
 const FADE: f64 = 0.35;
 const DEFAULT_WAVELENGTH: f64 = 0.3;
-/// Half the side (m) of the square around the start that a terrain other than flat covers:
-/// 80 s of walking at 0.1 m/s in any direction.
-pub const EXTENT: f64 = 8.0;
 /// The physics heightfield's cell (m): fine against the 0.3 m bumps and the 15 mm foot, so a
 /// step's riser is one cell (56 deg for 3 cm).
 pub const PHYSICS_CELL: f64 = 0.02;
+/// How far (m) a step may stand from the start: beyond the 720 m that the fastest accepted
+/// walk of the longest accepted duration covers.
+pub const FARTHEST_STEP: f64 = 1000.0;
 
-/// The terrain sampled on a square grid over [-half_size, half_size]^2, column-major: column `c` at
-/// x = -half_size + c cell, row `r` at y = half_size - r cell (rows run towards -y, as a
-/// y-up heightfield turned z-up needs), `heights[r + c points]`.
+/// The terrain sampled on a square patch of the lattice of points `cell` apart that starts at
+/// the origin: column `c` at x = (first[0] + c) cell, row `r` at y = (first[1] + points - 1 - r)
+/// cell (rows run towards -y, as a y-up heightfield turned z-up needs), `heights[r + c points]`,
+/// column-major. Lattice points are computed from whole indices, so two patches that share a
+/// border have exactly the same heights on it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     pub points: usize,
-    pub half_size: f64,
+    /// The lattice indices (x, y) of the patch's corner nearest -x, -y.
+    pub first: [i64; 2],
     pub cell: f64,
     pub heights: Vec<f64>,
 }
 
 impl Grid {
+    /// A patch of `points` x `points` lattice points from `first` on, not yet sampled.
+    pub fn unsampled(first: [i64; 2], points: usize, cell: f64) -> Grid {
+        Grid { points, first, cell, heights: Vec::with_capacity(points * points) }
+    }
+
     pub fn x(&self, column: usize) -> f64 {
-        -self.half_size + column as f64 * self.cell
+        (self.first[0] + column as i64) as f64 * self.cell
     }
 
     pub fn y(&self, row: usize) -> f64 {
-        self.half_size - row as f64 * self.cell
+        (self.first[1] + (self.points - 1 - row) as i64) as f64 * self.cell
+    }
+
+    /// The patch's centre (m).
+    pub fn centre(&self) -> [f64; 2] {
+        let half = (self.points - 1) as f64 * self.cell / 2.0;
+        [self.first[0] as f64 * self.cell + half, self.first[1] as f64 * self.cell + half]
+    }
+
+    /// The side of the patch (m).
+    pub fn size(&self) -> f64 {
+        (self.points - 1) as f64 * self.cell
     }
 
     pub fn height(&self, row: usize, column: usize) -> f64 {
         self.heights[row + column * self.points]
+    }
+
+    pub fn is_sampled(&self) -> bool {
+        self.heights.len() == self.points * self.points
+    }
+
+    /// Sample up to `columns` more columns of `terrain` (the physics spreads a tile's
+    /// sampling over several control periods).
+    pub fn sample_columns(&mut self, terrain: &Terrain, columns: usize) {
+        let done = self.heights.len() / self.points;
+        for column in done..(done + columns).min(self.points) {
+            for row in 0..self.points {
+                let height = terrain.height_at(self.x(column), self.y(row));
+                self.heights.push(height);
+            }
+        }
     }
 }
 
@@ -128,18 +163,12 @@ impl Terrain {
         &self.features
     }
 
-    /// The terrain sampled every `cell` (m, rounded so the cells fit exactly) within
-    /// `half_size` of the start (at most [`EXTENT`]).
+    /// The terrain sampled every `cell` (m) within `half_size` (rounded to whole cells) of
+    /// the start.
     pub fn grid(&self, half_size: f64, cell: f64) -> Grid {
-        let cells = (2.0 * half_size / cell).round().max(1.0) as usize;
-        let points = cells + 1;
-        let mut grid = Grid { points, half_size, cell: 2.0 * half_size / cells as f64, heights: Vec::with_capacity(points * points) };
-        for column in 0..points {
-            for row in 0..points {
-                let height = self.height_at(grid.x(column), grid.y(row));
-                grid.heights.push(height);
-            }
-        }
+        let half_cells = (half_size / cell).round().max(1.0) as i64;
+        let mut grid = Grid::unsampled([-half_cells, -half_cells], 2 * half_cells as usize + 1, cell);
+        grid.sample_columns(self, grid.points);
         grid
     }
 
@@ -245,9 +274,8 @@ fn parse_feature(text: &str) -> Result<Feature, TerrainParseError> {
         "step" => {
             let (height, at) = values.split_once('@').ok_or_else(|| format!("step:{values}: the form is step:HEIGHT@X (m, m)"))?;
             let height = number("step height", height, -0.1..=0.1, "m")?;
-            let at_x = number("step position", at, START_PAD..=EXTENT, "m").map_err(|e| {
-                format!("{e}: the robot starts on level ground within {START_PAD} m of the origin, the terrain ends at {EXTENT} m")
-            })?;
+            let at_x = number("step position", at, START_PAD..=FARTHEST_STEP, "m")
+                .map_err(|e| format!("{e}: the robot starts on level ground within {START_PAD} m of the origin"))?;
             Ok(Feature::Step { height, at_x })
         }
         other => Err(format!("unknown terrain feature {other:?}: allowed are {FORMS}").into()),

@@ -1,6 +1,8 @@
 //! The robot in rapier3d: a floating body with six three-joint legs as one reduced-coordinate
-//! multibody, position motors at every joint, the ground with friction (a box for flat
-//! ground, a heightfield of the [`Terrain`] otherwise), gravity.
+//! multibody, position motors at every joint, the ground with friction (a half-space for flat
+//! ground, heightfield tiles of the [`Terrain`] around the robot otherwise: [`crate::ground`]),
+//! gravity. Everything is f64: an hour's walk goes 720 m from the origin, where an f32
+//! position resolves to 61 um and a physics step moves the body by 0.25 mm.
 //!
 //! Why a multibody: the joint angles are the multibody's own coordinates, so joints never
 //! drift apart, and with 2 velocity-solver iterations plus a small joint armature (reflected
@@ -30,7 +32,8 @@
 use rapier3d::prelude::*;
 use schemas::{LegId, MissingLegMode, PhysicsSpec, RobotDescription};
 
-use crate::terrain::{self, Terrain};
+use crate::ground::{Ground, Material};
+use crate::terrain::Terrain;
 
 /// What drives a leg's motors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,9 +78,10 @@ pub struct HexapodWorld {
     pub(crate) world: PhysicsWorld,
     pub(crate) body: RigidBodyHandle,
     pub(crate) body_collider: ColliderHandle,
-    pub(crate) ground: ColliderHandle,
+    pub(crate) ground: Ground,
     pub(crate) legs: [LegHandles; 6],
     pub(crate) spec: PhysicsSpec,
+    terrain: Terrain,
     pub(crate) max_torque: [f64; 3],
     pub(crate) modes: [LegMode; 6],
     pub(crate) targets: [[JointTarget; 3]; 6],
@@ -94,29 +98,11 @@ const ROBOT: Group = Group::GROUP_2;
 
 /// Rotation taking a joint frame's x axis (rapier's revolute axis) onto the link's z axis.
 fn axis_to_z() -> Rotation {
-    Rotation::from_axis_angle(Vector::Y, -std::f32::consts::FRAC_PI_2)
+    Rotation::from_axis_angle(Vector::Y, -std::f64::consts::FRAC_PI_2)
 }
 
 fn vec3(v: [f64; 3]) -> Vector {
-    Vector::new(v[0] as f32, v[1] as f32, v[2] as f32)
-}
-
-/// Flat ground is a box whose top is z = 0 (as it always was); any other terrain is a
-/// heightfield sampled every `terrain::PHYSICS_CELL` over `terrain::EXTENT` around the start.
-/// parry's heightfields are y-up, with rows along z and columns along x: turned +90 deg about
-/// x, their y is our z and their z is our -y, which is how [`Terrain::grid`] orders its rows.
-fn ground_collider(terrain: &Terrain) -> (RigidBodyBuilder, ColliderBuilder) {
-    if terrain.is_flat() {
-        return (RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)), ColliderBuilder::cuboid(50.0, 50.0, 0.5));
-    }
-    let grid = terrain.grid(terrain::EXTENT, terrain::PHYSICS_CELL);
-    let heights = Array2::new(grid.points, grid.points, grid.heights.iter().map(|&h| h as f32).collect());
-    let size = (2.0 * grid.half_size) as f32;
-    let y_up_to_z_up = Rotation::from_axis_angle(Vector::X, std::f32::consts::FRAC_PI_2);
-    (
-        RigidBodyBuilder::fixed().pose(Pose::from_rotation(y_up_to_z_up)),
-        ColliderBuilder::heightfield_with_flags(heights, Vector::new(size, 1.0, size), HeightFieldFlags::FIX_INTERNAL_EDGES),
-    )
+    Vector::new(v[0], v[1], v[2])
 }
 
 impl HexapodWorld {
@@ -126,24 +112,23 @@ impl HexapodWorld {
         let spec = robot.physics.clone();
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = spec.dt as f32;
+        world.integration_parameters.dt = spec.dt;
         world.integration_parameters.num_solver_iterations = spec.solver_iterations;
         world.integration_parameters.num_internal_pgs_iterations = spec.pgs_iterations;
 
         let ground_groups = InteractionGroups::new(GROUND, ROBOT, InteractionTestMode::And);
         let robot_groups = InteractionGroups::new(ROBOT, GROUND, InteractionTestMode::And);
-        let (ground_body, ground_shape) = ground_collider(terrain);
-        let (_, ground) = world.insert(ground_body, ground_shape.friction(spec.friction as f32).collision_groups(ground_groups));
+        let ground = Ground::new(terrain, &mut world, Material { friction: spec.friction, groups: ground_groups });
 
         let b = &robot.body;
         let (body, body_collider) = world.insert(
             RigidBodyBuilder::dynamic()
-                .translation(Vector::new(0.0, 0.0, body_height as f32))
-                .additional_mass_properties(MassProperties::new(Vector::ZERO, b.mass as f32, vec3(b.inertia)))
+                .translation(Vector::new(0.0, 0.0, body_height))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, b.mass, vec3(b.inertia)))
                 .can_sleep(false),
-            ColliderBuilder::cuboid((b.length / 2.0) as f32, (b.width / 2.0) as f32, (b.height / 2.0) as f32)
+            ColliderBuilder::cuboid(b.length / 2.0, b.width / 2.0, b.height / 2.0)
                 .density(0.0)
-                .friction(spec.friction as f32)
+                .friction(spec.friction)
                 .collision_groups(robot_groups),
         );
 
@@ -152,15 +137,15 @@ impl HexapodWorld {
             let mount = robot.mount(leg);
             let shoulder = Pose::from_parts(
                 vec3([mount.x0, mount.y0, mount.z0]),
-                Rotation::from_axis_angle(Vector::Z, mount.beta1 as f32) * Rotation::from_axis_angle(Vector::Y, mount.beta2 as f32),
+                Rotation::from_axis_angle(Vector::Z, mount.beta1) * Rotation::from_axis_angle(Vector::Y, mount.beta2),
             );
             let frames = [
                 shoulder,
                 Pose::from_parts(
-                    Vector::new(links_spec[0].length as f32, 0.0, 0.0),
-                    Rotation::from_axis_angle(Vector::X, -std::f32::consts::FRAC_PI_2),
+                    Vector::new(links_spec[0].length, 0.0, 0.0),
+                    Rotation::from_axis_angle(Vector::X, -std::f64::consts::FRAC_PI_2),
                 ),
-                Pose::from_translation(Vector::new(links_spec[1].length as f32, 0.0, 0.0)),
+                Pose::from_translation(Vector::new(links_spec[1].length, 0.0, 0.0)),
             ];
             let mut parent = body;
             let mut links = [body; 3];
@@ -169,8 +154,8 @@ impl HexapodWorld {
                 let handle = world.insert_body(
                     RigidBodyBuilder::dynamic()
                         .additional_mass_properties(MassProperties::new(
-                            Vector::new((link.length / 2.0) as f32, 0.0, 0.0),
-                            link.mass as f32,
+                            Vector::new(link.length / 2.0, 0.0, 0.0),
+                            link.mass,
                             vec3(link.inertia),
                         ))
                         .can_sleep(false),
@@ -179,19 +164,19 @@ impl HexapodWorld {
                     .local_frame1(frames[i] * Pose::from_rotation(axis_to_z()))
                     .local_frame2(Pose::from_rotation(axis_to_z()))
                     .contacts_enabled(false)
-                    .limits(JointAxis::AngX, [link.angle_min as f32, link.angle_max as f32])
+                    .limits(JointAxis::AngX, [link.angle_min, link.angle_max])
                     .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                    .motor_max_force(JointAxis::AngX, link.max_torque as f32)
+                    .motor_max_force(JointAxis::AngX, link.max_torque)
                     .build();
                 joints.push(world.insert_multibody_joint(parent, handle, joint).expect("a tree of joints"));
                 links[i] = handle;
                 parent = handle;
             }
             let foot = world.insert_collider(
-                ColliderBuilder::ball(robot.leg.foot_radius as f32)
-                    .translation(Vector::new(links_spec[2].length as f32, 0.0, 0.0))
+                ColliderBuilder::ball(robot.leg.foot_radius)
+                    .translation(Vector::new(links_spec[2].length, 0.0, 0.0))
                     .density(0.0)
-                    .friction(spec.friction as f32)
+                    .friction(spec.friction)
                     .collision_groups(robot_groups),
                 Some(links[2]),
             );
@@ -207,6 +192,7 @@ impl HexapodWorld {
             legs,
             max_torque: links_spec.map(|l| l.max_torque),
             spec,
+            terrain: terrain.clone(),
             modes: [LegMode::Active; 6],
             targets,
         };
@@ -217,12 +203,12 @@ impl HexapodWorld {
 
     /// Set the multibody's joint coordinates, add the armature, and move the links there.
     fn place_joints(&mut self, joint_angles: &[[f64; 3]; 6]) {
-        let armature = self.spec.joint_armature as f32;
+        let armature = self.spec.joint_armature;
         for (leg, handles) in self.legs.iter().enumerate() {
             for (joint, handle) in handles.joints.iter().enumerate() {
                 let (multibody, link_id) = self.world.multibody_joints.get_mut(*handle).expect("joint exists");
                 let link = multibody.link_mut(link_id).expect("link exists");
-                link.joint.apply_displacement(&[joint_angles[leg][joint] as f32]);
+                link.joint.apply_displacement(&[joint_angles[leg][joint]]);
                 let dof = link.assembly_id();
                 multibody.armature_mut()[dof] = armature;
             }
@@ -232,20 +218,20 @@ impl HexapodWorld {
         multibody.update_rigid_bodies(&mut self.world.bodies, true);
     }
 
-    /// The simulated ground's surface point hit by a ray from 10 m above world `(x, y)` going
-    /// (almost) straight down, against the ground collider only; `None` off the ground's edge.
-    /// The ray leans by 1 mm per metre: parry's heightfield misses exactly vertical rays.
+    /// The simulated ground's surface point hit by a ray from 10 m above the terrain function
+    /// at world `(x, y)` going (almost) straight down, against the ground only; `None` where
+    /// there is no ground in the world (beyond the tiles around the robot). The ray leans by
+    /// 1 mm per metre: parry's heightfield misses exactly vertical rays.
     pub fn ground_below(&self, x: f64, y: f64) -> Option<[f64; 3]> {
-        const FROM: f32 = 10.0;
-        let origin = Vector::new(x as f32, y as f32, FROM);
+        const FROM: f64 = 10.0;
+        let origin = Vector::new(x, y, self.terrain.height_at(x, y) + FROM);
         let direction = Vector::new(1e-3, 1e-3, -1.0).normalize();
         let ray = Ray::new(origin, direction);
-        let ground = self.ground;
-        let only_ground = move |handle: ColliderHandle, _: &Collider| handle == ground;
-        let filter = QueryFilter::default().predicate(&only_ground);
+        // The ground is the only thing not attached to a body.
+        let filter = QueryFilter::default().predicate(&|_, collider: &Collider| collider.parent().is_none());
         let (_, distance) = self.world.cast_ray(&ray, 2.0 * FROM, true, filter)?;
         let hit = origin + direction * distance;
-        Some([f64::from(hit.x), f64::from(hit.y), f64::from(hit.z)])
+        Some([hit.x, hit.y, hit.z])
     }
 
     pub fn spec(&self) -> &PhysicsSpec {
@@ -279,18 +265,29 @@ impl HexapodWorld {
                     LegMode::Active | LegMode::Hold => {
                         data.set_motor(
                             JointAxis::AngX,
-                            target.angle as f32,
-                            target.velocity as f32,
-                            self.spec.motor_stiffness[joint] as f32,
-                            self.spec.motor_damping[joint] as f32,
+                            target.angle,
+                            target.velocity,
+                            self.spec.motor_stiffness[joint],
+                            self.spec.motor_damping[joint],
                         );
                     }
                     LegMode::Limp => {
-                        data.set_motor(JointAxis::AngX, 0.0, 0.0, 0.0, LIMP_DAMPING as f32);
+                        data.set_motor(JointAxis::AngX, 0.0, 0.0, 0.0, LIMP_DAMPING);
                     }
                 }
             }
         }
+    }
+
+    /// Bring the ground up to date around the body; once per control period, before its steps.
+    pub fn follow_robot(&mut self) {
+        let position = self.world.bodies[self.body].translation();
+        self.place_ground_around([position.x, position.y]);
+    }
+
+    /// Bring the ground up to date for a body at world `(x, y)` (tests place it anywhere).
+    pub fn place_ground_around(&mut self, position: [f64; 2]) {
+        self.ground.follow(&mut self.world, position);
     }
 
     /// Advance one physics step (`spec.dt`).

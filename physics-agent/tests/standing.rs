@@ -2,7 +2,7 @@
 
 use leg_agent::kinematics::LegKinematics;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use physics_agent::{PhysicsCore, Terrain};
+use physics_agent::{PhysicsCore, Terrain, ground, terrain};
 use schemas::{LegCommand, LegId, RobotDescription, TickSchedule};
 
 fn nominal_angles(robot: &RobotDescription) -> [[f64; 3]; 6] {
@@ -92,27 +92,42 @@ fn standing_still_for_10_s_drifts_under_1_mm() {
     assert!((imu[2] - 9.81).abs() < 0.1 && imu[0].abs() < 0.1, "IMU at rest reads {imu:?}");
 }
 
-/// The simulated ground is the described terrain: a ray cast down onto the heightfield finds
-/// the description's height (within the linear interpolation between grid points).
+/// The simulated ground is the described terrain wherever the robot is: a ray cast down onto
+/// the tiles finds the description's height (within the linear interpolation between lattice
+/// points), on both sides of every tile border, as far from the start as
+/// a step may stand (beyond an hour's fastest walk).
 #[test]
-fn the_heightfield_is_the_described_terrain() {
+fn the_ground_is_the_described_terrain_wherever_the_robot_is() {
     let robot = RobotDescription::default_robot();
-    let terrain: Terrain = "rough:0.03,0.3,4+slope:5+step:0.03@2".parse().unwrap();
+    let terrain: Terrain = "rough:0.03,0.3,4+slope:5+step:0.03@2.01".parse().unwrap();
     let mut core = PhysicsCore::new(&robot, &terrain, nominal_angles(&robot), robot.standing_body_height());
     core.apply_and_step(&hold(&nominal_angles(&robot)));
-    let mut worst = 0.0f64;
-    for i in 0..400 {
-        let (x, y) = (-3.0 + i as f64 * 0.0173, (i as f64 * 0.61).sin() * 3.0);
-        if (x - 2.0).abs() < 0.03 {
-            continue; // the step's riser is one cell wide
-        }
-        let [hx, hy, hz] = core.world.ground_below(x, y).expect("inside the terrain");
-        worst = worst.max((hz - terrain.height_at(hx, hy)).abs());
-    }
-    assert!(worst < 2e-3, "worst difference {worst} m");
-    // Level where the robot starts; beyond the edge there is no ground.
+    // Level where the robot starts.
     assert!(core.world.ground_below(0.1, -0.2).unwrap()[2].abs() < 1e-6);
-    assert_eq!(core.world.ground_below(9.0, 0.0), None);
+    let far = terrain::FARTHEST_STEP;
+    for centre in [[0.0, 0.0], [far, 0.0], [-far / 2.0, far / 2.0]] {
+        core.world.place_ground_around(centre);
+        core.world.step(); // rapier's queries see new colliders after a step
+        let mut worst = 0.0f64;
+        for i in 0..400 {
+            let (x, y) = (centre[0] - 1.4 + i as f64 * 0.007, centre[1] + (i as f64 * 0.61).sin() * 1.4);
+            if (x - 2.01).abs() < 0.03 {
+                continue; // the step's riser is one cell wide
+            }
+            let [hx, hy, hz] = core.world.ground_below(x, y).expect("ground around the robot");
+            worst = worst.max((hz - terrain.height_at(hx, hy)).abs());
+        }
+        assert!(worst < 2e-3, "around {centre:?}: worst difference {worst} m");
+        // Across the tile borders (every 2 m): the same height on both sides, the terrain's.
+        let tile = ground::TILE_CELLS as f64 * terrain::PHYSICS_CELL;
+        let border = (centre[0] / tile).round() * tile;
+        for y in [centre[1] - 0.5, centre[1] + 0.013, centre[1] + 0.91] {
+            let [before, after] = [border - 1e-6, border + 1e-6].map(|x| core.world.ground_below(x, y).expect("ground")[2]);
+            assert!((before - after).abs() < 1e-5, "a seam at x = {border}, y = {y}: {before} m then {after} m");
+            let hit = core.world.ground_below(border, y).expect("ground");
+            assert!((hit[2] - terrain.height_at(hit[0], hit[1])).abs() < 2e-3, "at {hit:?}");
+        }
+    }
 }
 
 /// The overlapped schedule steps each period with the commands queued at the tick before,

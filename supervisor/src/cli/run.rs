@@ -18,12 +18,13 @@ use schemas::Clock;
 use supervisor::analyse::metrics::Metrics;
 use supervisor::analyse::restarts::restart_entries;
 use supervisor::analyse::summary::{RunFacts, Summary};
+use supervisor::observe::channels::GROUND_TOPIC;
 use supervisor::observe::live::{self, LiveView};
 use supervisor::observe::record::{Recorder, TopicCounts};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::identity::RunIdentity;
 use supervisor::run::remote::{self, HostLossPolicy, Placement};
-use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
+use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::supervision::FaultLog;
 use supervisor::run::{in_process, multi_process};
@@ -136,7 +137,6 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     };
     check_speeds(mode, &profile, &robot, FreeGaitBound::Measured)?;
     check_workspace(mode, &profile, &robot)?;
-    check_terrain_reach(&args.terrain, &profile, args.duration)?;
     if args.in_process && args.clock == Clock::Realtime {
         return Err(Failure::BadInput("--clock realtime needs separate processes: the in-process run is lockstep by construction".into()));
     }
@@ -277,11 +277,13 @@ struct RanFacts {
 }
 
 /// Messages missing from a recording: every message the run read, plus per tick the health
-/// and the frame transforms, plus the robot model and the ground once.
+/// and the frame transforms, plus the robot model once (the ground, sent again as the robot
+/// walks on, is not counted).
 fn lost_messages(counts: &TopicCounts, metrics: &Metrics) -> u64 {
     let ticks = metrics.ticks();
-    let expected = metrics.messages + 2 * ticks + 2;
-    expected.saturating_sub(counts.values().sum())
+    let expected = metrics.messages + 2 * ticks + 1;
+    let recorded: u64 = counts.iter().filter(|(topic, _)| topic.as_str() != GROUND_TOPIC).map(|(_, count)| count).sum();
+    expected.saturating_sub(recorded)
 }
 
 fn progress_bar(ticks: u64) -> ProgressBar {

@@ -12,7 +12,7 @@ use leg_agent::workspace::load_checked_robot;
 use physics_agent::Terrain;
 use rayon::prelude::*;
 use supervisor::run::faults::FaultSpec;
-use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_terrain_reach, check_workspace};
+use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
 use supervisor::sweep::{self, Shard, SweepDocument, SweepRun, SweepSpec};
 
 use crate::cli::choices::{GaitChoice, InitChoice};
@@ -125,9 +125,6 @@ fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> 
         let profile = VelocityProfile::Constant(*velocity);
         check_speeds(mode, &profile, &robot, FreeGaitBound::Theoretical).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
         check_workspace(mode, &profile, &robot).map_err(|e| Failure::BadInput(format!("{flag}: {e}")))?;
-        for terrain in &args.terrain {
-            check_terrain_reach(terrain, &profile, args.duration)?;
-        }
     }
     let spec = SweepSpec {
         robot,

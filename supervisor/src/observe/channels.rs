@@ -10,7 +10,8 @@
 //!   (frame-locked, so they move with them), for Foxglove's 3D panel;
 //! - `/robot_description` (`std_msgs/String`, JSON `{"data": URDF}`): the same model as URDF
 //!   (`urdf`), on the topic Foxglove's and Lichtblick's 3D panels load a URDF from;
-//! - `/ground` (`foxglove.SceneUpdate`): the terrain in the `world` frame (`ground_view`).
+//! - `/ground` (`foxglove.SceneUpdate`): the terrain around the robot in the `world` frame
+//!   (`ground_view`), again whenever the robot has moved on.
 //!
 //! Log time is simulation time (tick x control period), publish time the publisher's stamp.
 
@@ -23,7 +24,7 @@ use nalgebra::{Matrix4, Rotation3, UnitQuaternion};
 use runtime::wire::{self, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
-use crate::observe::ground_view::ground_scene;
+use crate::observe::ground_view::GroundView;
 use crate::observe::robot_model::{BASE_LINK, RobotModel, Shape};
 use crate::observe::urdf::to_urdf;
 use crate::tick::TickMessages;
@@ -102,8 +103,8 @@ fn outgoing<T: Encode>(topic: String, log_time: u64, publish_time: u64, message:
 pub struct TickEncoder {
     model: RobotModel,
     control_period: f64,
-    /// The ground scene, encoded once (a rough terrain's mesh is large).
-    ground: Vec<u8>,
+    /// The ground around the robot (sent again when the robot has moved on).
+    ground: GroundView,
     urdf: String,
     /// `{"data": URDF}`.
     robot_description: Vec<u8>,
@@ -117,7 +118,7 @@ impl TickEncoder {
         TickEncoder {
             model,
             control_period: robot.physics.control_period,
-            ground: wire::encode(&ground_scene(terrain)),
+            ground: GroundView::new(terrain),
             urdf,
             robot_description,
         }
@@ -128,9 +129,9 @@ impl TickEncoder {
         (tick as f64 * self.control_period * 1e9).round() as u64
     }
 
-    /// Every message of one tick, the supervisor's health message of that tick, and the
-    /// robot's frames, in channel order.
-    pub fn tick(&self, tick: &TickMessages) -> Vec<Outgoing> {
+    /// Every message of one tick, the supervisor's health message of that tick, the
+    /// robot's frames, in channel order, and the ground when the robot has moved on.
+    pub fn tick(&mut self, tick: &TickMessages) -> Vec<Outgoing> {
         let log_time = self.log_time(tick.tick);
         let mut out = Vec::with_capacity(23);
         for leg in LegId::ALL {
@@ -152,6 +153,10 @@ impl TickEncoder {
         }
         let transforms = self.frame_transforms(tick, log_time);
         out.push(outgoing(TF_TOPIC.into(), log_time, tick.body_state.stamp.publish_ns, &transforms));
+        let [x, y, _] = tick.body_state.position;
+        if self.ground.follow([x, y]) {
+            out.push(Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.encoded().to_vec() });
+        }
         out
     }
 
@@ -160,7 +165,7 @@ impl TickEncoder {
     pub fn scene(&self, log_time: u64) -> [Outgoing; 3] {
         [
             outgoing(ROBOT_TOPIC.into(), log_time, 0, &self.robot_model()),
-            Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.clone() },
+            Outgoing { topic: GROUND_TOPIC.into(), log_time, publish_time: 0, data: self.ground.encoded().to_vec() },
             Outgoing { topic: ROBOT_DESCRIPTION_TOPIC.into(), log_time, publish_time: 0, data: self.robot_description.clone() },
         ]
     }

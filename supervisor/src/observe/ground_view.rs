@@ -2,22 +2,59 @@
 //! frame): the terrain the physics walks on, from the same description, as one indexed
 //! triangle mesh coloured by height.
 //!
-//! Flat ground is one square (the layout's grid shows it). Any other terrain is sampled
-//! every `VIEW_CELL` over `VIEW_HALF_SIZE` around the start: coarser and smaller than the
-//! physics heightfield (2 cm over 16 m), so that the message stays near a megabyte; the walks
-//! we record stay well inside it.
+//! The view follows the robot: it shows the square of `VIEW_HALF_SIZE` around a centre that
+//! moves in steps of `FOLLOW_STEP` (m) with the body, and is sent again (same entity id, so
+//! it replaces the last) whenever that centre moves. Flat ground is one square (the layout's
+//! grid shows it). Any other terrain is sampled every `VIEW_CELL`: coarser than the physics
+//! tiles (2 cm), so that the message stays near a megabyte.
 
 use foxglove::messages::{Color, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, TriangleListPrimitive, Vector3};
-use physics_agent::terrain::{self, Terrain};
+use physics_agent::terrain::{Grid, Terrain};
+
+use runtime::wire;
 
 const VIEW_CELL: f64 = 0.05;
 const VIEW_HALF_SIZE: f64 = 4.0;
+/// How far (m) the view's centre moves at a time.
+const FOLLOW_STEP: f64 = 2.0;
 const LOW: [f64; 3] = [0.35, 0.45, 0.30];
 const HIGH: [f64; 3] = [0.80, 0.75, 0.55];
 
-/// The terrain as a scene.
-pub fn ground_scene(terrain: &Terrain) -> SceneUpdate {
-    let (points, indices) = if terrain.is_flat() { flat_square() } else { sampled_mesh(terrain) };
+/// The ground around the robot, encoded once per place (a rough terrain's mesh is large).
+#[derive(Debug, Clone)]
+pub struct GroundView {
+    terrain: Terrain,
+    /// The view's centre, in steps of `FOLLOW_STEP` along x and y.
+    centre: [i64; 2],
+    encoded: Vec<u8>,
+}
+
+impl GroundView {
+    /// The view around the start.
+    pub fn new(terrain: &Terrain) -> GroundView {
+        GroundView { terrain: terrain.clone(), centre: [0, 0], encoded: wire::encode(&ground_scene(terrain, [0, 0])) }
+    }
+
+    /// Follow a body at world `(x, y)`: true when the view moved (and should be sent again).
+    pub fn follow(&mut self, [x, y]: [f64; 2]) -> bool {
+        let centre = [(x / FOLLOW_STEP).round() as i64, (y / FOLLOW_STEP).round() as i64];
+        if centre == self.centre {
+            return false;
+        }
+        self.centre = centre;
+        self.encoded = wire::encode(&ground_scene(&self.terrain, centre));
+        true
+    }
+
+    /// The current view as a `foxglove.SceneUpdate`.
+    pub fn encoded(&self) -> &[u8] {
+        &self.encoded
+    }
+}
+
+/// The terrain around `centre` (in steps of `FOLLOW_STEP`) as a scene.
+pub fn ground_scene(terrain: &Terrain, centre: [i64; 2]) -> SceneUpdate {
+    let (points, indices) = if terrain.is_flat() { flat_square(centre) } else { sampled_mesh(terrain, centre) };
     let (low, high) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
     let colors = points.iter().map(|p| height_colour(p.z, low, high)).collect();
     let mesh = TriangleListPrimitive {
@@ -34,16 +71,22 @@ pub fn ground_scene(terrain: &Terrain) -> SceneUpdate {
     SceneUpdate { deletions: Vec::new(), entities: vec![entity] }
 }
 
-fn flat_square() -> (Vec<Point3>, Vec<u32>) {
-    let h = terrain::EXTENT;
-    let points = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(x, y)| Point3 { x, y, z: 0.0 }).to_vec();
+/// Flat ground is twice as large a square: one quad costs nothing.
+fn flat_square(centre: [i64; 2]) -> (Vec<Point3>, Vec<u32>) {
+    let h = 2.0 * VIEW_HALF_SIZE;
+    let [cx, cy] = centre.map(|c| c as f64 * FOLLOW_STEP);
+    let points = [(-h, -h), (h, -h), (h, h), (-h, h)].map(|(x, y)| Point3 { x: cx + x, y: cy + y, z: 0.0 }).to_vec();
     (points, vec![0, 1, 2, 0, 2, 3])
 }
 
-/// The terrain's grid (the one physics samples, coarser and smaller) as points in the grid's
-/// order and two triangles per cell.
-fn sampled_mesh(terrain: &Terrain) -> (Vec<Point3>, Vec<u32>) {
-    let grid = terrain.grid(VIEW_HALF_SIZE, VIEW_CELL);
+/// The terrain on a lattice like the physics tiles', coarser, as points in the grid's order
+/// and two triangles per cell.
+fn sampled_mesh(terrain: &Terrain, centre: [i64; 2]) -> (Vec<Point3>, Vec<u32>) {
+    let cells_per_step = (FOLLOW_STEP / VIEW_CELL).round() as i64;
+    let half_cells = (VIEW_HALF_SIZE / VIEW_CELL).round() as i64;
+    let first = centre.map(|c| c * cells_per_step - half_cells);
+    let mut grid = Grid::unsampled(first, 2 * half_cells as usize + 1, VIEW_CELL);
+    grid.sample_columns(terrain, grid.points);
     let n = grid.points;
     let mut points = Vec::with_capacity(n * n);
     for column in 0..n {
@@ -77,10 +120,10 @@ mod tests {
 
     #[test]
     fn flat_ground_is_one_square_and_rough_ground_a_mesh_at_its_heights() {
-        let flat = ground_scene(&Terrain::flat());
+        let flat = ground_scene(&Terrain::flat(), [0, 0]);
         assert_eq!(flat.entities[0].triangles[0].indices.len(), 6);
         let terrain: Terrain = "rough:0.03,0.3,2".parse().unwrap();
-        let scene = ground_scene(&terrain);
+        let scene = ground_scene(&terrain, [0, 0]);
         let mesh = &scene.entities[0].triangles[0];
         assert_eq!(mesh.points.len(), 161 * 161);
         assert_eq!(mesh.colors.len(), mesh.points.len());
@@ -94,5 +137,21 @@ mod tests {
             let [a, b, c] = [0, 1, 2].map(|i| &mesh.points[triangle[i] as usize]);
             assert!((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x) > 0.0);
         }
+    }
+
+    #[test]
+    fn the_view_follows_the_robot_in_steps_and_shows_the_ground_where_it_is() {
+        let terrain: Terrain = "rough:0.03,0.3,2+slope:4".parse().unwrap();
+        let mut view = GroundView::new(&terrain);
+        assert!(!view.follow([0.9, -0.9]), "still around the start");
+        assert!(view.follow([301.1, 0.0]));
+        assert!(!view.follow([301.5, 0.2]));
+        let scene = ground_scene(&terrain, view.centre);
+        let mesh = &scene.entities[0].triangles[0];
+        let (xs, ys): (Vec<f64>, Vec<f64>) = mesh.points.iter().map(|p| (p.x, p.y)).unzip();
+        let range = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        assert_eq!(range(&xs), (298.0, 306.0));
+        assert_eq!(range(&ys), (-4.0, 4.0));
+        assert!(mesh.points.iter().all(|p| (p.z - terrain.height_at(p.x, p.y)).abs() < 1e-9));
     }
 }

@@ -12,17 +12,11 @@ use leg_agent::GaitMode;
 use leg_agent::gaits::{free_gait_max_speed, free_gait_stride};
 use leg_agent::workspace::stride_fits_along;
 use nalgebra::Vector3;
-use physics_agent::terrain::{self, Terrain};
 use schemas::{BodyCommand, LegId, RobotDescription};
 
 /// A command the robot cannot walk: refused before anything starts (bad input).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PreflightError {
-    #[error(
-        "--duration {duration} s at {speed} m/s could walk {:.1} m, off the terrain {terrain} (it covers {} m each way from the start, so at most {:.0} s at this speed)",
-        speed * duration, terrain::EXTENT, (room / speed).floor()
-    )]
-    OffTerrain { duration: f64, speed: f64, terrain: String, room: f64 },
     #[error(
         "velocity {velocity} (VX m/s, VY m/s, WZ rad/s) is too fast: the foot of {leg} would move at {speed:.4} m/s; \
          allowed are foot speeds up to {allowed:.4} m/s ({why})"
@@ -30,21 +24,6 @@ pub enum PreflightError {
     TooFast { velocity: String, leg: LegId, speed: f64, allowed: f64, why: String },
     #[error("velocity {velocity} (VX m/s, VY m/s, WZ rad/s) does not fit the workspace: {why}")]
     OutsideWorkspace { velocity: String, why: String },
-}
-
-/// A terrain other than flat ends `terrain::EXTENT` from the start: the body must not be
-/// able to walk off it within `duration` (s) at the profile's fastest body speed (a margin of
-/// half a metre for the legs in front of it).
-pub fn check_terrain_reach(terrain: &Terrain, profile: &VelocityProfile, duration: f64) -> Result<(), PreflightError> {
-    if terrain.is_flat() {
-        return Ok(());
-    }
-    let fastest = profile.velocities().iter().map(|v| v.forward.hypot(v.lateral)).fold(0.0, f64::max);
-    let room = terrain::EXTENT - 0.5;
-    if fastest * duration > room {
-        return Err(PreflightError::OffTerrain { duration, speed: fastest, terrain: terrain.to_string(), room });
-    }
-    Ok(())
 }
 
 /// Which bound a free-gait speed is held to.
@@ -169,15 +148,6 @@ mod tests {
         assert!(check_workspace(GaitMode::Free, &sideways(0.05), &robot).is_ok());
         let error = check_workspace(GaitMode::Free, &sideways(0.15), &robot).unwrap_err().to_string();
         assert!(error.contains("does not fit the workspace") && error.contains("reaches"), "{error}");
-    }
-
-    #[test]
-    fn a_run_may_not_walk_off_its_terrain() {
-        let rough: Terrain = "rough:0.02".parse().unwrap();
-        assert!(check_terrain_reach(&rough, &VelocityProfile::forward(0.1), 60.0).is_ok());
-        let error = check_terrain_reach(&rough, &VelocityProfile::forward(0.1), 100.0).unwrap_err().to_string();
-        assert!(error.contains("off the terrain") && error.contains("at most 75 s"), "{error}");
-        assert!(check_terrain_reach(&Terrain::flat(), &VelocityProfile::forward(0.1), 1000.0).is_ok(), "flat ground has no edge near");
     }
 
     #[test]
