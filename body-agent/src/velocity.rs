@@ -44,7 +44,13 @@ impl BodyVelocity {
 /// A body command of this velocity (stamp and height left at their defaults).
 impl From<BodyVelocity> for BodyCommand {
     fn from(v: BodyVelocity) -> BodyCommand {
-        BodyCommand { forward_velocity: v.forward, lateral_velocity: v.lateral, yaw_rate: v.yaw_rate, governor_scale: 1.0, ..BodyCommand::default() }
+        BodyCommand {
+            forward_velocity: v.forward,
+            lateral_velocity: v.lateral,
+            yaw_rate: v.yaw_rate,
+            governor_scale: 1.0,
+            ..BodyCommand::default()
+        }
     }
 }
 

@@ -68,7 +68,11 @@ pub struct SwingTiming {
 
 impl SwingTiming {
     pub fn new(duration: f64, buffers: (f64, f64)) -> SwingTiming {
-        SwingTiming { duration, buffer_lift_off: buffers.0.clamp(0.0, duration / 2.0), buffer_touch_down: buffers.1.clamp(0.0, duration / 2.0) }
+        SwingTiming {
+            duration,
+            buffer_lift_off: buffers.0.clamp(0.0, duration / 2.0),
+            buffer_touch_down: buffers.1.clamp(0.0, duration / 2.0),
+        }
     }
 
     /// Which phase of the swing `t` seconds after lift-off is in.

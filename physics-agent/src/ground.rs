@@ -86,8 +86,7 @@ pub struct Ground {
 impl Ground {
     /// The ground around the start, in `world`.
     pub fn new(terrain: &Terrain, world: &mut PhysicsWorld, material: Material) -> Ground {
-        let mut ground =
-            Ground { terrain: terrain.clone(), material, half_space: None, in_world: BTreeMap::new(), ahead: BTreeMap::new() };
+        let mut ground = Ground { terrain: terrain.clone(), material, half_space: None, in_world: BTreeMap::new(), ahead: BTreeMap::new() };
         if terrain.is_flat() {
             let half_space = material.make(ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z)));
             ground.half_space = Some(world.insert_collider(half_space, None));

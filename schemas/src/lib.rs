@@ -21,7 +21,9 @@ pub mod services;
 
 pub use agents::AgentId;
 pub use clock::Clock;
-pub use config::{BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec, TickSchedule};
+pub use config::{
+    BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec, TickSchedule,
+};
 pub use legs::{LegId, Segment, Side, Travel};
 pub use liveness::{DownWindow, Liveness};
 pub use messages::{

@@ -2,6 +2,7 @@
 
 mod cli;
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -11,7 +12,8 @@ use clap::{Parser, Subcommand};
 ///
 /// Units are SI everywhere (m, rad, s). Every command uses the built-in robot unless
 /// `--config FILE` names another description (see `hexapod config show`).
-/// Exit codes: 0 success, 1 runtime failure, 2 bad input.
+/// Exit codes: 0 success, 1 runtime failure, 2 bad input, 128 + n for a run stopped by
+/// signal n (130 Ctrl-C, 143 SIGTERM, 129 hang-up; its summary and recording are written).
 #[derive(Debug, Parser)]
 #[command(name = "hexapod", version, about, long_about = None, propagate_version = true)]
 struct Cli {
@@ -72,8 +74,13 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {
-            eprintln!("error: {failure}");
-            ExitCode::from(failure.exit_code() as u8)
+            // The terminal may be gone (a hang-up): a failed print changes nothing.
+            let _ = match &failure {
+                // A run stopped early says itself how (a signal is no error).
+                cli::failure::Failure::Stopped { .. } => writeln!(std::io::stderr().lock(), "{failure}"),
+                _ => writeln!(std::io::stderr().lock(), "error: {failure}"),
+            };
+            ExitCode::from(failure.exit_code())
         }
     }
 }

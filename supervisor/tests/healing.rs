@@ -9,6 +9,7 @@ use supervisor::analyse::restarts::{RestartEntry, restart_entries};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::in_process;
 use supervisor::run::setup::RunSetup;
+use supervisor::run::stop::{StopRequest, StoppedBy};
 
 /// The paper's experiment (seed 9) with R3 killed at 6.05 s, just before its lift-off, for
 /// 14 s: the one fault's entry.
@@ -23,7 +24,8 @@ fn kill(seed: u64, fault: &str, switches: RuleSwitches) -> RestartEntry {
     let faults = FaultSchedule::new(vec![kill], 14.0, robot.physics.control_period, &robot.supervision).unwrap();
     let setup = RunSetup { faults, switches, ..RunSetup::paper_experiment(robot, seed) };
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    let ran = in_process::run(&setup, setup.ticks_for(14.0), |tick| metrics.record(tick)).expect("within the restart policy");
+    let ran = in_process::run(&setup, setup.ticks_for(14.0), &StopRequest::never(), |tick| metrics.record(tick));
+    assert!(matches!(ran.stopped_by, StoppedBy::End), "within the restart policy");
     let mut entries = restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), setup.robot.physics.control_period);
     assert_eq!(entries.len(), 1);
     entries.remove(0)
@@ -32,7 +34,10 @@ fn kill(seed: u64, fault: &str, switches: RuleSwitches) -> RestartEntry {
 #[test]
 fn a_leg_killed_mid_walk_is_steady_again_within_one_and_a_half_cycles() {
     let healed = kill_r3(RuleSwitches::ALL_ON);
-    eprintln!("R3 killed at 6.05 s: steady again after {:?} s = {:?} cycles", healed.healing.reconverged_after_s, healed.healing.reconverged_after_cycles);
+    eprintln!(
+        "R3 killed at 6.05 s: steady again after {:?} s = {:?} cycles",
+        healed.healing.reconverged_after_s, healed.healing.reconverged_after_cycles
+    );
     assert!(healed.healing.reconverged_after_cycles.is_some_and(|c| c <= 1.5), "{healed:?}");
 }
 

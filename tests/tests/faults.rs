@@ -157,28 +157,29 @@ fn a_faulted_lockstep_run_is_the_same_every_time_and_in_process() {
 /// physics ran counts.
 #[test]
 fn a_run_paused_as_a_whole_restarts_nobody_and_walks_as_without_the_pause() {
-    use nix::sys::signal::{Signal, kill, killpg};
+    use nix::sys::signal::{Signal, kill};
     use nix::unistd::Pid;
-    use std::os::unix::process::CommandExt;
 
     let dir = scratch();
     let config = patient_config(&dir);
     let args = ["run", "--init", "random", "--seed", "5", "--duration", "20", "--config", config.to_str().unwrap()];
     let summary_path = dir.path().join("paused.json");
-    // Its own process group: the supervisor and every agent it starts.
-    let child = hexapod().args(args).arg("--summary").arg(&summary_path).process_group(0).stderr(Stdio::piped()).spawn().unwrap();
-    let group = Pid::from_raw(child.id() as i32);
+    let child = hexapod().args(args).arg("--summary").arg(&summary_path).stderr(Stdio::piped()).spawn().unwrap();
     let children = wait_for_children(child.id(), 8);
     let l1 = Pid::from_raw(children.iter().find(|(_, cmdline)| cmdline.contains("--leg L1")).unwrap().0 as i32);
     // Walking, not starting: on a loaded machine the processes exist long before tick 0.
     support::await_sim_time(child.id(), 0.5);
     kill(l1, Signal::SIGSTOP).unwrap();
     std::thread::sleep(Duration::from_millis(20));
-    killpg(group, Signal::SIGSTOP).unwrap();
+    // The supervisor and every agent of the run as it is now (not the children listed at the
+    // start: a process missing from that list would stay stopped and be found hung). Each
+    // agent has a process group of its own, so the run is stopped process by process.
+    let mut stopped = vec![child.id()];
+    stopped.extend(support::children_of(child.id()).into_iter().map(|(pid, _)| pid));
+    for &pid in &stopped {
+        kill(Pid::from_raw(pid as i32), Signal::SIGSTOP).unwrap();
+    }
     std::thread::sleep(Duration::from_secs(3));
-    // Every member of the group, as it is now (not the children listed at the start: a
-    // process missing from that list would stay stopped and be found hung), but L1.
-    let stopped = group_members(child.id());
     for &pid in stopped.iter().filter(|&&pid| pid != l1.as_raw() as u32) {
         kill(Pid::from_raw(pid as i32), Signal::SIGCONT).unwrap();
     }
@@ -509,4 +510,40 @@ fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
     let twice = hexapod().args(["run", "--duration", "2", "--fault", "kill:L2@1", "--fault", "stop:L2@1+0.1"]).output().unwrap();
     assert_eq!(twice.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&twice.stderr).contains("same agent twice"));
+}
+
+/// Three legs of one side limp for three seconds (no restart before then): the robot falls,
+/// and the summary (`fell_at_s`), its table and a warning on stderr say when.
+#[test]
+fn a_fall_is_reported_with_its_time() {
+    let dir = scratch();
+    let config = robot_config(
+        &dir,
+        "limp.toml",
+        &[("missing_leg = \"hold\"", "missing_leg = \"limp\""), ("restart_delay = 0.25", "restart_delay = 3.0")],
+    );
+    let (output, summary) = run_summary(
+        &[
+            "run",
+            "--in-process",
+            "--duration",
+            "3",
+            "--config",
+            config.to_str().unwrap(),
+            "--fault",
+            "kill:L1@1",
+            "--fault",
+            "kill:L2@1",
+            "--fault",
+            "kill:L3@1",
+        ],
+        &dir,
+        "fell.json",
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let fell_at = summary["fell_at_s"].as_f64().expect("the robot fell");
+    assert!(fell_at > 1.0 && fell_at < 3.0, "{fell_at}");
+    assert!(stderr.contains(&format!("warning: the robot fell at {fell_at:.2} s")), "{stderr}");
+    assert!(String::from_utf8_lossy(&output.stdout).contains(&format!("(FELL at {fell_at:.2} s)")));
+    assert!(output.status.success(), "a fall is an event of the walk, not a failure of the run: {stderr}");
 }

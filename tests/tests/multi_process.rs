@@ -3,8 +3,7 @@
 
 mod support;
 
-use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::process::Stdio;
 
 use support::*;
 
@@ -107,21 +106,6 @@ fn two_runs_at_once_do_not_interfere() {
         assert_nothing_left(&pids_of(summary));
     }
     assert!(resources_of(a_id).is_empty() && resources_of(b_id).is_empty(), "{:?} {:?}", resources_of(a_id), resources_of(b_id));
-}
-
-#[test]
-fn ctrl_c_stops_every_process_and_cleans_up() {
-    let child = hexapod().args(["run", "--duration", "60"]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-    let supervisor = child.id();
-    let agents = wait_for_children(supervisor, 8);
-    std::thread::sleep(Duration::from_millis(500));
-    Command::new("kill").args(["-INT", &supervisor.to_string()]).status().unwrap();
-    let output = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("interrupted"), "{stderr}");
-    assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
-    assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
 }
 
 #[test]

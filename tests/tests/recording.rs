@@ -4,10 +4,10 @@
 mod support;
 
 use std::path::Path;
-use std::process::Stdio;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use support::{alive, children_of, hexapod, resources_of};
+use support::{alive, children_of, hexapod, profile_dir, resources_of, scratch};
 
 /// What the Python reader found in a recording.
 fn read_with_python(path: &Path, use_index: bool) -> serde_json::Value {
@@ -145,4 +145,44 @@ fn a_killed_supervisor_leaves_a_recoverable_file() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(report.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["gait"], "free");
     assert_eq!(summary["mode"], "multi-process");
+}
+
+/// The recording's file may not grow past 2 MB (a file size limit, as a full disk would
+/// refuse it; SIGXFSZ ignored, so the write fails with EFBIG as with ENOSPC): the walk goes on
+/// to its end and exits 0 with a warning, the recording ends at its last complete chunk and
+/// reads back without `recover`, and the summary says when and why.
+#[test]
+fn a_full_disk_ends_the_recording_not_the_walk() {
+    let dir = scratch();
+    let (summary_path, record_path) = (dir.path().join("summary.json"), dir.path().join("run.mcap"));
+    let run = format!(
+        "trap '' XFSZ; ulimit -f 2048; exec {} run --in-process --duration 20 --summary {} --record {}",
+        profile_dir().join("hexapod").display(),
+        summary_path.display(),
+        record_path.display()
+    );
+    let output = Command::new("bash").args(["-c", &run]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("warning: the recording stopped at") && stderr.contains("File too large"), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    assert_eq!(summary["stopped_by"], "end");
+    assert!((summary["sim_time_s"].as_f64().unwrap() - 20.0).abs() < 1e-9, "the walk went on");
+    let stopped_at = summary["recording_stopped_at_s"].as_f64().expect("the summary says when");
+    assert!(stopped_at > 1.0 && stopped_at < 20.0, "{stopped_at}");
+    assert!(summary["recording_error"].as_str().unwrap().contains("File too large"), "{summary}");
+    let size = std::fs::metadata(&record_path).unwrap().len();
+    assert!(size <= 2048 * 1024, "{size} bytes");
+    // The independent reader reads it from the start: every tick up to where it stopped.
+    let found = read_with_python(&record_path, false);
+    let ticks = (stopped_at / 0.005).round() as u64 + 1;
+    assert_eq!(found["counts"]["/tf"].as_u64().unwrap(), ticks, "{found}");
+    assert_eq!(found["last_log_time"].as_u64().unwrap(), (ticks - 1) * 5_000_000);
+    // Our report reads it as it is: every tick up to where it stopped.
+    let out = dir.path().join("report");
+    let report = hexapod().arg("report").arg(&record_path).arg("--out").arg(&out).output().unwrap();
+    assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));
+    let reported: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let covered = reported["sim_time_s"].as_f64().unwrap();
+    assert!((covered - (stopped_at + 0.005)).abs() < 1e-6, "the report covers {covered} s, the recording holds up to {stopped_at} s");
 }

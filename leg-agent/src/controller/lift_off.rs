@@ -48,9 +48,10 @@ impl LegController {
 
     /// Recompute the room behind the PEP when the stride axis or the stride changed.
     pub(super) fn update_rule1_room(&mut self, axis: Vector3<f64>) {
-        let unchanged = self.rule1_room.computed_for.is_some_and(|(a, stride)| {
-            (a - axis).norm() < ROOM_AXIS_TOLERANCE && (stride - self.stride).abs() < ROOM_STRIDE_TOLERANCE
-        });
+        let unchanged = self
+            .rule1_room
+            .computed_for
+            .is_some_and(|(a, stride)| (a - axis).norm() < ROOM_AXIS_TOLERANCE && (stride - self.stride).abs() < ROOM_STRIDE_TOLERANCE);
         if unchanged {
             return;
         }

@@ -76,7 +76,16 @@ impl Digest {
 
     fn body_command(&mut self, m: &BodyCommand) {
         self.stamp(&m.stamp);
-        self.floats(&[m.forward_velocity, m.lateral_velocity, m.yaw_rate, m.height, m.vertical_velocity, m.roll_rate, m.pitch_rate, m.governor_scale]);
+        self.floats(&[
+            m.forward_velocity,
+            m.lateral_velocity,
+            m.yaw_rate,
+            m.height,
+            m.vertical_velocity,
+            m.roll_rate,
+            m.pitch_rate,
+            m.governor_scale,
+        ]);
     }
 
     fn health(&mut self, m: &Health) {

@@ -14,6 +14,35 @@ use schemas::{LegPhase, RobotDescription};
 /// Speed statistics start after this warm-up (s): the robot starts from rest.
 pub const WARM_UP: f64 = 3.0;
 
+/// The robot has fallen when its body touches the ground or leans this far from upright
+/// (deg): more than the steepest accepted slope (30 deg) leans a level-walking body, and past
+/// where its legs can hold it.
+pub const FALL_TILT_DEG: f64 = 45.0;
+
+/// When and how the robot fell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fall {
+    /// Simulation time (s).
+    pub at: f64,
+    pub cause: FallCause,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FallCause {
+    BodyTouchedGround,
+    /// Tilted past [`FALL_TILT_DEG`] (deg).
+    Tilted(f64),
+}
+
+impl std::fmt::Display for FallCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FallCause::BodyTouchedGround => f.write_str("the body touched the ground"),
+            FallCause::Tilted(degrees) => write!(f, "the body tilted {degrees:.0} deg, past {FALL_TILT_DEG} deg"),
+        }
+    }
+}
+
 /// The stability margins of one tick (m; `None` where there is no polygon of three feet).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickStability {
@@ -78,6 +107,7 @@ pub struct Metrics {
     /// Largest angle between the body's z axis and the vertical (rad).
     max_tilt: f64,
     body_ground_contact: bool,
+    fall: Option<Fall>,
     previous_joint_velocity: Option<[[f64; 3]; 6]>,
     max_joint_acceleration: f64,
     max_joint_speed: f64,
@@ -106,6 +136,7 @@ impl Metrics {
             min_body_height: f64::INFINITY,
             max_tilt: 0.0,
             body_ground_contact: false,
+            fall: None,
             previous_joint_velocity: None,
             max_joint_acceleration: 0.0,
             max_joint_speed: 0.0,
@@ -129,8 +160,17 @@ impl Metrics {
         self.track.push((time, forward, forward_speed(body)));
         let [x, y, z] = body.position;
         self.min_body_height = self.min_body_height.min(z - self.terrain.height_at(x, y));
-        self.max_tilt = self.max_tilt.max(tilt_of(body.orientation));
+        let tilt = tilt_of(body.orientation);
+        self.max_tilt = self.max_tilt.max(tilt);
         self.body_ground_contact |= body.body_ground_contact;
+        if self.fall.is_none() {
+            let cause = if body.body_ground_contact {
+                Some(FallCause::BodyTouchedGround)
+            } else {
+                (tilt.to_degrees() > FALL_TILT_DEG).then_some(FallCause::Tilted(tilt.to_degrees()))
+            };
+            self.fall = cause.map(|cause| Fall { at: time, cause });
+        }
         self.record_stability(tick);
         // A leg that is down does not swing: it takes no steps.
         self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing())));
@@ -278,6 +318,11 @@ impl Metrics {
         self.body_ground_contact
     }
 
+    /// The first tick the robot had fallen ([`FALL_TILT_DEG`]); `None` if it never did.
+    pub fn fall(&self) -> Option<Fall> {
+        self.fall
+    }
+
     pub fn final_pose(&self) -> [f64; 7] {
         self.last_state.map_or([0.0; 7], |s| {
             let [x, y, z] = s.position;
@@ -348,5 +393,35 @@ mod tests {
         assert_eq!(planned.min_margin, Some(expected), "two feet are counted, not measured");
         // No foot senses contact in these ticks: the measured figure has no polygon at all.
         assert_eq!(metrics.measured_stability().0.fewer_than_three_feet, 2);
+    }
+
+    #[test]
+    fn the_fall_is_the_first_tick_the_body_touched_the_ground_or_leaned_past_the_limit() {
+        let robot = RobotDescription::default_robot();
+        let upright = |tick: u64| TickMessages {
+            tick,
+            body_state: BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..BodyState::default() },
+            ..tick_with_stance_feet(&[])
+        };
+        let mut metrics = Metrics::new(&robot, &Terrain::flat());
+        metrics.record(&upright(0));
+        let mut leaning = upright(1);
+        let half = (50f64.to_radians() / 2.0).sin_cos();
+        leaning.body_state.orientation = [half.0, 0.0, 0.0, half.1]; // 50 deg about x
+        metrics.record(&leaning);
+        let mut touching = upright(2);
+        touching.body_state.body_ground_contact = true;
+        metrics.record(&touching);
+        let fall = metrics.fall().expect("it fell");
+        assert_eq!(fall.at, robot.physics.control_period);
+        assert!(matches!(fall.cause, FallCause::Tilted(d) if (d - 50.0).abs() < 1e-9), "{:?}", fall.cause);
+
+        let mut metrics = Metrics::new(&robot, &Terrain::flat());
+        metrics.record(&upright(0));
+        metrics.record(&touching);
+        assert_eq!(metrics.fall().map(|f| f.cause), Some(FallCause::BodyTouchedGround));
+        let mut steady = Metrics::new(&robot, &Terrain::flat());
+        steady.record(&upright(0));
+        assert_eq!(steady.fall(), None);
     }
 }

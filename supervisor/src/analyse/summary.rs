@@ -8,7 +8,9 @@ use physics_agent::miss_causes::MissCounts;
 
 use crate::analyse::metrics::Metrics;
 use crate::analyse::restarts::{Outcome, RestartEntry};
+use crate::observe::record::RecordingStopped;
 use crate::run::identity::RunIdentity;
+use crate::run::stop::StoppedBy;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct MessageCounts {
@@ -48,6 +50,9 @@ pub struct Measured {
     /// The most the body leaned from upright (its z axis from the vertical).
     pub max_body_tilt_deg: f64,
     pub body_ground_contact: bool,
+    /// When the robot fell (`analyse::metrics::FALL_TILT_DEG`): the body touched the ground
+    /// or tilted past the limit; `null` if it never did.
+    pub fell_at_s: Option<f64>,
     pub max_joint_speed_radps: f64,
     pub max_joint_acceleration_radps2: f64,
     pub final_body_pose: [f64; 7],
@@ -78,6 +83,7 @@ impl Measured {
             min_body_height_m: metrics.min_body_height(),
             max_body_tilt_deg: metrics.max_tilt_deg(),
             body_ground_contact: metrics.body_ground_contact(),
+            fell_at_s: metrics.fall().map(|fall| fall.at),
             max_joint_speed_radps: metrics.max_joint_speed(),
             max_joint_acceleration_radps2: metrics.max_joint_acceleration(),
             final_body_pose: metrics.final_pose(),
@@ -107,6 +113,14 @@ pub struct Summary {
     pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
+    /// When the recording stopped before the run (simulation time of the last tick it holds)
+    /// and the error that stopped it; `null` for a recording that covers the run.
+    pub recording_stopped_at_s: Option<f64>,
+    pub recording_error: Option<String>,
+    /// Why the run ended: `end` (its last tick), `SIGINT`, `SIGTERM`, `SIGHUP`,
+    /// `restart_intensity`, `host_lost`; `stop_reason` says more for any but `end`.
+    pub stopped_by: String,
+    pub stop_reason: Option<String>,
 }
 
 /// One stability figure of a run: the least margin of the centre of mass (body origin) in
@@ -166,8 +180,11 @@ pub struct RunFacts {
     pub leg_deadline_miss_causes: Option<MissCounts>,
     pub ik_failures: u64,
     pub record: Option<String>,
+    /// The recording ended before the run (a full disk).
+    pub recording_stopped: Option<RecordingStopped>,
     pub pids: std::collections::BTreeMap<String, u32>,
     pub restarts: Vec<RestartEntry>,
+    pub stopped_by: StoppedBy,
 }
 
 /// Sensors-to-command time of the legs (multi-process runs), microseconds, from the
@@ -195,13 +212,7 @@ fn restart_row(r: &RestartEntry) -> String {
         (None, None) => String::new(),
         (detected, restarted) => format!(", detected after {}, restarted after {}", opt(detected, "ms", 1), opt(restarted, "ms", 1)),
     };
-    format!(
-        "{} {} at {at}: {}{latencies}, down {:.3} s, {reconverged}",
-        r.fault,
-        r.leg,
-        r.outcome,
-        r.down_s,
-    )
+    format!("{} {} at {at}: {}{latencies}, down {:.3} s, {reconverged}", r.fault, r.leg, r.outcome, r.down_s,)
 }
 
 impl Summary {
@@ -220,6 +231,10 @@ impl Summary {
             leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: facts.record,
+            recording_stopped_at_s: facts.recording_stopped.as_ref().map(|stopped| stopped.at_s),
+            recording_error: facts.recording_stopped.map(|stopped| stopped.error),
+            stopped_by: facts.stopped_by.as_str(),
+            stop_reason: facts.stopped_by.describe(),
         }
     }
 
@@ -260,7 +275,11 @@ impl Summary {
             (
                 "convergence time",
                 match self.measured.convergence_cycles {
-                    Some(cycles) => format!("{} ({cycles:.2} cycles of {})", opt(self.measured.convergence_time_s, "s", 2), opt(self.measured.steady_period_s, "s", 2)),
+                    Some(cycles) => format!(
+                        "{} ({cycles:.2} cycles of {})",
+                        opt(self.measured.convergence_time_s, "s", 2),
+                        opt(self.measured.steady_period_s, "s", 2)
+                    ),
                     None => opt(self.measured.convergence_time_s, "s", 2),
                 },
             ),
@@ -281,7 +300,11 @@ impl Summary {
                     "min {:.3} m above the ground, max tilt {:.1} deg{}",
                     self.measured.min_body_height_m,
                     self.measured.max_body_tilt_deg,
-                    if self.measured.body_ground_contact { " (BODY TOUCHED THE GROUND)" } else { "" }
+                    match (self.measured.fell_at_s, self.measured.body_ground_contact) {
+                        (Some(at), _) => format!(" (FELL at {at:.2} s)"),
+                        (None, true) => " (BODY TOUCHED THE GROUND)".to_string(),
+                        (None, false) => String::new(),
+                    }
                 ),
             ),
             (
@@ -310,10 +333,20 @@ impl Summary {
                     ))
                 ),
             ),
-            ("recording", self.record.clone().unwrap_or_else(|| "none".to_string())),
+            (
+                "recording",
+                match (&self.record, self.recording_stopped_at_s) {
+                    (None, _) => "none".to_string(),
+                    (Some(path), None) => path.clone(),
+                    (Some(path), Some(at)) => format!("{path} (STOPPED at {at:.2} s: {})", self.recording_error.as_deref().unwrap_or("")),
+                },
+            ),
         ];
         let mut rows = rows;
         rows.extend(self.restarts.iter().map(|r| ("fault", restart_row(r))));
+        if let Some(reason) = &self.stop_reason {
+            rows.push(("STOPPED EARLY", reason.clone()));
+        }
         let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
         rows.iter().map(|(k, v)| format!("{k:<width$}  {v}\n")).collect()
     }

@@ -12,8 +12,6 @@
 //! rest of the tick and physics' step; the baseline's legs wait for the same tick's states,
 //! so there the hop is a wake-up.
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use runtime::latency::{LatencyRecorder, Percentiles, Series};
@@ -26,6 +24,7 @@ use crate::bench::baseline::{self, BaselineSpec};
 use crate::run::multi_process;
 use crate::run::remote::loopback::LoopbackHost;
 use crate::run::setup::RunSetup;
+use crate::run::stop::StopRequest;
 
 /// The legs the Zenoh rows place on the loopback host daemon.
 const REMOTE_LEGS: [LegId; 3] = [LegId::L1, LegId::L2, LegId::L3];
@@ -105,7 +104,7 @@ pub fn measure(
     setup: &RunSetup,
     ticks: u64,
     options: LatencyOptions,
-    stop: &Arc<AtomicBool>,
+    stop: &StopRequest,
     mut progress: impl FnMut(&str),
 ) -> Result<LatencyResult, BenchError> {
     progress(&format!("hexapod: 9 processes, lockstep, {ticks} ticks"));
@@ -115,14 +114,20 @@ pub fn measure(
         let now = Instant::now();
         first_tick.get_or_insert(now);
         last_tick = now;
-    })?;
+    })?
+    .completed()?;
     let ticked_for = last_tick.duration_since(first_tick.ok_or(BenchError::NoData("the robot ran no tick"))?).as_secs_f64();
     let rate_hz = ticks.saturating_sub(1).max(1) as f64 / ticked_for.max(1e-6);
-    let mut measured =
-        vec![Measured { system: "hexapod", transport: Transport::Iceoryx2.name(), wait: Wait::Block, pinned: false, latency: facts.latency }];
+    let mut measured = vec![Measured {
+        system: "hexapod",
+        transport: Transport::Iceoryx2.name(),
+        wait: Wait::Block,
+        pinned: false,
+        latency: facts.latency,
+    }];
     progress(&format!("hexapod: L1, L2, L3 on a loopback host daemon over Zenoh, lockstep, {ticks} ticks"));
     let host = LoopbackHost::start()?;
-    let facts = multi_process::run(&host.placing(setup, &REMOTE_LEGS), Clock::Lockstep, ticks, stop, |_| {})?;
+    let facts = multi_process::run(&host.placing(setup, &REMOTE_LEGS), Clock::Lockstep, ticks, stop, |_| {})?.completed()?;
     drop(host);
     if !facts.faults.records().is_empty() {
         return Err(BenchError::Restarted("the robot with legs over Zenoh"));
@@ -139,7 +144,7 @@ pub fn measure(
     for &pinned in placements {
         for transport in [Transport::Iceoryx2, Transport::Uds] {
             for wait in [Wait::Block, Wait::SpinThenBlock { spin: options.spin }] {
-                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                if stop.requested().is_some() {
                     return Err(BenchError::Interrupted);
                 }
                 let spec = BaselineSpec { transport, wait, pinned, ticks, rate_hz };

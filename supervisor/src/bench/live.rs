@@ -5,8 +5,6 @@
 //! the app does). Wall time of the whole run, start-up included; medians over the repeats.
 
 use std::net::{SocketAddr, TcpStream};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -22,6 +20,7 @@ use crate::bench::BenchError;
 use crate::observe::live::LiveView;
 use crate::run::multi_process;
 use crate::run::setup::RunSetup;
+use crate::run::stop::StopRequest;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveCost {
@@ -51,7 +50,7 @@ pub fn measure(
     setup: &RunSetup,
     ticks: u64,
     repeats: usize,
-    stop: &Arc<AtomicBool>,
+    stop: &StopRequest,
     mut progress: impl FnMut(&str),
 ) -> Result<LiveCost, BenchError> {
     let mut walls: [Vec<f64>; 3] = Default::default();
@@ -88,7 +87,7 @@ pub fn measure(
 }
 
 /// One run: its wall time, the messages the client received and the messages published.
-fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool>) -> Result<(f64, u64, u64), BenchError> {
+fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &StopRequest) -> Result<(f64, u64, u64), BenchError> {
     let mut live = match serving {
         Serving::Off => None,
         _ => Some(LiveView::start(SocketAddr::from(([127, 0, 0, 1], 0)), &setup.robot, &setup.terrain)?),
@@ -112,7 +111,8 @@ fn one_run(setup: &RunSetup, ticks: u64, serving: Serving, stop: &Arc<AtomicBool
         if let Some(live) = live.as_mut() {
             live.publish(tick);
         }
-    })?;
+    })?
+    .completed()?;
     let wall = started.elapsed().as_secs_f64();
     let published = live.as_ref().map_or(0, LiveView::sent);
     if let Some(view) = live.as_mut() {

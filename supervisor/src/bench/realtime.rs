@@ -5,9 +5,6 @@
 //! took from the VM meanwhile (steal time: a stall of the VM is not a fault of ours, but it
 //! is in the figures). Every leg miss is attributed to a cause (`miss_causes`).
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-
 use runtime::latency::Series;
 use schemas::Clock;
 use serde::Serialize;
@@ -18,6 +15,7 @@ use crate::bench::BenchError;
 use crate::bench::machine::steal_ms;
 use crate::run::multi_process;
 use crate::run::setup::RunSetup;
+use crate::run::stop::StopRequest;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Realtime {
@@ -46,9 +44,9 @@ pub struct Realtime {
 }
 
 /// Run `setup` for `ticks` on the realtime clock.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>) -> Result<Realtime, BenchError> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &StopRequest) -> Result<Realtime, BenchError> {
     let steal_before = steal_ms();
-    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_| {})?;
+    let facts = multi_process::run(setup, Clock::Realtime, ticks, stop, |_| {})?.completed()?;
     let vm_steal_ms = steal_before.zip(steal_ms()).map(|(before, after)| after - before);
     let start = facts.latency.percentiles(Series::TickStart).ok_or(BenchError::NoData("physics recorded no tick starts"))?;
     let leg_ticks = 6 * ticks;

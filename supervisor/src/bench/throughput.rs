@@ -11,8 +11,6 @@
 //! spread over the machine's cores. So the ratio is at most in-process wall / physics'
 //! thread CPU, and at most cores x in-process wall / multi-process CPU.
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use runtime::cpu;
@@ -23,6 +21,7 @@ use crate::bench::BenchError;
 use crate::bench::machine::Machine;
 use crate::run::remote::loopback::LoopbackHost;
 use crate::run::setup::RunSetup;
+use crate::run::stop::StopRequest;
 use crate::run::{in_process, multi_process};
 
 #[derive(Debug, Clone, Serialize)]
@@ -59,13 +58,13 @@ pub struct Throughput {
 }
 
 /// Run `setup` for `ticks` both ways; `progress` hears what is running.
-pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progress: impl FnMut(&str)) -> Result<Throughput, BenchError> {
+pub fn measure(setup: &RunSetup, ticks: u64, stop: &StopRequest, mut progress: impl FnMut(&str)) -> Result<Throughput, BenchError> {
     let period = setup.robot.physics.control_period;
     let sim_time = ticks as f64 * period;
     progress("multi-process lockstep run (9 processes)");
     let started = Instant::now();
     let (own_cpu, children_cpu) = (cpu::this_process(), cpu::reaped_children());
-    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?;
+    let facts = multi_process::run(setup, Clock::Lockstep, ticks, stop, |_| {})?.completed()?;
     let multi_wall = started.elapsed().as_secs_f64();
     let multi_cpu = ((cpu::this_process() - own_cpu) + (cpu::reaped_children() - children_cpu)).as_secs_f64();
     let physics_thread_cpu = facts.physics_thread_cpu_us as f64 * 1e-6;
@@ -74,7 +73,7 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
     let host = LoopbackHost::start()?;
     let remote = host.placing(setup, &[LegId::L1, LegId::L2, LegId::L3]);
     let started = Instant::now();
-    let facts = multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?;
+    let facts = multi_process::run(&remote, Clock::Lockstep, ticks, stop, |_| {})?.completed()?;
     let remote_wall = started.elapsed().as_secs_f64();
     drop(host);
     if !facts.faults.records().is_empty() {
@@ -84,7 +83,11 @@ pub fn measure(setup: &RunSetup, ticks: u64, stop: &Arc<AtomicBool>, mut progres
     progress("in-process run");
     let started = Instant::now();
     let own_cpu = cpu::this_process();
-    let costs = in_process::run(setup, ticks, |_| {})?.costs;
+    let ran = in_process::run(setup, ticks, stop, |_| {});
+    if let Some(stopped) = ran.stopped_by.as_error() {
+        return Err(stopped.into());
+    }
+    let costs = ran.costs;
     let in_wall = started.elapsed().as_secs_f64();
     let in_cpu = (cpu::this_process() - own_cpu).as_secs_f64();
     let steps = costs.ticks * u64::from(setup.robot.physics.substeps());

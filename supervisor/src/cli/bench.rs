@@ -2,8 +2,6 @@
 //! JSON (`{"machine": ..., "throughput": ...}`; names kept stable across versions).
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use clap::{Args, Subcommand};
@@ -14,6 +12,7 @@ use supervisor::bench::figures::{CdfCurve, latency_cdf_figure};
 use supervisor::bench::machine::Machine;
 use supervisor::bench::{latency, live, realtime, throughput};
 use supervisor::run::setup::RunSetup;
+use supervisor::run::stop::StopRequest;
 
 use crate::cli::failure::Failure;
 use crate::cli::output::check_output_path;
@@ -139,16 +138,13 @@ pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> 
                     "deadline misses",
                     format!("{} of {} leg-ticks: {:.2} per 10,000", result.deadline_misses, result.leg_ticks, result.misses_per_10k),
                 ),
-                (
-                    "miss causes",
-                    {
-                        let c = &result.miss_causes;
-                        format!(
-                            "physics started the tick > 1 ms late {}, leg late {} (by at most {} us), leg skipped the tick {}, leg down {}",
-                            c.physics_late, c.agent_late, c.agent_late_max_us, c.agent_skipped, c.agent_down
-                        )
-                    },
-                ),
+                ("miss causes", {
+                    let c = &result.miss_causes;
+                    format!(
+                        "physics started the tick > 1 ms late {}, leg late {} (by at most {} us), leg skipped the tick {}, leg down {}",
+                        c.physics_late, c.agent_late, c.agent_late_max_us, c.agent_skipped, c.agent_down
+                    )
+                }),
                 ("body misses", format!("{} of {} ticks", result.body_deadline_misses, result.leg_ticks / 6)),
                 (
                     "tick start",
@@ -236,19 +232,15 @@ fn write_json(path: &Path, document: &serde_json::Value) -> Result<(), Failure> 
 }
 
 /// Check the arguments before anything runs; the setup, its ticks and the stop flag.
-fn prepare(
-    duration: f64,
-    seed: u64,
-    outputs: &[&Option<PathBuf>],
-    config: Option<&Path>,
-) -> Result<(RunSetup, u64, Arc<AtomicBool>), Failure> {
+fn prepare(duration: f64, seed: u64, outputs: &[&Option<PathBuf>], config: Option<&Path>) -> Result<(RunSetup, u64, StopRequest), Failure> {
     let robot = load_checked_robot(config)?;
     for path in outputs.iter().copied().flatten() {
         check_output_path(path)?;
     }
     let setup = RunSetup::paper_experiment(robot, seed);
     let ticks = setup.ticks_for(duration).max(1);
-    Ok((setup, ticks, values::stop_on_signals()?))
+    let stop = StopRequest::on_signals().map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+    Ok((setup, ticks, stop))
 }
 
 /// Print the machine and `rows`; write `{"machine", key: result}` to the JSON file.
@@ -300,7 +292,10 @@ fn throughput_rows(args: &BenchArgs, setup: &RunSetup, result: &throughput::Thro
                 result.ratio_bound_physics_thread, result.ratio_bound_cores
             ),
         ),
-        ("legs remote", format!("x{:.2} real time, L1, L2, L3 on a host daemon over Zenoh (loopback TCP, same cores)", result.legs_remote_rtf)),
+        (
+            "legs remote",
+            format!("x{:.2} real time, L1, L2, L3 on a host daemon over Zenoh (loopback TCP, same cores)", result.legs_remote_rtf),
+        ),
         (
             "physics step",
             format!(

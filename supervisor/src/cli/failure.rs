@@ -10,13 +10,17 @@ pub enum Failure {
     BadInput(String),
     /// The command was valid but could not complete: exit code 1.
     Runtime(String),
+    /// A run stopped before its end, having written what it ran (a signal: 128 + n; the
+    /// restart intensity or a lost host: 1).
+    Stopped { status: u8, message: String },
 }
 
 impl Failure {
-    pub fn exit_code(&self) -> i32 {
+    pub fn exit_code(&self) -> u8 {
         match self {
             Failure::BadInput(_) => 2,
             Failure::Runtime(_) => 1,
+            Failure::Stopped { status, .. } => *status,
         }
     }
 }
@@ -24,7 +28,7 @@ impl Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::BadInput(message) | Failure::Runtime(message) => f.write_str(message),
+            Failure::BadInput(message) | Failure::Runtime(message) | Failure::Stopped { message, .. } => f.write_str(message),
         }
     }
 }

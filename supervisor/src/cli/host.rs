@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use supervisor::run::remote::{self, placement};
 use supervisor::run::remote::host::{self, HostOptions};
+use supervisor::run::remote::{self, placement};
 
 use crate::cli::failure::Failure;
 use crate::cli::values;

@@ -1,7 +1,7 @@
 //! `hexapod run`: walk the robot in physics and summarise what happened.
 
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -20,12 +20,13 @@ use supervisor::analyse::restarts::restart_entries;
 use supervisor::analyse::summary::{RunFacts, Summary};
 use supervisor::observe::channels::GROUND_TOPIC;
 use supervisor::observe::live::{self, LiveView};
-use supervisor::observe::record::{Recorder, TopicCounts};
+use supervisor::observe::record::{Recorder, RecordingOutcome, TopicCounts};
 use supervisor::run::faults::{Fault, FaultSchedule};
 use supervisor::run::identity::RunIdentity;
-use supervisor::run::remote::{self, HostLossPolicy, Placement};
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
+use supervisor::run::remote::{self, HostLossPolicy, Placement};
 use supervisor::run::setup::RunSetup;
+use supervisor::run::stop::{StopRequest, StoppedBy};
 use supervisor::run::supervision::FaultLog;
 use supervisor::run::{in_process, multi_process};
 use supervisor::tick::TickMessages;
@@ -147,7 +148,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         placement.zenoh_config = Some(text);
     }
     if !placement.is_local() && (args.in_process || args.clock == Clock::Realtime) {
-        return Err(Failure::BadInput("--place needs separate processes on the lockstep clock (not --in-process, not --clock realtime)".into()));
+        return Err(Failure::BadInput(
+            "--place needs separate processes on the lockstep clock (not --in-process, not --clock realtime)".into(),
+        ));
     }
     for path in [&args.summary, &args.record].into_iter().flatten() {
         check_output_path(path)?;
@@ -181,6 +184,8 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         disabled_rules: setup.switches.disabled_names().into_iter().map(String::from).collect(),
         tick_schedule: setup.robot.physics.tick_schedule.as_str().into(),
     };
+    // From here on a signal stops the run in order: the summary and the recording are written.
+    let stop = StopRequest::on_signals().map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity)?),
         None => None,
@@ -196,10 +201,9 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         }
         None => None,
     };
-    let mut record_error = None;
     let mut record = |tick: &TickMessages| {
-        if let (Some(recorder), None) = (recorder.as_mut(), &record_error) {
-            record_error = recorder.record(tick).err();
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.record(tick);
         }
         if let Some(live) = live.as_mut() {
             live.publish(tick);
@@ -216,10 +220,16 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         }
     };
     let mut facts = if args.in_process {
-        let ran = in_process::run(&setup, ticks, observe)?;
-        RanFacts { deadline_misses: ran.deadline_misses(), faults: ran.faults, ik_failures: ran.ik_failures, ..RanFacts::default() }
+        let ran = in_process::run(&setup, ticks, &stop, observe);
+        RanFacts {
+            deadline_misses: ran.deadline_misses(),
+            faults: ran.faults,
+            ik_failures: ran.ik_failures,
+            stopped_by: ran.stopped_by,
+            ..RanFacts::default()
+        }
     } else {
-        let ran = multi_process::run(&setup, args.clock, ticks, &values::stop_on_signals()?, &mut observe)?;
+        let ran = multi_process::run(&setup, args.clock, ticks, &stop, &mut observe)?;
         RanFacts {
             deadline_misses: ran.deadline_misses,
             leg_deadline_misses: Some(ran.leg_deadline_misses),
@@ -228,20 +238,36 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             dropped: ran.dropped,
             pids: ran.pids,
             ik_failures: 0,
+            stopped_by: ran.stopped_by,
         }
     };
     progress.finish_and_clear();
-    if let Some(error) = record_error {
-        return Err(Failure::Runtime(format!("recording failed: {error}")));
-    }
-    if let Some(recorder) = recorder {
-        let counts = recorder.finish()?;
-        let lost = lost_messages(&counts, &metrics);
-        if lost > 0 {
-            eprintln!("warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {ticks} ticks");
+    let mut warnings = Vec::new();
+    let recording = recorder.map(Recorder::finish);
+    match &recording {
+        Some(RecordingOutcome::Finished(counts)) => {
+            let lost = lost_messages(counts, &metrics);
+            if lost > 0 {
+                warnings.push(format!(
+                    "warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {} ticks",
+                    metrics.ticks()
+                ));
+            }
+            facts.dropped += lost;
         }
-        facts.dropped += lost;
+        Some(RecordingOutcome::Stopped(stopped)) => warnings.push(format!(
+            "warning: the recording stopped at {:.2} s ({}); it ends at its last complete chunk, the walk went on",
+            stopped.at_s, stopped.error
+        )),
+        None => {}
     }
+    if let Some(fall) = metrics.fall() {
+        warnings.push(format!("warning: the robot fell at {:.2} s: {}", fall.at, fall.cause));
+    }
+    let stopped = match &recording {
+        Some(RecordingOutcome::Stopped(stopped)) => Some(stopped.clone()),
+        _ => None,
+    };
     let summary = Summary::new(
         RunFacts {
             run: identity,
@@ -252,16 +278,28 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: args.record.as_ref().map(|p| p.display().to_string()),
+            recording_stopped: stopped,
             pids: facts.pids,
             restarts: restart_entries(&facts.faults, metrics.gait(), metrics.sim_time(), control_period),
+            stopped_by: facts.stopped_by.clone(),
         },
         &metrics,
     );
-    print!("{}", summary.table());
+    // The file first: the terminal may be gone (SIGHUP), and printing fails then.
     if let Some(path) = &args.summary {
         std::fs::write(path, summary.to_json() + "\n").map_err(|e| Failure::Runtime(format!("cannot write {}: {e}", path.display())))?;
     }
-    Ok(())
+    let _ = write!(std::io::stdout().lock(), "{}", summary.table());
+    for warning in &warnings {
+        let _ = writeln!(std::io::stderr().lock(), "{warning}");
+    }
+    let when = format!("at {:.2} s of {:.2} s; the summary and the recording are written", metrics.sim_time(), args.duration);
+    let message = match &facts.stopped_by {
+        StoppedBy::End => return Ok(()),
+        StoppedBy::Signal(_) => format!("{} {when}", facts.stopped_by.describe().unwrap_or_default()),
+        stopped => format!("error: {} ({when})", stopped.describe().unwrap_or_default()),
+    };
+    Err(Failure::Stopped { status: facts.stopped_by.exit_status(), message })
 }
 
 /// What either runner knew beyond the messages, for the summary.
@@ -274,6 +312,7 @@ struct RanFacts {
     dropped: u64,
     pids: BTreeMap<String, u32>,
     ik_failures: u64,
+    stopped_by: StoppedBy,
 }
 
 /// Messages missing from a recording: every message the run read, plus per tick the health

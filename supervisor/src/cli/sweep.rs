@@ -278,9 +278,7 @@ fn print_healing(document: &SweepDocument) {
     );
     let f = |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |x| format!("{x:.digits$}"));
     let with_nulls = |s: Option<supervisor::sweep::SpreadWithNulls>, unit: &str| {
-        s.map_or("n/a".to_string(), |s| {
-            format!("{}/{}/{}{unit} ({} null)", f(s.median, 2), f(s.p95, 2), f(s.max, 2), s.null)
-        })
+        s.map_or("n/a".to_string(), |s| format!("{}/{}/{}{unit} ({} null)", f(s.median, 2), f(s.p95, 2), f(s.max, 2), s.null))
     };
     for s in &document.speeds {
         let Some(faulted) = s.faulted_runs else { continue };

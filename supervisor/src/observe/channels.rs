@@ -115,13 +115,7 @@ impl TickEncoder {
         let model = RobotModel::new(robot);
         let urdf = to_urdf(&model);
         let robot_description = serde_json::to_vec(&serde_json::json!({ "data": urdf })).expect("a string serialises");
-        TickEncoder {
-            model,
-            control_period: robot.physics.control_period,
-            ground: GroundView::new(terrain),
-            urdf,
-            robot_description,
-        }
+        TickEncoder { model, control_period: robot.physics.control_period, ground: GroundView::new(terrain), urdf, robot_description }
     }
 
     /// Simulation time of a tick (ns).
@@ -219,7 +213,11 @@ impl TickEncoder {
                         }
                         Shape::Sphere { radius } => {
                             let d = 2.0 * radius;
-                            entity.spheres.push(SpherePrimitive { pose: Some(at([0.0; 3])), size: Some(FoxVector3 { x: d, y: d, z: d }), color })
+                            entity.spheres.push(SpherePrimitive {
+                                pose: Some(at([0.0; 3])),
+                                size: Some(FoxVector3 { x: d, y: d, z: d }),
+                                color,
+                            })
                         }
                     }
                 }

@@ -163,7 +163,10 @@ mod tests {
         assert!(request.contains("Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n"), "{request}");
         assert!(request.ends_with("\r\n\r\n"));
         let response = "HTTP/1.1 101 Switching Protocols\r\nsec-websocket-protocol: foxglove.sdk.v1\r\n\r\n";
-        assert_eq!(answer_with_websocket_name(response), "HTTP/1.1 101 Switching Protocols\r\nsec-websocket-protocol: foxglove.websocket.v1\r\n\r\n");
+        assert_eq!(
+            answer_with_websocket_name(response),
+            "HTTP/1.1 101 Switching Protocols\r\nsec-websocket-protocol: foxglove.websocket.v1\r\n\r\n"
+        );
     }
 
     #[test]

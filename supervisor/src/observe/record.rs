@@ -7,13 +7,18 @@
 //! Foxglove's 3D panel loads it from) and an attachment `robot.urdf` (for other tools:
 //! `mcap get attachment --name robot.urdf`).
 //!
-//! The file is written without seeking, zstd-compressed in chunks, and flushed (chunk
-//! closed, buffer written) at least once a second: a killed recorder leaves a file whose
-//! messages up to the last flush read back; `hexapod recover` rebuilds its index.
+//! The file is written without seeking, zstd-compressed in chunks that the recorder closes
+//! itself (at 1 MiB of messages, and at least once a second), each handed to the OS whole: a
+//! killed recorder leaves a file whose messages up to the last chunk read back; `hexapod
+//! recover` rebuilds its index. A write that fails (a full disk) ends the recording, not the
+//! run: the file is cut back to its last complete chunk and closed there with a data end and
+//! a footer without a summary section (50 bytes, in the room the cut freed), which readers
+//! read from the start (`hexapod report`, the `mcap` readers) without `recover`.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
+use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -37,15 +42,51 @@ type McapWriter = mcap::Writer<NoSeek<BufWriter<File>>>;
 
 /// How often the recording is flushed to disk (wall time).
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
+/// The messages (bytes, uncompressed) after which a chunk is closed.
+const CHUNK_BYTES: u64 = 1 << 20;
 
 /// Writes a run to an MCAP file.
 pub struct Recorder {
-    writer: McapWriter,
+    /// `None` once the recording stopped (a write failed).
+    writer: Option<McapWriter>,
+    /// The same open file, to measure and to cut it.
+    file: File,
     /// Channel id by topic.
     channels: BTreeMap<String, u16>,
     encoder: TickEncoder,
     last_flush: Instant,
     sequence: u32,
+    /// Message bytes in the chunk being written.
+    open_chunk_bytes: u64,
+    /// Simulation time (s) of the last tick recorded, and of the last one in a complete chunk.
+    last_tick_s: f64,
+    complete: Complete,
+    stopped: Option<RecordingStopped>,
+}
+
+/// Where the last complete chunk of the file ends.
+#[derive(Debug, Clone, Copy, Default)]
+struct Complete {
+    bytes: u64,
+    /// Simulation time (s) of the last tick in it.
+    up_to_s: f64,
+}
+
+/// A recording that ended before the run: when, and the error that ended it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingStopped {
+    /// Simulation time (s) of the last tick the file holds.
+    pub at_s: f64,
+    pub error: String,
+}
+
+/// How a recording ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RecordingOutcome {
+    /// Finished with its summary section: the messages per topic.
+    Finished(TopicCounts),
+    /// Cut at its last complete chunk.
+    Stopped(RecordingStopped),
 }
 
 impl std::fmt::Debug for Recorder {
@@ -76,6 +117,16 @@ impl RecordError {
         matches!(self, RecordError::Read { .. } | RecordError::NotARecording { .. })
     }
 
+    /// The operating system's error under this one (`No space left on device`), if any.
+    fn os_error(&self) -> Option<String> {
+        match self {
+            RecordError::Mcap { what, source: mcap::McapError::Io(io) } | RecordError::Io { what, source: io } => {
+                Some(format!("{what}: {io}"))
+            }
+            _ => None,
+        }
+    }
+
     fn mcap(what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> RecordError {
         let what = what.into();
         move |source| RecordError::Mcap { what, source }
@@ -91,9 +142,10 @@ pub type TopicCounts = BTreeMap<String, u64>;
 impl Recorder {
     pub fn create(path: &Path, robot: &RobotDescription, terrain: &Terrain, run: &RunIdentity) -> Result<Recorder, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create { path: path.to_path_buf(), source })?;
+        let measure = file.try_clone().map_err(|source| RecordError::Create { path: path.to_path_buf(), source })?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(1 << 20))
+            .chunk_size(None)
             .disable_seeking(true)
             .library(format!("hexapod {}", env!("CARGO_PKG_VERSION")));
         let mut writer = options
@@ -108,8 +160,18 @@ impl Recorder {
                 .map_err(RecordError::mcap(&channel.topic))?;
             channels.insert(channel.topic, id);
         }
-        let mut recorder =
-            Recorder { writer, channels, encoder: TickEncoder::new(robot, terrain), last_flush: Instant::now(), sequence: 0 };
+        let mut recorder = Recorder {
+            writer: Some(writer),
+            file: measure,
+            channels,
+            encoder: TickEncoder::new(robot, terrain),
+            last_flush: Instant::now(),
+            sequence: 0,
+            open_chunk_bytes: 0,
+            last_tick_s: 0.0,
+            complete: Complete::default(),
+            stopped: None,
+        };
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.into(),
             metadata: BTreeMap::from([
@@ -117,7 +179,8 @@ impl Recorder {
                 (METADATA_ROBOT.to_string(), robot.to_toml_string()),
             ]),
         };
-        recorder.writer.write_metadata(&metadata).map_err(RecordError::mcap("write the run's metadata"))?;
+        let writer = recorder.writer.as_mut().expect("a new recorder writes");
+        writer.write_metadata(&metadata).map_err(RecordError::mcap("write the run's metadata"))?;
         let urdf = mcap::Attachment {
             log_time: 0,
             create_time: 0,
@@ -125,44 +188,120 @@ impl Recorder {
             media_type: "application/xml".into(),
             data: recorder.encoder.urdf().as_bytes().into(),
         };
-        recorder.writer.attach(&urdf).map_err(RecordError::mcap("attach the robot's URDF"))?;
+        writer.attach(&urdf).map_err(RecordError::mcap("attach the robot's URDF"))?;
         for message in recorder.encoder.scene(0) {
             recorder.write(&message)?;
         }
+        recorder.close_chunk().map_err(RecordError::mcap("write the recording's start"))?;
         Ok(recorder)
     }
 
     fn write(&mut self, message: &Outgoing) -> Result<(), RecordError> {
+        let Some(writer) = self.writer.as_mut() else { return Ok(()) };
         let channel_id = self.channels[&message.topic];
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader { channel_id, sequence: self.sequence, log_time: message.log_time, publish_time: message.publish_time };
-        self.writer.write_to_known_channel(&header, &message.data).map_err(RecordError::mcap(format!("write {}", message.topic)))
+        self.open_chunk_bytes += message.data.len() as u64;
+        writer.write_to_known_channel(&header, &message.data).map_err(RecordError::mcap(format!("write {}", message.topic)))
     }
 
-    /// Record every message of one tick, the supervisor's health message of that tick, and
-    /// the robot's link frames.
-    pub fn record(&mut self, tick: &TickMessages) -> Result<(), RecordError> {
-        for message in self.encoder.tick(tick) {
-            self.write(&message)?;
-        }
-        if self.last_flush.elapsed() >= FLUSH_EVERY {
-            self.writer.flush().map_err(RecordError::mcap("flush"))?;
-            self.last_flush = Instant::now();
-        }
+    /// Close the open chunk and hand it to the OS; then the file is complete up to here.
+    fn close_chunk(&mut self) -> Result<(), mcap::McapError> {
+        let Some(writer) = self.writer.as_mut() else { return Ok(()) };
+        writer.flush()?;
+        self.complete = Complete { bytes: self.file.metadata()?.len(), up_to_s: self.last_tick_s };
+        self.open_chunk_bytes = 0;
+        self.last_flush = Instant::now();
         Ok(())
     }
 
-    /// Close the file: the summary section with statistics and indexes.
-    pub fn finish(mut self) -> Result<TopicCounts, RecordError> {
-        let summary = self.writer.finish().map_err(RecordError::mcap("finish the recording"))?;
-        let mut counts = TopicCounts::new();
-        if let Some(stats) = &summary.stats {
-            for (topic, id) in &self.channels {
-                counts.insert(topic.clone(), stats.channel_message_counts.get(id).copied().unwrap_or(0));
+    /// Record every message of one tick, the supervisor's health message of that tick, and
+    /// the robot's link frames. A write that fails ends the recording at its last complete
+    /// chunk ([`Recorder::stopped`] says when and why); later ticks are not recorded.
+    pub fn record(&mut self, tick: &TickMessages) {
+        if self.writer.is_none() {
+            return;
+        }
+        self.last_tick_s = self.encoder.log_time(tick.tick) as f64 * 1e-9;
+        let messages = self.encoder.tick(tick);
+        let written = messages.iter().try_for_each(|message| self.write(message));
+        let closed = match written {
+            Ok(()) if self.open_chunk_bytes >= CHUNK_BYTES || self.last_flush.elapsed() >= FLUSH_EVERY => {
+                self.close_chunk().map_err(RecordError::mcap("close a chunk"))
+            }
+            other => other,
+        };
+        if let Err(error) = closed {
+            self.stop(&error);
+        }
+    }
+
+    /// Whether the recording stopped before the run, when and why.
+    pub fn stopped(&self) -> Option<&RecordingStopped> {
+        self.stopped.as_ref()
+    }
+
+    /// End the recording at its last complete chunk: drop what is after it, and close the
+    /// file there. What cannot be written even then leaves the file cut at the chunk (readers
+    /// that stream it still read every message; `hexapod recover` indexes it).
+    fn stop(&mut self, error: &RecordError) {
+        if let Some(writer) = self.writer.take() {
+            // Whatever the writer still holds goes now, before the cut.
+            drop(writer.into_inner());
+        }
+        let cut = self.complete.bytes;
+        let closed = self.file.set_len(cut).and_then(|()| self.file.write_all_at(&footer_without_summary(), cut));
+        let mut why = error.os_error().unwrap_or_else(|| error.to_string());
+        if let Err(e) = closed {
+            why = format!("{why}; the file is cut at its last complete chunk but has no footer ({e})");
+        }
+        self.stopped = Some(RecordingStopped { at_s: self.complete.up_to_s, error: why });
+    }
+
+    /// Close the file: the summary section with statistics and indexes. If that cannot be
+    /// written, or a write failed before, the file ends at its last complete chunk.
+    pub fn finish(mut self) -> RecordingOutcome {
+        if let Some(stopped) = self.stopped.take() {
+            return RecordingOutcome::Stopped(stopped);
+        }
+        let finished = match self.close_chunk() {
+            Ok(()) => self.writer.as_mut().expect("not stopped").finish(),
+            Err(error) => Err(error),
+        };
+        match finished {
+            Ok(summary) => {
+                let mut counts = TopicCounts::new();
+                if let Some(stats) = &summary.stats {
+                    for (topic, id) in &self.channels {
+                        counts.insert(topic.clone(), stats.channel_message_counts.get(id).copied().unwrap_or(0));
+                    }
+                }
+                RecordingOutcome::Finished(counts)
+            }
+            Err(source) => {
+                self.stop(&RecordError::Mcap { what: "finish the recording".into(), source });
+                RecordingOutcome::Stopped(self.stopped.take().expect("just stopped"))
             }
         }
-        Ok(counts)
     }
+}
+
+/// A data end record and a footer that points at no summary section, then the magic: how a
+/// file ends that readers read from the start (MCAP: opcode, u64 length, fields; CRC 0 means
+/// none was computed).
+fn footer_without_summary() -> Vec<u8> {
+    const DATA_END: u8 = 0x0F;
+    const FOOTER: u8 = 0x02;
+    let mut bytes = vec![DATA_END];
+    bytes.extend_from_slice(&4u64.to_le_bytes());
+    bytes.extend_from_slice(&0u32.to_le_bytes()); // data section CRC
+    bytes.push(FOOTER);
+    bytes.extend_from_slice(&20u64.to_le_bytes());
+    bytes.extend_from_slice(&0u64.to_le_bytes()); // summary start: none
+    bytes.extend_from_slice(&0u64.to_le_bytes()); // summary offset start: none
+    bytes.extend_from_slice(&0u32.to_le_bytes()); // summary CRC
+    bytes.extend_from_slice(MCAP_MAGIC);
+    bytes
 }
 
 /// Rebuild a readable, indexed file from an unfinished recording: copy the run's metadata,

@@ -85,7 +85,11 @@ pub struct Limits {
 pub enum JointKind {
     Fixed,
     /// About the child link's z axis, driven by joint `index` (0..3) of `leg`.
-    Revolute { leg: LegId, index: usize, limits: Limits },
+    Revolute {
+        leg: LegId,
+        index: usize,
+        limits: Limits,
+    },
 }
 
 /// A joint: where the child link's frame is in the parent's at angle zero.
@@ -140,16 +144,12 @@ impl RobotModel {
                     name: name.clone(),
                     inertial: Inertial { mass: spec.mass, centre_of_mass: [spec.length / 2.0, 0.0, 0.0], inertia: spec.inertia },
                     parts: vec![Part {
-                        shape: Shape::Box {
-                            size: [spec.length, LINK_THICKNESS, LINK_THICKNESS],
-                            centre: [spec.length / 2.0, 0.0, 0.0],
-                        },
+                        shape: Shape::Box { size: [spec.length, LINK_THICKNESS, LINK_THICKNESS], centre: [spec.length / 2.0, 0.0, 0.0] },
                         colour: LINK_COLOUR,
                         collides: false,
                     }],
                 });
-                let limits =
-                    Limits { lower: spec.angle_min, upper: spec.angle_max, effort: spec.max_torque, velocity: spec.max_velocity };
+                let limits = Limits { lower: spec.angle_min, upper: spec.angle_max, effort: spec.max_torque, velocity: spec.max_velocity };
                 joints.push(Joint {
                     name: link_name(leg, JOINT_NAMES[index]),
                     parent: parent.clone(),

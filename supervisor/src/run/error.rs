@@ -40,8 +40,8 @@ pub enum RunError {
     RestartIntensity(#[from] IntensityExceeded),
     #[error("the run's latency histograms: {0}")]
     Latency(#[from] runtime::latency::LatencyFileError),
-    #[error("interrupted by a signal; all processes stopped")]
-    Interrupted,
+    #[error("stopped by {signal}")]
+    Interrupted { signal: String },
     #[error(transparent)]
     Bus(#[from] BusError),
     #[error(transparent)]

@@ -122,7 +122,10 @@ pub enum FaultTarget {
 pub enum FaultTime {
     At(f64),
     /// Uniformly in [from, to], drawn from the run's seed.
-    Between { from: f64, to: f64 },
+    Between {
+        from: f64,
+        to: f64,
+    },
 }
 
 impl FaultTime {

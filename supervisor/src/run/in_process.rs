@@ -24,6 +24,7 @@ use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotD
 
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
+use crate::run::stop::{StopRequest, StoppedBy};
 use crate::run::supervision::{FaultLog, IntensityExceeded, RestartPolicy};
 use crate::tick::TickMessages;
 
@@ -33,6 +34,7 @@ pub struct InProcessFacts {
     pub faults: FaultLog,
     pub ik_failures: u64,
     pub costs: StepCosts,
+    pub stopped_by: StoppedBy,
 }
 
 impl InProcessFacts {
@@ -43,14 +45,26 @@ impl InProcessFacts {
 }
 
 /// Run `ticks` control ticks of `setup` in this process; `on_tick` sees every tick's
-/// messages and health in order, as it does for a multi-process run.
-pub fn run(setup: &RunSetup, ticks: u64, mut on_tick: impl FnMut(&TickMessages)) -> Result<InProcessFacts, IntensityExceeded> {
+/// messages and health in order, as it does for a multi-process run. `stop` is checked
+/// before each tick; a stop, or a restart beyond the restart intensity, ends the run there,
+/// and what it ran so far is returned with why it stopped.
+pub fn run(setup: &RunSetup, ticks: u64, stop: &StopRequest, mut on_tick: impl FnMut(&TickMessages)) -> InProcessFacts {
     let mut harness = InProcess::new(setup);
+    let mut stopped_by = StoppedBy::End;
     for _ in 0..ticks {
-        let messages = harness.step()?;
-        on_tick(&messages);
+        if let Some(signal) = stop.requested() {
+            stopped_by = StoppedBy::Signal(signal);
+            break;
+        }
+        match harness.step() {
+            Ok(messages) => on_tick(&messages),
+            Err(exceeded) => {
+                stopped_by = StoppedBy::RestartIntensity(exceeded);
+                break;
+            }
+        }
     }
-    Ok(InProcessFacts { faults: harness.fault_log().clone(), ik_failures: harness.ik_failures(), costs: harness.costs() })
+    InProcessFacts { faults: harness.fault_log().clone(), ik_failures: harness.ik_failures(), costs: harness.costs(), stopped_by }
 }
 
 /// Wall time an in-process run spent in physics (observing, applying, stepping) and in the

@@ -1,7 +1,8 @@
 //! Running a robot: what defines a run (`setup`, `identity`), the checks before it starts
 //! (`preflight`), the two ways to execute it — all agents in this process (`in_process`) or
 //! nine processes on iceoryx2 (`multi_process`) — and what both share: fault schedules
-//! (`faults`), the restart policy and fault log (`supervision`), how a run fails (`error`).
+//! (`faults`), the restart policy and fault log (`supervision`), how a run ends (`stop`) or
+//! fails (`error`).
 //! A multi-process run also has its registry (`registry`: `hexapod ps`) and control socket
 //! (`control`: `hexapod fault`). Nothing here analyses or records a run: both runners hand
 //! every tick to the caller's observer.
@@ -16,6 +17,7 @@ pub mod preflight;
 pub mod registry;
 pub mod remote;
 pub mod setup;
+pub mod stop;
 pub mod supervision;
 
 pub use error::RunError;

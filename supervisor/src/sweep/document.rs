@@ -86,6 +86,9 @@ pub struct SweepRun {
     #[serde(default)]
     pub walked_fraction: Option<f64>,
     pub body_ground_contact: bool,
+    /// When the robot fell; absent in documents from before falls were events.
+    #[serde(default)]
+    pub fell_at_s: Option<f64>,
     #[serde(default)]
     pub min_body_height_m: Option<f64>,
     #[serde(default)]
@@ -142,6 +145,9 @@ pub struct SweepEntry {
     pub patterns: BTreeMap<String, u64>,
     pub stride_m: Option<f64>,
     pub body_ground_contacts: usize,
+    /// Runs in which the robot fell (`fell_at_s`).
+    #[serde(default)]
+    pub falls: usize,
     /// The least height of the body above the ground in any run (m).
     #[serde(default)]
     pub min_body_height_m: Option<f64>,
@@ -173,6 +179,8 @@ pub struct FaultedRuns {
     pub runs: usize,
     pub faults: usize,
     pub body_ground_contacts: usize,
+    #[serde(default)]
+    pub falls: usize,
     pub min_body_height_m: Option<f64>,
     pub adjacent_swing_ticks: u64,
     /// Ticks with fewer than three loaded feet, over all faulted runs.

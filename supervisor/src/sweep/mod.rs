@@ -28,6 +28,7 @@ use crate::run::faults::{FaultSchedule, FaultSpec, ScheduleError};
 use crate::run::identity::RunIdentity;
 use crate::run::in_process;
 use crate::run::setup::{InitialPose, RunSetup};
+use crate::run::stop::{StopRequest, StoppedBy};
 use crate::run::supervision::IntensityExceeded;
 
 mod document;
@@ -128,9 +129,9 @@ pub fn speed_of(velocity: &BodyVelocity, robot: &RobotDescription) -> f64 {
 }
 
 /// A run succeeded on its ground when it walked at least this fraction of the commanded
-/// distance, its body never touched the ground, and it stayed upright (below `UPRIGHT_DEG`).
+/// distance and did not fall (its body never touched the ground, and it stayed within
+/// `analyse::metrics::FALL_TILT_DEG` of upright).
 pub const SUCCESS_DISTANCE: f64 = 0.9;
-pub const UPRIGHT_DEG: f64 = 45.0;
 
 impl SweepSpec {
     /// This shard's cases: terrain-major, then velocity, then seed (in a fault sweep each
@@ -193,7 +194,10 @@ impl SweepSpec {
         };
         let started = std::time::Instant::now();
         let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-        let ran = in_process::run(&setup, setup.ticks_for(self.duration), |tick| metrics.record(tick))?;
+        let ran = in_process::run(&setup, setup.ticks_for(self.duration), &StopRequest::never(), |tick| metrics.record(tick));
+        if let StoppedBy::RestartIntensity(exceeded) = &ran.stopped_by {
+            return Err(CaseError::Intensity(exceeded.clone()));
+        }
         let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
         let control_period = setup.robot.physics.control_period;
@@ -206,13 +210,15 @@ impl SweepSpec {
             leg_deadline_miss_causes: None,
             ik_failures: ran.ik_failures,
             record: None,
+            recording_stopped: None,
             pids: Default::default(),
             restarts: restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), control_period),
+            stopped_by: ran.stopped_by,
         };
         let summary = serde_json::to_value(Summary::new(facts, &metrics)).expect("a summary always serialises");
         let mut run: SweepRun = serde_json::from_value(summary).expect("a summary has every field of a sweep's run");
         let walked = walked_fraction(&velocity, &metrics, self.duration);
-        let upright = !metrics.body_ground_contact() && metrics.max_tilt_deg() < UPRIGHT_DEG;
+        let upright = metrics.fall().is_none();
         run.velocity = Some(velocity.to_string());
         run.speed_mps = speed;
         run.stride_m = Some(self.stride_at(speed));
@@ -345,6 +351,7 @@ fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
         patterns,
         stride_m: at.first().and_then(|r| r.stride_m),
         body_ground_contacts: at.iter().filter(|r| r.body_ground_contact).count(),
+        falls: at.iter().filter(|r| r.fell_at_s.is_some()).count(),
         min_body_height_m: least(at.iter().filter_map(|r| r.min_body_height_m)),
         adjacent_swing_ticks: at.iter().map(|r| r.adjacent_swing_ticks).sum(),
         speed_cv_median: spread(at.iter().filter_map(|r| r.speed_cv).collect()).map(|s| s.median),
@@ -388,6 +395,7 @@ fn healing(faulted: &[&SweepRun], twins: &[&SweepRun]) -> HealingFigures {
             runs: faulted.len(),
             faults: restarts().count(),
             body_ground_contacts: faulted.iter().filter(|r| r.body_ground_contact).count(),
+            falls: faulted.iter().filter(|r| r.fell_at_s.is_some()).count(),
             min_body_height_m: least(faulted.iter().filter_map(|r| r.min_body_height_m)),
             adjacent_swing_ticks: faulted.iter().map(|r| r.adjacent_swing_ticks).sum(),
             fewer_than_three_loaded_feet_ticks: faulted.iter().map(|r| r.stability_measured.support.fewer_than_three_feet_ticks).sum(),

@@ -9,6 +9,7 @@ use schemas::RobotDescription;
 use supervisor::analyse::metrics::Metrics;
 use supervisor::run::in_process;
 use supervisor::run::setup::RunSetup;
+use supervisor::run::stop::{StopRequest, StoppedBy};
 use supervisor::tick::TickMessages;
 
 pub fn hexapod(args: &[&str]) -> Output {
@@ -38,11 +39,11 @@ pub fn default_setup() -> RunSetup {
 /// Walk `setup` for `seconds` in this process; `each_tick` sees every tick's messages.
 pub fn walk_watching(setup: &RunSetup, seconds: f64, mut each_tick: impl FnMut(&TickMessages)) -> Metrics {
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    in_process::run(setup, setup.ticks_for(seconds), |tick| {
+    let ran = in_process::run(setup, setup.ticks_for(seconds), &StopRequest::never(), |tick| {
         each_tick(tick);
         metrics.record(tick);
-    })
-    .expect("no restart beyond the policy");
+    });
+    assert!(matches!(ran.stopped_by, StoppedBy::End), "no restart beyond the policy: {:?}", ran.stopped_by.describe());
     metrics
 }
 

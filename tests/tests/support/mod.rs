@@ -170,17 +170,6 @@ pub fn children_of(pid: u32) -> Vec<(u32, String)> {
         .collect()
 }
 
-/// The processes of process group `group`, however they were started.
-pub fn group_members(group: u32) -> Vec<u32> {
-    let pids = std::fs::read_dir("/proc").unwrap().filter_map(|entry| entry.ok()?.file_name().to_str()?.parse::<u32>().ok());
-    pids.filter(|pid| {
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-        // pid (comm) state ppid pgrp ...: the fields after the command name's parenthesis.
-        stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(2)?.parse::<u32>().ok()) == Some(group)
-    })
-    .collect()
-}
-
 /// Wait until a process has at least `count` children.
 pub fn wait_for_children(pid: u32, count: usize) -> Vec<(u32, String)> {
     let started = Instant::now();

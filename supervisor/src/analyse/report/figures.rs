@@ -58,8 +58,15 @@ fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, PlotErro
 
 /// Stance/swing bars per leg over time (stance dark, the buffers B1/B2 light, swing blank),
 /// faults shaded red, where each leg stepped steadily again after a fault (`steady_again`,
-/// absolute times) as green crosses, the convergence time marked.
-pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, steady_again: &[(LegId, f64)], title: &str) -> PlotResult {
+/// absolute times) as green crosses, the convergence time and a fall marked.
+pub fn gait_diagram(
+    path: &Path,
+    series: &Series,
+    convergence: Option<f64>,
+    steady_again: &[(LegId, f64)],
+    fell_at: Option<f64>,
+    title: &str,
+) -> PlotResult {
     let root = canvas(path)?;
     let end = series.duration().max(1e-3);
     // Row r (L1 first) is centred on y = 5 - r; the legend stands right of the data, in a
@@ -117,6 +124,10 @@ pub fn gait_diagram(path: &Path, series: &Series, convergence: Option<f64>, stea
     if let Some(t) = convergence {
         chart.draw_series(DashedLineSeries::new([(t, -0.5), (t, 5.5)], 8, 5, BLUE.stroke_width(3)))?;
         legend.push((format!("converged at {t:.2} s"), Mark::Line(BLUE.stroke_width(3))));
+    }
+    if let Some(t) = fell_at {
+        chart.draw_series(LineSeries::new([(t, -0.5), (t, 5.5)], BLACK.stroke_width(4)))?;
+        legend.push((format!("FELL at {t:.2} s"), Mark::Line(BLACK.stroke_width(4))));
     }
     let (data_x, data_y) = chart.plotting_area().get_pixel_range();
     legend_beside(&root, (data_x.end + 15, data_y.start), &legend)?;

@@ -100,7 +100,12 @@ fn healed_faults(series: &Series, metrics: &Metrics) -> Vec<HealedFault> {
         .iter()
         .map(|(agent, (from, back))| {
             let until = windows.iter().map(|(_, w)| w.0).find(|&next| next > *back).unwrap_or(series.duration());
-            HealedFault { agent: agent.clone(), down_from_s: *from, back_at_s: *back, healing: Healing::after(metrics.gait(), *back, until) }
+            HealedFault {
+                agent: agent.clone(),
+                down_from_s: *from,
+                back_at_s: *back,
+                healing: Healing::after(metrics.gait(), *back, until),
+            }
         })
         .collect()
 }
@@ -192,13 +197,14 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
         "gait_diagram.png",
         "Gait diagram",
         format!(
-            "Stance (dark) and swing (blank) of every leg; {} with duty factor {}, converged at {} s.{faults}",
+            "Stance (dark) and swing (blank) of every leg; {} with duty factor {}, converged at {} s.{faults}{}",
             m.gait_pattern,
             opt(m.duty_factor, 3),
-            opt(convergence, 2)
+            opt(convergence, 2),
+            m.fell_at_s.map_or(String::new(), |t| format!(" The robot FELL at {t:.2} s (black line)."))
         ),
         states.clone(),
-        &|p| figures::gait_diagram(p, &series, convergence, &steady_again, &title),
+        &|p| figures::gait_diagram(p, &series, convergence, &steady_again, m.fell_at_s, &title),
     )?;
     draw(
         "joints.png",

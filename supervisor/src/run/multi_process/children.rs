@@ -3,11 +3,12 @@
 //! its own (iceoryx2 sees a killed process as dead only once it is reaped), and all stopped
 //! on every way out. An agent placed on another machine is the child of that machine's
 //! host daemon: started and signalled through its [`HostLink`], its exit reported by it,
-//! and otherwise the same to the supervisor.
+//! and otherwise the same to the supervisor. Each local child runs in a process group of its
+//! own, so that signals meant for the supervisor (a terminal's Ctrl-C) reach it alone.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::io::{BufRead, BufReader};
-use std::os::unix::process::ExitStatusExt;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
@@ -99,7 +100,14 @@ impl Children {
     }
 
     /// Start an agent on host `host` (see [`Children::add_host`]).
-    pub fn spawn_remote(&mut self, name: &str, host: usize, binary: &str, launch: &AgentLaunch, extra: Vec<String>) -> Result<u32, RunError> {
+    pub fn spawn_remote(
+        &mut self,
+        name: &str,
+        host: usize,
+        binary: &str,
+        launch: &AgentLaunch,
+        extra: Vec<String>,
+    ) -> Result<u32, RunError> {
         let pid = self.hosts[host].spawn(name, binary, launch, extra)?;
         self.pids.insert(name.to_string(), pid);
         self.running.insert(name.to_string(), pid);
@@ -112,6 +120,9 @@ impl Children {
         command.env(bus::SUPERVISOR_PID_ENV, std::process::id().to_string());
         command.stdin(Stdio::null());
         command.stdout(if read_stdout { Stdio::piped() } else { Stdio::null() });
+        // A group of its own: a terminal's Ctrl-C or hang-up reaches the supervisor alone,
+        // which stops the agents in order (a stop is no fault of theirs).
+        command.process_group(0);
         let mut child: Child = command.spawn().map_err(|source| RunError::Spawn { name: name.to_string(), source })?;
         let pid = child.id();
         if let Some(stdout) = child.stdout.take() {

@@ -27,14 +27,12 @@ mod status;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::process::{Command, ExitStatus};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use physics_agent::miss_causes::MissCounts;
 use runtime::bus::{self, BusError, EventNotifier, Node, Pub, RunPaths, Sub};
 use runtime::latency::LatencyRecorder;
 use runtime::launch::AgentLaunch;
-use physics_agent::miss_causes::MissCounts;
 use schemas::{AgentId, DownCause, Health, LegId, Liveness, Namespace, NoteKind, SupervisionNote};
 
 use self::assembly::{Assembler, Subscriptions};
@@ -44,6 +42,7 @@ use crate::run::control::ControlSocket;
 use crate::run::registry;
 use crate::run::remote::HostLossPolicy;
 use crate::run::setup::RunSetup;
+use crate::run::stop::{StopRequest, StoppedBy};
 use crate::run::supervision::{FaultLog, RestartPolicy};
 use crate::tick::{TickMessages, expected_message_count};
 
@@ -77,6 +76,18 @@ pub struct ProcessFacts {
     pub clock_slipped_us: u64,
     /// CPU time physics' stepping thread spent in the run (us): no run can take less wall time.
     pub physics_thread_cpu_us: u64,
+    /// Whether the run ended at its last tick or was stopped before.
+    pub stopped_by: StoppedBy,
+}
+
+impl ProcessFacts {
+    /// The facts of a run that had to run to its end (a benchmark's), or why it did not.
+    pub fn completed(self) -> Result<ProcessFacts, RunError> {
+        match self.stopped_by.as_error() {
+            Some(stopped) => Err(stopped),
+            None => Ok(self),
+        }
+    }
 }
 
 /// A fresh namespace for one run: process id and time, so parallel runs never collide.
@@ -114,7 +125,7 @@ pub fn run(
     setup: &RunSetup,
     clock: schemas::Clock,
     ticks: u64,
-    stop: &Arc<AtomicBool>,
+    stop: &StopRequest,
     mut on_tick: impl FnMut(&TickMessages),
 ) -> Result<ProcessFacts, RunError> {
     registry::clean_stale();
@@ -267,39 +278,65 @@ impl<'a> Supervisor<'a> {
         bus::notify(&self.physics_inbox, schemas::services::READY_SUPERVISOR)
     }
 
-    /// Read everything until the last tick is assembled and every child has exited.
-    fn supervise(&mut self, stop: &Arc<AtomicBool>, on_tick: &mut dyn FnMut(&TickMessages)) -> Result<ProcessFacts, RunError> {
+    /// Read everything until the last tick is assembled and every child has exited, or until
+    /// the run is stopped: by `stop`, the restart intensity, or a lost host by the placement's
+    /// policy (`facts.stopped_by` says which; the children are stopped by the caller).
+    fn supervise(&mut self, stop: &StopRequest, on_tick: &mut dyn FnMut(&TickMessages)) -> Result<ProcessFacts, RunError> {
         let mut messages = 0;
         let mut finish_sent = false;
         while !(self.next == self.ticks && self.children.running.is_empty()) {
-            if stop.load(Ordering::Relaxed) {
-                return Err(RunError::Interrupted);
+            if let Some(signal) = stop.requested() {
+                self.facts.stopped_by = StoppedBy::Signal(signal);
+                break;
             }
-            bus::wait_events(&self.wake, Duration::from_millis(20))?;
-            self.subscriptions.read_into(&mut self.assembler)?;
-            for note in bus::drain(&self.notes_in)? {
-                self.on_note(note)?;
-            }
-            while let Some(tick) = self.assembler.take(self.next, &self.liveness, self.physics_finished) {
-                messages += tick.message_count();
-                self.assembled(&tick, on_tick)?;
-            }
-            if self.next == self.ticks && !finish_sent {
-                bus::notify(&self.finish, 0)?;
-                finish_sent = true;
-            }
-            while let Some(event) = self.children.try_event() {
-                self.on_child_event(event)?;
-            }
-            self.send_due_continues();
-            for pending in self.control.poll() {
-                self.answer(pending);
+            match self.supervise_once(&mut messages, &mut finish_sent, on_tick) {
+                Ok(()) => {}
+                Err(RunError::RestartIntensity(exceeded)) => {
+                    self.facts.stopped_by = StoppedBy::RestartIntensity(exceeded);
+                    break;
+                }
+                Err(RunError::HostLost { placement }) => {
+                    self.facts.stopped_by = StoppedBy::HostLost { placement };
+                    break;
+                }
+                Err(failure) => return Err(failure),
             }
         }
-        let expected: u64 = (0..self.ticks).map(|t| self.expected_messages(t)).sum();
+        let expected: u64 = (0..self.next).map(|t| self.expected_messages(t)).sum();
         self.facts.dropped = expected.saturating_sub(messages);
         self.facts.faults = self.log.clone();
         Ok(std::mem::take(&mut self.facts))
+    }
+
+    /// One round of supervision: wait for news, assemble the ticks that are complete, hear
+    /// the notes, the children's exits and the control socket.
+    fn supervise_once(
+        &mut self,
+        messages: &mut u64,
+        finish_sent: &mut bool,
+        on_tick: &mut dyn FnMut(&TickMessages),
+    ) -> Result<(), RunError> {
+        bus::wait_events(&self.wake, Duration::from_millis(20))?;
+        self.subscriptions.read_into(&mut self.assembler)?;
+        for note in bus::drain(&self.notes_in)? {
+            self.on_note(note)?;
+        }
+        while let Some(tick) = self.assembler.take(self.next, &self.liveness, self.physics_finished) {
+            *messages += tick.message_count();
+            self.assembled(&tick, on_tick)?;
+        }
+        if self.next == self.ticks && !*finish_sent {
+            bus::notify(&self.finish, 0)?;
+            *finish_sent = true;
+        }
+        while let Some(event) = self.children.try_event() {
+            self.on_child_event(event)?;
+        }
+        self.send_due_continues();
+        for pending in self.control.poll() {
+            self.answer(pending);
+        }
+        Ok(())
     }
 
     /// Messages tick `tick` should hold: the sensors and body state always, a state and a
