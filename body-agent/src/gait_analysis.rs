@@ -20,15 +20,39 @@ pub const PERIOD_TOLERANCE: f64 = 0.05;
 pub const PHASE_TOLERANCE: f64 = 0.05;
 pub const MIN_STEADY_CYCLES: usize = 3;
 
-/// Accumulates per-tick swing flags.
+/// Accumulates per-tick swing flags into step events and running counts: what it keeps grows
+/// with the steps (each leg's lift-off and touch-down times, a [`Checkpoint`] per tick with a
+/// lift-off and per second), not with the ticks, so an hour's walk is a few hundred kB.
 #[derive(Debug, Clone, Default)]
 pub struct GaitRecorder {
     was_swinging: [bool; 6],
-    started: bool,
     lift_offs: [Vec<f64>; 6],
     touch_downs: [Vec<f64>; 6],
-    /// (time, swinging flags) of every tick, for duty factor and overlap queries.
-    ticks: Vec<(f64, [bool; 6])>,
+    /// Time (s) of the first and the last tick recorded.
+    span: Option<(f64, f64)>,
+    /// Over the ticks so far.
+    counts: Counts,
+    adjacent_overlap_ticks: usize,
+    max_swinging: usize,
+    checkpoints: Vec<Checkpoint>,
+}
+
+/// Running counts of a record.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counts {
+    pub ticks: u64,
+    /// Leg-ticks in stance.
+    pub stance: u64,
+}
+
+/// Where a later part of the record may start: the counts before the first tick at or after
+/// `time`. There is one at every tick on which a leg lifted off (the convergence time is one
+/// of those) and at the first tick of every whole second (the warm-up ends at one), so the
+/// figures "from t on" are exact at those times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Checkpoint {
+    pub time: f64,
+    pub before: Counts,
 }
 
 impl GaitRecorder {
@@ -36,20 +60,45 @@ impl GaitRecorder {
         GaitRecorder::default()
     }
 
-    /// Record one tick: which legs are in a swing phase at `time` (s).
-    pub fn record(&mut self, time: f64, swinging: [bool; 6]) {
-        if self.started {
+    /// Record one tick: which legs are in a swing phase at `time` (s). True when the tick is
+    /// a checkpoint (so that callers keeping running figures of their own checkpoint with it).
+    pub fn record(&mut self, time: f64, swinging: [bool; 6]) -> bool {
+        let mut lifted = false;
+        if self.span.is_some() {
             for (leg, (&was, &is)) in self.was_swinging.iter().zip(&swinging).enumerate() {
                 match (was, is) {
-                    (false, true) => self.lift_offs[leg].push(time),
+                    (false, true) => {
+                        self.lift_offs[leg].push(time);
+                        lifted = true;
+                    }
                     (true, false) => self.touch_downs[leg].push(time),
                     _ => {}
                 }
             }
         }
-        self.started = true;
+        let new_second = self.span.is_none_or(|(_, last)| time.floor() > last.floor());
+        let checkpoint = lifted || new_second;
+        if checkpoint {
+            self.checkpoints.push(Checkpoint { time, before: self.counts });
+        }
+        self.span = Some((self.span.map_or(time, |(first, _)| first), time));
         self.was_swinging = swinging;
-        self.ticks.push((time, swinging));
+        let swinging_legs = swinging.iter().filter(|&&x| x).count();
+        self.counts.ticks += 1;
+        self.counts.stance += (6 - swinging_legs) as u64;
+        self.max_swinging = self.max_swinging.max(swinging_legs);
+        if LegId::ALL.into_iter().any(|a| swinging[a.index()] && a.neighbours().into_iter().any(|b| swinging[b.index()])) {
+            self.adjacent_overlap_ticks += 1;
+        }
+        checkpoint
+    }
+
+    /// The counts of the ticks from the first checkpoint at or after `since` (s) to the end;
+    /// `None` if there is none.
+    pub fn counts_since(&self, since: f64) -> Option<Counts> {
+        let at = self.checkpoints.partition_point(|c| c.time < since);
+        let before = self.checkpoints.get(at)?.before;
+        Some(Counts { ticks: self.counts.ticks - before.ticks, stance: self.counts.stance - before.stance })
     }
 
     pub fn lift_offs(&self, leg: LegId) -> &[f64] {
@@ -62,27 +111,19 @@ impl GaitRecorder {
 
     /// Ticks on which two adjacent legs were both swinging.
     pub fn adjacent_overlap_ticks(&self) -> usize {
-        self.ticks
-            .iter()
-            .filter(|(_, swinging)| {
-                LegId::ALL.into_iter().any(|a| swinging[a.index()] && a.neighbours().into_iter().any(|b| swinging[b.index()]))
-            })
-            .count()
+        self.adjacent_overlap_ticks
     }
 
     /// The largest number of legs swinging on one tick.
     pub fn max_swinging(&self) -> usize {
-        self.ticks.iter().map(|(_, s)| s.iter().filter(|&&x| x).count()).max().unwrap_or(0)
+        self.max_swinging
     }
 
-    /// Fraction of leg-ticks in stance from `since` (s) on; `None` without ticks.
+    /// Fraction of leg-ticks in stance from the first checkpoint at or after `since` (s) on
+    /// (exact at a lift-off and at a whole second); `None` without ticks there.
     pub fn duty_factor(&self, since: f64) -> Option<f64> {
-        let window: Vec<_> = self.ticks.iter().filter(|(t, _)| *t >= since).collect();
-        if window.is_empty() {
-            return None;
-        }
-        let stance: usize = window.iter().map(|(_, s)| s.iter().filter(|&&x| !x).count()).sum();
-        Some(stance as f64 / (6 * window.len()) as f64)
+        let window = self.counts_since(since).filter(|c| c.ticks > 0)?;
+        Some(window.stance as f64 / (6 * window.ticks) as f64)
     }
 
     /// The cycle of L1 (from one of its lift-offs to the next) that `t` falls in.
@@ -119,7 +160,7 @@ impl GaitRecorder {
 
     /// Start of the last third of the record, over which steady values are taken.
     fn tail_start(&self) -> Option<f64> {
-        let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);
+        let (first, last) = self.span?;
         Some(last - (last - first) / 3.0)
     }
 
@@ -196,7 +237,7 @@ impl GaitRecorder {
 
     /// When the gait converged (see the module docs); `None` if it did not.
     pub fn convergence_time(&self) -> Option<f64> {
-        let (&(first, _), &(last, _)) = (self.ticks.first()?, self.ticks.last()?);
+        let (first, last) = self.span?;
         let tail_start = self.tail_start()?;
         let steady_period = self.steady_period()?;
 

@@ -3,12 +3,14 @@
 //! multi-process runs, since both produce the same messages.
 
 use crate::analyse::digest::Digest;
+use crate::analyse::moments::Moments;
 use crate::tick::TickMessages;
 use body_agent::gait_analysis::{GaitPattern, GaitRecorder};
 use body_agent::odometry::Odometry;
 use body_agent::stability::{StabilityRecord, centre_of_pressure, polygon_margin};
 use leg_agent::kinematics::LegKinematics;
 use physics_agent::Terrain;
+use runtime::latency::{LatencyRecorder, Series};
 use schemas::{LegPhase, RobotDescription};
 
 /// Speed statistics start after this warm-up (s): the robot starts from rest.
@@ -93,8 +95,15 @@ pub struct Metrics {
     gait: GaitRecorder,
     start: Option<[f64; 3]>,
     start_yaw: f64,
-    /// (time, forward position along the start heading, forward speed).
-    track: Vec<(f64, f64, f64)>,
+    ticks: u64,
+    /// (time, forward position along the start heading) of the first tick after the warm-up
+    /// and of the last tick.
+    after_warm_up: Option<(f64, f64)>,
+    last_position: Option<(f64, f64)>,
+    /// The forward speed's running moments, and their values at each of the gait's
+    /// checkpoints (for the speed's variation from convergence on).
+    speed: Moments,
+    speed_at_checkpoints: Vec<(f64, Moments)>,
     last_state: Option<schemas::BodyState>,
     /// Over the run, each figure of [`TickStability`].
     planned: StabilityRecord,
@@ -113,9 +122,11 @@ pub struct Metrics {
     max_joint_speed: f64,
     pub messages: u64,
     digest: Digest,
-    /// Per leg and tick: publish time of the command minus that of its sensors (ns), where
-    /// the messages carry publish times (multi-process runs).
-    reaction_ns: Vec<u64>,
+    /// Per leg and tick: publish time of the command minus that of its sensors, where the
+    /// messages carry publish times (multi-process runs): a histogram (three significant
+    /// digits), the exact maximum beside it.
+    reaction: LatencyRecorder,
+    reaction_max_ns: u64,
     odometry: Odometry,
 }
 
@@ -126,7 +137,11 @@ impl Metrics {
             gait: GaitRecorder::new(),
             start: None,
             start_yaw: 0.0,
-            track: Vec::new(),
+            ticks: 0,
+            after_warm_up: None,
+            last_position: None,
+            speed: Moments::default(),
+            speed_at_checkpoints: Vec::new(),
             last_state: None,
             planned: StabilityRecord::default(),
             measured: StabilityRecord::default(),
@@ -142,7 +157,8 @@ impl Metrics {
             max_joint_speed: 0.0,
             messages: 0,
             digest: Digest::default(),
-            reaction_ns: Vec::new(),
+            reaction: LatencyRecorder::new(),
+            reaction_max_ns: 0,
             odometry: Odometry::new(),
         }
     }
@@ -157,7 +173,11 @@ impl Metrics {
         }
         let heading = [self.start_yaw.cos(), self.start_yaw.sin()];
         let forward = (body.position[0] - start[0]) * heading[0] + (body.position[1] - start[1]) * heading[1];
-        self.track.push((time, forward, forward_speed(body)));
+        self.ticks += 1;
+        if time >= WARM_UP && self.after_warm_up.is_none() {
+            self.after_warm_up = Some((time, forward));
+        }
+        self.last_position = Some((time, forward));
         let [x, y, z] = body.position;
         self.min_body_height = self.min_body_height.min(z - self.terrain.height_at(x, y));
         let tilt = tilt_of(body.orientation);
@@ -173,7 +193,12 @@ impl Metrics {
         }
         self.record_stability(tick);
         // A leg that is down does not swing: it takes no steps.
-        self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing())));
+        if self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing()))) {
+            self.speed_at_checkpoints.push((time, self.speed));
+        }
+        if time >= WARM_UP {
+            self.speed.add(forward_speed(body));
+        }
         self.odometry.update(&tick.leg_states);
         let velocities = tick.sensors.map(|s| s.joint_velocity);
         if let (true, Some(previous)) = (time >= WARM_UP, self.previous_joint_velocity) {
@@ -189,7 +214,9 @@ impl Metrics {
         for (sensors, command) in tick.sensors.iter().zip(&tick.leg_commands) {
             let Some(command) = command else { continue };
             if sensors.stamp.publish_ns > 0 && command.stamp.publish_ns >= sensors.stamp.publish_ns {
-                self.reaction_ns.push(command.stamp.publish_ns - sensors.stamp.publish_ns);
+                let reaction = command.stamp.publish_ns - sensors.stamp.publish_ns;
+                self.reaction.record(Series::Reaction, reaction);
+                self.reaction_max_ns = self.reaction_max_ns.max(reaction);
             }
         }
     }
@@ -202,16 +229,11 @@ impl Metrics {
     }
 
     /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its
-    /// command, as (median, 99th percentile, maximum) in microseconds; `None` without
-    /// publish times (in-process runs).
+    /// command, as (median, 99th percentile, maximum) in microseconds (the percentiles to
+    /// three significant digits); `None` without publish times (in-process runs).
     pub fn reaction_time_us(&self) -> Option<(f64, f64, f64)> {
-        if self.reaction_ns.is_empty() {
-            return None;
-        }
-        let mut sorted = self.reaction_ns.clone();
-        sorted.sort_unstable();
-        let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize] as f64 / 1e3;
-        Some((at(0.5), at(0.99), at(1.0)))
+        let percentiles = self.reaction.percentiles(Series::Reaction)?;
+        Some((percentiles.p50_us, percentiles.p99_us, self.reaction_max_ns as f64 / 1e3))
     }
 
     /// Digest of every message so far (see [`Digest`]).
@@ -224,12 +246,12 @@ impl Metrics {
     }
 
     pub fn sim_time(&self) -> f64 {
-        self.track.len() as f64 * self.period
+        self.ticks as f64 * self.period
     }
 
     /// Ticks recorded.
     pub fn ticks(&self) -> u64 {
-        self.track.len() as u64
+        self.ticks
     }
 
     /// Forward distance (m) as the stance legs' kinematic odometry estimates it.
@@ -238,7 +260,7 @@ impl Metrics {
     }
 
     pub fn distance(&self) -> f64 {
-        self.track.last().map_or(0.0, |t| t.1)
+        self.last_position.map_or(0.0, |(_, forward)| forward)
     }
 
     /// Lateral displacement (m, across the start heading) and heading change (deg).
@@ -257,24 +279,20 @@ impl Metrics {
 
     /// Mean forward speed after the warm-up: displacement over time.
     pub fn mean_speed(&self) -> Option<f64> {
-        let after: Vec<_> = self.track.iter().filter(|t| t.0 >= WARM_UP).collect();
-        match (after.first(), after.last()) {
+        match (self.after_warm_up, self.last_position) {
             (Some(a), Some(b)) if b.0 > a.0 => Some((b.1 - a.1) / (b.0 - a.0)),
             _ => None,
         }
     }
 
     /// Coefficient of variation of the forward speed sampled each tick, from convergence on
-    /// (from the warm-up if the gait did not converge).
+    /// (from the warm-up if the gait did not converge): the running moments since the gait's
+    /// checkpoint at that time.
     pub fn speed_cv(&self) -> Option<f64> {
         let since = self.gait.convergence_time().unwrap_or(WARM_UP).max(WARM_UP);
-        let speeds: Vec<f64> = self.track.iter().filter(|t| t.0 >= since).map(|t| t.2).collect();
-        if speeds.len() < 2 {
-            return None;
-        }
-        let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
-        let variance = speeds.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (speeds.len() - 1) as f64;
-        (mean.abs() > 1e-9).then(|| variance.sqrt() / mean.abs())
+        let at = self.speed_at_checkpoints.partition_point(|(time, _)| *time < since);
+        let (_, before) = self.speed_at_checkpoints.get(at)?;
+        self.speed.since(before).coefficient_of_variation()
     }
 
     pub fn convergence_time(&self) -> Option<f64> {

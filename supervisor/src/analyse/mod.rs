@@ -5,6 +5,7 @@
 
 pub mod digest;
 pub mod metrics;
+pub mod moments;
 pub mod report;
 pub mod restarts;
 pub mod summary;
