@@ -1,14 +1,16 @@
 //! What the pieces of one control tick cost, on the default robot walking the free gait:
 //! the analytic IK of one leg, one leg controller step, one physics step, the physics of one
 //! control period (5 ms simulated) with today's step and with the 1 ms step used before
-//! 2026-12-21, one whole tick of the in-process harness (physics, six legs, the body), and
-//! the recorder's encoding of one tick (every message, health and the frame transforms).
+//! 2026-12-21, one whole tick of the in-process harness (physics, six legs, the body), the
+//! recorder's encoding of one tick (every message, health and the frame transforms), and
+//! the ground's tiles on rough ground (a period's share of sampling ahead; four at once).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use leg_agent::kinematics::LegKinematics;
 use leg_agent::{LegController, LegInputs};
 use nalgebra::Vector3;
-use physics_agent::Terrain;
+use physics_agent::terrain::{self, Grid};
+use physics_agent::{Terrain, ground};
 use schemas::{LegId, RobotDescription};
 use supervisor::observe::record::Recorder;
 use supervisor::run::identity::RunIdentity;
@@ -82,7 +84,28 @@ fn step_cost(c: &mut Criterion) {
     let directory = tempfile::tempdir().unwrap();
     let identity = RunIdentity::in_process("free".into(), "nominal", 0, 0.1, &robot, &Terrain::flat());
     let mut recorder = Recorder::create(&directory.path().join("bench.mcap"), &robot, &Terrain::flat(), &identity).unwrap();
-    c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick).unwrap()));
+    c.bench_function("recorder: encode and write one tick", |b| b.iter(|| recorder.record(&tick)));
+
+    // The ground ahead of a robot on rough ground: what one control period spends sampling
+    // the next tiles, and what the four tiles around a body cost when it outran them.
+    let rough: Terrain = "rough:0.02,0.3,1".parse().unwrap();
+    let tile_points = (ground::TILE_CELLS + 1) as usize;
+    c.bench_function("terrain: one period's sampling ahead (8 columns of a 2 m tile, rough)", |b| {
+        b.iter_batched(
+            || Grid::unsampled([0, 0], tile_points, terrain::PHYSICS_CELL),
+            |mut grid| grid.sample_columns(&rough, 8),
+            BatchSize::SmallInput,
+        )
+    });
+    let setup = RunSetup { terrain: rough.clone(), ..self::setup() };
+    let mut harness = InProcess::new(&setup);
+    let mut far = 0.0;
+    c.bench_function("terrain: four tiles at once (a body 10 m on: sampled, built, inserted)", |b| {
+        b.iter(|| {
+            far += 10.0;
+            harness.physics.world.place_ground_around([far, 0.0]);
+        })
+    });
 }
 
 criterion_group! {

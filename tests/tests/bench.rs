@@ -172,3 +172,26 @@ fn bench_latency_refuses_a_spin_budget_of_zero_before_running() {
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("--spin-us"));
 }
+
+/// A short soak: the kills it injects, how each healed, each process sampled, nothing left
+/// behind (the hour's figures are in docs/performance.md, not here: long runs are benchmarks).
+#[test]
+fn bench_soak_samples_every_process_and_accounts_for_every_kill() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("soak.json");
+    let output =
+        hexapod().args(["bench", "soak", "--duration", "13", "--every", "4", "--sample-every", "1", "--json"]).arg(&path).output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let soak = &serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&path).unwrap()).unwrap()["soak"];
+    assert_eq!(soak["stopped_by"], "end");
+    let each = soak["faults"]["each"].as_array().unwrap();
+    let named: Vec<&str> = each.iter().map(|f| f[0].as_str().unwrap()).collect();
+    assert_eq!(named, ["kill L1 at 4.000 s", "kill L2 at 8.000 s"], "a kill every 4 s, none in the last 4 s");
+    let processes = soak["processes"].as_object().unwrap();
+    for name in ["supervisor", "physics", "body", "L1", "L2", "L3", "R1", "R2", "R3"] {
+        assert!(processes[name]["rss_max_mb"].as_f64().unwrap() > 1.0, "{name}: {}", processes[name]);
+    }
+    assert_eq!(processes["L1"]["incarnations"], 2, "L1 was killed once and came back");
+    assert!(soak["samples"].as_array().unwrap().len() >= 13);
+    assert_eq!(soak["leftovers"], serde_json::json!({"processes": [], "shared_memory": [], "files": []}));
+}

@@ -1,6 +1,6 @@
 //! Every way out of a run writes its summary and a finished recording: SIGINT, SIGTERM and
 //! SIGHUP to the supervisor, SIGINT to its whole process group (a terminal's Ctrl-C), in
-//! both modes. (A full disk: `recording.rs`.)
+//! both modes; Ctrl-Z and `fg` pause and resume a whole run. (A full disk: `recording.rs`.)
 
 mod support;
 
@@ -110,4 +110,45 @@ fn sighup_to_the_supervisor_stops_an_in_process_run_in_order() {
 #[test]
 fn ctrl_c_to_the_whole_group_stops_an_in_process_run_in_order() {
     stopped_by(Signal::SIGINT, Target::Group, true);
+}
+
+/// The state letter of a process in /proc (`T`: stopped).
+fn state(pid: u32) -> char {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next()).unwrap_or('?')
+}
+
+/// A terminal's Ctrl-Z (SIGTSTP to the job's group) reaches the supervisor alone, which stops
+/// its agents and then itself; `fg` (SIGCONT) resumes them all: nobody is restarted and the
+/// lockstep run is the run without the pause.
+#[test]
+fn ctrl_z_pauses_the_whole_multi_process_run_and_fg_resumes_it() {
+    let dir = scratch();
+    let config = support::patient_config(&dir);
+    let args = ["run", "--init", "random", "--seed", "4", "--duration", "8", "--config", config.to_str().unwrap()];
+    let summary_path = dir.path().join("paused.json");
+    let child = hexapod()
+        .args(args)
+        .arg("--summary")
+        .arg(&summary_path)
+        .process_group(0)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let supervisor = child.id();
+    let agents = wait_for_children(supervisor, 8);
+    support::await_sim_time(supervisor, 0.5);
+    killpg(Pid::from_raw(supervisor as i32), Signal::SIGTSTP).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let states: Vec<(u32, char)> = std::iter::once(supervisor).chain(agents.iter().map(|(pid, _)| *pid)).map(|p| (p, state(p))).collect();
+    assert!(states.iter().all(|(_, s)| *s == 'T'), "not every process of the run is stopped: {states:?}");
+    std::thread::sleep(Duration::from_secs(2));
+    killpg(Pid::from_raw(supervisor as i32), Signal::SIGCONT).unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let paused: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    assert_eq!(paused["restarts"], serde_json::json!([]), "{}", String::from_utf8_lossy(&output.stderr));
+    let (_, reference) = support::run_summary(&[&args[..], &["--in-process"]].concat(), &dir, "in-process.json");
+    assert_eq!(paused["message_digest"], reference["message_digest"]);
 }

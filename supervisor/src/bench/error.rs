@@ -23,6 +23,11 @@ pub enum BenchError {
     Link(#[from] LinkError),
     #[error(transparent)]
     Binary(#[from] FindBinaryError),
+    /// The soak's kills do not fit its run.
+    #[error("the soak's faults: {0}")]
+    Schedule(#[from] crate::run::faults::ScheduleError),
+    #[error(transparent)]
+    Record(#[from] crate::observe::record::RecordError),
     #[error("cannot start {binary}: {source}")]
     Spawn { binary: PathBuf, source: std::io::Error },
     #[error("cannot pin pid {pid} to CPU {cpu}: {source}")]

@@ -9,6 +9,7 @@ pub mod latency;
 pub mod live;
 pub mod machine;
 pub mod realtime;
+pub mod soak;
 pub mod throughput;
 
 pub use error::BenchError;

@@ -7,10 +7,11 @@ use std::time::Duration;
 use clap::{Args, Subcommand};
 use leg_agent::workspace::load_checked_robot;
 use runtime::latency::Series;
+use schemas::Clock;
 use serde_json::json;
 use supervisor::bench::figures::{CdfCurve, latency_cdf_figure};
 use supervisor::bench::machine::Machine;
-use supervisor::bench::{latency, live, realtime, throughput};
+use supervisor::bench::{latency, live, realtime, soak, throughput};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::stop::StopRequest;
 
@@ -34,6 +35,51 @@ pub enum BenchCommand {
     /// What the live Foxglove view costs a lockstep run: the same multi-process run without
     /// it, serving it with no client, and serving a client that reads every channel.
     Live(LiveArgs),
+    /// A long multi-process walk at 0.1 m/s with a kill every few seconds, rotating over the
+    /// six legs and the body: each process's resident memory and open files over time, what
+    /// the run leaves behind, each fault's reconvergence, contacts and falls.
+    Soak(SoakArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SoakArgs {
+    /// Simulated duration (s); on the realtime clock, as much wall time.
+    #[arg(long, default_value_t = 600.0, allow_negative_numbers = true, value_parser = values::duration)]
+    duration: f64,
+    /// A kill every this many simulated seconds (s).
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true, value_parser = kill_interval)]
+    every: f64,
+    /// Sample the processes every this many simulated seconds (s).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true, value_parser = sample_interval)]
+    sample_every: f64,
+    /// lockstep or realtime.
+    #[arg(long, default_value = "lockstep", value_parser = |s: &str| s.parse::<Clock>())]
+    clock: Clock,
+    /// Also record the run to this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Also write the results (every sample included) as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
+}
+
+/// A kill interval: long enough for a restart (0.25 s) and a step after it, at most an hour.
+fn kill_interval(text: &str) -> Result<f64, String> {
+    let value = values::finite(text)?;
+    if !(1.0..=3600.0).contains(&value) {
+        return Err(format!("{value} s is outside the allowed 1 to 3600 s between kills"));
+    }
+    Ok(value)
+}
+
+fn sample_interval(text: &str) -> Result<f64, String> {
+    let value = values::finite(text)?;
+    if !(0.1..=600.0).contains(&value) {
+        return Err(format!("{value} s is outside the allowed 0.1 to 600 s between samples"));
+    }
+    Ok(value)
 }
 
 #[derive(Debug, Args)]
@@ -91,6 +137,7 @@ pub struct BenchArgs {
 
 pub fn run(command: BenchCommand, config: Option<&Path>) -> Result<(), Failure> {
     match command {
+        BenchCommand::Soak(args) => soak(&args, config),
         BenchCommand::Throughput(args) => {
             let (mut setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json], config)?;
             args.tick_schedule.apply_to(&mut setup.robot);
@@ -224,6 +271,81 @@ fn latency(args: &LatencyArgs, config: Option<&Path>) -> Result<(), Failure> {
         write_json(path, &document)?;
     }
     Ok(())
+}
+
+fn soak(args: &SoakArgs, config: Option<&Path>) -> Result<(), Failure> {
+    let (setup, ticks, stop) = prepare(args.duration, args.seed, &[&args.json, &args.record], config)?;
+    let options = soak::SoakOptions { every_s: args.every, sample_every_s: args.sample_every, clock: args.clock };
+    eprintln!("running: soak, {} s simulated, {} clock, a kill every {} s", args.duration, args.clock.as_str(), args.every);
+    let result = soak::measure(&setup, ticks, &options, args.record.as_deref(), &stop, |what| eprintln!("soak: {what}"))?;
+    let f = &result.faults;
+    let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.2}"));
+    let mut rows = vec![
+        (
+            "run".to_string(),
+            format!(
+                "free gait from a random start (seed {}), 0.1 m/s, {:.0} s simulated in {:.0} s wall, {} clock, stopped by {}",
+                args.seed, result.sim_time_s, result.wall_time_s, result.clock, result.stopped_by
+            ),
+        ),
+        (
+            "faults".to_string(),
+            format!(
+                "{} kills (every {} s over six legs and the body); {} reconverged before the next, in cycles p50 {}, p95 {}, max {}",
+                f.injected,
+                result.kill_every_s,
+                f.reconverged,
+                opt(f.cycles_p50),
+                opt(f.cycles_p95),
+                opt(f.cycles_max)
+            ),
+        ),
+        (
+            "body".to_string(),
+            format!(
+                "{:.1} m walked; {}; {}",
+                result.distance_m,
+                if result.body_ground_contact { "TOUCHED THE GROUND" } else { "never touched the ground" },
+                result.fell_at_s.map_or("no fall".to_string(), |t| format!("FELL at {t:.2} s"))
+            ),
+        ),
+    ];
+    for (name, p) in &result.processes {
+        rows.push((
+            format!("process {name}"),
+            format!(
+                "RSS {:.1} -> {:.1} MB (max {:.1}), growth {}, fds {}..{}, {} incarnation(s)",
+                p.rss_first_mb,
+                p.rss_last_mb,
+                p.rss_max_mb,
+                p.rss_growth_mb_per_hour.map_or("n/a (lived < 10 min)".into(), |g| format!("{g:+.2} MB per simulated hour")),
+                p.fds_min,
+                p.fds_max,
+                p.incarnations
+            ),
+        ));
+    }
+    let left = &result.leftovers;
+    rows.push((
+        "left behind".to_string(),
+        if left.is_empty() {
+            "nothing (processes, /dev/shm, /tmp/iceoryx2, run directory)".to_string()
+        } else {
+            format!("{} processes, {:?}, {:?}", left.processes.len(), left.shared_memory, left.files)
+        },
+    ));
+    rows.push(("messages".to_string(), {
+        let c = &result.leg_deadline_miss_causes;
+        format!(
+            "{} dropped, {} deadline misses (legs: physics late {}, leg late {}, leg skipped {}, leg down {})",
+            result.messages_dropped, result.deadline_misses, c.physics_late, c.agent_late, c.agent_skipped, c.agent_down
+        )
+    }));
+    if let Some(mb) = result.recording_mb {
+        rows.push(("recording".to_string(), format!("{mb:.1} MB, finished: {}", result.recording_finished.unwrap_or(false))));
+    }
+    let rows: Vec<(&str, String)> = rows.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+    report(&args.json, "soak", rows, &result)
 }
 
 fn write_json(path: &Path, document: &serde_json::Value) -> Result<(), Failure> {

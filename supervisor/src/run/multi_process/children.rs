@@ -19,6 +19,7 @@ use runtime::bus::{self, RunPaths};
 use runtime::launch::AgentLaunch;
 
 use crate::run::RunError;
+use crate::run::multi_process::job_control::JobControl;
 use crate::run::remote::link::{HostCallbacks, HostLink};
 use crate::run::remote::placement::HostPlacement;
 
@@ -46,6 +47,8 @@ pub struct Children {
     remote: BTreeMap<String, usize>,
     /// Hosts whose liveliness token went away.
     lost: BTreeSet<usize>,
+    /// Ctrl-Z and `fg` for the local children (`None` if the signals could not be taken).
+    job_control: Option<JobControl>,
 }
 
 impl Children {
@@ -60,6 +63,7 @@ impl Children {
             hosts: Vec::new(),
             remote: BTreeMap::new(),
             lost: BTreeSet::new(),
+            job_control: JobControl::start().ok(),
         }
     }
 
@@ -135,8 +139,15 @@ impl Children {
         }
         let sender = self.sender.clone();
         let owned = name.to_string();
+        let paused = self.job_control.as_ref().map(JobControl::children);
+        if let Some(paused) = &paused {
+            paused.lock().expect("no panic holds the lock").insert(pid);
+        }
         std::thread::spawn(move || {
             let status = child.wait();
+            if let Some(paused) = paused {
+                paused.lock().expect("no panic holds the lock").remove(&pid);
+            }
             let _ = sender.send(Event::Exited { name: owned, pid, status, at_ns: bus::monotonic_ns() });
         });
         self.pids.insert(name.to_string(), pid);

@@ -15,13 +15,15 @@
 //! at the tick physics fixed. More restarts than the restart intensity allows stop the run.
 //! Physics dying ends the run with an error naming it.
 //!
-//! Modules: `children` (spawn, reap, stop), `assembly` (the recorder's view, tick by tick),
+//! Modules: `children` (spawn, reap, stop; `job_control`: Ctrl-Z and fg carried over to
+//! them), `assembly` (the recorder's view, tick by tick),
 //! `injection` (faults and restarts), `status` (the control socket's requests); this file
 //! is the run itself: start, the supervision loop, physics' notes, children's exits.
 
 mod assembly;
 mod children;
 mod injection;
+mod job_control;
 mod status;
 
 use std::collections::{BTreeMap, BTreeSet};
