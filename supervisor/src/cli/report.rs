@@ -24,10 +24,8 @@ pub struct ReportArgs {
 pub fn run(args: ReportArgs) -> Result<(), Failure> {
     check_output_dir(&args.out)?;
     let bar = progress_bar();
-    let progress = |read: u64, total: Option<u64>| {
-        if let Some(total) = total {
-            bar.set_length(total);
-        }
+    let progress = |read: u64, total: u64| {
+        bar.set_length(total);
         bar.set_position(read);
     };
     let recording = Recording::read(&args.recording, &progress)?;
@@ -58,7 +56,7 @@ fn progress_bar() -> ProgressBar {
     }
     let bar = ProgressBar::new(0);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} reading [{bar:40}] {pos}/{len} messages {msg}")
+        ProgressStyle::with_template("{spinner} reading [{bar:40}] {bytes}/{total_bytes} {msg}")
             .expect("a valid template")
             .progress_chars("=> "),
     );

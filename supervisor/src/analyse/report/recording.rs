@@ -1,13 +1,16 @@
 //! A recording read back into the messages of each tick, as the run produced them.
 //!
-//! One pass over the file's records (chunks unpacked), so it also reads a file that was cut
-//! off (a killed supervisor) or repaired by `hexapod recover`: it keeps every tick whose
+//! One pass over the file's records as a stream (chunks unpacked as they come; the file is
+//! never held in memory whole), so it also reads a file that was cut off (a killed
+//! supervisor, a full disk) or repaired by `hexapod recover`: it keeps every tick whose
 //! messages read back in full. Ticks are grouped by log time (tick x control period).
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
 use runtime::wire::{DecodeError, WireMessage};
 use schemas::{BodyCommand, BodyState, Health, LegCommand, LegId, LegSensors, LegState, RobotDescription};
 
@@ -110,18 +113,22 @@ pub enum RecordingError {
     NoCompleteTick { path: PathBuf },
 }
 
+/// How much of the file is read at a time (bytes); the reader asks for more where a record
+/// is larger.
+const READ_AT_ONCE: usize = 1 << 20;
+
 fn decode<T: WireMessage>(topic: &str, data: &[u8]) -> Result<T, RecordingError> {
     T::decode(data).map_err(|source| RecordingError::Decode { topic: topic.to_string(), source })
 }
 
 impl Recording {
-    /// Read `path`; `progress(messages_read, messages_in_file)` is called now and then (the
-    /// total is known only when the file has its summary section).
-    pub fn read(path: &Path, progress: &dyn Fn(u64, Option<u64>)) -> Result<Recording, RecordingError> {
-        let bytes = std::fs::read(path).map_err(|source| RecordingError::Read { path: path.to_path_buf(), source })?;
-        let total = mcap::Summary::read(&bytes).ok().flatten().and_then(|s| s.stats.map(|stats| stats.message_count));
-        let records = mcap::read::ChunkFlattener::new(&bytes)
-            .map_err(|e| RecordingError::NotMcap { path: path.to_path_buf(), why: e.to_string() })?;
+    /// Read `path`; `progress(bytes_read, bytes_in_file)` is called now and then.
+    pub fn read(path: &Path, progress: &dyn Fn(u64, u64)) -> Result<Recording, RecordingError> {
+        let failed_read = |source| RecordingError::Read { path: path.to_path_buf(), source };
+        let mut file = std::fs::File::open(path).map_err(failed_read)?;
+        let total = file.metadata().map_err(failed_read)?.len();
+        let mut reader = LinearReader::new();
+        let mut bytes_read = 0u64;
 
         let mut topics_by_channel: BTreeMap<u16, String> = BTreeMap::new();
         // The metadata record comes first (the recorder writes it before any message); without
@@ -135,9 +142,18 @@ impl Recording {
             Some(done) => ticks.push(done),
             None => incomplete_ticks += 1,
         };
-        for record in records {
-            let record = match record {
-                Ok(record) => record,
+        while let Some(event) = reader.next_event() {
+            let record = match event.and_then(|event| match event {
+                LinearReadEvent::ReadRequest(need) => Ok(Err(need)),
+                LinearReadEvent::Record { opcode, data } => mcap::parse_record(opcode, data).map(Ok),
+            }) {
+                Ok(Ok(record)) => record,
+                Ok(Err(need)) => {
+                    let read = file.read(reader.insert(need.max(READ_AT_ONCE))).map_err(failed_read)?;
+                    reader.notify_read(read);
+                    bytes_read += read as u64;
+                    continue;
+                }
                 Err(e) => {
                     cut_short = Some(e.to_string());
                     break;
@@ -153,7 +169,7 @@ impl Recording {
                 Record::Message { header, data } => {
                     read += 1;
                     if read.is_multiple_of(20_000) {
-                        progress(read, total);
+                        progress(bytes_read, total);
                     }
                     let Some(topic) = topics_by_channel.get(&header.channel_id) else {
                         continue;
@@ -190,7 +206,7 @@ impl Recording {
         if let Some((at, partial)) = current.take() {
             finish(at, partial, &mut ticks);
         }
-        progress(read, total);
+        progress(bytes_read, total);
 
         if ticks.is_empty() {
             return Err(match cut_short {
