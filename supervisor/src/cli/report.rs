@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use supervisor::analyse::report::recording::Recording;
 use supervisor::analyse::report::write_report;
 
 use crate::cli::failure::Failure;
@@ -28,9 +27,7 @@ pub fn run(args: ReportArgs) -> Result<(), Failure> {
         bar.set_length(total);
         bar.set_position(read);
     };
-    let recording = Recording::read(&args.recording, &progress)?;
-    bar.set_message("drawing");
-    let report = write_report(&args.recording, &recording, &args.out)?;
+    let (recording, report) = write_report(&args.recording, &args.out, &progress)?;
     bar.finish_and_clear();
     if !recording.robot_recorded {
         eprintln!("warning: {} carries no robot description; the built-in robot was assumed", args.recording.display());

@@ -1,12 +1,14 @@
 //! `hexapod report`: figures, a summary and a page from any recording of ours.
 //!
-//! - [`recording`]: the file read back into the messages of each tick;
-//! - [`series`]: the per-tick time series the figures draw;
+//! - [`recording`]: the file read back, as a stream, into the messages of each tick;
+//! - [`series`]: the time series the figures draw (every tick up to 300 s, then every
+//!   other one, halving again as the run goes on);
 //! - [`figures`]: one function per PNG;
 //! - [`page`]: the page, `index.html`.
 //!
-//! The summary is recomputed by the same [`Metrics`] a run uses, fed the recorded ticks, so
-//! on every field both have it equals the run's own summary.
+//! The summary is recomputed by the same [`Metrics`] a run uses, fed the recorded ticks as
+//! they are read, so on every field both have it equals the run's own summary. Nothing holds
+//! every tick: an hour's recording is reported in bounded memory.
 
 pub mod figures;
 pub mod page;
@@ -27,7 +29,7 @@ use page::Figure;
 use physics_agent::Terrain;
 use recording::Recording;
 use schemas::LegId;
-use series::Series;
+use series::{Series, SeriesBuilder};
 
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -41,11 +43,17 @@ pub enum ReportError {
     Terrain { recording: PathBuf, terrain: String, why: String },
     #[error("cannot draw {path}: {source}")]
     Draw { path: PathBuf, source: PlotError },
+    #[error(transparent)]
+    Recording(#[from] recording::RecordingError),
 }
 
 impl ReportError {
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, ReportError::Terrain { .. })
+        match self {
+            // The recording named by the user cannot be read: bad input.
+            ReportError::Terrain { .. } | ReportError::Recording(_) => true,
+            _ => false,
+        }
     }
 }
 
@@ -123,25 +131,39 @@ pub struct Report {
     pub skipped: Vec<(String, String)>,
     pub summary: PathBuf,
     pub page: PathBuf,
-    pub ticks: usize,
+    pub ticks: u64,
 }
 
-/// Write the report of `recording` into `out` (created if missing).
-pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<Report, ReportError> {
-    std::fs::create_dir_all(out).map_err(|source| ReportError::Create { path: out.to_path_buf(), source })?;
-    let terrain = match &recording.run {
+/// The ground a recording's run walked on (flat for recordings from before terrain).
+fn terrain_of(run: &Option<RunIdentity>, input: &Path) -> Result<Terrain, ReportError> {
+    match run {
         Some(run) => run.terrain.parse::<Terrain>().map_err(|why| ReportError::Terrain {
             recording: input.to_path_buf(),
             terrain: run.terrain.clone(),
             why: why.to_string(),
-        })?,
-        None => Terrain::flat(),
-    };
-    let mut metrics = Metrics::new(&recording.robot, &terrain);
-    for tick in &recording.ticks {
-        metrics.record(tick);
+        }),
+        None => Ok(Terrain::flat()),
     }
-    let series = Series::of(recording, &terrain);
+}
+
+/// Read the recording `input` as a stream and write its report into `out` (created if
+/// missing); `progress(bytes_read, bytes_in_file)` hears the reading. The summary's figures
+/// are running figures and the series are bounded ([`series::MAX_POINTS`]), so memory does
+/// not grow with the recording's length.
+pub fn write_report(input: &Path, out: &Path, progress: &dyn Fn(u64, u64)) -> Result<(Recording, Report), ReportError> {
+    std::fs::create_dir_all(out).map_err(|source| ReportError::Create { path: out.to_path_buf(), source })?;
+    let mut built: Option<Result<(Metrics, SeriesBuilder), ReportError>> = None;
+    let recording = Recording::read(input, progress, &mut |run, robot, tick| {
+        let state = built.get_or_insert_with(|| {
+            terrain_of(run, input).map(|terrain| (Metrics::new(robot, &terrain), SeriesBuilder::new(robot, &terrain)))
+        });
+        if let Ok((metrics, series)) = state {
+            metrics.record(tick);
+            series.push(tick);
+        }
+    })?;
+    let (metrics, series) = built.expect("a recording without a complete tick is an error")?;
+    let series = series.finish();
     let summary = RecordingSummary {
         recording: input.display().to_string(),
         run: recording.run.clone(),
@@ -272,13 +294,14 @@ pub fn write_report(input: &Path, recording: &Recording, out: &Path) -> Result<R
         format!("Hexapod run report: {}", input.file_name().map_or(input.display().to_string(), |f| f.to_string_lossy().into_owned()));
     let faults: Vec<String> = summary.faults.iter().map(HealedFault::describe).collect();
     write(&page_path, &page::index_html(&heading, &figures, &skipped, &faults, &summary_json))?;
-    Ok(Report {
+    let report = Report {
         figures: figures.iter().map(|f| out.join(&f.file)).collect(),
         skipped,
         summary: summary_path,
         page: page_path,
-        ticks: recording.ticks.len(),
-    })
+        ticks: recording.ticks,
+    };
+    Ok((recording, report))
 }
 
 /// What every figure's title names: the run.

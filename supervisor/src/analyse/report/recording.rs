@@ -26,8 +26,9 @@ pub struct Recording {
     pub robot: RobotDescription,
     /// Whether `robot` came from the recording (otherwise it is the built-in robot).
     pub robot_recorded: bool,
-    /// Its complete ticks (with the health message where the recording has it).
-    pub ticks: Vec<TickMessages>,
+    /// Its complete ticks (each handed to the reader's visitor, with the health message
+    /// where the recording has it).
+    pub ticks: u64,
     /// Every topic with at least one message.
     pub topics: BTreeSet<String>,
     /// Ticks dropped because a message they need (sensors of every leg, body state) was missing.
@@ -122,8 +123,14 @@ fn decode<T: WireMessage>(topic: &str, data: &[u8]) -> Result<T, RecordingError>
 }
 
 impl Recording {
-    /// Read `path`; `progress(bytes_read, bytes_in_file)` is called now and then.
-    pub fn read(path: &Path, progress: &dyn Fn(u64, u64)) -> Result<Recording, RecordingError> {
+    /// Read `path`, handing each complete tick in order to `on_tick` with the run's identity
+    /// and robot (the metadata comes before any message); `progress(bytes_read,
+    /// bytes_in_file)` is called now and then. Nothing of a tick is kept after it.
+    pub fn read(
+        path: &Path,
+        progress: &dyn Fn(u64, u64),
+        on_tick: &mut dyn FnMut(&Option<RunIdentity>, &RobotDescription, &TickMessages),
+    ) -> Result<Recording, RecordingError> {
         let failed_read = |source| RecordingError::Read { path: path.to_path_buf(), source };
         let mut file = std::fs::File::open(path).map_err(failed_read)?;
         let total = file.metadata().map_err(failed_read)?.len();
@@ -135,11 +142,14 @@ impl Recording {
         // one, the built-in robot is assumed.
         let (mut run, mut robot, mut robot_recorded) = (None, RobotDescription::default_robot(), false);
         let mut topics = BTreeSet::new();
-        let (mut ticks, mut incomplete_ticks, mut read) = (Vec::new(), 0u64, 0u64);
+        let (mut ticks, mut incomplete_ticks, mut read) = (0u64, 0u64, 0u64);
         let mut cut_short = None;
         let mut current: Option<(u64, PartialTick)> = None;
-        let mut finish = |tick: u64, partial: PartialTick, ticks: &mut Vec<TickMessages>| match partial.finish(tick) {
-            Some(done) => ticks.push(done),
+        let mut finish = |tick: u64, partial: PartialTick, run: &Option<RunIdentity>, robot: &RobotDescription| match partial.finish(tick) {
+            Some(done) => {
+                ticks += 1;
+                on_tick(run, robot, &done);
+            }
             None => incomplete_ticks += 1,
         };
         while let Some(event) = reader.next_event() {
@@ -184,7 +194,7 @@ impl Recording {
                         Some((at, _)) if *at == tick => {}
                         _ => {
                             if let Some((at, partial)) = current.take() {
-                                finish(at, partial, &mut ticks);
+                                finish(at, partial, &run, &robot);
                             }
                             current = Some((tick, PartialTick::default()));
                         }
@@ -204,11 +214,11 @@ impl Recording {
             }
         }
         if let Some((at, partial)) = current.take() {
-            finish(at, partial, &mut ticks);
+            finish(at, partial, &run, &robot);
         }
         progress(bytes_read, total);
 
-        if ticks.is_empty() {
+        if ticks == 0 {
             return Err(match cut_short {
                 Some(why) if read == 0 => RecordingError::NotMcap { path: path.to_path_buf(), why },
                 _ => RecordingError::NoCompleteTick { path: path.to_path_buf() },

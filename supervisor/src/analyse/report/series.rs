@@ -4,11 +4,17 @@ use leg_agent::kinematics::LegKinematics;
 use schemas::{AgentStatus, LegId, LegPhase};
 
 use crate::analyse::metrics::{TickStability, forward_speed};
-use crate::analyse::report::recording::Recording;
+use crate::tick::TickMessages;
 use physics_agent::Terrain;
+use schemas::RobotDescription;
 
 /// When an agent was down (s): from the first tick it missed to the first tick it took part again.
 pub type DownWindow = (f64, f64);
+
+/// The most ticks a series holds: beyond, it keeps every other one and halves again as the
+/// run goes on (a 300 s run is drawn tick by tick; an hour's every 16th tick, 80 ms apart).
+/// The down windows are kept at every tick.
+pub const MAX_POINTS: usize = 60_000;
 
 #[derive(Debug, Clone, Default)]
 pub struct Series {
@@ -31,46 +37,103 @@ pub struct Series {
     pub body_down: Vec<DownWindow>,
     /// Whether the recording had health messages (faults can only be marked with them).
     pub has_health: bool,
+    /// Every how many ticks a sample is kept (a power of two, see [`MAX_POINTS`]).
+    pub stride: u64,
+}
+
+/// Takes a recording's ticks one at a time into a [`Series`].
+#[derive(Debug, Clone)]
+pub struct SeriesBuilder {
+    series: Series,
+    kinematics: [LegKinematics; 6],
+    terrain: Terrain,
+    period: f64,
+    leg_down_since: [Option<f64>; 6],
+    body_down_since: Option<f64>,
+    last_time: f64,
+}
+
+impl SeriesBuilder {
+    pub fn new(robot: &RobotDescription, terrain: &Terrain) -> SeriesBuilder {
+        SeriesBuilder {
+            series: Series { stride: 1, ..Series::default() },
+            kinematics: LegKinematics::all(robot),
+            terrain: terrain.clone(),
+            period: robot.physics.control_period,
+            leg_down_since: [None; 6],
+            body_down_since: None,
+            last_time: 0.0,
+        }
+    }
+
+    pub fn push(&mut self, m: &TickMessages) {
+        let time = m.tick as f64 * self.period;
+        self.last_time = time;
+        let series = &mut self.series;
+        if let Some(health) = &m.health {
+            series.has_health = true;
+            for ((status, since), windows) in health.status.iter().zip(&mut self.leg_down_since).zip(&mut series.leg_down) {
+                track_down(since, windows, AgentStatus::from(*status) == AgentStatus::Alive, time);
+            }
+            let alive = AgentStatus::from(health.body_status) == AgentStatus::Alive;
+            track_down(&mut self.body_down_since, &mut series.body_down, alive, time);
+        }
+        if !m.tick.is_multiple_of(series.stride) {
+            return;
+        }
+        series.time.push(time);
+        for leg in LegId::ALL {
+            let i = leg.index();
+            series.phase[i].push(m.leg_states[i].map_or(LegPhase::Unknown, |s| s.phase()));
+            series.joint_angle[i].push(m.sensors[i].joint_angle);
+            series.joint_velocity[i].push(m.sensors[i].joint_velocity);
+            series.foot[i].push(self.kinematics[i].forward(&m.sensors[i].joint_angle).into());
+        }
+        series.forward_speed.push(forward_speed(&m.body_state));
+        series.commanded_speed.push(m.body_command.map(|c| c.forward_velocity));
+        let [x, y, z] = m.body_state.position;
+        series.height.push(z - self.terrain.height_at(x, y));
+        series.stability.push(TickStability::of(m, &self.kinematics));
+        if series.time.len() > MAX_POINTS {
+            series.halve();
+        }
+    }
+
+    /// The series, with the windows of agents still down at the end closed there.
+    pub fn finish(mut self) -> Series {
+        let end = self.last_time + self.period;
+        for (since, windows) in self.leg_down_since.iter().zip(&mut self.series.leg_down) {
+            windows.extend(since.map(|from| (from, end)));
+        }
+        self.series.body_down.extend(self.body_down_since.map(|from| (from, end)));
+        self.series
+    }
+}
+
+/// Every other element, from the first.
+fn keep_every_other<T>(values: &mut Vec<T>) {
+    let mut index = 0;
+    values.retain(|_| {
+        index += 1;
+        index % 2 == 1
+    });
 }
 
 impl Series {
-    pub fn of(recording: &Recording, terrain: &Terrain) -> Series {
-        let kinematics = LegKinematics::all(&recording.robot);
-        let period = recording.control_period();
-        let mut series = Series::default();
-        let mut leg_down_since: [Option<f64>; 6] = [None; 6];
-        let mut body_down_since = None;
-        for tick in &recording.ticks {
-            let m = tick;
-            let time = m.tick as f64 * period;
-            series.time.push(time);
-            for leg in LegId::ALL {
-                let i = leg.index();
-                series.phase[i].push(m.leg_states[i].map_or(LegPhase::Unknown, |s| s.phase()));
-                series.joint_angle[i].push(m.sensors[i].joint_angle);
-                series.joint_velocity[i].push(m.sensors[i].joint_velocity);
-                series.foot[i].push(kinematics[i].forward(&m.sensors[i].joint_angle).into());
-            }
-            series.forward_speed.push(forward_speed(&m.body_state));
-            series.commanded_speed.push(m.body_command.map(|c| c.forward_velocity));
-            let [x, y, z] = m.body_state.position;
-            series.height.push(z - terrain.height_at(x, y));
-            series.stability.push(TickStability::of(m, &kinematics));
-            if let Some(health) = &m.health {
-                series.has_health = true;
-                for ((status, since), windows) in health.status.iter().zip(&mut leg_down_since).zip(&mut series.leg_down) {
-                    track_down(since, windows, AgentStatus::from(*status) == AgentStatus::Alive, time);
-                }
-                let alive = AgentStatus::from(health.body_status) == AgentStatus::Alive;
-                track_down(&mut body_down_since, &mut series.body_down, alive, time);
-            }
+    /// Keep every other sample (the stride doubles).
+    fn halve(&mut self) {
+        keep_every_other(&mut self.time);
+        for leg in 0..6 {
+            keep_every_other(&mut self.phase[leg]);
+            keep_every_other(&mut self.joint_angle[leg]);
+            keep_every_other(&mut self.joint_velocity[leg]);
+            keep_every_other(&mut self.foot[leg]);
         }
-        let end = series.time.last().copied().unwrap_or(0.0) + period;
-        for (since, windows) in leg_down_since.iter().zip(&mut series.leg_down) {
-            windows.extend(since.map(|from| (from, end)));
-        }
-        series.body_down.extend(body_down_since.map(|from| (from, end)));
-        series
+        keep_every_other(&mut self.forward_speed);
+        keep_every_other(&mut self.commanded_speed);
+        keep_every_other(&mut self.height);
+        keep_every_other(&mut self.stability);
+        self.stride *= 2;
     }
 
     pub fn duration(&self) -> f64 {
@@ -112,5 +175,40 @@ fn track_down(since: &mut Option<f64>, windows: &mut Vec<DownWindow>, alive: boo
             *since = None;
         }
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use schemas::BodyState;
+
+    fn tick(tick: u64) -> TickMessages {
+        TickMessages {
+            tick,
+            sensors: Default::default(),
+            body_state: BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..BodyState::default() },
+            body_command: None,
+            leg_states: [None; 6],
+            leg_commands: [None; 6],
+            health: None,
+        }
+    }
+
+    #[test]
+    fn a_long_series_keeps_every_other_tick_each_time_it_fills_and_says_its_stride() {
+        let robot = RobotDescription::default_robot();
+        let mut builder = SeriesBuilder::new(&robot, &Terrain::flat());
+        let ticks = 3 * MAX_POINTS as u64;
+        for t in 0..ticks {
+            builder.push(&tick(t));
+        }
+        let series = builder.finish();
+        assert_eq!(series.stride, 4);
+        assert!(series.time.len() <= MAX_POINTS && series.time.len() > MAX_POINTS / 2, "{}", series.time.len());
+        let period = robot.physics.control_period;
+        assert!(series.time.iter().enumerate().all(|(i, &t)| t == (4 * i) as f64 * period), "evenly every 4th tick from the first");
+        assert!(series.phase.iter().all(|p| p.len() == series.time.len()));
+        assert_eq!(series.height.len(), series.time.len());
     }
 }
