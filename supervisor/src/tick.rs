@@ -22,6 +22,21 @@ pub struct TickMessages {
 }
 
 impl TickMessages {
+    /// Tick `tick` of a robot at rest at the origin, upright, that nobody commands (for unit
+    /// tests).
+    #[cfg(test)]
+    pub(crate) fn at_rest(tick: u64) -> TickMessages {
+        TickMessages {
+            tick,
+            sensors: Default::default(),
+            body_state: schemas::BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..schemas::BodyState::default() },
+            body_command: None,
+            leg_states: [None; 6],
+            leg_commands: [None; 6],
+            health: None,
+        }
+    }
+
     /// How many messages the tick holds.
     pub fn message_count(&self) -> u64 {
         let present = |n: usize| n as u64;

@@ -112,12 +112,6 @@ fn ctrl_c_to_the_whole_group_stops_an_in_process_run_in_order() {
     stopped_by(Signal::SIGINT, Target::Group, true);
 }
 
-/// The state letter of a process in /proc (`T`: stopped).
-fn state(pid: u32) -> char {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-    stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next()).unwrap_or('?')
-}
-
 /// A terminal's Ctrl-Z (SIGTSTP to the job's group) reaches the supervisor alone, which stops
 /// its agents and then itself; `fg` (SIGCONT) resumes them all: nobody is restarted and the
 /// lockstep run is the run without the pause.
@@ -141,8 +135,9 @@ fn ctrl_z_pauses_the_whole_multi_process_run_and_fg_resumes_it() {
     support::await_sim_time(supervisor, 0.5);
     killpg(Pid::from_raw(supervisor as i32), Signal::SIGTSTP).unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    let states: Vec<(u32, char)> = std::iter::once(supervisor).chain(agents.iter().map(|(pid, _)| *pid)).map(|p| (p, state(p))).collect();
-    assert!(states.iter().all(|(_, s)| *s == 'T'), "not every process of the run is stopped: {states:?}");
+    let states: Vec<(u32, Option<char>)> =
+        std::iter::once(supervisor).chain(agents.iter().map(|(pid, _)| *pid)).map(|p| (p, runtime::cpu::state(p))).collect();
+    assert!(states.iter().all(|(_, s)| *s == Some('T')), "not every process of the run is stopped: {states:?}");
     std::thread::sleep(Duration::from_secs(2));
     killpg(Pid::from_raw(supervisor as i32), Signal::SIGCONT).unwrap();
     let output = child.wait_with_output().unwrap();

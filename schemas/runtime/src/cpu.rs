@@ -54,10 +54,15 @@ pub fn scheduling(pid: u32) -> Option<Scheduling> {
     let schedstat = std::fs::read_to_string(format!("/proc/{pid}/schedstat")).ok()?;
     let mut fields = schedstat.split_whitespace().map(|field| field.parse().ok().map(Duration::from_nanos));
     let (on_cpu, run_queue_waits) = (fields.next()??, fields.next()??);
-    // The state follows the command name, which is in parentheses and may hold anything.
+    Some(Scheduling { on_cpu, run_queue_waits, runnable: state(pid)? == 'R' })
+}
+
+/// Process `pid`'s state letter in `/proc/PID/stat` (`R` runnable, `S` sleeping, `T`
+/// stopped, `Z` a zombie not reaped yet); `None` when it is gone.
+pub fn state(pid: u32) -> Option<char> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    let state = stat.rsplit_once(')')?.1.split_whitespace().next()?;
-    Some(Scheduling { on_cpu, run_queue_waits, runnable: state == "R" })
+    // The state follows the command name, which is in parentheses and may hold anything.
+    stat.rsplit_once(')')?.1.trim_start().chars().next()
 }
 
 #[cfg(test)]

@@ -300,10 +300,7 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 /// after its namespace, `r<pid>-...`) and files.
 fn leftovers(pids: &BTreeSet<u32>) -> Leftovers {
     let tag = format!("r{}-", std::process::id());
-    let alive = |pid: &u32| {
-        std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .is_ok_and(|stat| !stat.rsplit_once(')').is_some_and(|(_, s)| s.trim_start().starts_with('Z')))
-    };
+    let alive = |pid: &u32| runtime::cpu::state(*pid).is_some_and(|state| state != 'Z');
     let names_in = |dir: &str| -> Vec<String> {
         let mut found = Vec::new();
         let mut pending = vec![std::path::PathBuf::from(dir)];

@@ -361,7 +361,7 @@ fn prepare(duration: f64, seed: u64, outputs: &[&Option<PathBuf>], config: Optio
     }
     let setup = RunSetup::paper_experiment(robot, seed);
     let ticks = setup.ticks_for(duration).max(1);
-    let stop = StopRequest::on_signals().map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+    let stop = values::stop_on_signals()?;
     Ok((setup, ticks, stop))
 }
 

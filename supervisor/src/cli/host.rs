@@ -1,5 +1,5 @@
 //! `hexapod host`: serve this machine's part of other machines' runs (see
-//! `supervisor::run::remote::host`) until SIGINT or SIGTERM.
+//! `supervisor::run::remote::host`) until SIGINT, SIGTERM or SIGHUP.
 
 use std::path::PathBuf;
 

@@ -26,7 +26,7 @@ use supervisor::run::identity::RunIdentity;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
 use supervisor::run::remote::{self, HostLossPolicy, Placement};
 use supervisor::run::setup::RunSetup;
-use supervisor::run::stop::{StopRequest, StoppedBy};
+use supervisor::run::stop::StoppedBy;
 use supervisor::run::supervision::FaultLog;
 use supervisor::run::{in_process, multi_process};
 use supervisor::tick::TickMessages;
@@ -185,7 +185,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         tick_schedule: setup.robot.physics.tick_schedule.as_str().into(),
     };
     // From here on a signal stops the run in order: the summary and the recording are written.
-    let stop = StopRequest::on_signals().map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
+    let stop = values::stop_on_signals()?;
     let mut recorder = match &args.record {
         Some(path) => Some(Recorder::create(path, &setup.robot, &setup.terrain, &identity)?),
         None => None,
@@ -243,10 +243,10 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
     };
     progress.finish_and_clear();
     let mut warnings = Vec::new();
-    let recording = recorder.map(Recorder::finish);
-    match &recording {
+    let mut recording_stopped = None;
+    match recorder.map(Recorder::finish) {
         Some(RecordingOutcome::Finished(counts)) => {
-            let lost = lost_messages(counts, &metrics);
+            let lost = lost_messages(&counts, &metrics);
             if lost > 0 {
                 warnings.push(format!(
                     "warning: the recording lacks {lost} messages: per-topic counts {counts:?} for {} ticks",
@@ -255,19 +255,18 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             }
             facts.dropped += lost;
         }
-        Some(RecordingOutcome::Stopped(stopped)) => warnings.push(format!(
-            "warning: the recording stopped at {:.2} s ({}); it ends at its last complete chunk, the walk went on",
-            stopped.at_s, stopped.error
-        )),
+        Some(RecordingOutcome::Stopped(stopped)) => {
+            warnings.push(format!(
+                "warning: the recording stopped at {:.2} s ({}); it ends at its last complete chunk, the walk went on",
+                stopped.at_s, stopped.error
+            ));
+            recording_stopped = Some(stopped);
+        }
         None => {}
     }
     if let Some(fall) = metrics.fall() {
         warnings.push(format!("warning: the robot fell at {:.2} s: {}", fall.at, fall.cause));
     }
-    let stopped = match &recording {
-        Some(RecordingOutcome::Stopped(stopped)) => Some(stopped.clone()),
-        _ => None,
-    };
     let summary = Summary::new(
         RunFacts {
             run: identity,
@@ -278,7 +277,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
             leg_deadline_miss_causes: facts.leg_deadline_miss_causes,
             ik_failures: facts.ik_failures,
             record: args.record.as_ref().map(|p| p.display().to_string()),
-            recording_stopped: stopped,
+            recording_stopped,
             pids: facts.pids,
             restarts: restart_entries(&facts.faults, metrics.gait(), metrics.sim_time(), control_period),
             stopped_by: facts.stopped_by.clone(),

@@ -1,10 +1,8 @@
-//! Parsers for command-line values.
-
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+//! Parsers for command-line values, and the stop request every long command takes.
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use leg_agent::rules::Rule;
+use supervisor::run::stop::StopRequest;
 
 use crate::cli::failure::Failure;
 
@@ -53,13 +51,10 @@ pub fn rule() -> impl clap::builder::TypedValueParser<Value = Rule> {
     PossibleValuesParser::new(names).map(|name| name.parse::<Rule>().expect("a possible value is a rule's name"))
 }
 
-/// A flag that SIGINT and SIGTERM set: a run or benchmark stops at it and cleans up.
-pub fn stop_on_signals() -> Result<Arc<AtomicBool>, Failure> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))?;
-    }
-    Ok(stop)
+/// The request that SIGINT, SIGTERM and SIGHUP set: a run, a benchmark or the host daemon
+/// stops at it in order ([`StopRequest::on_signals`]).
+pub fn stop_on_signals() -> Result<StopRequest, Failure> {
+    StopRequest::on_signals().map_err(|e| Failure::Runtime(format!("cannot handle signals: {e}")))
 }
 
 #[cfg(test)]

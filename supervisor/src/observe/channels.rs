@@ -303,15 +303,7 @@ mod tests {
     fn frames_form_one_tree_rooted_at_world_and_the_model_hangs_on_them() {
         let robot = RobotDescription::default_robot();
         let encoder = TickEncoder::new(&robot, &Terrain::flat());
-        let tick = TickMessages {
-            tick: 0,
-            sensors: Default::default(),
-            body_state: BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..BodyState::default() },
-            body_command: None,
-            leg_states: [None; 6],
-            leg_commands: [None; 6],
-            health: None,
-        };
+        let tick = TickMessages::at_rest(0);
         let transforms = encoder.frame_transforms(&tick, 0).transforms;
         let parents: std::collections::BTreeMap<&str, &str> =
             transforms.iter().map(|t| (t.child_frame_id.as_str(), t.parent_frame_id.as_str())).collect();

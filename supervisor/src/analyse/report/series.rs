@@ -181,19 +181,6 @@ fn track_down(since: &mut Option<f64>, windows: &mut Vec<DownWindow>, alive: boo
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::BodyState;
-
-    fn tick(tick: u64) -> TickMessages {
-        TickMessages {
-            tick,
-            sensors: Default::default(),
-            body_state: BodyState { orientation: [0.0, 0.0, 0.0, 1.0], ..BodyState::default() },
-            body_command: None,
-            leg_states: [None; 6],
-            leg_commands: [None; 6],
-            health: None,
-        }
-    }
 
     #[test]
     fn a_long_series_keeps_every_other_tick_each_time_it_fills_and_says_its_stride() {
@@ -201,7 +188,7 @@ mod tests {
         let mut builder = SeriesBuilder::new(&robot, &Terrain::flat());
         let ticks = 3 * MAX_POINTS as u64;
         for t in 0..ticks {
-            builder.push(&tick(t));
+            builder.push(&TickMessages::at_rest(t));
         }
         let series = builder.finish();
         assert_eq!(series.stride, 4);

@@ -9,8 +9,6 @@
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::process::{Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
@@ -29,6 +27,7 @@ use super::protocol::{self, Exited, Launch, Reply, Request};
 use super::{SessionError, without_location};
 use crate::run::multi_process::{self, FindBinaryError};
 use crate::run::registry::{self, RegistryError};
+use crate::run::stop::StopRequest;
 
 /// What `hexapod host` is given.
 #[derive(Debug, Clone)]
@@ -66,7 +65,7 @@ pub enum ServeError {
 }
 
 /// Serve until `stop` is set; `on_ready` is told the host's name once it listens.
-pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnce(&str)) -> Result<(), ServeError> {
+pub fn serve(options: &HostOptions, stop: &StopRequest, on_ready: impl FnOnce(&str)) -> Result<(), ServeError> {
     registry::clean_stale();
     let session = super::open_session(options.zenoh_config.as_deref(), &options.listen, &[])?;
     let name = format!("{}-{}", hostname(), std::process::id());
@@ -81,7 +80,7 @@ pub fn serve(options: &HostOptions, stop: &Arc<AtomicBool>, on_ready: impl FnOnc
     let (reaped_tx, reaped_rx) = mpsc::channel();
     let mut host = Host { name: name.clone(), session: session.clone(), runs: BTreeMap::new(), reaped_tx, reaped_rx };
     on_ready(&name);
-    while !stop.load(Ordering::Relaxed) {
+    while stop.requested().is_none() {
         if let Ok(Some(query)) = queryable.recv_timeout(Duration::from_millis(20)) {
             let reply = match query.payload().map(|p| serde_json::from_slice::<Request>(&p.to_bytes())) {
                 Some(Ok(request)) => host.handle(request),
