@@ -86,6 +86,30 @@ fn the_report_of_an_in_process_run_recomputes_its_summary() {
     report(&recording, &out);
     check_report(&out, &run);
     assert_eq!(run["gait_pattern"], "tripod-like");
+    let page = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(
+        page.contains("gait_windows.png: the run (12 s) is short enough for the gait diagram to show every step"),
+        "a short run needs no windows"
+    );
+}
+
+/// A run too long for one diagram to show each step: the windows at full resolution show its
+/// start, its fault and its end, each step of them drawn.
+#[test]
+fn the_report_of_a_long_run_shows_its_start_its_fault_and_its_end_tick_by_tick() {
+    let dir = scratch();
+    let recording = dir.path().join("walk.mcap");
+    let args = ["run", "--in-process", "--duration", "60", "--fault", "kill:L2@30", "--record", recording.to_str().unwrap()];
+    let (_, run) = run_summary(&args, &dir, "run.json");
+    let out = dir.path().join("report");
+    report(&recording, &out);
+    check_report(&out, &run);
+    assert_drawn(&out.join("gait_windows.png"));
+    let page = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(page.contains("src=\"gait_windows.png\""), "index.html does not show the windows");
+    for window in ["start (0.0-", "first fault and worst fault (", "end ("] {
+        assert!(page.contains(window), "the windows do not show the {window:?}");
+    }
 }
 
 /// On a slope the body climbs: its height in the report is above the ground below it, and

@@ -10,6 +10,7 @@ use plotters::prelude::*;
 use schemas::{LegId, LegPhase, RobotDescription};
 
 use crate::analyse::report::series::Series;
+use crate::analyse::report::windows::Window;
 use crate::plot::{PlotError, PlotResult, draw_rectangle, legend_box, register_font};
 
 /// Width and height of every figure (px): readable at 100 % with 16-24 px text.
@@ -56,32 +57,76 @@ fn canvas(path: &Path) -> Result<DrawingArea<BitMapBackend<'_>, Shift>, PlotErro
     Ok(root)
 }
 
-/// Stance/swing bars per leg over time (stance dark, the buffers B1/B2 light, swing blank),
-/// faults shaded red, where each leg stepped steadily again after a fault (`steady_again`,
-/// absolute times) as green crosses, the convergence time and a fall marked.
-pub fn gait_diagram(
-    path: &Path,
-    series: &Series,
-    convergence: Option<f64>,
-    steady_again: &[(LegId, f64)],
-    fell_at: Option<f64>,
-    title: &str,
-) -> PlotResult {
+/// What the gait diagram marks beside the phases: the convergence time, where each leg
+/// stepped steadily again after a fault (absolute times), and a fall.
+#[derive(Debug, Clone, Copy)]
+pub struct GaitMarks<'a> {
+    pub convergence: Option<f64>,
+    pub steady_again: &'a [(LegId, f64)],
+    pub fell_at: Option<f64>,
+}
+
+/// Stance/swing bars per leg over the whole run (stance dark, the buffers B1/B2 light, swing
+/// blank), faults shaded red, `marks` drawn, the legend beside.
+pub fn gait_diagram(path: &Path, series: &Series, marks: GaitMarks<'_>, title: &str) -> PlotResult {
     let root = canvas(path)?;
     let end = series.duration().max(1e-3);
-    // Row r (L1 first) is centred on y = 5 - r; the legend stands right of the data, in a
-    // margin of its own, so the time axis ends where the run does.
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("Gait diagram: {title}"), ("sans-serif", TITLE))
+    let legend = gait_chart(&root, series, (0.0, end), marks, &format!("Gait diagram: {title}"), TITLE)?;
+    legend_beside(&root, legend.0, &legend.1)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Height of one window's panel in [`gait_windows`] (px).
+const WINDOW_PANEL_HEIGHT: u32 = 330;
+
+/// The gait diagram at full resolution in each of `windows`, one panel under the other, the
+/// legend beside the first.
+pub fn gait_windows(path: &Path, series: &Series, windows: &[Window], marks: GaitMarks<'_>, title: &str) -> PlotResult {
+    register_font();
+    let height = 60 + WINDOW_PANEL_HEIGHT * windows.len() as u32;
+    let root = BitMapBackend::new(path, (SIZE.0, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(&format!("Gait diagram, windows at full resolution: {title}"), ("sans-serif", TITLE))?;
+    let panels = root.split_evenly((windows.len(), 1));
+    for (i, (panel, window)) in panels.iter().zip(windows).enumerate() {
+        let caption = format!("{}: {:.1} to {:.1} s", window.name, window.from, window.to);
+        let legend = gait_chart(panel, series, (window.from, window.to), marks, &caption, 20)?;
+        if i == 0 {
+            legend_beside(panel, legend.0, &legend.1)?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Where a legend goes (px) and its entries.
+type LegendAt = ((i32, i32), Vec<(String, Mark)>);
+
+/// One gait chart of `span` (s) on `area`, with its legend's place and entries (the legend
+/// stands in a right margin of its own, so the time axis ends where the span does).
+fn gait_chart(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    series: &Series,
+    (from, to): (f64, f64),
+    marks: GaitMarks<'_>,
+    caption: &str,
+    caption_size: u32,
+) -> Result<LegendAt, PlotError> {
+    // Row r (L1 first) is centred on y = 5 - r.
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", caption_size))
         .margin(20)
         .margin_right(GAIT_LEGEND_WIDTH)
         .x_label_area_size(50)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..end, -0.5..5.5)?;
+        .build_cartesian_2d(from..to, -0.5..5.5)?;
+    // Whole seconds on an overview, tenths on a window.
+    let decimals = if to - from > 60.0 { 0 } else { 1 };
     chart
         .configure_mesh()
         .x_desc("time (s)")
-        .x_label_formatter(&|x: &f64| format!("{x:.0}"))
+        .x_label_formatter(&|x: &f64| format!("{x:.decimals$}"))
         .y_labels(6)
         .y_label_formatter(&|y: &f64| {
             let row = 5.0 - y.round();
@@ -91,25 +136,29 @@ pub fn gait_diagram(
         .light_line_style(WHITE)
         .label_style(("sans-serif", LABEL))
         .draw()?;
+    let within = |a: f64, b: f64| (a.max(from), b.min(to));
     for (row, leg) in LEG_ORDER.iter().enumerate() {
         let centre = 5.0 - row as f64;
         let (bottom, top) = (centre - 0.35, centre + 0.35);
-        for (start, stop, phase) in series.phase_runs(*leg) {
-            if let Some(colour) = phase_colour(phase) {
-                chart.draw_series(std::iter::once(Rectangle::new([(start, bottom), (stop, top)], colour.filled())))?;
+        for run in series.phase_runs_within(*leg, from, to) {
+            if let Some(colour) = phase_colour(run.phase) {
+                chart.draw_series(std::iter::once(Rectangle::new([(run.from, bottom), (run.to, top)], colour.filled())))?;
             }
         }
-        for &(from, to) in &series.leg_down[leg.index()] {
-            chart.draw_series(std::iter::once(Rectangle::new([(from, bottom - 0.1), (to, top + 0.1)], DOWN.mix(0.45).filled())))?;
+        for &(down, back) in series.leg_down[leg.index()].iter().filter(|(down, back)| *back > from && *down < to) {
+            let (down, back) = within(down, back);
+            chart.draw_series(std::iter::once(Rectangle::new([(down, bottom - 0.1), (back, top + 0.1)], DOWN.mix(0.45).filled())))?;
         }
     }
-    for &(from, to) in &series.body_down {
-        chart.draw_series(std::iter::once(Rectangle::new([(from, -0.5), (to, 5.5)], DOWN.mix(0.15).filled())))?;
+    for &(down, back) in series.body_down.iter().filter(|(down, back)| *back > from && *down < to) {
+        let (down, back) = within(down, back);
+        chart.draw_series(std::iter::once(Rectangle::new([(down, -0.5), (back, 5.5)], DOWN.mix(0.15).filled())))?;
     }
     let row_of = |leg: LegId| 5.0 - LEG_ORDER.iter().position(|&l| l == leg).unwrap_or(0) as f64;
     let mut legend = Vec::new();
-    if !steady_again.is_empty() {
-        chart.draw_series(steady_again.iter().map(|&(leg, t)| Cross::new((t, row_of(leg)), 9, STEADY.stroke_width(4))))?;
+    if !marks.steady_again.is_empty() {
+        let shown = marks.steady_again.iter().filter(|(_, t)| (from..=to).contains(t));
+        chart.draw_series(shown.map(|&(leg, t)| Cross::new((t, row_of(leg)), 9, STEADY.stroke_width(4))))?;
         legend.push(("steady again after a fault".to_string(), Mark::Cross(STEADY.stroke_width(3))));
     }
     // One entry per kind of bar.
@@ -121,18 +170,22 @@ pub fn gait_diagram(
         ("search (no ground at AEP)".to_string(), bar(LegPhase::Search)),
         ("agent down (killed, hung, restarting)".to_string(), Mark::Bar(DOWN.mix(0.45).filled())),
     ]);
-    if let Some(t) = convergence {
-        chart.draw_series(DashedLineSeries::new([(t, -0.5), (t, 5.5)], 8, 5, BLUE.stroke_width(3)))?;
+    if let Some(t) = marks.convergence {
+        if (from..=to).contains(&t) {
+            chart.draw_series(DashedLineSeries::new([(t, -0.5), (t, 5.5)], 8, 5, BLUE.stroke_width(3)))?;
+        }
         legend.push((format!("converged at {t:.2} s"), Mark::Line(BLUE.stroke_width(3))));
     }
-    if let Some(t) = fell_at {
-        chart.draw_series(LineSeries::new([(t, -0.5), (t, 5.5)], BLACK.stroke_width(4)))?;
+    if let Some(t) = marks.fell_at {
+        if (from..=to).contains(&t) {
+            chart.draw_series(LineSeries::new([(t, -0.5), (t, 5.5)], BLACK.stroke_width(4)))?;
+        }
         legend.push((format!("FELL at {t:.2} s"), Mark::Line(BLACK.stroke_width(4))));
     }
     let (data_x, data_y) = chart.plotting_area().get_pixel_range();
-    legend_beside(&root, (data_x.end + 15, data_y.start), &legend)?;
-    root.present()?;
-    Ok(())
+    // The legend's place on `area`'s own coordinates.
+    let (area_x, area_y) = area.get_base_pixel();
+    Ok(((data_x.end + 15 - area_x, data_y.start - area_y), legend))
 }
 
 /// What stands beside a legend entry's label.

@@ -4,6 +4,7 @@
 //! - [`series`]: the time series the figures draw (every tick up to 300 s, then every
 //!   other one, halving again as the run goes on);
 //! - [`figures`]: one function per PNG;
+//! - [`windows`]: the stretches of a long run its gait diagram shows at full resolution;
 //! - [`page`]: the page, `index.html`.
 //!
 //! The summary is recomputed by the same [`Metrics`] a run uses, fed the recorded ticks as
@@ -14,6 +15,7 @@ pub mod figures;
 pub mod page;
 pub mod recording;
 pub mod series;
+pub mod windows;
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +32,7 @@ use physics_agent::Terrain;
 use recording::Recording;
 use schemas::LegId;
 use series::{Series, SeriesBuilder};
+use windows::{FaultMoment, gait_windows, window_width};
 
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -186,6 +189,7 @@ pub fn write_report(input: &Path, out: &Path, progress: &dyn Fn(u64, u64)) -> Re
     let title = title(&summary);
     let m = &summary.measured;
     let convergence = m.convergence_time_s;
+    let marks = figures::GaitMarks { convergence, steady_again: &steady_again, fell_at: m.fell_at_s };
     let has_states = LegId::ALL.iter().any(|&leg| recording.has(&topic_leg(leg, "state")));
     // A figure is drawn, or skipped for the reason given.
     let no_states = Some("the recording has no leg state topics (/leg/*/state)".to_string());
@@ -226,7 +230,23 @@ pub fn write_report(input: &Path, out: &Path, progress: &dyn Fn(u64, u64)) -> Re
             m.fell_at_s.map_or(String::new(), |t| format!(" The robot FELL at {t:.2} s (black line)."))
         ),
         states.clone(),
-        &|p| figures::gait_diagram(p, &series, convergence, &steady_again, m.fell_at_s, &title),
+        &|p| figures::gait_diagram(p, &series, marks, &title),
+    )?;
+    let moments: Vec<FaultMoment> =
+        summary.faults.iter().map(|f| FaultMoment { down_at: f.down_from_s, healed_after: f.healing.reconverged_after_s }).collect();
+    let width = window_width(metrics.gait().median_period());
+    let windows = gait_windows(series.duration(), width, &moments, m.fell_at_s);
+    let too_short = format!("the run ({:.0} s) is short enough for the gait diagram to show every step", series.duration());
+    draw(
+        "gait_windows.png",
+        "Gait diagram, windows at full resolution",
+        format!(
+            "The gait diagram tick by tick in windows of {:.1} s (8 median step cycles, within 6-40 s): {}.",
+            width,
+            windows.iter().map(|w| format!("{} ({:.1}-{:.1} s)", w.name, w.from, w.to)).collect::<Vec<_>>().join(", ")
+        ),
+        states.clone().or(windows.is_empty().then_some(too_short)),
+        &|p| figures::gait_windows(p, &series, &windows, marks, &title),
     )?;
     draw(
         "joints.png",

@@ -13,14 +13,26 @@ pub type DownWindow = (f64, f64);
 
 /// The most ticks a series holds: beyond, it keeps every other one and halves again as the
 /// run goes on (a 300 s run is drawn tick by tick; an hour's every 16th tick, 80 ms apart).
-/// The down windows are kept at every tick.
+/// The down windows and the phase runs are kept at every tick.
 pub const MAX_POINTS: usize = 60_000;
+
+/// A stretch of ticks over which a leg published one phase (s, end exclusive): kept exactly
+/// for the whole run, so the gait diagram's windows show every step of an hour's run. A walking
+/// leg changes phase about four times a cycle: some 90,000 runs an hour over six legs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseRun {
+    pub from: f64,
+    pub to: f64,
+    pub phase: LegPhase,
+}
 
 #[derive(Debug, Clone, Default)]
 pub struct Series {
     pub time: Vec<f64>,
-    /// Per leg and tick: the phase its controller published (`Unknown` while it was down).
+    /// Per leg and sample: the phase its controller published (`Unknown` while it was down).
     pub phase: [Vec<LegPhase>; 6],
+    /// Per leg, at every tick: the runs of equal phase, in time order.
+    pub phase_runs: [Vec<PhaseRun>; 6],
     /// Per leg and tick, from the leg's sensors: joint angles (rad) and velocities (rad/s).
     pub joint_angle: [Vec<[f64; 3]>; 6],
     pub joint_velocity: [Vec<[f64; 3]>; 6],
@@ -77,6 +89,9 @@ impl SeriesBuilder {
             }
             let alive = AgentStatus::from(health.body_status) == AgentStatus::Alive;
             track_down(&mut self.body_down_since, &mut series.body_down, alive, time);
+        }
+        for (runs, state) in series.phase_runs.iter_mut().zip(&m.leg_states) {
+            extend_runs(runs, state.map_or(LegPhase::Unknown, |s| s.phase()), time, self.period);
         }
         if !m.tick.is_multiple_of(series.stride) {
             return;
@@ -140,18 +155,15 @@ impl Series {
         self.time.last().copied().unwrap_or(0.0)
     }
 
-    /// Runs of equal phase per leg: (start, end, phase), end exclusive.
-    pub fn phase_runs(&self, leg: LegId) -> Vec<(f64, f64, LegPhase)> {
-        let phases = &self.phase[leg.index()];
-        let period = if self.time.len() > 1 { self.time[1] - self.time[0] } else { 0.0 };
-        let mut runs: Vec<(f64, f64, LegPhase)> = Vec::new();
-        for (&t, &phase) in self.time.iter().zip(phases) {
-            match runs.last_mut() {
-                Some(run) if run.2 == phase => run.1 = t + period,
-                _ => runs.push((t, t + period, phase)),
-            }
-        }
-        runs
+    /// The runs of `leg`'s phase that overlap `from..to` (s), cut to it.
+    pub fn phase_runs_within(&self, leg: LegId, from: f64, to: f64) -> impl Iterator<Item = PhaseRun> + '_ {
+        let runs = &self.phase_runs[leg.index()];
+        let first = runs.partition_point(|run| run.to <= from);
+        runs[first..].iter().take_while(move |run| run.from < to).map(move |run| PhaseRun {
+            from: run.from.max(from),
+            to: run.to.min(to),
+            phase: run.phase,
+        })
     }
 
     pub fn any_fault(&self) -> bool {
@@ -164,6 +176,14 @@ impl Series {
         let mut windows: Vec<(String, DownWindow)> = legs.chain(self.body_down.iter().map(|&w| ("body".to_string(), w))).collect();
         windows.sort_by(|a, b| a.1.0.total_cmp(&b.1.0));
         windows
+    }
+}
+
+/// One tick of `phase` at `time` (s) on a leg's runs: the last run grows, or a new one starts.
+fn extend_runs(runs: &mut Vec<PhaseRun>, phase: LegPhase, time: f64, period: f64) {
+    match runs.last_mut() {
+        Some(run) if run.phase == phase => run.to = time + period,
+        _ => runs.push(PhaseRun { from: time, to: time + period, phase }),
     }
 }
 
