@@ -144,17 +144,32 @@ impl LegController {
         self.config.switches.is_on(Rule::FirstStepWave) && self.first_step() && self.wave()
     }
 
-    fn wave(&self) -> bool {
+    pub(super) fn wave(&self) -> bool {
         self.swing_slots >= rules::wave::WAVE_SLOTS
     }
 
     /// Rule 13: my turn in the wave: my predecessor landed, or I am of the hindmost pair, which
     /// starts the wave (the handshake picks one of the two, the other follows it).
     fn wave_turn(&self, seen: &Observations) -> bool {
+        if self.takes_its_wave_slot() {
+            return self.my_wave_slot(seen);
+        }
         let folded_start = self.swing_slots <= rules::wave::FOLDED_WAVE_SLOTS
             && self.leg.ahead(seen.travel).is_none()
             && rules::wave::other_half_began_to_swing(self.leg, seen, rules::halves::JOIN_WINDOW * self.config.gait.t_swing);
         self.wave_predecessor_landed || self.leg.behind(seen.travel).is_none() || folded_start
+    }
+
+    /// Rule 18 applies: the first step of a new incarnation (its leg came back into a walk)
+    /// at a wave's speed.
+    pub(super) fn takes_its_wave_slot(&self) -> bool {
+        self.config.switches.is_on(Rule::WaveSlot) && self.incarnation > 1 && self.wave()
+    }
+
+    /// Rule 18: my slot in the wave the others walk on (the leg ahead of me moves about as
+    /// fast as my foot: rule 18 reads its stance at my walk's speed).
+    fn my_wave_slot(&self, seen: &Observations) -> bool {
+        rules::wave::my_slot_in_the_wave(self.leg, seen, self.wave_predecessor_landed, self.walk_speed, self.config.gait.t_swing)
     }
 
     /// Rules 8-10 apply: a first step at a speed whose steady gait is two halves (rule 13

@@ -226,7 +226,10 @@ impl LegController {
             self.forward_shift = (self.forward_shift + promotion).min(self.config.rules.max_forward_shift * scale);
             if self.config.switches.is_on(Rule::MakeUpSlowdown) {
                 let slowdown = self.slowdown.after_tick(body.governor_scale, self.walk_speed, dt);
-                self.slowdown = if fault_seen { slowdown.forgo() } else { slowdown };
+                // Rule 18: in a wave the others walk on through a leg's return, so they
+                // make up the governor's halt around it too.
+                let walks_on = self.config.switches.is_on(Rule::WaveSlot) && self.wave();
+                self.slowdown = if fault_seen && !walks_on { slowdown.forgo() } else { slowdown };
             }
         }
 

@@ -1,6 +1,8 @@
 //! Rule 11: when a disturbance makes a leg's next step a first step again (see
 //! [`crate::rules`] for the rule and our reading of it).
 
+use std::ops::Not;
+
 use schemas::{BodyCommand, LegPhase};
 
 use super::{GaitMode, LegController};
@@ -20,11 +22,13 @@ pub(super) struct Recoordination {
     /// The latest disturbance this leg knows of (published).
     disturbance: u32,
     count: u64,
+    /// This incarnation has looked at the other legs before (rule 18).
+    looked_before: bool,
 }
 
 impl Recoordination {
     pub(super) fn new() -> Recoordination {
-        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, out_of_turn: false, disturbance: 0, count: 0 }
+        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, out_of_turn: false, disturbance: 0, count: 0, looked_before: false }
     }
 
     pub(super) fn count(&self) -> u64 {
@@ -58,7 +62,13 @@ impl LegController {
     /// back). A standing body has no walk; its first command sets the reference. Returns
     /// whether a disturbance was noticed this tick.
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) -> bool {
-        let came_back = rules::disturbance::a_leg_came_back(seen, &self.recoordination.incarnations_before);
+        // Rule 18: in a wave a leg coming back takes its own slot and the others walk on; and
+        // a new incarnation does not announce its own return (on its first tick every leg it
+        // sees is new to it): the legs that see it come back do, if their gait needs it.
+        let rule_18 = self.config.switches.is_on(Rule::WaveSlot);
+        let my_first_look = std::mem::replace(&mut self.recoordination.looked_before, true).not() && self.incarnation > 1;
+        let came_back = rules::disturbance::a_leg_came_back(seen, &self.recoordination.incarnations_before)
+            && !(rule_18 && (self.wave() || my_first_look));
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
         let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
         let new_walk = match (self.recoordination.walk, now) {

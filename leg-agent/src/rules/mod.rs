@@ -57,10 +57,11 @@ pub enum Rule {
     MakeUpSlowdown,
     StrideToSpeed,
     LandWithMyHalf,
+    WaveSlot,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 17] = [
+    pub const ALL: [Rule; 18] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -78,9 +79,10 @@ impl Rule {
         Rule::MakeUpSlowdown,
         Rule::StrideToSpeed,
         Rule::LandWithMyHalf,
+        Rule::WaveSlot,
     ];
 
-    /// The rule's number (1-17), as the docs and the topic modules count them.
+    /// The rule's number (1-18), as the docs and the topic modules count them.
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -105,6 +107,7 @@ impl Rule {
             Rule::MakeUpSlowdown => "make-up-slowdown",
             Rule::StrideToSpeed => "stride-to-speed",
             Rule::LandWithMyHalf => "land-with-my-half",
+            Rule::WaveSlot => "wave-slot",
         }
     }
 
@@ -128,6 +131,7 @@ impl Rule {
             Rule::MakeUpSlowdown => "after a deep slowdown of the body a stance ends as if the body had not slowed",
             Rule::StrideToSpeed => "on a curve each foot's stride is in proportion to its speed, so every stance lasts as long",
             Rule::LandWithMyHalf => "a first step that misses its half's lift-off swings faster to land with it",
+            Rule::WaveSlot => "in a wave a leg coming back takes its own slot, and the others walk on",
         }
     }
 

@@ -114,6 +114,29 @@ pub fn my_wave_predecessor_touched_down(me: LegId, seen: &Observations) -> bool 
     seen.touched_down(wave_predecessor(me, seen.travel))
 }
 
+/// Rule 18: how long the stance of the leg ahead of a hindmost leg has left (s) by its
+/// published state: from its foot to its published PEP along its stride (PEP to AEP) at the
+/// walk's stance `speed`; `None` while it is not in stance or publishes nothing. In a wave
+/// the leg ahead lifts off as the hindmost lands, so the hindmost's slot begins one swing
+/// before this runs out.
+pub fn stance_left_ahead_of(me: LegId, seen: &Observations, speed: f64) -> Option<f64> {
+    let ahead = seen.latest[me.ahead(seen.travel)?.index()].filter(|s| s.phase() == schemas::LegPhase::Stance)?;
+    let [pep, aep, foot] = [ahead.pep, ahead.aep, ahead.foot].map(|p| nalgebra::Vector2::new(p[0], p[1]));
+    let axis = (aep - pep).try_normalize(1e-9)?;
+    (speed > 0.0).then(|| ((foot - pep).dot(&axis) / speed).max(0.0))
+}
+
+/// Rule 18: is it a newcomer's turn to lift off in the wave the others walk on? A leg with
+/// one behind it on its side lifts off as that one lands (`predecessor_landed`); a hindmost
+/// leg when the stance of the leg ahead of it has at most one swing (`t_swing`) left, so
+/// that it lands as that one lifts off.
+pub fn my_slot_in_the_wave(me: LegId, seen: &Observations, predecessor_landed: bool, speed: f64, t_swing: f64) -> bool {
+    match me.behind(seen.travel) {
+        Some(_) => predecessor_landed,
+        None => stance_left_ahead_of(me, seen, speed).is_some_and(|left| left <= t_swing),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
