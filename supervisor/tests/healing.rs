@@ -19,12 +19,19 @@ fn kill_r3(switches: RuleSwitches) -> RestartEntry {
 
 /// The paper's experiment from `seed` with one `fault`, for 14 s: the fault's entry.
 fn kill(seed: u64, fault: &str, switches: RuleSwitches) -> RestartEntry {
+    kill_at_speed(0.1, 14.0, seed, fault, switches)
+}
+
+/// The paper's experiment at `speed` (m/s) from `seed` with one `fault`, for `duration` (s):
+/// the fault's entry.
+fn kill_at_speed(speed: f64, duration: f64, seed: u64, fault: &str, switches: RuleSwitches) -> RestartEntry {
     let robot = schemas::RobotDescription::default_robot();
     let kill: Fault = fault.parse().unwrap();
-    let faults = FaultSchedule::new(vec![kill], 14.0, robot.physics.control_period, &robot.supervision).unwrap();
-    let setup = RunSetup { faults, switches, ..RunSetup::paper_experiment(robot, seed) };
+    let faults = FaultSchedule::new(vec![kill], duration, robot.physics.control_period, &robot.supervision).unwrap();
+    let profile = body_agent::velocity::VelocityProfile::forward(speed);
+    let setup = RunSetup { faults, switches, profile, ..RunSetup::paper_experiment(robot, seed) };
     let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
-    let ran = in_process::run(&setup, setup.ticks_for(14.0), &StopRequest::never(), |tick| metrics.record(tick));
+    let ran = in_process::run(&setup, setup.ticks_for(duration), &StopRequest::never(), |tick| metrics.record(tick));
     assert!(matches!(ran.stopped_by, StoppedBy::End), "within the restart policy");
     let mut entries = restart_entries(&ran.faults, metrics.gait(), metrics.sim_time(), setup.robot.physics.control_period);
     assert_eq!(entries.len(), 1);
@@ -63,4 +70,20 @@ fn a_newcomer_late_for_its_half_swings_faster_to_land_with_it_and_the_gait_does_
     eprintln!("R3 killed mid-swing: steady again after {on:?} cycles with rule 17, {off:?} without");
     assert!(on.is_some_and(|c| c < 1.0), "{on:?}");
     assert!(off.is_none_or(|c| c > 1.2), "{off:?}");
+}
+
+/// Rule 18: in a wave a killed leg's new incarnation lifts off in its own slot and the others
+/// walk on, instead of the whole wave forming anew from the hindmost legs. Measured: the
+/// tetrapod-like wave at 0.05 m/s (seed 17, L1 killed at 8.94 s) steady again after 0 cycles
+/// (its step across the fault was steady), 2.23 without the rule; the pentapod-like wave at
+/// 0.02 m/s (seed 14, R2 killed at 12.05 s) 0 cycles, 1.59 without.
+#[test]
+fn in_a_wave_a_killed_leg_takes_its_own_slot_and_the_others_walk_on() {
+    for (speed, duration, seed, fault) in [(0.05, 25.0, 17, "kill:L1@8.94"), (0.02, 40.0, 14, "kill:R2@12.05")] {
+        let cycles = |switches| kill_at_speed(speed, duration, seed, fault, switches).healing.reconverged_after_cycles;
+        let (on, off) = (cycles(RuleSwitches::ALL_ON), cycles(RuleSwitches::ALL_ON.without(Rule::WaveSlot)));
+        eprintln!("{speed} m/s, {fault}: steady again after {on:?} cycles with rule 18, {off:?} without");
+        assert!(on.is_some_and(|c| c <= 1.5), "{speed} m/s: {on:?}");
+        assert!(off.is_none_or(|c| c > 1.5), "{speed} m/s without rule 18: {off:?}");
+    }
 }

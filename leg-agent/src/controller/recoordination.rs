@@ -1,11 +1,9 @@
 //! Rule 11: when a disturbance makes a leg's next step a first step again (see
 //! [`crate::rules`] for the rule and our reading of it).
 
-use std::ops::Not;
+use schemas::{BodyCommand, LegPhase, LegState};
 
-use schemas::{BodyCommand, LegPhase};
-
-use super::{GaitMode, LegController};
+use super::{GaitMode, LegController, MIN_GOVERNOR_SCALE};
 use crate::rules::disturbance::Walk;
 use crate::rules::{self, Observations, Rule};
 
@@ -62,13 +60,20 @@ impl LegController {
     /// back). A standing body has no walk; its first command sets the reference. Returns
     /// whether a disturbance was noticed this tick.
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) -> bool {
-        // Rule 18: in a wave a leg coming back takes its own slot and the others walk on; and
-        // a new incarnation does not announce its own return (on its first tick every leg it
-        // sees is new to it): the legs that see it come back do, if their gait needs it.
+        // Rule 18: in a wave a leg coming back (a new incarnation, not a leg's first at the
+        // start) takes its own slot and the others walk on. A new incarnation does not
+        // announce its own return (on its first tick every leg it sees is new to it) in a
+        // wave, or while the body stands and it cannot tell the walk: the legs that see it
+        // come back do, if their gait needs it.
         let rule_18 = self.config.switches.is_on(Rule::WaveSlot);
-        let my_first_look = std::mem::replace(&mut self.recoordination.looked_before, true).not() && self.incarnation > 1;
-        let came_back = rules::disturbance::a_leg_came_back(seen, &self.recoordination.incarnations_before)
-            && !(rule_18 && (self.wave() || my_first_look));
+        let walk_unknown = body.governor_scale <= MIN_GOVERNOR_SCALE && self.walk_speed == 0.0;
+        let my_first_look = !std::mem::replace(&mut self.recoordination.looked_before, true) && self.incarnation > 1;
+        let came_back = if rule_18 && my_first_look && (self.wave() || walk_unknown) {
+            false
+        } else {
+            let restarted_in_a_wave = |state: &LegState| rule_18 && self.wave() && state.incarnation > 1;
+            rules::disturbance::legs_that_came_back(seen, &self.recoordination.incarnations_before).any(|s| !restarted_in_a_wave(s))
+        };
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
         let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
         let new_walk = match (self.recoordination.walk, now) {

@@ -9,19 +9,19 @@
 //!   below [`DEEP_SLOWDOWN_SCALE`] ends as if the body had not slowed, unless it saw a fault.
 
 use super::Observations;
-use schemas::Travel;
+use schemas::{LegState, Travel};
 
 /// Rule 11: the stride axis turning by more than this (deg) is a new walk.
 pub const RECOORDINATION_TURN_DEG: f64 = 45.0;
 
-/// Rule 11: has an observed leg come back since the previous tick: a state with another
-/// incarnation than before, or a state where there was none? `incarnations_before` holds the
+/// Rule 11: the observed legs that came back since the previous tick: a state with another
+/// incarnation than before, or a state where there was none. `incarnations_before` holds the
 /// incarnation each leg published the tick before (`None`: no state).
-pub fn a_leg_came_back(seen: &Observations, incarnations_before: &[Option<u32>; 6]) -> bool {
-    seen.latest.iter().zip(incarnations_before).any(|(now, before)| match (now, before) {
-        (Some(state), Some(incarnation)) => state.incarnation != *incarnation,
-        (Some(_), None) => true,
-        (None, _) => false,
+pub fn legs_that_came_back<'a>(seen: &'a Observations, incarnations_before: &'a [Option<u32>; 6]) -> impl Iterator<Item = &'a LegState> {
+    seen.latest.iter().zip(incarnations_before).filter_map(|(now, before)| match (now, before) {
+        (Some(state), Some(incarnation)) if state.incarnation != *incarnation => Some(state),
+        (Some(state), None) => Some(state),
+        _ => None,
     })
 }
 
@@ -97,16 +97,17 @@ mod tests {
 
     #[test]
     fn a_leg_comes_back_with_a_new_incarnation_or_a_state_after_none() {
+        let came_back = |o: &Observations, before: &[Option<u32>; 6]| legs_that_came_back(o, before).map(|s| s.leg).collect::<Vec<_>>();
         let mut o = Observations::none();
         o.latest[L2.index()] = Some(LegState { incarnation: 2, ..state(L2, LegPhase::Stance) });
         let mut before = [None; 6];
-        assert!(a_leg_came_back(&o, &before), "a state where there was none");
+        assert_eq!(came_back(&o, &before), [L2 as u8], "a state where there was none");
         before[L2.index()] = Some(1);
-        assert!(a_leg_came_back(&o, &before), "another incarnation");
+        assert_eq!(came_back(&o, &before), [L2 as u8], "another incarnation");
         before[L2.index()] = Some(2);
-        assert!(!a_leg_came_back(&o, &before), "the same incarnation goes on");
+        assert!(came_back(&o, &before).is_empty(), "the same incarnation goes on");
         o.latest[L2.index()] = None;
-        assert!(!a_leg_came_back(&o, &before), "going down is no coming back");
+        assert!(came_back(&o, &before).is_empty(), "going down is no coming back");
     }
 
     #[test]

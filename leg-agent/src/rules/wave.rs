@@ -223,4 +223,40 @@ mod tests {
         o.held_for[L2.index()] = Some(0.3);
         assert!(!other_half_began_to_swing(R1, &o, 0.1), "too long ago");
     }
+
+    /// A stance state of `leg` with its foot `left` (m) ahead of its PEP, walking forwards.
+    fn standing(leg: LegId, left: f64) -> schemas::LegState {
+        schemas::LegState { pep: [-0.05, 0.2, -0.15], aep: [0.05, 0.2, -0.15], foot: [-0.05 + left, 0.2, -0.15], ..state(leg, LegPhase::Stance) }
+    }
+
+    #[test]
+    fn a_newcomer_with_a_leg_behind_it_takes_its_slot_as_that_leg_lands() {
+        let o = Observations::none();
+        assert!(my_slot_in_the_wave(L1, &o, true, 0.05, 1.0));
+        assert!(!my_slot_in_the_wave(L2, &o, false, 0.05, 1.0), "L3 has not landed");
+    }
+
+    #[test]
+    fn a_hindmost_newcomer_takes_its_slot_one_swing_before_the_leg_ahead_lifts_off() {
+        let mut o = Observations::none();
+        // L2 stands 6 cm before its PEP: 1.2 s at 0.05 m/s, more than a 1 s swing.
+        o.latest[L2.index()] = Some(standing(L2, 0.06));
+        assert!((stance_left_ahead_of(L3, &o, 0.05).unwrap() - 1.2).abs() < 1e-9);
+        assert!(!my_slot_in_the_wave(L3, &o, false, 0.05, 1.0));
+        // 4 cm: 0.8 s left, so L3 swings now and lands as L2 lifts off.
+        o.latest[L2.index()] = Some(standing(L2, 0.04));
+        assert!(my_slot_in_the_wave(L3, &o, false, 0.05, 1.0));
+        // Its predecessor's landing is no cue for a hindmost leg.
+        o.latest[L2.index()] = Some(standing(L2, 0.06));
+        assert!(!my_slot_in_the_wave(L3, &o, true, 0.05, 1.0));
+    }
+
+    #[test]
+    fn a_hindmost_newcomer_waits_while_the_leg_ahead_swings_or_is_missing() {
+        let mut o = Observations::none();
+        assert_eq!(stance_left_ahead_of(R3, &o, 0.05), None, "R2 is missing");
+        o.latest[R2.index()] = Some(state(R2, LegPhase::Swing));
+        assert_eq!(stance_left_ahead_of(R3, &o, 0.05), None, "R2 swings: its stance is yet to come");
+        assert!(!my_slot_in_the_wave(R3, &o, false, 0.05, 1.0));
+    }
 }
