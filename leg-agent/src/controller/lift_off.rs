@@ -124,6 +124,19 @@ impl LegController {
         self.late_for_my_half(seen).and_then(|left| rules::halves::catch_up_duration(natural, left)).unwrap_or(natural)
     }
 
+    /// Rule 14's finishing swing, of `natural` (s) at a swing's speed: in a wave (rule 18) it
+    /// ends a swing's duration after the leg behind me landed, as my predecessor's would
+    /// have, at most twice a swing's speed (rule 17's limit); else as rule 17 says.
+    pub(super) fn finishing_swing_duration(&self, seen: &Observations, natural: f64) -> f64 {
+        if !self.takes_its_wave_slot() {
+            return self.swing_duration(seen, natural);
+        }
+        let t_swing = self.config.gait.t_swing;
+        rules::wave::since_the_leg_behind_landed(self.leg, seen, self.walk_speed)
+            .and_then(|since| rules::halves::catch_up_duration(natural, (t_swing - since).max(0.0)))
+            .unwrap_or(natural)
+    }
+
     /// Rule 17 applies: a first step lifting off while legs of my half are in the air, not
     /// as their swing began (that is rule 8's join): how long their swing has left (s).
     fn late_for_my_half(&self, seen: &Observations) -> Option<f64> {

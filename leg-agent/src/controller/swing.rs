@@ -103,7 +103,7 @@ impl LegController {
         // middle is already half the foot's height up: the apex stays at a swing's height.
         let height = (self.foot.z - ground_z).max(0.0);
         let lift = (self.config.gait.lift - height / 2.0).max(0.0);
-        let duration = self.swing_duration(seen, self.config.gait.t_swing * share.min(1.0));
+        let duration = self.finishing_swing_duration(seen, self.config.gait.t_swing * share.min(1.0));
         // The held foot starts from rest in the body frame.
         let landing_velocity = stance_velocity(body, &target);
         self.landing = false;

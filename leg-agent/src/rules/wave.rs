@@ -126,6 +126,16 @@ pub fn stance_left_ahead_of(me: LegId, seen: &Observations, speed: f64) -> Optio
     (speed > 0.0).then(|| ((foot - pep).dot(&axis) / speed).max(0.0))
 }
 
+/// Rule 18: how long ago the leg behind me landed (s), by its published state: from its AEP
+/// to its foot along its stride at the walk's stance `speed`; `None` while it is not in
+/// stance. In a wave I lifted off as it landed, so this is how long my swing has been going.
+pub fn since_the_leg_behind_landed(me: LegId, seen: &Observations, speed: f64) -> Option<f64> {
+    let behind = seen.latest[me.behind(seen.travel)?.index()].filter(|s| s.phase() == schemas::LegPhase::Stance)?;
+    let [pep, aep, foot] = [behind.pep, behind.aep, behind.foot].map(|p| nalgebra::Vector2::new(p[0], p[1]));
+    let axis = (aep - pep).try_normalize(1e-9)?;
+    (speed > 0.0).then(|| ((aep - foot).dot(&axis) / speed).max(0.0))
+}
+
 /// Rule 18: is it a newcomer's turn to lift off in the wave the others walk on? A leg with
 /// one behind it on its side lifts off as that one lands (`predecessor_landed`); a hindmost
 /// leg when the stance of the leg ahead of it has at most one swing (`t_swing`) left, so
@@ -258,5 +268,16 @@ mod tests {
         o.latest[R2.index()] = Some(state(R2, LegPhase::Swing));
         assert_eq!(stance_left_ahead_of(R3, &o, 0.05), None, "R2 swings: its stance is yet to come");
         assert!(!my_slot_in_the_wave(R3, &o, false, 0.05, 1.0));
+    }
+
+    #[test]
+    fn a_newcomer_in_the_air_reads_how_long_its_swing_has_gone_from_the_landing_behind_it() {
+        let mut o = Observations::none();
+        // L3 landed 2 cm ago (its foot 2 cm behind its AEP at 0.05 m/s): 0.4 s.
+        o.latest[L3.index()] = Some(standing(L3, 0.08));
+        assert!((since_the_leg_behind_landed(L2, &o, 0.05).unwrap() - 0.4).abs() < 1e-9);
+        assert_eq!(since_the_leg_behind_landed(L3, &o, 0.05), None, "nothing behind a hindmost leg");
+        o.latest[L3.index()] = Some(state(L3, LegPhase::Swing));
+        assert_eq!(since_the_leg_behind_landed(L2, &o, 0.05), None, "L3 has not landed");
     }
 }
