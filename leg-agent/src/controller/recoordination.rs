@@ -3,7 +3,7 @@
 
 use schemas::{BodyCommand, LegPhase, LegState};
 
-use super::{GaitMode, LegController, MIN_GOVERNOR_SCALE};
+use super::{GaitMode, LegController};
 use crate::rules::disturbance::Walk;
 use crate::rules::{self, Observations, Rule};
 
@@ -20,13 +20,21 @@ pub(super) struct Recoordination {
     /// The latest disturbance this leg knows of (published).
     disturbance: u32,
     count: u64,
-    /// This incarnation has looked at the other legs before (rule 18).
+    /// This incarnation has looked at the other legs before (rule 18: its first look).
     looked_before: bool,
 }
 
 impl Recoordination {
     pub(super) fn new() -> Recoordination {
-        Recoordination { incarnations_before: [None; 6], walk: None, after_touch_down: false, out_of_turn: false, disturbance: 0, count: 0, looked_before: false }
+        Recoordination {
+            incarnations_before: [None; 6],
+            walk: None,
+            after_touch_down: false,
+            out_of_turn: false,
+            disturbance: 0,
+            count: 0,
+            looked_before: false,
+        }
     }
 
     pub(super) fn count(&self) -> u64 {
@@ -60,20 +68,7 @@ impl LegController {
     /// back). A standing body has no walk; its first command sets the reference. Returns
     /// whether a disturbance was noticed this tick.
     pub(super) fn notice_disturbances(&mut self, seen: &Observations, body: &BodyCommand) -> bool {
-        // Rule 18: in a wave a leg coming back (a new incarnation, not a leg's first at the
-        // start) takes its own slot and the others walk on. A new incarnation does not
-        // announce its own return (on its first tick every leg it sees is new to it) in a
-        // wave, or while the body stands and it cannot tell the walk: the legs that see it
-        // come back do, if their gait needs it.
-        let rule_18 = self.config.switches.is_on(Rule::WaveSlot);
-        let walk_unknown = body.governor_scale <= MIN_GOVERNOR_SCALE && self.walk_speed == 0.0;
-        let my_first_look = !std::mem::replace(&mut self.recoordination.looked_before, true) && self.incarnation > 1;
-        let came_back = if rule_18 && my_first_look && (self.wave() || walk_unknown) {
-            false
-        } else {
-            let restarted_in_a_wave = |state: &LegState| rule_18 && self.wave() && state.incarnation > 1;
-            rules::disturbance::legs_that_came_back(seen, &self.recoordination.incarnations_before).any(|s| !restarted_in_a_wave(s))
-        };
+        let came_back = self.a_return_disturbs_my_gait(seen);
         self.recoordination.incarnations_before = seen.latest.map(|s| s.map(|s| s.incarnation));
         let now = self.walk_axis(body).map(|axis| Walk { axis, travel: seen.travel, swing_slots: self.swing_slots });
         let new_walk = match (self.recoordination.walk, now) {
@@ -98,5 +93,22 @@ impl LegController {
             self.recoordination.count += 1;
         }
         noticed
+    }
+
+    /// Rule 11: did an observed leg come back since the previous tick, in a way that disturbs
+    /// my gait? With rule 18, in a wave a new incarnation (not a leg's first, at the start)
+    /// takes its own slot and the others walk on; and a new incarnation does not announce its
+    /// own return (on its first tick every leg it sees is new to it) in a wave, nor while it
+    /// does not know the walk yet (the body stood when it started: the governor halts it
+    /// while a leg is down), for the legs that see it come back announce it if their gait
+    /// needs it.
+    fn a_return_disturbs_my_gait(&mut self, seen: &Observations) -> bool {
+        let first_look = !std::mem::replace(&mut self.recoordination.looked_before, true);
+        let in_a_wave = self.config.switches.is_on(Rule::WaveSlot) && self.wave();
+        if self.config.switches.is_on(Rule::WaveSlot) && first_look && self.incarnation > 1 && (in_a_wave || self.walk_speed == 0.0) {
+            return false;
+        }
+        let takes_its_slot = |state: &LegState| in_a_wave && state.incarnation > 1;
+        rules::disturbance::legs_that_came_back(seen, &self.recoordination.incarnations_before).any(|state| !takes_its_slot(state))
     }
 }

@@ -10,7 +10,8 @@
 //! - [`halves`]: the first step as two tripods, rules 8-10, and rule 17 (a late first
 //!   step lands with its half);
 //! - [`wave`]: the first step as a wave, rule 13, and the geometry of the travel: which way
-//!   each side's rear is, and rule 16 (each foot's stride in proportion to its speed);
+//!   each side's rear is, and rule 16 (each foot's stride in proportion to its speed); rule
+//!   18 (in a wave a leg coming back takes its own slot, and the others walk on);
 //! - [`disturbance`]: rule 11 (a leg coming back or a new walk makes the next step a first
 //!   step) and rule 15 (a stance makes up a deep slowdown);
 //! - [`promotion`]: rules 2 and 3 (a neighbour lifting off or touching down moves my PEP

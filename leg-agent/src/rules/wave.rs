@@ -10,6 +10,12 @@
 //! - Rule 16 (ours), each foot's stride in proportion to its speed: the walk's stride
 //!   belongs to the fastest foot; mine is that times my foot's speed over the fastest's, so
 //!   on a curve every stance lasts as long ([`stride_scale`]).
+//! - Rule 18 (ours), in a wave a newcomer takes its own slot: a leg coming back is no
+//!   disturbance there (rule 11), and its first step lifts off as the leg behind it lands,
+//!   or, for a hindmost leg, one swing before the leg ahead of it lifts off
+//!   ([`my_slot_in_the_wave`]); in the air, it lands a swing after the leg behind it landed
+//!   ([`since_the_leg_behind_landed`]). The others walk on, making up the governor's halt
+//!   around the fault (rule 15).
 
 use schemas::{LegId, Travel};
 
@@ -137,12 +143,13 @@ pub fn since_the_leg_behind_landed(me: LegId, seen: &Observations, speed: f64) -
 }
 
 /// Rule 18: is it a newcomer's turn to lift off in the wave the others walk on? A leg with
-/// one behind it on its side lifts off as that one lands (`predecessor_landed`); a hindmost
-/// leg when the stance of the leg ahead of it has at most one swing (`t_swing`) left, so
-/// that it lands as that one lifts off.
+/// one behind it on its side lifts off as that one lands (`predecessor_landed`: I saw it),
+/// or at once if it landed at most a swing (`t_swing`) ago, while I was down; a hindmost
+/// leg when the stance of the leg ahead of it has at most one swing left, so that it lands
+/// as that one lifts off.
 pub fn my_slot_in_the_wave(me: LegId, seen: &Observations, predecessor_landed: bool, speed: f64, t_swing: f64) -> bool {
     match me.behind(seen.travel) {
-        Some(_) => predecessor_landed,
+        Some(_) => predecessor_landed || since_the_leg_behind_landed(me, seen, speed).is_some_and(|since| since <= t_swing),
         None => stance_left_ahead_of(me, seen, speed).is_some_and(|left| left <= t_swing),
     }
 }
@@ -236,14 +243,25 @@ mod tests {
 
     /// A stance state of `leg` with its foot `left` (m) ahead of its PEP, walking forwards.
     fn standing(leg: LegId, left: f64) -> schemas::LegState {
-        schemas::LegState { pep: [-0.05, 0.2, -0.15], aep: [0.05, 0.2, -0.15], foot: [-0.05 + left, 0.2, -0.15], ..state(leg, LegPhase::Stance) }
+        schemas::LegState {
+            pep: [-0.05, 0.2, -0.15],
+            aep: [0.05, 0.2, -0.15],
+            foot: [-0.05 + left, 0.2, -0.15],
+            ..state(leg, LegPhase::Stance)
+        }
     }
 
     #[test]
     fn a_newcomer_with_a_leg_behind_it_takes_its_slot_as_that_leg_lands() {
-        let o = Observations::none();
+        let mut o = Observations::none();
         assert!(my_slot_in_the_wave(L1, &o, true, 0.05, 1.0));
         assert!(!my_slot_in_the_wave(L2, &o, false, 0.05, 1.0), "L3 has not landed");
+        // L3 landed 0.4 s ago, while L2 was down: L2 missed its cue and goes at once.
+        o.latest[L3.index()] = Some(standing(L3, 0.08));
+        assert!(my_slot_in_the_wave(L2, &o, false, 0.05, 1.0));
+        // 2 s ago: L2's slot is a cycle away.
+        o.latest[L3.index()] = Some(standing(L3, 0.0));
+        assert!(!my_slot_in_the_wave(L2, &o, false, 0.05, 1.0));
     }
 
     #[test]
