@@ -110,7 +110,7 @@ impl LegController {
             return false;
         }
         if self.first_step_in_a_wave() {
-            return !self.wave_turn(seen);
+            return !self.wave_turn(seen) && !self.hindmost_newcomer_in_a_wave(seen);
         }
         let joined = self.my_half_just_lifted_off(seen);
         let swinging = rules::halves::my_half_swinging(self.leg, seen) || rules::halves::other_half_swinging(self.leg, seen);
@@ -177,6 +177,12 @@ impl LegController {
     /// at a wave's speed.
     pub(super) fn takes_its_wave_slot(&self) -> bool {
         self.config.switches.is_on(Rule::WaveSlot) && self.incarnation > 1 && self.wave()
+    }
+
+    /// Rule 18: a hindmost newcomer goes by distance too, as the hindmost legs of the steady
+    /// wave do: it lifts off at its PEP if its slot's cue has not come before.
+    fn hindmost_newcomer_in_a_wave(&self, seen: &Observations) -> bool {
+        self.takes_its_wave_slot() && self.leg.behind(seen.travel).is_none()
     }
 
     /// Rule 18: my slot in the wave the others walk on (the leg ahead of me moves about as
@@ -246,7 +252,7 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        let waits_for_my_turn = in_a_wave && !wave_turn;
+        let waits_for_my_turn = in_a_wave && !wave_turn && !self.hindmost_newcomer_in_a_wave(seen);
         let waits =
             waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {
