@@ -176,7 +176,13 @@ impl LegController {
     /// Rule 18 applies: the first step of a new incarnation (its leg came back into a walk)
     /// at a wave's speed.
     pub(super) fn takes_its_wave_slot(&self) -> bool {
-        self.config.switches.is_on(Rule::WaveSlot) && self.incarnation > 1 && self.wave()
+        self.incarnation > 1 && self.walks_on_in_a_wave()
+    }
+
+    /// Rule 18 shapes this walk: it is a wave, where a leg coming back takes its own slot
+    /// and the others walk on.
+    pub(super) fn walks_on_in_a_wave(&self) -> bool {
+        self.config.switches.is_on(Rule::WaveSlot) && self.wave()
     }
 
     /// Rule 18: a hindmost newcomer goes by distance too, as the hindmost legs of the steady
@@ -242,6 +248,7 @@ impl LegController {
         let along = self.along(&self.foot, &axis);
         let in_a_wave = self.first_step_in_a_wave();
         let wave_turn = in_a_wave && self.wave_turn(seen);
+        let goes_by_distance = in_a_wave && self.hindmost_newcomer_in_a_wave(seen);
         if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) && !wave_turn {
             return LiftOff::Stay;
         }
@@ -252,7 +259,7 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        let waits_for_my_turn = in_a_wave && !wave_turn && !self.hindmost_newcomer_in_a_wave(seen);
+        let waits_for_my_turn = in_a_wave && !wave_turn && !goes_by_distance;
         let waits =
             waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {

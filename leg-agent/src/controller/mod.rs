@@ -228,8 +228,7 @@ impl LegController {
                 let slowdown = self.slowdown.after_tick(body.governor_scale, self.walk_speed, dt);
                 // Rule 18: in a wave the others walk on through a leg's return, so they
                 // make up the governor's halt around it too.
-                let walks_on = self.config.switches.is_on(Rule::WaveSlot) && self.wave();
-                self.slowdown = if fault_seen && !walks_on { slowdown.forgo() } else { slowdown };
+                self.slowdown = if fault_seen && !self.walks_on_in_a_wave() { slowdown.forgo() } else { slowdown };
             }
         }
 

@@ -104,8 +104,9 @@ impl LegController {
     /// needs it.
     fn a_return_disturbs_my_gait(&mut self, seen: &Observations) -> bool {
         let first_look = !std::mem::replace(&mut self.recoordination.looked_before, true);
-        let in_a_wave = self.config.switches.is_on(Rule::WaveSlot) && self.wave();
-        if self.config.switches.is_on(Rule::WaveSlot) && first_look && self.incarnation > 1 && (in_a_wave || self.walk_speed == 0.0) {
+        let in_a_wave = self.walks_on_in_a_wave();
+        let rule_18 = self.config.switches.is_on(Rule::WaveSlot);
+        if rule_18 && first_look && self.incarnation > 1 && (in_a_wave || self.walk_speed == 0.0) {
             return false;
         }
         let takes_its_slot = |state: &LegState| in_a_wave && state.incarnation > 1;

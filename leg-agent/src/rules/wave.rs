@@ -120,26 +120,37 @@ pub fn my_wave_predecessor_touched_down(me: LegId, seen: &Observations) -> bool 
     seen.touched_down(wave_predecessor(me, seen.travel))
 }
 
-/// Rule 18: how long the stance of the leg ahead of a hindmost leg has left (s) by its
-/// published state: from its foot to its published PEP along its stride (PEP to AEP) at the
-/// walk's stance `speed`; `None` while it is not in stance or publishes nothing. In a wave
+/// Rule 18: where the foot of a neighbour in stance stands along its stride by its published
+/// state, as time at the walk's stance `speed` (s): how long since it landed (from its AEP),
+/// and how long its stance has left (to its published PEP). `None` while `neighbour` is not
+/// in stance, publishes nothing or stands still.
+fn stance_times(neighbour: Option<LegId>, seen: &Observations, speed: f64) -> Option<StanceTimes> {
+    let state = seen.latest[neighbour?.index()].filter(|s| s.phase() == schemas::LegPhase::Stance)?;
+    let [pep, aep, foot] = [state.pep, state.aep, state.foot].map(|p| nalgebra::Vector2::new(p[0], p[1]));
+    let axis = (aep - pep).try_normalize(1e-9)?;
+    (speed > 0.0).then(|| StanceTimes {
+        since_landing: ((aep - foot).dot(&axis) / speed).max(0.0),
+        left: ((foot - pep).dot(&axis) / speed).max(0.0),
+    })
+}
+
+/// A stance's times by [`stance_times`] (s).
+struct StanceTimes {
+    since_landing: f64,
+    left: f64,
+}
+
+/// Rule 18: how long the stance of the leg ahead of a hindmost leg has left (s). In a wave
 /// the leg ahead lifts off as the hindmost lands, so the hindmost's slot begins one swing
 /// before this runs out.
 pub fn stance_left_ahead_of(me: LegId, seen: &Observations, speed: f64) -> Option<f64> {
-    let ahead = seen.latest[me.ahead(seen.travel)?.index()].filter(|s| s.phase() == schemas::LegPhase::Stance)?;
-    let [pep, aep, foot] = [ahead.pep, ahead.aep, ahead.foot].map(|p| nalgebra::Vector2::new(p[0], p[1]));
-    let axis = (aep - pep).try_normalize(1e-9)?;
-    (speed > 0.0).then(|| ((foot - pep).dot(&axis) / speed).max(0.0))
+    stance_times(me.ahead(seen.travel), seen, speed).map(|times| times.left)
 }
 
-/// Rule 18: how long ago the leg behind me landed (s), by its published state: from its AEP
-/// to its foot along its stride at the walk's stance `speed`; `None` while it is not in
-/// stance. In a wave I lifted off as it landed, so this is how long my swing has been going.
+/// Rule 18: how long ago the leg behind me landed (s). In a wave I lifted off as it landed,
+/// so this is how long my swing has been going.
 pub fn since_the_leg_behind_landed(me: LegId, seen: &Observations, speed: f64) -> Option<f64> {
-    let behind = seen.latest[me.behind(seen.travel)?.index()].filter(|s| s.phase() == schemas::LegPhase::Stance)?;
-    let [pep, aep, foot] = [behind.pep, behind.aep, behind.foot].map(|p| nalgebra::Vector2::new(p[0], p[1]));
-    let axis = (aep - pep).try_normalize(1e-9)?;
-    (speed > 0.0).then(|| ((aep - foot).dot(&axis) / speed).max(0.0))
+    stance_times(me.behind(seen.travel), seen, speed).map(|times| times.since_landing)
 }
 
 /// Rule 18: is it a newcomer's turn to lift off in the wave the others walk on? A leg with
