@@ -110,7 +110,7 @@ impl LegController {
             return false;
         }
         if self.first_step_in_a_wave() {
-            return !self.wave_turn(seen) && !self.hindmost_newcomer_in_a_wave(seen);
+            return self.waits_for_my_turn_in_a_wave(seen);
         }
         let joined = self.my_half_just_lifted_off(seen);
         let swinging = rules::halves::my_half_swinging(self.leg, seen) || rules::halves::other_half_swinging(self.leg, seen);
@@ -185,6 +185,12 @@ impl LegController {
         self.config.switches.is_on(Rule::WaveSlot) && self.wave()
     }
 
+    /// Rules 13 and 18: a first step in a wave waits for its turn (a lift-off while it waits
+    /// is out of turn, rule 11), unless it is a hindmost newcomer, which goes by distance.
+    fn waits_for_my_turn_in_a_wave(&self, seen: &Observations) -> bool {
+        self.first_step_in_a_wave() && !self.wave_turn(seen) && !self.hindmost_newcomer_in_a_wave(seen)
+    }
+
     /// Rule 18: a hindmost newcomer goes by distance too, as the hindmost legs of the steady
     /// wave do: it lifts off at its PEP if its slot's cue has not come before.
     fn hindmost_newcomer_in_a_wave(&self, seen: &Observations) -> bool {
@@ -246,9 +252,7 @@ impl LegController {
     /// after its half's swing began swings faster to land with it (rule 17).
     pub(super) fn free_lift_off(&mut self, seen: &Observations, axis: Vector3<f64>, body: &BodyCommand) -> LiftOff {
         let along = self.along(&self.foot, &axis);
-        let in_a_wave = self.first_step_in_a_wave();
-        let wave_turn = in_a_wave && self.wave_turn(seen);
-        let goes_by_distance = in_a_wave && self.hindmost_newcomer_in_a_wave(seen);
+        let wave_turn = self.first_step_in_a_wave() && self.wave_turn(seen);
         if along > self.pep_threshold(&axis) && !self.joins_my_half(seen) && !wave_turn {
             return LiftOff::Stay;
         }
@@ -259,9 +263,10 @@ impl LegController {
         let one_swing = stance_velocity(body, &self.foot).norm() * self.config.gait.t_swing * URGENCY_MARGIN;
         let urgent = room <= one_swing;
         let inhibited = self.neighbour_not_supporting(seen);
-        let waits_for_my_turn = in_a_wave && !wave_turn && !goes_by_distance;
-        let waits =
-            waits_for_my_turn || self.waits_for_the_other_half(seen) || self.waits_with_my_half(seen) || self.would_destabilise(seen);
+        let waits = self.waits_for_my_turn_in_a_wave(seen)
+            || self.waits_for_the_other_half(seen)
+            || self.waits_with_my_half(seen)
+            || self.would_destabilise(seen);
         if !urgent && (inhibited || waits) {
             // Wait without requesting: a neighbour will step first.
             return LiftOff::Stay;
