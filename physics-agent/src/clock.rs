@@ -13,13 +13,17 @@
 //!   down again, hung from its join tick, and the supervisor starts another. Realtime: it
 //!   joins with its first command (one that never sends any stays down; the clock goes on).
 //!
+//! - A leg that goes down once more than its own restart intensity allows
+//!   (`supervision.agent_max_restarts`), or that the supervisor killed for good (a `lose:`
+//!   fault), is lost: down for good, never waited for again.
+//!
 //! Every decision is announced as a [`NoteKind::Down`] (or `Joined`) note, before the
 //! sensors of the next tick: the supervisor's record of down windows is physics' own.
 
 use std::time::{Duration, Instant};
 
 use runtime::bus::{self, BusError, EventListener, EventNotifier, Pub, Sub};
-use schemas::{AgentId, DownCause, Liveness, NoteKind, SupervisionNote};
+use schemas::{AgentId, DownCause, Liveness, NoteKind, SupervisionNote, SupervisionSpec};
 
 /// How long physics waits for the supervisor before giving up.
 const SUPERVISOR_TIMEOUT: Duration = Duration::from_secs(30);
@@ -51,6 +55,9 @@ pub struct SupervisedClock {
     announced: u8,
     /// Lockstep: ticks from going down to joining; realtime: `None` (join on first command).
     restart_delay_ticks: Option<u64>,
+    /// Which legs going down are lost (their own restart intensity).
+    supervision: SupervisionSpec,
+    control_period: f64,
     /// Released notes the supervisor sent for ticks physics has not held at yet.
     releases: Vec<SupervisionNote>,
 }
@@ -61,8 +68,11 @@ impl SupervisedClock {
         notes_in: Sub<SupervisionNote>,
         supervisor_wake: EventNotifier,
         ready: EventListener,
-        restart_delay_ticks: Option<u64>,
+        lockstep: bool,
+        supervision: SupervisionSpec,
+        control_period: f64,
     ) -> SupervisedClock {
+        let restart_delay_ticks = lockstep.then(|| supervision.restart_delay_ticks(control_period));
         SupervisedClock {
             liveness: Liveness::new(),
             notes_out,
@@ -71,6 +81,8 @@ impl SupervisedClock {
             ready,
             announced: 0,
             restart_delay_ticks,
+            supervision,
+            control_period,
             releases: Vec::new(),
         }
     }
@@ -102,16 +114,29 @@ impl SupervisedClock {
         Ok(())
     }
 
-    /// `agents` take no part from `from` on.
+    /// `agents` take no part from `from` on; the legs among them past their own restart
+    /// intensity never again.
     pub fn mark_down(&mut self, agents: u8, from: u64, cause: DownCause) -> Result<(), BusError> {
+        self.mark_down_or_lost(agents, 0, from, cause)
+    }
+
+    /// [`SupervisedClock::mark_down`], and those in `killed_for_good` are lost too.
+    fn mark_down_or_lost(&mut self, agents: u8, killed_for_good: u8, from: u64, cause: DownCause) -> Result<(), BusError> {
         let join = self.restart_delay_ticks.map(|delay| from + delay);
+        let mut lost = 0;
         for agent in AgentId::in_mask(agents) {
-            self.liveness.mark_down(agent, from, join, cause);
+            if killed_for_good & agent.bit() != 0 || self.supervision.loses(&self.liveness, agent, from, self.control_period) {
+                self.liveness.mark_lost(agent, from, cause);
+                lost |= agent.bit();
+            } else {
+                self.liveness.mark_down(agent, from, join, cause);
+            }
             self.announced &= !agent.bit();
         }
         let mut note = SupervisionNote::new(NoteKind::Down, from, agents);
         note.join_tick = join.unwrap_or(0);
         note.cause = cause as u8;
+        note.lost = lost;
         self.tell_supervisor(note)
     }
 
@@ -121,14 +146,22 @@ impl SupervisedClock {
         self.tell_supervisor(SupervisionNote::new(NoteKind::Joined, tick, agent.bit()))
     }
 
-    /// Read the supervisor's notes: an agent it reports dead goes down from the first tick
-    /// physics has no command of (`first_missing`, by agent index).
+    /// Read the supervisor's notes: an agent it reports dead goes down (for good if the note
+    /// says lost) from the first tick physics has no command of (`first_missing`, by agent
+    /// index).
     pub fn take_deaths(&mut self, tick: u64, first_missing: [u64; 7]) -> Result<(), BusError> {
         for note in bus::drain(&self.notes_in)? {
             match note.kind() {
                 NoteKind::Died => {
-                    for agent in AgentId::in_mask(note.agents & !self.already_down(tick)) {
-                        self.mark_down(agent.bit(), first_missing[agent.index()], DownCause::Dead)?;
+                    let already_down = self.already_down(tick);
+                    for agent in AgentId::in_mask(note.agents) {
+                        if already_down & agent.bit() == 0 {
+                            self.mark_down_or_lost(agent.bit(), note.lost, first_missing[agent.index()], DownCause::Dead)?;
+                        } else if let Some(join) = self.died_before_joining(agent, note.incarnation) {
+                            // A new incarnation that crashes at start: down again from the
+                            // tick it would have joined, without waiting for it to connect.
+                            self.mark_down_or_lost(agent.bit(), note.lost, join, DownCause::Dead)?;
+                        }
                     }
                 }
                 NoteKind::Released => self.releases.push(note),
@@ -136,6 +169,14 @@ impl SupervisedClock {
             }
         }
         Ok(())
+    }
+
+    /// Lockstep: the join tick of `agent`'s pending incarnation if that is the one that died
+    /// (an older incarnation's death is old news: it is down already).
+    fn died_before_joining(&self, agent: AgentId, incarnation: u32) -> Option<u64> {
+        self.restart_delay_ticks?;
+        let pending = self.liveness.windows().iter().rev().find(|w| w.agent == agent)?;
+        (incarnation == self.liveness.newest_incarnation(agent) && !pending.lost).then_some(pending.join).flatten()
     }
 
     fn already_down(&self, tick: u64) -> u8 {
@@ -159,7 +200,7 @@ impl SupervisedClock {
                 let released = self.releases.remove(at);
                 let killed = released.agents & !self.already_down(tick);
                 for agent in AgentId::in_mask(killed) {
-                    self.mark_down(agent.bit(), first_missing[agent.index()], DownCause::Dead)?;
+                    self.mark_down_or_lost(agent.bit(), released.lost, first_missing[agent.index()], DownCause::Dead)?;
                 }
                 return Ok(());
             }
@@ -177,9 +218,13 @@ impl SupervisedClock {
     /// but before the supervisor has killed it counts for its successor, which then only has
     /// until the hang deadline of the join tick to answer (else it is hung and restarted).
     pub fn await_joining(&mut self, tick: u64) -> Result<(), BusError> {
-        let joining = self.liveness.joining_at(tick + 1);
         let started = Instant::now();
-        while self.announced & joining != joining {
+        loop {
+            // Anew each time round: one that died meanwhile no longer joins.
+            let joining = self.liveness.joining_at(tick + 1);
+            if self.announced & joining == joining {
+                return Ok(());
+            }
             for id in bus::wait_events(&self.ready, Duration::from_millis(20))? {
                 if let Some(agent) = AgentId::from_index(id) {
                     self.announced |= agent.bit();
@@ -198,6 +243,5 @@ impl SupervisedClock {
                 return self.mark_down(missing, tick + 1, DownCause::Hung);
             }
         }
-        Ok(())
     }
 }

@@ -6,6 +6,9 @@
 //! [`PhysicsCore::observe`] sensors(k), [`PhysicsCore::before_commands`] (overlapped: step
 //! with the commands of k-1), collect the commands(k), [`PhysicsCore::take_commands`]
 //! (serial: step with them; overlapped: queue them for the next tick).
+//!
+//! A leg lost for good ([`PhysicsCore::lose`]) has no command from its loss on: its motors
+//! fold it up to the robot's tucked pose (`leg.tucked`) over [`TUCK_TIME`] and hold it there.
 
 use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription, TickSchedule};
 
@@ -30,6 +33,19 @@ pub struct Applied {
     pub rejected: u8,
 }
 
+/// How long a lost leg takes to fold up (s): clear of the ground within half a swing, and
+/// without the jerk of a step target that would kick the body.
+pub const TUCK_TIME: f64 = 0.5;
+
+/// A lost leg on its way to the tucked pose.
+#[derive(Debug, Clone, Copy)]
+struct Tuck {
+    /// The joint targets it held when its last command acted.
+    from: [f64; 3],
+    /// The control periods it has been folding so far.
+    periods: u64,
+}
+
 #[derive(Debug)]
 pub struct PhysicsCore {
     pub world: HexapodWorld,
@@ -39,6 +55,11 @@ pub struct PhysicsCore {
     /// Overlapped schedule: the commands of the previous tick, stepped with at this one;
     /// `None` before the first tick's (the motors hold the start pose).
     queued: Option<[Option<LegCommand>; 6]>,
+    /// The robot's tucked pose (`leg.tucked`).
+    tucked: [f64; 3],
+    /// Per leg: lost for good, and how far it has folded (`None` before its first period
+    /// without a command).
+    lost: [Option<Option<Tuck>>; 6],
 }
 
 impl PhysicsCore {
@@ -52,6 +73,8 @@ impl PhysicsCore {
             previous_velocity: [0.0; 3],
             tick: 0,
             queued: None,
+            tucked: robot.leg.tucked,
+            lost: [None; 6],
         };
         core.run_period();
         core
@@ -112,6 +135,38 @@ impl PhysicsCore {
         }
     }
 
+    /// `leg` is lost for good: from its first period without a command on (the one it is
+    /// lost at), it folds up and stays folded, whatever commands come.
+    pub fn lose(&mut self, leg: LegId) {
+        self.lost[leg.index()].get_or_insert(None);
+    }
+
+    /// [`PhysicsCore::lose`] each leg in `mask` ([`schemas::AgentId::bit`]) not lost yet.
+    pub fn lose_legs(&mut self, mask: u8) {
+        for leg in LegId::ALL.into_iter().filter(|&leg| mask & schemas::AgentId::Leg(leg).bit() != 0) {
+            self.lose(leg);
+        }
+    }
+
+    /// The legs lost for good so far.
+    pub fn lost_legs(&self) -> impl Iterator<Item = LegId> + '_ {
+        LegId::ALL.into_iter().filter(|leg| self.lost[leg.index()].is_some())
+    }
+
+    /// A lost leg's joint targets for the next period: a smooth (cosine) blend from the pose
+    /// it held to the tucked one over [`TUCK_TIME`].
+    fn fold(&mut self, leg: LegId) -> [JointTarget; 3] {
+        let period = self.world.spec().control_period;
+        let held = self.world.targets[leg.index()].map(|t| t.angle);
+        let tuck = self.lost[leg.index()].as_mut().expect("a lost leg").get_or_insert(Tuck { from: held, periods: 0 });
+        tuck.periods += 1;
+        let s = (tuck.periods as f64 * period / TUCK_TIME).min(1.0);
+        let blend = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+        let rate = if s < 1.0 { 0.5 * std::f64::consts::PI * (std::f64::consts::PI * s).sin() / TUCK_TIME } else { 0.0 };
+        let (from, to) = (tuck.from, self.tucked);
+        std::array::from_fn(|j| JointTarget { angle: from[j] + blend * (to[j] - from[j]), velocity: rate * (to[j] - from[j]) })
+    }
+
     /// Apply these commands (`None` for a leg without a live controller) and advance one
     /// control period.
     pub fn apply_and_step(&mut self, commands: &[Option<LegCommand>; 6]) -> Applied {
@@ -119,6 +174,11 @@ impl PhysicsCore {
         let missing_mode = LegMode::from(self.world.spec().missing_leg);
         for leg in LegId::ALL {
             let command = commands[leg.index()];
+            if self.lost[leg.index()].is_some() && command.is_none() {
+                let targets = self.fold(leg);
+                self.world.hold_at(leg, targets);
+                continue;
+            }
             let valid = command.filter(|c| c.joint_target.iter().chain(&c.joint_velocity).all(|v| v.is_finite()));
             if command.is_some() && valid.is_none() {
                 applied.rejected += 1;

@@ -109,13 +109,14 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         inbox: bus::listener(&node, &namespace.physics_inbox())?,
     };
     let period = robot.physics.control_period;
-    let restart_delay_ticks = robot.supervision.restart_delay_ticks(period);
     let mut clock = SupervisedClock::new(
         bus::publisher(&node, &namespace.physics_notes())?,
         bus::subscriber(&node, &namespace.supervisor_notes())?,
         bus::notifier(&node, &namespace.supervisor_inbox())?,
         bus::listener(&node, &namespace.ready())?,
-        (launch.clock == schemas::Clock::Lockstep).then_some(restart_delay_ticks),
+        launch.clock == schemas::Clock::Lockstep,
+        robot.supervision.clone(),
+        period,
     );
     let finish = bus::listener(&node, &namespace.finish())?;
     // Tell the supervisor our listeners exist: now the other agents may start and announce.
@@ -180,6 +181,7 @@ fn run(args: &Args) -> Result<u64, Box<dyn std::error::Error>> {
         };
         // Overlapped, the step ran beside the tick's window and this takes no time.
         let step_started = Instant::now();
+        stepping.core().lose_legs(clock.liveness.lost_legs(tick));
         stepping.core().take_commands(commands);
         last_step = step_started.elapsed();
     }

@@ -254,6 +254,12 @@ impl HexapodWorld {
         }
     }
 
+    /// Hold `leg` at `targets` with no controller (a lost leg folding up).
+    pub fn hold_at(&mut self, leg: LegId, targets: [JointTarget; 3]) {
+        self.modes[leg.index()] = LegMode::Hold;
+        self.targets[leg.index()] = targets;
+    }
+
     /// Write targets and gains into the joint motors.
     fn apply_motors(&mut self) {
         for (leg, handles) in self.legs.iter().enumerate() {

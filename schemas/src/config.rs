@@ -68,8 +68,10 @@ pub struct RobotDescription {
 }
 
 /// Supervision, OTP-style and one-for-one: a dead or hung agent is restarted on its own,
-/// at most `max_restarts` times within any `restart_window` of simulation time; one more
-/// stops the run.
+/// at most `agent_max_restarts` times within any `restart_window` of simulation time. A leg
+/// that goes down once more is lost (never restarted; physics tucks it, the others walk on);
+/// the body stops the run. Over all agents together at most `max_restarts` restarts within
+/// the window: one more stops the run (a guard against a crash storm).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SupervisionSpec {
@@ -83,10 +85,13 @@ pub struct SupervisionSpec {
     pub hang_deadline: f64,
     /// Realtime clock: control periods without a command after which an agent is hung.
     pub hang_periods: u32,
-    /// Restart intensity: at most this many restarts ...
+    /// Run-wide restart intensity: at most this many restarts over all agents ...
     pub max_restarts: u32,
-    /// ... within this much simulation time (s).
+    /// ... within this much simulation time (s); the window of `agent_max_restarts` too.
     pub restart_window: f64,
+    /// Each agent's own restart intensity: at most this many restarts of one agent within
+    /// `restart_window`.
+    pub agent_max_restarts: u32,
 }
 
 impl SupervisionSpec {
@@ -95,11 +100,30 @@ impl SupervisionSpec {
     pub fn restart_delay_ticks(&self, control_period: f64) -> u64 {
         (self.restart_delay / control_period).round() as u64
     }
+
+    /// `restart_window` in control ticks.
+    pub fn restart_window_ticks(&self, control_period: f64) -> u64 {
+        (self.restart_window / control_period).round() as u64
+    }
+
+    /// Whether `leg` going down at tick `from` is its loss: one restart more of its own than
+    /// `agent_max_restarts` within `restart_window` (the body is never lost: it stops the run).
+    pub fn loses(&self, liveness: &crate::Liveness, leg: crate::AgentId, from: u64, control_period: f64) -> bool {
+        matches!(leg, crate::AgentId::Leg(_))
+            && liveness.exceeds_own_intensity(leg, from, self.agent_max_restarts, self.restart_window_ticks(control_period))
+    }
 }
 
 impl Default for SupervisionSpec {
     fn default() -> Self {
-        SupervisionSpec { restart_delay: 0.25, hang_deadline: 0.05, hang_periods: 10, max_restarts: 5, restart_window: 10.0 }
+        SupervisionSpec {
+            restart_delay: 0.25,
+            hang_deadline: 0.05,
+            hang_periods: 10,
+            max_restarts: 10,
+            restart_window: 10.0,
+            agent_max_restarts: 3,
+        }
     }
 }
 
@@ -263,6 +287,16 @@ pub struct LegSpec {
     pub tibia: LinkSpec,
     /// Radius of the spherical foot (m).
     pub foot_radius: f64,
+    /// Joint angles (coxa, femur, tibia; rad) a lost leg's motors hold: folded up, its foot
+    /// well clear of the ground (the default's is 0.12 m above the standing feet).
+    #[serde(default = "LegSpec::default_tucked")]
+    pub tucked: [f64; 3],
+}
+
+impl LegSpec {
+    fn default_tucked() -> [f64; 3] {
+        [0.0, -1.4, 2.5]
+    }
 }
 
 /// A link and the joint that drives it.
@@ -465,6 +499,19 @@ impl RobotDescription {
             positive(&field("max_velocity"), link.max_velocity, 1.0e3)?;
         }
         positive("leg.foot_radius", self.leg.foot_radius, 1.0)?;
+        for (j, (link, name)) in self.links().into_iter().zip(["coxa", "femur", "tibia"]).enumerate() {
+            let angle = self.leg.tucked[j];
+            if !(angle.is_finite() && (link.angle_min..=link.angle_max).contains(&angle)) {
+                return Err(ConfigError::invalid(
+                    format!("leg.tucked[{j}]"),
+                    angle,
+                    format!(
+                        "the {name}'s tucked angle must be within its limits [leg.{name}.angle_min, leg.{name}.angle_max] = [{}, {}] rad",
+                        link.angle_min, link.angle_max
+                    ),
+                ));
+            }
+        }
 
         for key in self.legs.keys() {
             if LegId::ALL.iter().all(|leg| leg.as_str() != key) {
@@ -583,6 +630,13 @@ impl RobotDescription {
         }
         if supervision.max_restarts > 1_000_000 {
             return Err(ConfigError::invalid("supervision.max_restarts", supervision.max_restarts, "must be within [0, 1000000]"));
+        }
+        if supervision.agent_max_restarts > 1_000_000 {
+            return Err(ConfigError::invalid(
+                "supervision.agent_max_restarts",
+                supervision.agent_max_restarts,
+                "must be within [0, 1000000]",
+            ));
         }
         positive("supervision.restart_window", supervision.restart_window, 1.0e6)?;
         Ok(())

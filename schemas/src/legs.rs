@@ -262,6 +262,25 @@ impl LegId {
     }
 }
 
+/// Why the robot cannot walk statically stable without the `lost` legs, or `None` if it may.
+/// A side left with one leg cannot lift it: the other side's three feet stand on one line,
+/// a support polygon without an inside, so the centre of mass would fall over that edge; a
+/// side with none cannot even stand. (Which of the sets this allows a gait really exists for
+/// is measured, not claimed: docs/results.md.)
+pub fn no_stable_walk_without(lost: &[LegId]) -> Option<String> {
+    [Side::Left, Side::Right].into_iter().find_map(|side| {
+        let left = LegId::ALL.iter().filter(|leg| leg.side() == side && !lost.contains(leg)).count();
+        let name = if side == Side::Left { "left" } else { "right" };
+        match left {
+            0 => Some(format!("no {name} leg is left: the robot cannot stand")),
+            1 => Some(format!(
+                "one {name} leg is left: it can never lift, as the other side's feet alone stand on one line (a support polygon without an inside)"
+            )),
+            _ => None,
+        }
+    })
+}
+
 impl fmt::Display for LegId {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())

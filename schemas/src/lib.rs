@@ -24,7 +24,7 @@ pub use clock::Clock;
 pub use config::{
     BodyControlSpec, ConfigError, GaitSpec, MissingLegMode, PhysicsSpec, RobotDescription, RuleSpec, SupervisionSpec, TickSchedule,
 };
-pub use legs::{LegId, Segment, Side, Travel};
+pub use legs::{LegId, Segment, Side, Travel, no_stable_walk_without};
 pub use liveness::{DownWindow, Liveness};
 pub use messages::{
     AgentStatus, BodyCommand, BodyState, DownCause, Health, LegCommand, LegPhase, LegSensors, LegState, NoteKind, Stamp, SupervisionNote,

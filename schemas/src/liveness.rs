@@ -6,7 +6,9 @@
 //!
 //! A down window starts at the first tick an agent missed and ends at the tick its new
 //! incarnation joins: lockstep fixes that tick (`from + restart_delay`); on the realtime
-//! clock it is open until the new incarnation's first command.
+//! clock it is open until the new incarnation's first command. A leg that is *lost* (a
+//! `lose:` fault, or more restarts of its own than `supervision.agent_max_restarts` allows)
+//! has a window that never closes: it takes no part from then on, and the others walk on.
 
 use crate::agents::AgentId;
 use crate::legs::LegId;
@@ -18,9 +20,11 @@ pub struct DownWindow {
     pub agent: AgentId,
     /// The first tick the agent took no part in.
     pub from: u64,
-    /// The tick its next incarnation joins; `None` while not known (realtime, or given up).
+    /// The tick its next incarnation joins; `None` while not known (realtime) or never (lost).
     pub join: Option<u64>,
     pub cause: DownCause,
+    /// Given up for good: no incarnation follows.
+    pub lost: bool,
 }
 
 impl DownWindow {
@@ -46,9 +50,35 @@ impl Liveness {
 
     /// `agent` takes no part from tick `from` on, until `join`.
     pub fn mark_down(&mut self, agent: AgentId, from: u64, join: Option<u64>, cause: DownCause) -> DownWindow {
-        let window = DownWindow { agent, from, join, cause };
+        let window = DownWindow { agent, from, join, cause, lost: false };
         self.windows.push(window);
         window
+    }
+
+    /// `agent` takes no part from tick `from` on, for good.
+    pub fn mark_lost(&mut self, agent: AgentId, from: u64, cause: DownCause) -> DownWindow {
+        let window = DownWindow { agent, from, join: None, cause, lost: true };
+        self.windows.push(window);
+        window
+    }
+
+    /// Whether `agent` going down at `from` makes more restarts of its own than `max`
+    /// within `window_ticks` (the ticks from `from - window_ticks + 1` to `from`): then it is
+    /// not restarted but lost. The windows of an agent already lost do not count.
+    pub fn exceeds_own_intensity(&self, agent: AgentId, from: u64, max: u32, window_ticks: u64) -> bool {
+        let since = from.saturating_sub(window_ticks.saturating_sub(1));
+        let earlier = self.windows.iter().filter(|w| w.agent == agent && !w.lost && (since..=from).contains(&w.from)).count();
+        earlier as u64 + 1 > u64::from(max)
+    }
+
+    /// Whether `agent` is lost for good by `tick`.
+    pub fn is_lost(&self, agent: AgentId, tick: u64) -> bool {
+        self.windows.iter().any(|w| w.agent == agent && w.lost && w.from <= tick)
+    }
+
+    /// The legs lost for good by `tick`, as a bit mask of [`AgentId::bit`].
+    pub fn lost_legs(&self, tick: u64) -> u8 {
+        LegId::ALL.into_iter().map(AgentId::Leg).filter(|&leg| self.is_lost(leg, tick)).fold(0, |mask, leg| mask | leg.bit())
     }
 
     /// The open window of `agent` learns its join tick (realtime: the first command of the
@@ -68,9 +98,10 @@ impl Liveness {
         self.down_at(agent, tick).is_none()
     }
 
-    /// Whether `agent` is down at some tick from `tick` on, with no join tick known yet.
+    /// Whether `agent` is down at some tick from `tick` on, with no join tick known yet (a
+    /// lost agent is down for good: never open).
     pub fn is_down_open(&self, agent: AgentId) -> bool {
-        self.windows.iter().any(|w| w.agent == agent && w.join.is_none())
+        self.windows.iter().any(|w| w.agent == agent && w.join.is_none() && !w.lost)
     }
 
     /// Agents whose new incarnation joins exactly at `tick`, as a bit mask (not one down
@@ -99,6 +130,7 @@ impl Liveness {
         match self.down_at(agent, tick) {
             None => AgentStatus::Alive,
             Some(window) if window.from == tick => window.cause.status(),
+            Some(window) if window.lost => AgentStatus::Lost,
             Some(_) => AgentStatus::Restarting,
         }
     }
@@ -140,6 +172,23 @@ mod tests {
         assert_eq!(health.restarts[LegId::L2.index()], 1);
         assert_eq!(health.status[LegId::L1.index()], AgentStatus::Alive as u8);
         assert_eq!(health.body_status, AgentStatus::Alive as u8);
+    }
+
+    #[test]
+    fn a_leg_past_its_own_intensity_is_lost_for_good() {
+        let mut liveness = Liveness::new();
+        // At most 2 restarts of its own within 1000 ticks.
+        assert!(!liveness.exceeds_own_intensity(L2, 100, 2, 1000));
+        liveness.mark_down(L2, 100, Some(150), DownCause::Dead);
+        liveness.mark_down(L2, 200, Some(250), DownCause::Dead);
+        assert!(liveness.exceeds_own_intensity(L2, 300, 2, 1000), "a third within the window");
+        assert!(!liveness.exceeds_own_intensity(L2, 1100, 2, 1000), "the first fell out of the window");
+        assert!(!liveness.exceeds_own_intensity(AgentId::Leg(LegId::R1), 300, 2, 1000), "each leg its own");
+        liveness.mark_lost(L2, 300, DownCause::Dead);
+        assert_eq!((liveness.status(L2, 300), liveness.status(L2, 9_999)), (AgentStatus::Dead, AgentStatus::Lost));
+        assert!(!liveness.is_up(L2, 9_999) && !liveness.is_down_open(L2), "down for good, never waited for");
+        assert_eq!((liveness.lost_legs(299), liveness.lost_legs(300)), (0, L2.bit()));
+        assert_eq!(liveness.joining_at(350), 0);
     }
 
     #[test]

@@ -248,6 +248,8 @@ pub enum AgentStatus {
     Hung = 3,
     /// Down since an earlier tick; its new incarnation joins at a tick fixed by the schedule.
     Restarting = 4,
+    /// Down since an earlier tick, for good: no incarnation follows (a leg lost).
+    Lost = 5,
 }
 
 impl AgentStatus {
@@ -258,6 +260,7 @@ impl AgentStatus {
             AgentStatus::Dead => "dead",
             AgentStatus::Hung => "hung",
             AgentStatus::Restarting => "restarting",
+            AgentStatus::Lost => "lost",
         }
     }
 }
@@ -269,6 +272,7 @@ impl From<u8> for AgentStatus {
             2 => AgentStatus::Dead,
             3 => AgentStatus::Hung,
             4 => AgentStatus::Restarting,
+            5 => AgentStatus::Lost,
             _ => AgentStatus::Unknown,
         }
     }
@@ -304,12 +308,14 @@ pub enum NoteKind {
     /// the supervisor has sent the faults scheduled for that tick.
     Holding = 1,
     /// Supervisor -> physics: the faults of `stamp.tick` are sent; `agents` were killed
-    /// (and reaped).
+    /// (and reaped), those in `lost` for good (a `lose:` fault).
     Released = 2,
-    /// Supervisor -> physics: `agents` died outside any schedule (a live fault, a crash).
+    /// Supervisor -> physics: `agents` died outside any schedule (a live fault, a crash); a
+    /// new incarnation (`incarnation`) may die before it joins.
     Died = 3,
     /// Physics -> supervisor: `agents` take no part from `stamp.tick` on (`cause`); their
-    /// new incarnations join at `join_tick` (0: as soon as they are connected).
+    /// new incarnations join at `join_tick` (0: as soon as they are connected), except those
+    /// in `lost`, which are down for good.
     Down = 4,
     /// Physics -> supervisor (realtime clock): the new incarnations of `agents` took part
     /// from `stamp.tick` on.
@@ -371,6 +377,11 @@ pub struct SupervisionNote {
     pub agents: u8,
     /// [`DownCause`] as `u8` (for `Down`).
     pub cause: u8,
+    /// Bit mask of the agents among `agents` lost for good (for `Released`, `Died` and
+    /// `Down`).
+    pub lost: u8,
+    /// `Died`: the incarnation that died (of the one agent in `agents`; 0: not known).
+    pub incarnation: u32,
 }
 
 impl SupervisionNote {

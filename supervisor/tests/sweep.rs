@@ -92,7 +92,12 @@ fn a_sweep_refuses_bad_input_before_running() {
         (vec!["sweep", "--seeds", "2", "--fault", "kill:random@4..30"], "outside the run"),
         (vec!["sweep", "--seeds", "2", "--fault", "kill:random@8..4"], "runs backwards"),
         (vec!["sweep", "--seeds", "2", "--fault", "kill:L9@5"], "allowed are L1"),
-        (vec!["sweep", "--seeds", "2", "--fault", "pause:random@5"], "allowed are kill and stop"),
+        (vec!["sweep", "--seeds", "2", "--fault", "pause:random@5"], "allowed are kill, stop and lose"),
+        (vec!["sweep", "--seeds", "2", "--fault", "lose:body@5"], "the body cannot be lost"),
+        (
+            vec!["sweep", "--seeds", "2", "--fault", "lose:random@4..8", "--fault", "lose:random@4..8", "--fault", "lose:random@4..8"],
+            "no statically stable walk is left",
+        ),
         (vec!["sweep", "--seeds", "2", "--fault", "stop:random@4..8"], "wall-clock duration"),
     ] {
         let mut args = args;

@@ -286,7 +286,7 @@ fn on_the_realtime_clock_a_leg_killed_before_it_answered_its_last_ticks_stalls_n
 fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
     let dir = scratch();
     let config =
-        robot_config(&dir, "strict.toml", &[("max_restarts = 5", "max_restarts = 2"), ("hang_deadline = 0.05", "hang_deadline = 2.0")]);
+        robot_config(&dir, "strict.toml", &[("max_restarts = 10", "max_restarts = 2"), ("hang_deadline = 0.05", "hang_deadline = 2.0")]);
     let child = hexapod()
         .args(["run", "--duration", "5", "--config"])
         .arg(&config)
@@ -304,6 +304,66 @@ fn exceeding_the_restart_intensity_stops_the_run_cleanly() {
     std::thread::sleep(Duration::from_millis(200));
     assert_nothing_left(&agents.iter().map(|(p, _)| u64::from(*p)).collect::<Vec<_>>());
     assert!(resources_of(supervisor).is_empty(), "{:?}", resources_of(supervisor));
+}
+
+/// A lost leg is never restarted and the others walk on, the multi-process run equal to the
+/// in-process one bit for bit: R3 lost by a `lose:` fault, L2 by its fourth kill within
+/// the window (`supervision.agent_max_restarts` = 3).
+#[test]
+fn lost_legs_are_not_restarted_and_both_runners_agree() {
+    let dir = scratch();
+    let config = patient_config(&dir);
+    let mut args = vec!["run", "--duration", "5", "--config", config.to_str().unwrap()];
+    for fault in ["lose:R3@2", "kill:L2@1", "kill:L2@1.5", "kill:L2@2.5", "kill:L2@3"] {
+        args.extend(["--fault", fault]);
+    }
+    let (_, multi) = run_summary(&args, &dir, "multi.json");
+    args.push("--in-process");
+    let (_, single) = run_summary(&args, &dir, "single.json");
+    assert_eq!(deterministic(&multi), deterministic(&single));
+    let lost = serde_json::json!([{"leg": "R3", "at_s": 2.0, "why": "lose"}, {"leg": "L2", "at_s": 3.0, "why": "agent_restart_intensity"}]);
+    assert_eq!(multi["lost_legs"], lost);
+    assert_eq!(multi["stopped_by"], "end");
+    let outcomes: Vec<_> = restarts(&multi).iter().map(|r| r["outcome"].as_str().unwrap().to_string()).collect();
+    assert_eq!(outcomes, ["restarted", "restarted", "lost", "restarted", "lost"]);
+    assert_nothing_left(&pids_of(&multi));
+}
+
+/// A leg whose controller crashes at every start (here a stand-in `leg-agent` that exits for
+/// L2's incarnations after the first) is restarted `agent_max_restarts` times, then lost;
+/// the run walks on to its end and exits 0.
+#[test]
+fn a_leg_that_crashes_at_every_start_is_lost_and_the_run_walks_on() {
+    let dir = scratch();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let real = fresh_profile_dir();
+    std::fs::copy(real.join("hexapod"), bin.join("hexapod")).unwrap();
+    for agent in ["physics-agent", "body-agent"] {
+        std::os::unix::fs::symlink(real.join(agent), bin.join(agent)).unwrap();
+    }
+    let leg_agent = bin.join("leg-agent");
+    let script = format!(
+        "#!/bin/sh\ncase \" $* \" in *\" --leg L2 \"*) case \" $* \" in *\" --incarnation 1 \"*) ;; *) exit 3;; esac;; esac\nexec {} \"$@\"\n",
+        real.join("leg-agent").display()
+    );
+    std::fs::write(&leg_agent, script).unwrap();
+    std::fs::set_permissions(&leg_agent, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let summary_path = dir.path().join("crash-loop.json");
+    let output = std::process::Command::new(bin.join("hexapod"))
+        .args(["run", "--duration", "5", "--fault", "kill:L2@2", "--summary"])
+        .arg(&summary_path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
+    let faults: Vec<_> =
+        restarts(&summary).iter().map(|r| format!("{} {}", r["fault"].as_str().unwrap(), r["outcome"].as_str().unwrap())).collect();
+    assert_eq!(faults, ["kill restarted", "crash restarted", "crash restarted", "crash lost"], "{stderr}");
+    assert_eq!(summary["lost_legs"][0]["why"], "agent_restart_intensity");
+    assert_eq!(summary["stopped_by"], "end");
+    assert_nothing_left(&pids_of(&summary));
 }
 
 /// What a run holds while it runs: the supervisor's open files, the run's shared-memory
@@ -329,8 +389,15 @@ fn walk_count(dir: &std::path::Path) -> usize {
 #[test]
 fn a_hundred_kills_leak_no_process_descriptor_or_shared_memory() {
     let dir = scratch();
-    let config =
-        robot_config(&dir, "soak.toml", &[("max_restarts = 5", "max_restarts = 1000"), ("hang_deadline = 0.05", "hang_deadline = 2.0")]);
+    let config = robot_config(
+        &dir,
+        "soak.toml",
+        &[
+            ("max_restarts = 10", "max_restarts = 1000"),
+            ("agent_max_restarts = 3", "agent_max_restarts = 1000"),
+            ("hang_deadline = 0.05", "hang_deadline = 2.0"),
+        ],
+    );
     // Every 0.3 s another agent (six legs and the body in turn): 100 kills in 30.5 s.
     let agents = ["L1", "L2", "L3", "R1", "R2", "R3", "body"];
     let faults: Vec<String> = (0..100).map(|i| format!("kill:{}@{:.2}", agents[i % 7], 0.5 + 0.3 * i as f64)).collect();
@@ -500,6 +567,8 @@ fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
         ("kill:L7@1", "allowed are L1"),
         ("kill:L2@9", "outside the run"),
         ("stop:R1@1+-0.5", "must be positive"),
+        ("lose:L7@1", "allowed are L1"),
+        ("lose:body@1", "the body cannot be lost"),
     ] {
         let output = hexapod().args(["run", "--duration", "2", "--fault", spec, "--record"]).arg(&recording).output().unwrap();
         let stderr = String::from_utf8_lossy(&output.stderr);
@@ -510,6 +579,16 @@ fn bad_fault_specs_exit_2_naming_the_spec_and_start_nothing() {
     let twice = hexapod().args(["run", "--duration", "2", "--fault", "kill:L2@1", "--fault", "stop:L2@1+0.1"]).output().unwrap();
     assert_eq!(twice.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&twice.stderr).contains("same agent twice"));
+    // Losing a whole side, or all of it but one leg, leaves no statically stable walk.
+    let mut side = vec!["run", "--duration", "5", "--record", recording.to_str().unwrap()];
+    for spec in ["lose:R1@1", "lose:R2@2", "lose:R3@3"] {
+        side.extend(["--fault", spec]);
+    }
+    let output = hexapod().args(&side).output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--fault lose:R2@2: without R1, R2 no statically stable walk is left"), "{stderr}");
+    assert!(!recording.exists(), "the run started");
 }
 
 /// Three legs of one side limp for three seconds (no restart before then): the robot falls,

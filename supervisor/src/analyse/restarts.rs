@@ -21,6 +21,8 @@ pub enum Outcome {
     Delay,
     /// Not back by the end of the run.
     Down,
+    /// Lost for good (a `lose:` fault, or its own restart intensity): never restarted.
+    Lost,
 }
 
 impl Outcome {
@@ -29,6 +31,7 @@ impl Outcome {
             Outcome::Restarted => "restarted",
             Outcome::Delay => "delay",
             Outcome::Down => "down",
+            Outcome::Lost => "lost",
         }
     }
 }
@@ -81,6 +84,28 @@ pub fn restart_entries(log: &FaultLog, gait: &GaitRecorder, end_s: f64, control_
             entry(record, join_s, end_s, control_period, healing)
         })
         .collect()
+}
+
+/// A leg lost for good, as the summary's `lost_legs` reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LostLeg {
+    pub leg: String,
+    /// Simulation time it was lost at (s).
+    pub at_s: Option<f64>,
+    /// `lose` (a `lose:` fault) or `agent_restart_intensity` (it went down once more than
+    /// `supervision.agent_max_restarts` allows within `supervision.restart_window`).
+    pub why: String,
+}
+
+/// The lost legs among `entries`, in the order they were lost.
+pub fn lost_legs(entries: &[RestartEntry]) -> Vec<LostLeg> {
+    let lost = entries.iter().filter(|e| e.outcome == Outcome::Lost);
+    lost.map(|e| LostLeg {
+        leg: e.leg.clone(),
+        at_s: e.at_s,
+        why: if e.fault == FaultCause::Lose { "lose" } else { "agent_restart_intensity" }.into(),
+    })
+    .collect()
 }
 
 /// How the gait healed from a disturbance: when it, and each leg, stepped steadily again.
@@ -136,6 +161,7 @@ fn entry(record: &FaultRecord, join_s: Option<f64>, end_s: f64, control_period: 
         fault: record.fault,
         outcome: match (record.window, join_s) {
             (None, _) => Outcome::Delay,
+            (Some(window), _) if window.lost => Outcome::Lost,
             (Some(_), Some(_)) => Outcome::Restarted,
             (Some(_), None) => Outcome::Down,
         },
@@ -165,10 +191,10 @@ mod tests {
         let mut log = FaultLog::default();
         log.injected(L2, FaultKind::Kill, Some(100), Some(1_000_000));
         log.detected(L2, 1_300_000);
-        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead }, None);
+        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead, lost: false }, None);
         log.commanded(L2, 150, 9_000_000);
         log.injected(AgentId::Leg(LegId::R1), FaultKind::Stop { seconds: 0.01 }, Some(300), None);
-        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: None, cause: DownCause::Hung }, Some(5));
+        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: None, cause: DownCause::Hung, lost: false }, Some(5));
         let entries = restart_entries(&log, &GaitRecorder::new(), 4.0, 0.005);
         let kill = &entries[0];
         assert_eq!((kill.fault, kill.outcome, kill.at_s), (FaultCause::Kill, Outcome::Restarted, Some(0.5)));

@@ -7,10 +7,11 @@ use body_agent::stability::StabilityRecord;
 use physics_agent::miss_causes::MissCounts;
 
 use crate::analyse::metrics::Metrics;
-use crate::analyse::restarts::{Outcome, RestartEntry};
+use crate::analyse::restarts::{LostLeg, Outcome, RestartEntry, lost_legs};
 use crate::observe::record::RecordingStopped;
 use crate::run::identity::RunIdentity;
 use crate::run::stop::StoppedBy;
+use crate::run::supervision::FaultCause;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct MessageCounts {
@@ -103,6 +104,8 @@ pub struct Summary {
     pub measured: Measured,
     /// Every fault and how it healed.
     pub restarts: Vec<RestartEntry>,
+    /// The legs lost for good, when and why (empty: none).
+    pub lost_legs: Vec<LostLeg>,
     pub messages: MessageCounts,
     /// Process ids of the agents (multi-process runs).
     pub pids: std::collections::BTreeMap<String, u32>,
@@ -118,7 +121,8 @@ pub struct Summary {
     pub recording_stopped_at_s: Option<f64>,
     pub recording_error: Option<String>,
     /// Why the run ended: `end` (its last tick), `SIGINT`, `SIGTERM`, `SIGHUP`,
-    /// `restart_intensity`, `host_lost`; `stop_reason` says more for any but `end`.
+    /// `restart_intensity`, `host_lost`, `leg_lost` (`--on-leg-loss stop`), `no_stable_walk`;
+    /// `stop_reason` says more for any but `end`.
     pub stopped_by: String,
     pub stop_reason: Option<String>,
 }
@@ -208,6 +212,10 @@ fn restart_row(r: &RestartEntry) -> String {
     if r.outcome == Outcome::Delay {
         return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart, {reconverged}", r.fault, r.leg);
     }
+    if r.outcome == Outcome::Lost {
+        let why = if r.fault == FaultCause::Lose { "a lose: fault" } else { "one restart past its own restart intensity" };
+        return format!("{} {} at {at}: lost for good ({why}): never restarted, folded up by physics", r.fault, r.leg);
+    }
     let latencies = match (r.detected_after_ms, r.restarted_after_ms) {
         (None, None) => String::new(),
         (detected, restarted) => format!(", detected after {}, restarted after {}", opt(detected, "ms", 1), opt(restarted, "ms", 1)),
@@ -223,6 +231,7 @@ impl Summary {
             wall_time_s: facts.wall_time,
             real_time_factor: if facts.wall_time > 0.0 { sim_time / facts.wall_time } else { 0.0 },
             measured: Measured::new(metrics),
+            lost_legs: lost_legs(&facts.restarts),
             restarts: facts.restarts,
             messages: MessageCounts { total: metrics.messages, dropped: facts.dropped },
             pids: facts.pids,

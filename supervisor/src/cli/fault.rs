@@ -1,5 +1,6 @@
-//! `hexapod fault kill L2` / `hexapod fault stop R1 --for 0.5`: a fault injected into a live
-//! run from another shell. The run's supervisor sends the signal, then heals the agent.
+//! `hexapod fault kill L2` / `hexapod fault stop R1 --for 0.5` / `hexapod fault lose L2`: a
+//! fault injected into a live run from another shell. The run's supervisor sends the signal,
+//! then heals the agent (a lost leg is not restarted: the others walk on).
 
 use std::time::Duration;
 
@@ -16,6 +17,9 @@ use crate::cli::values;
 pub enum FaultCommand {
     /// SIGKILL an agent's process.
     Kill(Target),
+    /// SIGKILL a leg's process and never restart it: physics folds the leg up, the others
+    /// walk on.
+    Lose(Target),
     /// SIGSTOP an agent's process, SIGCONT it after --for seconds.
     Stop {
         #[command(flatten)]
@@ -39,6 +43,12 @@ pub struct Target {
 pub fn run(command: FaultCommand) -> Result<(), Failure> {
     let (kind, target) = match command {
         FaultCommand::Kill(target) => (FaultKind::Kill, target),
+        FaultCommand::Lose(target) => {
+            if target.agent == AgentId::Body {
+                return Err(Failure::BadInput("hexapod fault lose body: the body cannot be lost: allowed are the legs L1..R3".into()));
+            }
+            (FaultKind::Lose, target)
+        }
         FaultCommand::Stop { target, seconds } => (FaultKind::Stop { seconds }, target),
     };
     let found = registry::choose_live(target.run.as_deref())?;
@@ -47,9 +57,13 @@ pub fn run(command: FaultCommand) -> Result<(), Failure> {
     if reply["ok"] != true {
         return Err(Failure::Runtime(format!("run {}: {}", found.info.namespace, reply["error"].as_str().unwrap_or("refused"))));
     }
+    let (done, then) = match kind {
+        FaultKind::Kill => ("killed", "its supervisor restarts it"),
+        FaultKind::Stop { .. } => ("stopped", "its supervisor restarts it if it misses the hang deadline"),
+        FaultKind::Lose => ("lost", "never restarted: physics folds it up, the others walk on"),
+    };
     println!(
-        "{} {} (pid {}) of run {} at t = {:.2} s; its supervisor restarts it",
-        if kind == FaultKind::Kill { "killed" } else { "stopped" },
+        "{done} {} (pid {}) of run {} at t = {:.2} s; {then}",
         target.agent,
         reply["pid"],
         found.info.namespace,

@@ -27,7 +27,7 @@ use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
 use supervisor::run::remote::{self, HostLossPolicy, Placement};
 use supervisor::run::setup::RunSetup;
 use supervisor::run::stop::StoppedBy;
-use supervisor::run::supervision::FaultLog;
+use supervisor::run::supervision::{FaultLog, LegLossPolicy};
 use supervisor::run::{in_process, multi_process};
 use supervisor::tick::TickMessages;
 
@@ -93,6 +93,8 @@ pub struct RunArgs {
     /// Inject a fault (repeatable): kill:AGENT@T sends SIGKILL at simulation time T,
     /// stop:AGENT@T+D sends SIGSTOP at T and SIGCONT D seconds (wall) later; AGENT is
     /// L1..R3 or body. The supervisor restarts the agent; in-process the same is simulated.
+    /// lose:LEG@T kills a leg for good: never restarted, physics folds it up (leg.tucked),
+    /// the others walk on.
     #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<Fault>())]
     faults: Vec<Fault>,
     /// Serve the run live to Foxglove on this address (a WebSocket, the recording's channels);
@@ -109,6 +111,11 @@ pub struct RunArgs {
     /// machine; each counts against the restart intensity) or stop (end the run naming it).
     #[arg(long, value_name = "POLICY", default_value = "restart-here", value_parser = |s: &str| s.parse::<HostLossPolicy>())]
     on_host_loss: HostLossPolicy,
+    /// When a leg is lost for good (a lose: fault, or more restarts of its own than
+    /// supervision.agent_max_restarts allows): walk-on (the others walk on, while each side
+    /// keeps two legs) or stop (end the run naming it; the summary is written either way).
+    #[arg(long, value_name = "POLICY", value_enum, default_value_t = LegLossPolicy::WalkOn)]
+    on_leg_loss: LegLossPolicy,
     /// Zenoh's own JSON5 configuration for the links to the hosts (TLS, authentication);
     /// its connect endpoints and scouting are replaced by ours.
     #[arg(long, value_name = "FILE")]
@@ -169,6 +176,7 @@ pub fn run(args: RunArgs, config: Option<&Path>) -> Result<(), Failure> {
         faults,
         terrain: args.terrain.with_default_seed(args.seed),
         placement,
+        on_leg_loss: args.on_leg_loss,
     };
     let ticks = setup.ticks_for(args.duration);
     let identity = RunIdentity {

@@ -74,7 +74,8 @@ pub struct SweepRunArgs {
     /// A fault sweep: inject this fault too (repeatable), and run every seed without the
     /// faults as well. As in `hexapod run` (kill:L2@5, stop:R1@9+0.3, kill:body@6), or drawn
     /// from each run's seed: kill:random@4..8 (a random leg at a uniform time in [4, 8] s),
-    /// stop:random@4..8+0.3, kill:body@4..8.
+    /// stop:random@4..8+0.3, kill:body@4..8, lose:random@4..8 (a leg lost for good; two such
+    /// specs draw two distinct legs, leaving each side two).
     #[arg(long = "fault", value_name = "SPEC", value_parser = |s: &str| s.parse::<FaultSpec>())]
     faults: Vec<FaultSpec>,
     /// When a tick's commands act, replacing physics.tick_schedule of the robot: serial or

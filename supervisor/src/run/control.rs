@@ -42,6 +42,7 @@ impl Request {
         match self {
             Request::Status => "status".into(),
             Request::Fault { kind: FaultKind::Kill, target } => format!("kill {target}"),
+            Request::Fault { kind: FaultKind::Lose, target } => format!("lose {target}"),
             Request::Fault { kind: FaultKind::Stop { seconds }, target } => format!("stop {target} {seconds}"),
         }
     }
@@ -52,6 +53,10 @@ impl Request {
         match words.as_slice() {
             ["status"] => Ok(Request::Status),
             ["kill", target] => Ok(Request::Fault { kind: FaultKind::Kill, target: agent(target)? }),
+            ["lose", target] => match agent(target)? {
+                AgentId::Body => Err(ControlError::BadRequest("the body cannot be lost: allowed are the legs L1..R3".into())),
+                leg => Ok(Request::Fault { kind: FaultKind::Lose, target: leg }),
+            },
             ["stop", target, seconds] => {
                 let seconds =
                     seconds.parse::<f64>().ok().filter(|s| s.is_finite() && *s > 0.0).ok_or_else(|| {
@@ -59,7 +64,9 @@ impl Request {
                     })?;
                 Ok(Request::Fault { kind: FaultKind::Stop { seconds }, target: agent(target)? })
             }
-            _ => Err(ControlError::BadRequest(format!("unknown request {line:?}: allowed are status, kill AGENT, stop AGENT SECONDS"))),
+            _ => Err(ControlError::BadRequest(format!(
+                "unknown request {line:?}: allowed are status, kill AGENT, stop AGENT SECONDS, lose LEG"
+            ))),
         }
     }
 }

@@ -8,7 +8,7 @@ use crate::run::control::ControlError;
 use crate::run::multi_process::FindBinaryError;
 use crate::run::registry::RegistryError;
 use crate::run::remote::link;
-use crate::run::supervision::IntensityExceeded;
+use crate::run::supervision::{IntensityExceeded, LossStop};
 
 /// A run, in-process or multi-process, that did not finish.
 #[derive(Debug, thiserror::Error)]
@@ -38,6 +38,8 @@ pub enum RunError {
     NotRunning { name: String },
     #[error(transparent)]
     RestartIntensity(#[from] IntensityExceeded),
+    #[error(transparent)]
+    LegLoss(#[from] LossStop),
     #[error("the run's latency histograms: {0}")]
     Latency(#[from] runtime::latency::LatencyFileError),
     #[error("stopped by {signal}")]

@@ -1,10 +1,12 @@
-//! Fault schedules: `kill:L2@5.0` (SIGKILL that agent's process at simulation time 5 s) and
+//! Fault schedules: `kill:L2@5.0` (SIGKILL that agent's process at simulation time 5 s),
 //! `stop:R1@9.0+0.5` (SIGSTOP at 9 s, SIGCONT 0.5 s of wall time later), for any leg or the
-//! body. A scheduled fault acts at the boundary of the tick its time falls on.
+//! body, and `lose:L2@5` (SIGKILL a leg and never restart it: physics tucks it up, the
+//! others walk on). A scheduled fault acts at the boundary of the tick its time falls on.
 //!
 //! A sweep's [`FaultSpec`] may leave the agent and the time to each run's seed:
 //! `kill:random@4..8` (a leg drawn at random, at a time drawn uniformly from [4, 8] s),
-//! `stop:random@4..8+0.3`, `kill:body@4..8`; a fixed spec is a [`Fault`].
+//! `stop:random@4..8+0.3`, `kill:body@4..8`, `lose:random@4..8` (two `lose:random` specs
+//! of one run draw two distinct legs); a fixed spec is a [`Fault`].
 //!
 //! How a stop ends is decided by the hang deadline: longer than it, the agent is found hung
 //! and restarted like a killed one; shorter, it is only a delay. The in-process harness
@@ -22,6 +24,8 @@ pub enum FaultKind {
     Kill,
     /// SIGSTOP, then SIGCONT after this many seconds of wall time.
     Stop { seconds: f64 },
+    /// SIGKILL a leg, never restarted: lost for good.
+    Lose,
 }
 
 impl FaultKind {
@@ -29,13 +33,15 @@ impl FaultKind {
         match self {
             FaultKind::Kill => "kill",
             FaultKind::Stop { .. } => "stop",
+            FaultKind::Lose => "lose",
         }
     }
 
-    /// Whether the agent misses the hang deadline: then it is down and restarted.
+    /// Whether the agent misses the hang deadline: then it is down (and restarted, unless
+    /// lost).
     pub fn takes_agent_down(self, supervision: &SupervisionSpec) -> bool {
         match self {
-            FaultKind::Kill => true,
+            FaultKind::Kill | FaultKind::Lose => true,
             FaultKind::Stop { seconds } => seconds > supervision.hang_deadline,
         }
     }
@@ -60,7 +66,7 @@ impl Fault {
 impl fmt::Display for Fault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.kind {
-            FaultKind::Kill => write!(f, "kill:{}@{}", self.target, self.at),
+            FaultKind::Kill | FaultKind::Lose => write!(f, "{}:{}@{}", self.kind.as_str(), self.target, self.at),
             FaultKind::Stop { seconds } => write!(f, "stop:{}@{}+{}", self.target, self.at, seconds),
         }
     }
@@ -89,6 +95,10 @@ pub enum ScheduleError {
         second.target
     )]
     RestartPending { first: Fault, second: Fault, restart_delay: f64, allowed_from: f64 },
+    #[error("--fault {second}: {} is lost for good at {} s by --fault {first}: allowed are faults of it before then", second.target, first.at)]
+    AfterLoss { first: Fault, second: Fault },
+    #[error("--fault {}: without {} no statically stable walk is left: {why}; allowed are losses that leave each side two legs", last, lost.iter().map(|l| l.as_str()).collect::<Vec<_>>().join(", "))]
+    NoStableWalk { last: Fault, lost: Vec<schemas::LegId>, why: String },
 }
 
 impl FromStr for Fault {
@@ -151,12 +161,28 @@ impl FaultSpec {
     /// The fault this spec gives the run with `seed`; `index` (the spec's place on the
     /// command line) keeps two random specs of one run from drawing the same values.
     pub fn draw(&self, seed: u64, index: usize) -> Fault {
+        self.draw_apart_from(seed, index, &[])
+    }
+
+    /// [`FaultSpec::draw`]; a random leg to lose is one not in `lost` already whose loss
+    /// leaves a statically stable walk.
+    fn draw_apart_from(&self, seed: u64, index: usize, lost: &[schemas::LegId]) -> Fault {
         use rand::{Rng, SeedableRng};
         // A stream of its own per spec, apart from the one the initial pose draws from `seed`.
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed ^ FAULT_STREAMS.wrapping_add(index as u64));
         let target = match self.target {
             FaultTarget::Agent(agent) => agent,
-            FaultTarget::RandomLeg => AgentId::Leg(schemas::LegId::ALL[rng.random_range(0..6)]),
+            FaultTarget::RandomLeg => {
+                let walkable_without =
+                    |leg: &schemas::LegId| !lost.contains(leg) && schemas::no_stable_walk_without(&[lost, &[*leg]].concat()).is_none();
+                let mut there: Vec<schemas::LegId> =
+                    schemas::LegId::ALL.into_iter().filter(|leg| self.kind != FaultKind::Lose || walkable_without(leg)).collect();
+                if there.is_empty() {
+                    // No loss more leaves a walk: the schedule's check says so, naming the specs.
+                    there = schemas::LegId::ALL.into_iter().filter(|leg| !lost.contains(leg)).collect();
+                }
+                AgentId::Leg(there[rng.random_range(0..there.len())])
+            }
         };
         let at = match self.time {
             FaultTime::At(at) => at,
@@ -164,6 +190,22 @@ impl FaultSpec {
         };
         Fault { kind: self.kind, target, at }
     }
+}
+
+/// The faults `specs` give the run with `seed`, in their order: of two `lose:random` specs
+/// the second draws from the legs the first left, among those whose loss leaves each side
+/// two legs (a random loss that leaves no walk would measure nothing).
+pub fn draw_run(specs: &[FaultSpec], seed: u64) -> Vec<Fault> {
+    let mut lost = Vec::new();
+    let mut faults = Vec::with_capacity(specs.len());
+    for (index, spec) in specs.iter().enumerate() {
+        let fault = spec.draw_apart_from(seed, index, &lost);
+        if let (FaultKind::Lose, AgentId::Leg(leg)) = (fault.kind, fault.target) {
+            lost.push(leg);
+        }
+        faults.push(fault);
+    }
+    faults
 }
 
 impl fmt::Display for FaultSpec {
@@ -179,7 +221,7 @@ impl fmt::Display for FaultSpec {
         }
         match self.kind {
             FaultKind::Stop { seconds } => write!(f, "+{seconds}"),
-            FaultKind::Kill => Ok(()),
+            FaultKind::Kill | FaultKind::Lose => Ok(()),
         }
     }
 }
@@ -190,7 +232,7 @@ impl FromStr for FaultSpec {
     fn from_str(spec: &str) -> Result<Self, Self::Err> {
         let bad = |why: String| FaultSpecError { spec: spec.to_string(), why };
         let (kind, rest) = spec.split_once(':').ok_or_else(|| {
-            bad("expected kill:AGENT@T or stop:AGENT@T+D, e.g. kill:L2@5.0 or stop:R1@9.0+0.5 (in a sweep also kill:random@4..8)".into())
+            bad("expected kill:AGENT@T, stop:AGENT@T+D or lose:LEG@T, e.g. kill:L2@5.0, stop:R1@9.0+0.5 or lose:L2@5 (in a sweep also kill:random@4..8)".into())
         })?;
         let (target, time) = rest.split_once('@').ok_or_else(|| bad("missing @T (simulation time, s)".into()))?;
         let target = match target.trim() {
@@ -202,6 +244,14 @@ impl FromStr for FaultSpec {
         };
         let (kind, time) = match kind {
             "kill" => (FaultKind::Kill, time),
+            "lose" => {
+                if target == FaultTarget::Agent(AgentId::Body) {
+                    return Err(bad(
+                        "the body cannot be lost (it carries the legs): allowed are the legs L1..R3, or random in a sweep".into()
+                    ));
+                }
+                (FaultKind::Lose, time)
+            }
             "stop" => {
                 let (at, seconds) =
                     time.split_once('+').ok_or_else(|| bad("a stop needs its wall-clock duration: stop:AGENT@T+D".into()))?;
@@ -211,7 +261,7 @@ impl FromStr for FaultSpec {
                 }
                 (FaultKind::Stop { seconds }, at)
             }
-            other => return Err(bad(format!("unknown fault {other:?}: allowed are kill and stop"))),
+            other => return Err(bad(format!("unknown fault {other:?}: allowed are kill, stop and lose"))),
         };
         let time = match time.split_once("..") {
             None => FaultTime::At(number(time, "time")?),
@@ -261,6 +311,9 @@ impl FaultSchedule {
                 if ta == tb {
                     return Err(ScheduleError::SameTick { first: *a, second: *b });
                 }
+                if a.kind == FaultKind::Lose {
+                    return Err(ScheduleError::AfterLoss { first: *a, second: *b });
+                }
                 let restart_pending = a.kind.takes_agent_down(supervision) && b.at < a.at + supervision.restart_delay + control_period;
                 if restart_pending {
                     return Err(ScheduleError::RestartPending {
@@ -270,6 +323,14 @@ impl FaultSchedule {
                         allowed_from: a.at + supervision.restart_delay + control_period,
                     });
                 }
+            }
+        }
+        let mut lost = Vec::new();
+        for fault in faults.iter().filter(|f| f.kind == FaultKind::Lose) {
+            let AgentId::Leg(leg) = fault.target else { continue };
+            lost.push(leg);
+            if let Some(why) = schemas::no_stable_walk_without(&lost) {
+                return Err(ScheduleError::NoStableWalk { last: *fault, lost, why });
             }
         }
         Ok(FaultSchedule { faults, control_period })
@@ -323,7 +384,9 @@ mod tests {
             ("kill:supervisor@5", "children die"),
             ("stop:R1@5+-0.5", "must be positive"),
             ("stop:R1@5", "wall-clock duration"),
-            ("pause:R1@5", "allowed are kill and stop"),
+            ("pause:R1@5", "allowed are kill, stop and lose"),
+            ("lose:body@5", "the body cannot be lost"),
+            ("lose:L7@5", "allowed are L1"),
             ("kill:L1@x", "not a finite number"),
             ("kill:L1", "missing @T"),
             ("kill:random@5", "in hexapod sweep only"),
@@ -363,6 +426,33 @@ mod tests {
         let ok = schedule(&["kill:L3@9", "kill:L2@5", "stop:L2@5.3+0.01", "kill:R1@5"], 20.0).unwrap();
         assert_eq!(ok.hold_ticks(), [1000, 1060, 1800]);
         assert_eq!(ok.at_tick(1000).count(), 2);
+    }
+
+    #[test]
+    fn a_lost_leg_takes_no_later_fault_and_a_side_keeps_two_legs() {
+        let lose: Fault = "lose:L2@5".parse().unwrap();
+        assert_eq!((lose.kind, lose.to_string()), (FaultKind::Lose, "lose:L2@5".to_string()));
+        assert!(schedule(&["lose:L2@5", "kill:L2@9"], 20.0).unwrap_err().to_string().contains("lost for good at 5 s"));
+        assert!(schedule(&["kill:L2@3", "lose:L2@5"], 20.0).is_ok(), "a leg may fail before it is lost");
+        assert!(schedule(&["lose:L2@5", "lose:R2@6"], 20.0).is_ok(), "the insects' pair: front and hind legs on each side");
+        let same_side = schedule(&["lose:L1@5", "lose:L3@6"], 20.0).unwrap_err().to_string();
+        assert!(same_side.contains("without L1, L3") && same_side.contains("one left leg is left"), "{same_side}");
+        let whole_side = schedule(&["lose:R1@5", "lose:R2@6", "lose:R3@7"], 20.0).unwrap_err().to_string();
+        assert!(whole_side.contains("one right leg is left"), "the first impossible set is named: {whole_side}");
+    }
+
+    #[test]
+    fn two_random_losses_draw_two_legs_that_leave_each_side_two() {
+        let specs: Vec<FaultSpec> = ["lose:random@4..8", "lose:random@4..8"].iter().map(|s| s.parse().unwrap()).collect();
+        for seed in 0..200 {
+            let faults = draw_run(&specs, seed);
+            let legs: Vec<LegId> = faults.iter().map(|f| if let AgentId::Leg(leg) = f.target { leg } else { panic!("a leg") }).collect();
+            assert_ne!(legs[0], legs[1], "seed {seed}");
+            assert_eq!(schemas::no_stable_walk_without(&legs), None, "seed {seed}: {legs:?}");
+        }
+        // One random loss draws as any random fault did before.
+        let kill: FaultSpec = "kill:random@4..8".parse().unwrap();
+        assert_eq!(draw_run(&[kill], 9), [kill.draw(9, 0)]);
     }
 
     #[test]

@@ -14,8 +14,10 @@
 //! Faults are simulated as the multi-process run takes them: an agent that is killed (or
 //! stopped for longer than the hang deadline) at tick k is dropped and takes no part from
 //! tick k on; its new incarnation is created from its sensors at tick k + restart_delay.
-//! The body agent's command of a tick it is down in is missing: the legs walk on as last
-//! told. So a faulted lockstep run has an in-process reference too.
+//! A leg lost at tick k (a `lose:` fault, or its own restart intensity) has none: physics
+//! folds it up from tick k's commands on. The body agent's command of a tick it is down in
+//! is missing: the legs walk on as last told. So a faulted lockstep run has an in-process
+//! reference too.
 
 use body_agent::command::BodyController;
 use leg_agent::{ControllerConfig, LegController, LegInputs};
@@ -25,7 +27,7 @@ use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotD
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::{FaultLog, IntensityExceeded, RestartPolicy};
+use crate::run::supervision::{FaultLog, LegLossPolicy, RestartPolicy, judge_loss, why_lost};
 use crate::tick::TickMessages;
 
 /// What an in-process run knows beyond its messages.
@@ -46,8 +48,9 @@ impl InProcessFacts {
 
 /// Run `ticks` control ticks of `setup` in this process; `on_tick` sees every tick's
 /// messages and health in order, as it does for a multi-process run. `stop` is checked
-/// before each tick; a stop, or a restart beyond the restart intensity, ends the run there,
-/// and what it ran so far is returned with why it stopped.
+/// before each tick; a stop, a restart beyond the restart intensity, or a leg's loss the run
+/// does not walk on from, ends the run there, and what it ran so far is returned with why
+/// it stopped.
 pub fn run(setup: &RunSetup, ticks: u64, stop: &StopRequest, mut on_tick: impl FnMut(&TickMessages)) -> InProcessFacts {
     let mut harness = InProcess::new(setup);
     let mut stopped_by = StoppedBy::End;
@@ -58,8 +61,8 @@ pub fn run(setup: &RunSetup, ticks: u64, stop: &StopRequest, mut on_tick: impl F
         }
         match harness.step() {
             Ok(messages) => on_tick(&messages),
-            Err(exceeded) => {
-                stopped_by = StoppedBy::RestartIntensity(exceeded);
+            Err(stop) => {
+                stopped_by = stop;
                 break;
             }
         }
@@ -90,6 +93,7 @@ pub struct InProcess {
     faults: FaultSchedule,
     liveness: Liveness,
     policy: RestartPolicy,
+    on_leg_loss: LegLossPolicy,
     restart_delay_ticks: u64,
     log: FaultLog,
     ik_failures_of_the_dead: u64,
@@ -117,6 +121,7 @@ impl InProcess {
             faults: setup.faults.clone(),
             liveness: Liveness::new(),
             policy: RestartPolicy::new(supervision, period),
+            on_leg_loss: setup.on_leg_loss,
             restart_delay_ticks: supervision.restart_delay_ticks(period),
             log: FaultLog::default(),
             ik_failures_of_the_dead: 0,
@@ -124,21 +129,36 @@ impl InProcess {
         }
     }
 
-    /// Apply the faults scheduled for `tick`; an error if a restart exceeds the intensity.
-    fn inject_faults(&mut self, tick: u64) -> Result<(), IntensityExceeded> {
+    /// Apply the faults scheduled for `tick` as the multi-process run takes them (physics'
+    /// clock decides a leg's loss the same way); why the run stops if it does.
+    fn inject_faults(&mut self, tick: u64) -> Result<(), StoppedBy> {
         let faults: Vec<_> = self.faults.at_tick(tick).copied().collect();
+        let supervision = &self.robot.supervision;
+        let period = self.robot.physics.control_period;
         for fault in faults {
+            if self.liveness.is_lost(fault.target, tick) {
+                // Nothing left to fault (the multi-process supervisor skips it too).
+                continue;
+            }
             self.log.injected(fault.target, fault.kind, Some(tick), None);
-            if !fault.kind.takes_agent_down(&self.robot.supervision) {
+            if !fault.kind.takes_agent_down(supervision) {
                 continue;
             }
             let cause = match fault.kind {
-                FaultKind::Kill => DownCause::Dead,
+                FaultKind::Kill | FaultKind::Lose => DownCause::Dead,
                 FaultKind::Stop { .. } => DownCause::Hung,
             };
-            let window = self.liveness.mark_down(fault.target, tick, Some(tick + self.restart_delay_ticks), cause);
+            let window = if fault.kind == FaultKind::Lose || supervision.loses(&self.liveness, fault.target, tick, period) {
+                self.liveness.mark_lost(fault.target, tick, cause)
+            } else {
+                self.liveness.mark_down(fault.target, tick, Some(tick + self.restart_delay_ticks), cause)
+            };
             self.log.went_down(window, None);
-            self.policy.check(&self.liveness, &window)?;
+            self.policy.check(&self.liveness, &window).map_err(StoppedBy::RestartIntensity)?;
+            if window.lost {
+                let why = why_lost(self.log.cause_of(&window), supervision);
+                judge_loss(self.on_leg_loss, &self.liveness, &window, why, period).map_err(StoppedBy::LegLoss)?;
+            }
             if let AgentId::Leg(leg) = fault.target {
                 let dropped = self.legs[leg.index()].take();
                 self.ik_failures_of_the_dead += dropped.map_or(0, |c| c.ik_failures());
@@ -147,9 +167,9 @@ impl InProcess {
         Ok(())
     }
 
-    /// Run one control tick; returns its messages, or an error if a fault's restart
-    /// exceeds the restart intensity (the run stops).
-    pub fn step(&mut self) -> Result<TickMessages, IntensityExceeded> {
+    /// Run one control tick; returns its messages, or why the run stops (a fault's restart
+    /// beyond the restart intensity, a leg's loss the run does not walk on from).
+    pub fn step(&mut self) -> Result<TickMessages, StoppedBy> {
         let started = std::time::Instant::now();
         let observation = self.physics.observe();
         let tick = observation.tick;
@@ -180,6 +200,7 @@ impl InProcess {
             }
         }
         let controlled = started.elapsed();
+        self.physics.lose_legs(self.liveness.lost_legs(tick));
         self.physics.take_commands(leg_commands);
         self.costs.physics += observed + (started.elapsed() - controlled);
         self.costs.control += controlled - observed;

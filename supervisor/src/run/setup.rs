@@ -15,6 +15,7 @@ use schemas::{LegId, RobotDescription};
 
 use crate::run::faults::FaultSchedule;
 use crate::run::remote::Placement;
+use crate::run::supervision::LegLossPolicy;
 
 /// Where the feet start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +44,8 @@ pub struct RunSetup {
     pub terrain: Terrain,
     /// Which legs run on other machines (none, normally; multi-process runs only).
     pub placement: Placement,
+    /// What a leg lost for good does to the run (the others walk on, normally).
+    pub on_leg_loss: LegLossPolicy,
 }
 
 impl RunSetup {
@@ -60,6 +63,7 @@ impl RunSetup {
             faults: FaultSchedule::none(),
             terrain: Terrain::flat(),
             placement: Placement::default(),
+            on_leg_loss: LegLossPolicy::WalkOn,
         }
     }
 

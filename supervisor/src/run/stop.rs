@@ -1,5 +1,5 @@
 //! How a run ends: at its last tick, or stopped early (a signal, the restart intensity, a lost
-//! host), and the request to stop that a signal makes. Either runner returns what it ran
+//! host, a lost leg), and the request to stop that a signal makes. Either runner returns what it ran
 //! with its [`StoppedBy`], so that the caller writes the summary and finishes the recording
 //! whichever way the run ended.
 
@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::run::RunError;
-use crate::run::supervision::IntensityExceeded;
+use crate::run::supervision::{IntensityExceeded, LossStop};
 
 /// Why a run ended.
 #[derive(Debug, Clone, Default)]
@@ -21,17 +21,21 @@ pub enum StoppedBy {
     RestartIntensity(IntensityExceeded),
     /// A host daemon went away and the placement says stop (`--on-host-loss stop`).
     HostLost { placement: String },
+    /// A leg was lost for good, and `--on-leg-loss stop` says stop, or no walk is left.
+    LegLoss(LossStop),
 }
 
 impl StoppedBy {
     /// What the summary's `stopped_by` says: `end`, the signal's name (`SIGINT`),
-    /// `restart_intensity`, `host_lost`.
+    /// `restart_intensity`, `host_lost`, `leg_lost`, `no_stable_walk`.
     pub fn as_str(&self) -> String {
         match self {
             StoppedBy::End => "end".into(),
             StoppedBy::Signal(signal) => signal_name(*signal),
             StoppedBy::RestartIntensity(_) => "restart_intensity".into(),
             StoppedBy::HostLost { .. } => "host_lost".into(),
+            StoppedBy::LegLoss(LossStop::Policy { .. }) => "leg_lost".into(),
+            StoppedBy::LegLoss(LossStop::NoStableWalk { .. }) => "no_stable_walk".into(),
         }
     }
 
@@ -40,7 +44,7 @@ impl StoppedBy {
         match self {
             StoppedBy::End => 0,
             StoppedBy::Signal(signal) => 128 + *signal as u8,
-            StoppedBy::RestartIntensity(_) | StoppedBy::HostLost { .. } => 1,
+            StoppedBy::RestartIntensity(_) | StoppedBy::HostLost { .. } | StoppedBy::LegLoss(_) => 1,
         }
     }
 
@@ -56,6 +60,7 @@ impl StoppedBy {
             StoppedBy::Signal(signal) => Some(RunError::Interrupted { signal: signal_name(*signal) }),
             StoppedBy::RestartIntensity(exceeded) => Some(RunError::RestartIntensity(exceeded.clone())),
             StoppedBy::HostLost { placement } => Some(RunError::HostLost { placement: placement.clone() }),
+            StoppedBy::LegLoss(stop) => Some(RunError::LegLoss(stop.clone())),
         }
     }
 }

@@ -1,60 +1,159 @@
 //! Supervision policy and its log, the same for the multi-process run and the in-process
 //! harness: the restart intensity (OTP-style: at most R restarts within T seconds of
-//! simulation time, over all agents of the run) and the record of every fault, from the
-//! signal to the new incarnation's first command (`analyse::restarts` turns it into the
-//! summary's `restarts`).
+//! simulation time, over all agents of the run, and the body's own) and the record of every
+//! fault, from the signal to the new incarnation's first command (`analyse::restarts` turns
+//! it into the summary's `restarts`). A leg past its own intensity is not a stop but a loss:
+//! physics' clock decides it from the same record (`SupervisionSpec::loses`).
 
-use schemas::{AgentId, DownCause, DownWindow, Liveness, SupervisionSpec};
+use schemas::{AgentId, DownCause, DownWindow, LegId, Liveness, SupervisionSpec};
 use serde::{Deserialize, Serialize};
 
 use crate::run::faults::FaultKind;
 
-/// At most `max_restarts` restarts within any `window_ticks`.
+/// At most `max_restarts` restarts over all agents, and `agent_max_restarts` of the body,
+/// within any `window_ticks`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RestartPolicy {
     pub max_restarts: u32,
+    pub agent_max_restarts: u32,
     pub window_ticks: u64,
     window_s: f64,
     period: f64,
+}
+
+/// Which intensity a restart exceeded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntensityScope {
+    /// All agents together (`supervision.max_restarts`).
+    Run,
+    /// The body's own (`supervision.agent_max_restarts`); a leg's own makes it lost instead.
+    Body,
 }
 
 impl RestartPolicy {
     pub fn new(spec: &SupervisionSpec, control_period: f64) -> RestartPolicy {
         RestartPolicy {
             max_restarts: spec.max_restarts,
-            window_ticks: (spec.restart_window / control_period).round() as u64,
+            agent_max_restarts: spec.agent_max_restarts,
+            window_ticks: spec.restart_window_ticks(control_period),
             window_s: spec.restart_window,
             period: control_period,
         }
     }
 
     /// After `latest` went down: an error naming the agent and the policy if restarting it
-    /// would exceed the intensity.
+    /// would exceed an intensity. A lost leg is no restart and counts for none.
     pub fn check(&self, liveness: &Liveness, latest: &DownWindow) -> Result<(), IntensityExceeded> {
         let since = latest.from.saturating_sub(self.window_ticks.saturating_sub(1));
-        let counted: Vec<DownWindow> = liveness.windows().iter().filter(|w| w.from >= since && w.from <= latest.from).copied().collect();
-        if counted.len() as u64 <= u64::from(self.max_restarts) {
+        let restarts = liveness.windows().iter().filter(|w| !w.lost && w.from >= since && w.from <= latest.from);
+        let exceeded = |scope, counted: Vec<DownWindow>| IntensityExceeded {
+            window: *latest,
+            at_s: latest.from as f64 * self.period,
+            scope,
+            counted,
+            policy: *self,
+        };
+        if latest.lost {
             return Ok(());
         }
-        Err(IntensityExceeded { window: *latest, at_s: latest.from as f64 * self.period, counted, policy: *self })
+        let counted: Vec<DownWindow> = restarts.clone().copied().collect();
+        if counted.len() as u64 > u64::from(self.max_restarts) {
+            return Err(exceeded(IntensityScope::Run, counted));
+        }
+        let own: Vec<DownWindow> = restarts.filter(|w| w.agent == AgentId::Body && latest.agent == AgentId::Body).copied().collect();
+        if own.len() as u64 > u64::from(self.agent_max_restarts) {
+            return Err(exceeded(IntensityScope::Body, own));
+        }
+        Ok(())
     }
 }
 
 /// A restart the policy refuses: the run stops.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "restart intensity exceeded: {} went down ({}) at {at_s:.3} s, restart {} within {} s; the policy allows at most {} \
-     (supervision.max_restarts = {} in supervision.restart_window = {} s of simulation time); the run was stopped; \
-     the restarts counted: {}",
-    window.agent, window.cause.status().as_str(), counted.len(), policy.window_s, policy.max_restarts, policy.max_restarts,
-    policy.window_s, listing(counted, policy.period)
-)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct IntensityExceeded {
     pub window: DownWindow,
     pub at_s: f64,
-    /// The down windows within the policy's window, this one included: each a restart.
+    pub scope: IntensityScope,
+    /// The down windows within the policy's window that count, this one included: each a
+    /// restart.
     pub counted: Vec<DownWindow>,
     pub policy: RestartPolicy,
+}
+
+impl std::fmt::Display for IntensityExceeded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (policy, window_s) = (&self.policy, self.policy.window_s);
+        let (whose, max, field) = match self.scope {
+            IntensityScope::Run => ("", policy.max_restarts, "supervision.max_restarts"),
+            IntensityScope::Body => (" of the body's own", policy.agent_max_restarts, "supervision.agent_max_restarts"),
+        };
+        write!(
+            f,
+            "restart intensity{whose} exceeded: {} went down ({}) at {:.3} s, restart {} within {window_s} s; the policy allows at most {max} \
+             ({field} = {max} in supervision.restart_window = {window_s} s of simulation time); the run was stopped; the restarts counted: {}",
+            self.window.agent,
+            self.window.cause.status().as_str(),
+            self.at_s,
+            self.counted.len(),
+            listing(&self.counted, policy.period)
+        )
+    }
+}
+
+impl std::error::Error for IntensityExceeded {}
+
+/// What a run does when a leg is lost for good (`--on-leg-loss`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum LegLossPolicy {
+    /// The others walk on (as long as a statically stable walk is left).
+    #[default]
+    WalkOn,
+    /// End the run there, naming the leg (the behaviour before legs could be lost).
+    Stop,
+}
+
+/// A leg's loss that ends the run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LossStop {
+    #[error("{leg} was lost at {at_s:.3} s ({why}); --on-leg-loss stop ends the run there")]
+    Policy { leg: LegId, at_s: f64, why: String },
+    #[error(
+        "{leg} was lost at {at_s:.3} s ({why}); without {} no statically stable walk is left: {reason}; the run was stopped",
+        names(lost)
+    )]
+    NoStableWalk { leg: LegId, at_s: f64, why: String, lost: Vec<LegId>, reason: String },
+}
+
+fn names(legs: &[LegId]) -> String {
+    legs.iter().map(|l| l.as_str()).collect::<Vec<_>>().join(", ")
+}
+
+/// Why a leg was lost, in words: the fault that took it, or its own restart intensity.
+pub fn why_lost(fault: FaultCause, supervision: &SupervisionSpec) -> String {
+    match fault {
+        FaultCause::Lose => "--fault lose".into(),
+        _ => format!(
+            "it went down more often than supervision.agent_max_restarts = {} restarts within supervision.restart_window = {} s allow",
+            supervision.agent_max_restarts, supervision.restart_window
+        ),
+    }
+}
+
+/// After `window` (a leg lost for good at its `from`): whether the run walks on, by
+/// `policy` and the legs left.
+pub fn judge_loss(policy: LegLossPolicy, liveness: &Liveness, window: &DownWindow, why: String, period: f64) -> Result<(), LossStop> {
+    let AgentId::Leg(leg) = window.agent else { return Ok(()) };
+    let at_s = window.from as f64 * period;
+    if policy == LegLossPolicy::Stop {
+        return Err(LossStop::Policy { leg, at_s, why });
+    }
+    let lost: Vec<LegId> = AgentId::in_mask(liveness.lost_legs(window.from))
+        .filter_map(|agent| if let AgentId::Leg(leg) = agent { Some(leg) } else { None })
+        .collect();
+    match schemas::no_stable_walk_without(&lost) {
+        Some(reason) => Err(LossStop::NoStableWalk { leg, at_s, why, lost, reason }),
+        None => Ok(()),
+    }
 }
 
 /// `L2 dead at 21.000 s, R2 hung at 29.640 s, ...`: which restarts used up the intensity
@@ -80,6 +179,8 @@ pub enum FaultCause {
     /// Its host daemon vanished (died, or the link was cut), and the agent with it.
     #[serde(rename = "host_lost")]
     HostLost,
+    /// SIGKILL, injected, never restarted (a `lose:` fault).
+    Lose,
 }
 
 impl FaultCause {
@@ -90,6 +191,7 @@ impl FaultCause {
             FaultCause::Crash => "crash",
             FaultCause::Hang => "hang",
             FaultCause::HostLost => "host_lost",
+            FaultCause::Lose => "lose",
         }
     }
 
@@ -97,6 +199,7 @@ impl FaultCause {
         match kind {
             FaultKind::Kill => FaultCause::Kill,
             FaultKind::Stop { .. } => FaultCause::Stop,
+            FaultKind::Lose => FaultCause::Lose,
         }
     }
 
@@ -158,6 +261,11 @@ impl FaultLog {
             first_command_ns: None,
             window: None,
         });
+    }
+
+    /// The fault that opened `window` (the record it closed; a crash if none).
+    pub fn cause_of(&self, window: &DownWindow) -> FaultCause {
+        self.records.iter().rev().find(|r| r.window.as_ref() == Some(window)).map_or(FaultCause::Crash, |r| r.fault)
     }
 
     /// The newest record of `agent` still waiting for its down window.
@@ -236,8 +344,6 @@ impl FaultLog {
 
 #[cfg(test)]
 mod tests {
-    use schemas::LegId;
-
     use super::*;
 
     const L2: AgentId = AgentId::Leg(LegId::L2);
@@ -262,16 +368,47 @@ mod tests {
     }
 
     #[test]
+    fn a_lost_leg_is_no_restart_and_the_body_has_an_intensity_of_its_own() {
+        let spec = SupervisionSpec { max_restarts: 3, agent_max_restarts: 1, restart_window: 1.0, ..SupervisionSpec::default() };
+        let policy = RestartPolicy::new(&spec, 0.005);
+        let mut liveness = Liveness::new();
+        let first = liveness.mark_down(L2, 100, Some(150), DownCause::Dead);
+        assert_eq!(policy.check(&liveness, &first), Ok(()));
+        for (leg, from) in [(LegId::L3, 160), (LegId::R1, 170), (LegId::R2, 180)] {
+            let lost = liveness.mark_lost(AgentId::Leg(leg), from, DownCause::Dead);
+            assert_eq!(policy.check(&liveness, &lost), Ok(()), "a loss counts against no intensity");
+        }
+        let body = liveness.mark_down(AgentId::Body, 190, Some(240), DownCause::Hung);
+        assert_eq!(policy.check(&liveness, &body), Ok(()));
+        let again = liveness.mark_down(AgentId::Body, 250, Some(300), DownCause::Hung);
+        let error = policy.check(&liveness, &again).unwrap_err();
+        assert_eq!(error.scope, IntensityScope::Body);
+        assert!(error.to_string().contains("supervision.agent_max_restarts = 1"), "{error}");
+    }
+
+    #[test]
+    fn a_loss_ends_the_run_only_by_the_policy_or_when_no_stable_walk_is_left() {
+        let mut liveness = Liveness::new();
+        let l1 = liveness.mark_lost(AgentId::Leg(LegId::L1), 100, DownCause::Dead);
+        assert_eq!(judge_loss(LegLossPolicy::WalkOn, &liveness, &l1, "--fault lose".into(), 0.005), Ok(()));
+        let stop = judge_loss(LegLossPolicy::Stop, &liveness, &l1, "--fault lose".into(), 0.005).unwrap_err();
+        assert_eq!(stop.to_string(), "L1 was lost at 0.500 s (--fault lose); --on-leg-loss stop ends the run there");
+        let l2 = liveness.mark_lost(AgentId::Leg(LegId::L2), 300, DownCause::Hung);
+        let none_left = judge_loss(LegLossPolicy::WalkOn, &liveness, &l2, "crash loop".into(), 0.005).unwrap_err();
+        assert!(matches!(&none_left, LossStop::NoStableWalk { lost, .. } if lost == &[LegId::L1, LegId::L2]), "{none_left}");
+    }
+
+    #[test]
     fn a_fault_is_followed_from_the_signal_to_the_new_incarnations_first_command() {
         let mut log = FaultLog::default();
         log.injected(L2, FaultKind::Kill, Some(100), Some(1_000_000));
         log.detected(L2, 1_300_000);
-        let window = DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead };
+        let window = DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead, lost: false };
         log.went_down(window, None);
         log.commanded(L2, 150, 9_000_000);
         log.injected(AgentId::Leg(LegId::R1), FaultKind::Stop { seconds: 0.01 }, Some(300), None);
         // And one nobody asked for.
-        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: Some(550), cause: DownCause::Hung }, Some(5));
+        log.went_down(DownWindow { agent: AgentId::Body, from: 500, join: Some(550), cause: DownCause::Hung, lost: false }, Some(5));
         let records = log.records();
         assert_eq!(records.len(), 3);
         assert_eq!(records[0].detected_ns, Some(1_300_000));
@@ -285,10 +422,10 @@ mod tests {
         let mut log = FaultLog::default();
         // Seen first: the down window physics then opens is the host's.
         log.host_lost(L2, 7);
-        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead }, None);
+        log.went_down(DownWindow { agent: L2, from: 100, join: Some(150), cause: DownCause::Dead, lost: false }, None);
         // Seen after physics found R1 hung.
         let r1 = AgentId::Leg(LegId::R1);
-        log.went_down(DownWindow { agent: r1, from: 98, join: Some(148), cause: DownCause::Hung }, Some(5));
+        log.went_down(DownWindow { agent: r1, from: 98, join: Some(148), cause: DownCause::Hung, lost: false }, Some(5));
         log.host_lost(r1, 9);
         let faults: Vec<_> = log.records().iter().map(|r| (r.agent, r.fault, r.detected_ns, r.window.map(|w| w.from))).collect();
         assert_eq!(faults, [(L2, FaultCause::HostLost, Some(7), Some(100)), (r1, FaultCause::HostLost, Some(5), Some(98))]);

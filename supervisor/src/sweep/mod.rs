@@ -29,7 +29,7 @@ use crate::run::identity::RunIdentity;
 use crate::run::in_process;
 use crate::run::setup::{InitialPose, RunSetup};
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::IntensityExceeded;
+use crate::run::supervision::{IntensityExceeded, LossStop};
 
 mod document;
 pub mod figures;
@@ -86,6 +86,8 @@ pub enum MergeError {
 pub enum CaseError {
     #[error(transparent)]
     Intensity(#[from] IntensityExceeded),
+    #[error(transparent)]
+    LegLoss(#[from] LossStop),
     /// The faults drawn for a seed do not fit its run (bad input: [`SweepSpec::check_faults`]).
     #[error("seed {seed}: {error}")]
     Schedule { seed: u64, error: ScheduleError },
@@ -150,7 +152,7 @@ impl SweepSpec {
 
     /// The faults the sweep's specs draw for the run with `seed`, checked against the run.
     pub fn fault_schedule(&self, seed: u64) -> Result<FaultSchedule, ScheduleError> {
-        let faults = self.faults.iter().enumerate().map(|(index, spec)| spec.draw(seed, index)).collect();
+        let faults = crate::run::faults::draw_run(&self.faults, seed);
         FaultSchedule::new(faults, self.duration, self.robot.physics.control_period, &self.robot.supervision)
     }
 
@@ -195,8 +197,10 @@ impl SweepSpec {
         let started = std::time::Instant::now();
         let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
         let ran = in_process::run(&setup, setup.ticks_for(self.duration), &StopRequest::never(), |tick| metrics.record(tick));
-        if let StoppedBy::RestartIntensity(exceeded) = &ran.stopped_by {
-            return Err(CaseError::Intensity(exceeded.clone()));
+        match &ran.stopped_by {
+            StoppedBy::RestartIntensity(exceeded) => return Err(CaseError::Intensity(exceeded.clone())),
+            StoppedBy::LegLoss(stop) => return Err(CaseError::LegLoss(stop.clone())),
+            _ => {}
         }
         let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();

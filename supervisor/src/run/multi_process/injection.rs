@@ -16,8 +16,12 @@ impl Supervisor<'_> {
     /// physics go on.
     pub(super) fn inject_scheduled(&mut self, tick: u64) -> Result<(), RunError> {
         let faults: Vec<_> = self.setup.faults.at_tick(tick).copied().collect();
-        let mut killed = 0u8;
+        let (mut killed, mut lost) = (0u8, 0u8);
         for fault in faults {
+            if self.liveness.is_lost(fault.target, tick) {
+                eprintln!("warning: --fault {fault} skipped: {} is lost for good", fault.target);
+                continue;
+            }
             if !self.children.running.contains_key(&fault.target.process_name()) {
                 // Only on the realtime clock, where a restart takes as long as it takes.
                 eprintln!("warning: --fault {fault} skipped: {} is restarting", fault.target);
@@ -28,10 +32,13 @@ impl Supervisor<'_> {
             if let Some(reaped_ns) = reaped_ns {
                 self.log.detected(fault.target, reaped_ns);
                 killed |= fault.target.bit();
+                if fault.kind == FaultKind::Lose {
+                    lost |= fault.target.bit();
+                }
             }
         }
         self.remove_dead_nodes()?;
-        self.tell_physics(NoteKind::Released, tick, killed)?;
+        self.tell_physics(NoteKind::Released, tick, killed, lost)?;
         Ok(())
     }
 
@@ -42,7 +49,7 @@ impl Supervisor<'_> {
         let not_running = || RunError::NotRunning { name: name.clone() };
         let signal_ns = bus::monotonic_ns();
         match kind {
-            FaultKind::Kill => {
+            FaultKind::Kill | FaultKind::Lose => {
                 let pid = self.children.signal(&name, Signal::SIGKILL).ok_or_else(not_running)?;
                 self.killed.insert(pid);
                 let reaped_ns = self.children.await_exit(&name, pid, REAP_TIMEOUT)?;
@@ -58,7 +65,8 @@ impl Supervisor<'_> {
     }
 
     /// Physics took `window.agent` down: make sure its process is gone (a hung one is
-    /// killed), remove its dead node, and start the next incarnation for the join tick.
+    /// killed), remove its dead node, and start the next incarnation for the join tick
+    /// (none for a leg lost for good).
     pub(super) fn restart(&mut self, window: DownWindow) -> Result<(), RunError> {
         let name = window.agent.process_name();
         if let Some(pid) = self.children.signal(&name, Signal::SIGKILL) {
@@ -69,7 +77,7 @@ impl Supervisor<'_> {
         self.remove_dead_nodes()?;
         // Lockstep: an incarnation that would join after the last tick could take part in
         // none; started, it would wait for sensors that never come. The agent stays down.
-        if window.join.is_some_and(|join| join >= self.ticks) {
+        if window.lost || window.join.is_some_and(|join| join >= self.ticks) {
             return Ok(());
         }
         let incarnation = self.liveness.newest_incarnation(window.agent);

@@ -45,7 +45,7 @@ use crate::run::registry;
 use crate::run::remote::HostLossPolicy;
 use crate::run::setup::RunSetup;
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::{FaultLog, RestartPolicy};
+use crate::run::supervision::{FaultLog, RestartPolicy, judge_loss, why_lost};
 use crate::tick::{TickMessages, expected_message_count};
 
 /// How long the supervisor waits for a killed child to be reaped.
@@ -172,6 +172,8 @@ struct Supervisor<'a> {
     policy: RestartPolicy,
     /// Processes the supervisor killed itself: their exits are no crash.
     killed: BTreeSet<u32>,
+    /// The incarnation each agent process runs, by pid.
+    incarnations: BTreeMap<u32, u32>,
     /// SIGCONTs due: when, to which process.
     continues: Vec<(Instant, String, u32)>,
     /// The next tick to assemble.
@@ -228,6 +230,7 @@ impl<'a> Supervisor<'a> {
             log: FaultLog::default(),
             policy: RestartPolicy::new(&setup.robot.supervision, setup.robot.physics.control_period),
             killed: BTreeSet::new(),
+            incarnations: BTreeMap::new(),
             continues: Vec::new(),
             next: 0,
             physics_finished: false,
@@ -265,16 +268,25 @@ impl<'a> Supervisor<'a> {
             }
         };
         // On its host, unless that host was lost (then here).
-        if let Some(host) = self.setup.placement.host_of(agent).and_then(|h| self.children.live_host_index(h)) {
-            return self.children.spawn_remote(&agent.process_name(), host, binary, &launch, own);
-        }
-        let mut command = Command::new(sibling(binary)?);
-        command.args(launch.to_args()).args(own);
-        self.children.spawn(&agent.process_name(), command, false)
+        let pid = if let Some(host) = self.setup.placement.host_of(agent).and_then(|h| self.children.live_host_index(h)) {
+            self.children.spawn_remote(&agent.process_name(), host, binary, &launch, own)?
+        } else {
+            let mut command = Command::new(sibling(binary)?);
+            command.args(launch.to_args()).args(own);
+            self.children.spawn(&agent.process_name(), command, false)?
+        };
+        self.incarnations.insert(pid, incarnation);
+        Ok(pid)
     }
 
-    fn tell_physics(&self, kind: NoteKind, tick: u64, agents: u8) -> Result<(), BusError> {
+    /// A note to physics' clock about `agents`, those in `lost` killed for good.
+    fn tell_physics(&self, kind: NoteKind, tick: u64, agents: u8, lost: u8) -> Result<(), BusError> {
         let mut note = SupervisionNote::new(kind, tick, agents);
+        note.lost = lost;
+        self.send_to_physics(note)
+    }
+
+    fn send_to_physics(&self, mut note: SupervisionNote) -> Result<(), BusError> {
         note.stamp.publish_ns = bus::monotonic_ns();
         bus::send(&self.notes_out, note)?;
         bus::notify(&self.physics_inbox, schemas::services::READY_SUPERVISOR)
@@ -299,6 +311,10 @@ impl<'a> Supervisor<'a> {
                 }
                 Err(RunError::HostLost { placement }) => {
                     self.facts.stopped_by = StoppedBy::HostLost { placement };
+                    break;
+                }
+                Err(RunError::LegLoss(stop)) => {
+                    self.facts.stopped_by = StoppedBy::LegLoss(stop);
                     break;
                 }
                 Err(failure) => return Err(failure),
@@ -374,10 +390,19 @@ impl<'a> Supervisor<'a> {
                 let cause = DownCause::from_code(note.cause).unwrap_or(DownCause::Dead);
                 let join = (note.join_tick > 0).then_some(note.join_tick);
                 for agent in AgentId::in_mask(note.agents) {
-                    let window = self.liveness.mark_down(agent, note.stamp.tick, join, cause);
+                    let window = if note.lost & agent.bit() != 0 {
+                        self.liveness.mark_lost(agent, note.stamp.tick, cause)
+                    } else {
+                        self.liveness.mark_down(agent, note.stamp.tick, join, cause)
+                    };
                     let detected = (cause == DownCause::Hung).then_some(note.stamp.publish_ns);
                     self.log.went_down(window, detected);
                     self.policy.check(&self.liveness, &window)?;
+                    if window.lost {
+                        let why = why_lost(self.log.cause_of(&window), &self.setup.robot.supervision);
+                        let period = self.setup.robot.physics.control_period;
+                        judge_loss(self.setup.on_leg_loss, &self.liveness, &window, why, period)?;
+                    }
                     self.restart(window)?;
                 }
                 Ok(())
@@ -419,6 +444,7 @@ impl<'a> Supervisor<'a> {
             Event::HostLost { placement } => self.host_lost(&placement),
             Event::Exited { name, pid, status, at_ns } => {
                 self.children.reaped(&name, pid);
+                let incarnation = self.incarnations.remove(&pid).unwrap_or(0);
                 if self.killed.remove(&pid) {
                     return Ok(());
                 }
@@ -433,7 +459,9 @@ impl<'a> Supervisor<'a> {
                         // connected in time, see `physics_agent::clock`).
                         eprintln!("warning: {name} (pid {pid}) {}", describe(&status));
                         self.log.detected(agent, at_ns);
-                        self.tell_physics(NoteKind::Died, self.next, agent.bit())?;
+                        let mut note = SupervisionNote::new(NoteKind::Died, self.next, agent.bit());
+                        note.incarnation = incarnation;
+                        self.send_to_physics(note)?;
                         Ok(())
                     }
                     // An agent that stepped every tick waits for the recorder's finish, and
@@ -474,7 +502,7 @@ impl Supervisor<'_> {
             self.log.host_lost(agent, now);
             mask |= agent.bit();
         }
-        Ok(self.tell_physics(NoteKind::Died, self.next, mask)?)
+        Ok(self.tell_physics(NoteKind::Died, self.next, mask, 0)?)
     }
 }
 

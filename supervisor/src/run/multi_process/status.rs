@@ -5,6 +5,7 @@ use schemas::{AgentId, NoteKind};
 
 use super::Supervisor;
 use crate::run::control::{Pending, Request};
+use crate::run::faults::FaultKind;
 
 impl Supervisor<'_> {
     /// A request on the control socket: the run's status, or a live fault.
@@ -21,7 +22,8 @@ impl Supervisor<'_> {
                         if let Some(reaped_ns) = reaped_ns {
                             self.log.detected(target, reaped_ns);
                             // Killed by request, so not a crash: physics takes it down.
-                            if let Err(e) = self.tell_physics(NoteKind::Died, self.next, target.bit()) {
+                            let lost = if kind == FaultKind::Lose { target.bit() } else { 0 };
+                            if let Err(e) = self.tell_physics(NoteKind::Died, self.next, target.bit(), lost) {
                                 eprintln!("warning: {e}");
                             }
                         }

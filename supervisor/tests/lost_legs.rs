@@ -1,0 +1,59 @@
+//! A leg lost for good (a `lose:` fault, or one restart past its own restart intensity) is
+//! never restarted: physics folds it up clear of the ground, the health says so, and the run
+//! goes on (the in-process harness; the multi-process run is checked against it in
+//! `tests/tests/faults.rs`).
+
+use leg_agent::kinematics::LegKinematics;
+use schemas::{AgentStatus, LegId, LegPhase, RobotDescription};
+use supervisor::run::faults::{Fault, FaultSchedule};
+use supervisor::run::in_process::InProcess;
+use supervisor::run::setup::RunSetup;
+use supervisor::tick::TickMessages;
+
+/// The free gait at 0.1 m/s with `faults`, every tick's messages for `duration` (s).
+fn walk(faults: &[&str], duration: f64) -> (RobotDescription, Vec<TickMessages>) {
+    let robot = RobotDescription::default_robot();
+    let faults: Vec<Fault> = faults.iter().map(|f| f.parse().unwrap()).collect();
+    let faults = FaultSchedule::new(faults, duration, robot.physics.control_period, &robot.supervision).unwrap();
+    let setup = RunSetup { faults, ..RunSetup::new(robot.clone()) };
+    let mut harness = InProcess::new(&setup);
+    let ticks = (0..setup.ticks_for(duration)).map(|_| harness.step().expect("the run walks on")).collect();
+    (robot, ticks)
+}
+
+#[test]
+fn a_lost_leg_folds_up_clear_of_the_ground_and_stays_there() {
+    let (robot, ticks) = walk(&["lose:R3@2"], 4.0);
+    let lost_at = 400;
+    let r3 = LegId::R3.index();
+    for tick in &ticks[lost_at..] {
+        assert!(tick.leg_commands[r3].is_none() && tick.leg_states[r3].is_none(), "tick {}: R3 has no controller", tick.tick);
+    }
+    let health = ticks.last().unwrap().health.unwrap();
+    assert_eq!((AgentStatus::from(health.status[r3]), health.incarnation[r3]), (AgentStatus::Lost, 1), "never restarted");
+    // A second after the loss: its foot (forward kinematics of what it senses) against the
+    // stance feet the others publish, in the body frame.
+    let last = ticks.last().unwrap();
+    let foot = LegKinematics::new(&robot, LegId::R3).forward(&last.sensors[r3].joint_angle);
+    let stance: Vec<f64> = last.leg_states.iter().flatten().filter(|s| s.phase() == LegPhase::Stance).map(|s| s.foot[2]).collect();
+    let ground = stance.iter().sum::<f64>() / stance.len() as f64;
+    eprintln!("R3's foot {:.3} m above the stance feet", foot.z - ground);
+    assert!(foot.z - ground >= 0.05, "the tucked foot is {:.3} m above the stance feet", foot.z - ground);
+    assert!(last.sensors[r3].foot_force.iter().all(|f| f.abs() < 1e-9), "and touches nothing");
+}
+
+#[test]
+fn a_leg_past_its_own_restart_intensity_is_lost_and_the_others_walk_on() {
+    // supervision.agent_max_restarts = 3 within 10 s: the fourth kill is L2's loss, the
+    // fifth finds nothing to kill.
+    let (_, ticks) = walk(&["kill:L2@1", "kill:L2@1.5", "kill:L2@2", "kill:L2@2.5", "kill:L2@3"], 4.0);
+    let l2 = LegId::L2.index();
+    let at = |s: f64| ticks[(s / 0.005) as usize].health.unwrap();
+    assert_eq!(AgentStatus::from(at(2.4).status[l2]), AgentStatus::Alive);
+    assert_eq!(at(2.4).incarnation[l2], 4, "restarted three times");
+    assert_eq!((AgentStatus::from(at(3.9).status[l2]), at(3.9).incarnation[l2]), (AgentStatus::Lost, 4));
+    let walked = |s: f64| ticks[(s / 0.005) as usize].body_state.position[0];
+    let after_the_loss = walked(3.99) - walked(3.0);
+    eprintln!("walked {after_the_loss:.3} m in the second after L2's loss");
+    assert!(after_the_loss > 0.02, "the others walk on: {after_the_loss:.3} m");
+}
