@@ -57,3 +57,22 @@ fn a_leg_past_its_own_restart_intensity_is_lost_and_the_others_walk_on() {
     eprintln!("walked {after_the_loss:.3} m in the second after L2's loss");
     assert!(after_the_loss > 0.02, "the others walk on: {after_the_loss:.3} m");
 }
+
+#[test]
+fn the_walk_after_a_loss_is_measured_from_the_first_tick_the_health_says_lost() {
+    let (robot, ticks) = walk(&["lose:R3@2"], 4.0);
+    let mut metrics = supervisor::analyse::metrics::Metrics::new(&robot, &physics_agent::Terrain::flat());
+    for tick in &ticks {
+        metrics.record(tick);
+    }
+    let after = metrics.after_loss().expect("a leg was lost");
+    assert_eq!(after.lost_legs, ["R3"]);
+    assert!((after.from_s - 2.005).abs() < 1e-9, "the tick after the loss: {}", after.from_s);
+    let walked = ticks.last().unwrap().body_state.position[0] - ticks[401].body_state.position[0];
+    assert!((after.speed_mps - walked / (3.995 - 2.005)).abs() < 1e-3, "{} against {walked} m", after.speed_mps);
+    assert!((0.0..=1.0).contains(&after.margin_at_least_1cm_fraction));
+    let unfaulted = walk(&[], 4.0).1;
+    let mut metrics = supervisor::analyse::metrics::Metrics::new(&robot, &physics_agent::Terrain::flat());
+    unfaulted.iter().for_each(|tick| metrics.record(tick));
+    assert_eq!(metrics.after_loss(), None, "nothing to measure without a loss");
+}

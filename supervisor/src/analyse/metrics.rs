@@ -2,6 +2,7 @@
 //! pattern, stability, body height, joint smoothness. The same for in-process and
 //! multi-process runs, since both produce the same messages.
 
+use crate::analyse::after_loss::{AfterLoss, AfterLossRecorder};
 use crate::analyse::digest::Digest;
 use crate::analyse::moments::Moments;
 use crate::tick::TickMessages;
@@ -128,6 +129,7 @@ pub struct Metrics {
     reaction: LatencyRecorder,
     reaction_max_ns: u64,
     odometry: Odometry,
+    after_loss: AfterLossRecorder,
 }
 
 impl Metrics {
@@ -160,6 +162,7 @@ impl Metrics {
             reaction: LatencyRecorder::new(),
             reaction_max_ns: 0,
             odometry: Odometry::new(),
+            after_loss: AfterLossRecorder::default(),
         }
     }
 
@@ -191,7 +194,8 @@ impl Metrics {
             };
             self.fall = cause.map(|cause| Fall { at: time, cause });
         }
-        self.record_stability(tick);
+        let margins = self.record_stability(tick);
+        self.after_loss.record(tick, time, forward, margins.measured);
         // A leg that is down does not swing: it takes no steps.
         if self.gait.record(time, tick.leg_states.map(|s| s.is_some_and(|s| s.phase().is_swing()))) {
             self.speed_at_checkpoints.push((time, self.speed));
@@ -221,11 +225,17 @@ impl Metrics {
         }
     }
 
-    fn record_stability(&mut self, tick: &TickMessages) {
+    fn record_stability(&mut self, tick: &TickMessages) -> TickStability {
         let margins = TickStability::of(tick, &self.kinematics);
         self.planned.record(margins.planned);
         self.measured.record(margins.measured);
         self.centre_of_pressure.record(margins.centre_of_pressure);
+        margins
+    }
+
+    /// How the robot walked after its first lost leg, if it lost one.
+    pub fn after_loss(&self) -> Option<AfterLoss> {
+        self.after_loss.figures()
     }
 
     /// Leg reaction time: from physics publishing a leg's sensors to that leg publishing its

@@ -6,6 +6,7 @@ use body_agent::stability::StabilityRecord;
 
 use physics_agent::miss_causes::MissCounts;
 
+use crate::analyse::after_loss::AfterLoss;
 use crate::analyse::metrics::Metrics;
 use crate::analyse::restarts::{LostLeg, Outcome, RestartEntry, lost_legs};
 use crate::observe::record::RecordingStopped;
@@ -60,6 +61,9 @@ pub struct Measured {
     /// Digest of every message's content (publish times left out): equal digests, equal runs.
     pub message_digest: String,
     pub leg_reaction_time: Option<ReactionTime>,
+    /// From the first tick with a leg lost for good: speed and stability on the legs left
+    /// (`null` if none was lost).
+    pub after_loss: Option<AfterLoss>,
 }
 
 impl Measured {
@@ -90,6 +94,7 @@ impl Measured {
             final_body_pose: metrics.final_pose(),
             message_digest: metrics.digest(),
             leg_reaction_time: metrics.reaction_time_us().map(|(p50_us, p99_us, max_us)| ReactionTime { p50_us, p99_us, max_us }),
+            after_loss: metrics.after_loss(),
         }
     }
 }
@@ -198,6 +203,20 @@ pub struct ReactionTime {
     pub p50_us: f64,
     pub p99_us: f64,
     pub max_us: f64,
+}
+
+/// The walk on the legs left, as a table row.
+fn after_loss_row(after: &AfterLoss) -> String {
+    format!(
+        "without {} from {:.2} s: {:.4} m/s, loaded feet's margin >= 1 cm on {:.1} % of ticks, min {}, {} ticks with fewer than 3 loaded feet{}",
+        after.lost_legs.join(", "),
+        after.from_s,
+        after.speed_mps,
+        after.margin_at_least_1cm_fraction * 100.0,
+        after.min_margin_m.map_or("n/a".to_string(), |m| format!("{m:.3} m")),
+        after.fewer_than_three_loaded_feet_ticks,
+        if after.body_ground_contact { ", BODY TOUCHED THE GROUND" } else { "" }
+    )
 }
 
 /// One fault as a table row (wall-clock latencies only where they were measured).
@@ -352,6 +371,9 @@ impl Summary {
             ),
         ];
         let mut rows = rows;
+        if let Some(after) = &self.measured.after_loss {
+            rows.push(("after the loss", after_loss_row(after)));
+        }
         rows.extend(self.restarts.iter().map(|r| ("fault", restart_row(r))));
         if let Some(reason) = &self.stop_reason {
             rows.push(("STOPPED EARLY", reason.clone()));

@@ -298,4 +298,37 @@ fn print_healing(document: &SweepDocument) {
             faulted.fewer_than_three_loaded_feet_ticks,
         );
     }
+    print_after_loss(document);
+}
+
+/// A fault sweep's third table, if its runs lost legs: how they walked on the legs left.
+fn print_after_loss(document: &SweepDocument) {
+    if document.speeds.iter().all(|s| s.after_loss.is_none()) {
+        return;
+    }
+    println!(
+        "
+after the loss, on the legs left:"
+    );
+    println!(
+        "{:>18} {:>16} {:>5} {:>10} {:>22} {:>24} {:>10} {:>9}",
+        "terrain", "velocity", "runs", "walked on", "speed m/s median [min]", "margin >= 1 cm [min]", "<3 loaded", "contacts"
+    );
+    let range = |r: Option<supervisor::sweep::Range>, digits: usize| {
+        r.map_or("n/a".to_string(), |r| format!("{:.digits$} [{:.digits$}]", r.median, r.min))
+    };
+    for s in &document.speeds {
+        let Some(after) = s.after_loss else { continue };
+        println!(
+            "{:>18} {:>16} {:>5} {:>9.0}% {:>22} {:>24} {:>10} {:>9}",
+            s.terrain(),
+            s.velocity(),
+            after.runs,
+            after.walked_on_fraction * 100.0,
+            range(after.speed_mps, 4),
+            range(after.margin_at_least_1cm_fraction, 3),
+            after.fewer_than_three_loaded_feet_ticks,
+            after.body_ground_contacts,
+        );
+    }
 }

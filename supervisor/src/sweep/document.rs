@@ -9,6 +9,7 @@ use body_agent::velocity::BodyVelocity;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::analyse::after_loss::AfterLoss;
 use crate::analyse::restarts::RestartEntry;
 use crate::analyse::summary::{MeasuredStability, StabilityFigure};
 
@@ -102,6 +103,9 @@ pub struct SweepRun {
     /// Every fault and how the gait healed from it.
     #[serde(default)]
     pub restarts: Vec<RestartEntry>,
+    /// The walk on the legs left after a leg was lost for good (`null`: none was).
+    #[serde(default)]
+    pub after_loss: Option<AfterLoss>,
     #[serde(flatten)]
     pub rest: serde_json::Map<String, Value>,
 }
@@ -171,6 +175,25 @@ pub struct SweepEntry {
     /// entry are of the runs without faults.)
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub faulted_runs: Option<FaultedRuns>,
+    /// ...and, of those that lost a leg for good, how they walked on the legs left.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub after_loss: Option<AfterLossOverRuns>,
+}
+
+/// How the faulted runs of an entry that lost a leg walked on the legs left.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AfterLossOverRuns {
+    /// Faulted runs that lost a leg.
+    pub runs: usize,
+    /// Of those, the share that walked on to the end: no fall, the body off the ground.
+    pub walked_on_fraction: f64,
+    /// Forward speed on the legs left (m/s).
+    pub speed_mps: Option<Range>,
+    /// The share of each run's ticks after the loss whose loaded feet's margin was >= 1 cm.
+    pub margin_at_least_1cm_fraction: Option<Range>,
+    /// Ticks with fewer than three loaded feet after the loss, over all those runs.
+    pub fewer_than_three_loaded_feet_ticks: u64,
+    pub body_ground_contacts: usize,
 }
 
 /// What the faulted runs of an entry did to the body.

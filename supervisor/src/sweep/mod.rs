@@ -21,6 +21,7 @@ use leg_agent::rules::RuleSwitches;
 use physics_agent::Terrain;
 use schemas::RobotDescription;
 
+use crate::analyse::after_loss::AfterLoss;
 use crate::analyse::metrics::Metrics;
 use crate::analyse::restarts::restart_entries;
 use crate::analyse::summary::{MeasuredStability, RunFacts, StabilityFigure, Summary};
@@ -35,7 +36,8 @@ mod document;
 pub mod figures;
 
 pub use document::{
-    FaultedRuns, MeasuredOverRuns, Range, Spread, SpreadWithNulls, SpreadWithin, StabilityOverRuns, SweepDocument, SweepEntry, SweepRun,
+    AfterLossOverRuns, FaultedRuns, MeasuredOverRuns, Range, Spread, SpreadWithNulls, SpreadWithin, StabilityOverRuns, SweepDocument,
+    SweepEntry, SweepRun,
 };
 
 /// Which part of a sweep this invocation runs: the cases whose index is `index` modulo
@@ -368,7 +370,25 @@ fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
         reconverged_after_cycles: healing.reconverged_after_cycles,
         walked_fraction_of_unfaulted: healing.walked_fraction_of_unfaulted,
         faulted_runs: healing.faulted_runs,
+        after_loss: after_loss(&faulted),
     }
+}
+
+/// How the `faulted` runs that lost a leg walked on the legs left; `None` if none did.
+fn after_loss(faulted: &[&SweepRun]) -> Option<AfterLossOverRuns> {
+    let lost: Vec<(&SweepRun, &AfterLoss)> = faulted.iter().filter_map(|r| Some((*r, r.after_loss.as_ref()?))).collect();
+    if lost.is_empty() {
+        return None;
+    }
+    let walked_on = lost.iter().filter(|(run, after)| run.fell_at_s.is_none() && !after.body_ground_contact).count();
+    Some(AfterLossOverRuns {
+        runs: lost.len(),
+        walked_on_fraction: walked_on as f64 / lost.len() as f64,
+        speed_mps: range(lost.iter().map(|(_, a)| a.speed_mps).collect()),
+        margin_at_least_1cm_fraction: range(lost.iter().map(|(_, a)| a.margin_at_least_1cm_fraction).collect()),
+        fewer_than_three_loaded_feet_ticks: lost.iter().map(|(_, a)| a.fewer_than_three_loaded_feet_ticks).sum(),
+        body_ground_contacts: lost.iter().filter(|(_, a)| a.body_ground_contact).count(),
+    })
 }
 
 /// The figures of a fault sweep's faulted runs (see [`SweepEntry`]).
