@@ -7,7 +7,7 @@
 //! - [`workspace`]: the reachable set and the stride x lift rectangle;
 //! - [`gaits`]: the periodic gaits and the paper's speed relations;
 //! - [`trajectory`]: the buffered foot trajectory;
-//! - [`rules`]: the local coordination rules 1-18 (the paper's, as we read them, and ours), by topic,
+//! - [`rules`]: the local coordination rules 1-19 (the paper's, as we read them, and ours), by topic,
 //!   each a [`rules::Rule`] that can be switched off;
 //! - [`controller`]: the leg's state machine: its API types, lift-off decisions, swing and
 //!   search, outputs.

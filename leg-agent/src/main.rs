@@ -58,7 +58,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let wake = bus::listener(&node, &Namespace::event_of(&namespace.leg_sensors(leg)))?;
     let body = bus::subscriber::<BodyCommand>(&node, &namespace.body_command())?;
     let observed: Vec<(LegId, _)> = leg
-        .observed_legs()
+        .subscribed_legs()
         .into_iter()
         .map(|other| Ok((other, bus::subscriber::<LegState>(&node, &namespace.leg_state(other))?)))
         .collect::<Result<_, BusError>>()?;

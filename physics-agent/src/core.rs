@@ -97,9 +97,10 @@ impl PhysicsCore {
     /// The sensors of the current tick (the state after the last control period).
     pub fn observe(&self) -> Observation {
         let forces = self.forces.mean_forces();
+        let lost = self.lost_legs().fold(0, |mask, leg| mask | schemas::AgentId::Leg(leg).bit());
         Observation {
             tick: self.tick,
-            legs: LegId::ALL.map(|leg| self.world.leg_sensors(leg, self.tick, forces[leg.index()])),
+            legs: LegId::ALL.map(|leg| LegSensors { lost_legs: lost, ..self.world.leg_sensors(leg, self.tick, forces[leg.index()]) }),
             body: self.world.body_state(self.tick, self.previous_velocity, self.world.spec().control_period),
         }
     }

@@ -82,6 +82,8 @@ impl HexapodWorld {
             foot_force: force,
             contact: magnitude > self.spec.contact_threshold,
             leg: leg as u8,
+            // The core fills in the legs it knows lost ([`crate::PhysicsCore::observe`]).
+            lost_legs: 0,
         }
     }
 

@@ -243,6 +243,39 @@ impl LegId {
             .collect()
     }
 
+    /// The legs around the body in the order their feet stand on the support polygon's edge
+    /// (L1 L2 L3 R3 R2 R1, and back to L1).
+    pub const RING: [LegId; 6] = [LegId::L1, LegId::L2, LegId::L3, LegId::R3, LegId::R2, LegId::R1];
+
+    /// The nearest legs before and after me on [`LegId::RING`] that are not `lost` (bit mask
+    /// of [`crate::AgentId::bit`]): with nothing lost, my support polygon's neighbours; with
+    /// L2 lost, L1 and L3 border each other.
+    pub fn ring_neighbours(self, lost: u8) -> [LegId; 2] {
+        let at = LegId::RING.iter().position(|&leg| leg == self).expect("every leg is on the ring");
+        let there = |leg: &LegId| lost & crate::AgentId::Leg(*leg).bit() == 0;
+        let step = |direction: usize| {
+            (1..6).map(|k| LegId::RING[(at + direction * k) % 6]).find(there).unwrap_or(LegId::RING[(at + direction) % 6])
+        };
+        [step(5), step(1)]
+    }
+
+    /// The legs whose state a leg beside a gap needs too (rule 19): those two places away on
+    /// [`LegId::RING`], which border it when the leg between them is lost.
+    pub fn across_a_gap(self) -> [LegId; 2] {
+        let at = LegId::RING.iter().position(|&leg| leg == self).expect("every leg is on the ring");
+        [LegId::RING[(at + 4) % 6], LegId::RING[(at + 2) % 6]]
+    }
+
+    /// The legs a leg's process subscribes to: [`LegId::observed_legs`] and
+    /// [`LegId::across_a_gap`].
+    pub fn subscribed_legs(self) -> Vec<LegId> {
+        let mut legs = self.observed_legs();
+        legs.extend(self.across_a_gap());
+        legs.sort();
+        legs.dedup();
+        legs
+    }
+
     /// Every leg whose state this leg's controller needs, in either direction of travel: its
     /// neighbours and its promoters, and the higher-priority targets of those promoters (to
     /// know whether a promotion was meant for this leg). Sorted, without duplicates, never
@@ -302,6 +335,21 @@ impl FromStr for LegId {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_ring_skips_a_lost_leg_and_its_neighbours_border_each_other() {
+        let bit = |leg: LegId| crate::AgentId::Leg(leg).bit();
+        assert_eq!(LegId::L1.ring_neighbours(0), [LegId::R1, LegId::L2]);
+        assert_eq!(LegId::L2.ring_neighbours(0), [LegId::L1, LegId::L3]);
+        assert_eq!(LegId::L1.ring_neighbours(bit(LegId::L2)), [LegId::R1, LegId::L3]);
+        assert_eq!(LegId::L3.ring_neighbours(bit(LegId::L2) | bit(LegId::R3)), [LegId::L1, LegId::R2]);
+        assert_eq!(LegId::L1.across_a_gap(), [LegId::R2, LegId::L3]);
+        for leg in LegId::ALL {
+            let subscribed = leg.subscribed_legs();
+            assert!(leg.observed_legs().iter().chain(&leg.across_a_gap()).all(|l| subscribed.contains(l)), "{leg}");
+            assert!(!subscribed.contains(&leg));
+        }
+    }
+
     use super::*;
     use LegId::*;
 

@@ -81,7 +81,7 @@ impl From<u8> for LegPhase {
 
 /// Physics -> leg: what the leg's own sensors read after the last physics step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, foxglove::Encode)]
-#[type_name("hexapod.LegSensors.v1")]
+#[type_name("hexapod.LegSensors.v2")]
 #[repr(C)]
 pub struct LegSensors {
     pub stamp: Stamp,
@@ -98,6 +98,9 @@ pub struct LegSensors {
     pub contact: bool,
     /// Leg index ([`LegId::index`]).
     pub leg: u8,
+    /// The legs lost for good by this tick, as physics' supervision declared them (bit mask
+    /// of [`crate::AgentId::bit`]): what the legs beside a gap learn the gap from.
+    pub lost_legs: u8,
 }
 
 /// Leg -> physics: joint position targets for the leg's motors.

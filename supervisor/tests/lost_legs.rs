@@ -76,3 +76,28 @@ fn the_walk_after_a_loss_is_measured_from_the_first_tick_the_health_says_lost() 
     unfaulted.iter().for_each(|tick| metrics.record(tick));
     assert_eq!(metrics.after_loss(), None, "nothing to measure without a loss");
 }
+
+/// The free gait at 0.1 m/s, seed 0, L2 lost at 5 s, for 30 s: the walk on the five legs
+/// left, and whether the robot fell.
+fn without_l2(switches: leg_agent::rules::RuleSwitches) -> (supervisor::analyse::after_loss::AfterLoss, Option<f64>) {
+    let robot = RobotDescription::default_robot();
+    let loss: Fault = "lose:L2@5".parse().unwrap();
+    let faults = FaultSchedule::new(vec![loss], 30.0, robot.physics.control_period, &robot.supervision).unwrap();
+    let setup = RunSetup { faults, switches, ..RunSetup::new(robot) };
+    let mut metrics = supervisor::analyse::metrics::Metrics::new(&setup.robot, &setup.terrain);
+    let stop = supervisor::run::stop::StopRequest::never();
+    supervisor::run::in_process::run(&setup, setup.ticks_for(30.0), &stop, |tick| metrics.record(tick));
+    (metrics.after_loss().expect("L2 was lost"), metrics.fall().map(|fall| fall.at))
+}
+
+#[test]
+fn across_a_lost_middle_leg_its_front_and_hind_neighbours_couple_and_the_robot_walks_on() {
+    use leg_agent::rules::{Rule, RuleSwitches};
+    let (with, fell) = without_l2(RuleSwitches::ALL_ON);
+    eprintln!("rule 19 on: {with:?}, fell at {fell:?}");
+    assert_eq!(fell, None);
+    assert!(with.speed_mps > 0.05 && with.margin_at_least_1cm_fraction > 0.8, "{with:?}");
+    let (without, fell) = without_l2(RuleSwitches::all_on_but(&[Rule::AcrossTheGap]));
+    eprintln!("rule 19 off: {without:?}, fell at {fell:?}");
+    assert!(fell.is_some(), "read as missing, L2 holds L1, L3 and R2 back for good, and the robot falls");
+}

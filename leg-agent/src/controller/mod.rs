@@ -191,7 +191,7 @@ impl LegController {
     }
 
     pub fn step(&mut self, input: &LegInputs<'_>) -> LegOutputs {
-        let seen = self.observe(input.tick, input.observed, input.body);
+        let seen = self.observe(input.tick, input.observed, input.body, input.sensors.lost_legs);
         let body = input.body;
         let dt = self.config.dt;
         let axis = self.stride_axis(body);
@@ -271,15 +271,20 @@ impl LegController {
     /// Rule 15 makes nothing up in a stance that saw a fault: a rule-11 disturbance, or
     /// this (an observed leg publishing nothing: down, or not yet started).
     fn an_observed_leg_is_missing(&self, seen: &Observations) -> bool {
-        self.leg.observed_legs().into_iter().any(|leg| seen.latest[leg.index()].is_none())
+        self.leg.observed_legs().into_iter().any(|leg| seen.latest[leg.index()].is_none() && !seen.is_gap(leg))
     }
 
-    /// Keep only what this leg may see: its observed legs' states; and remember when each
-    /// began to be held back by a swing.
-    fn observe(&mut self, tick: u64, all: &[Option<LegState>; 6], body: &BodyCommand) -> Observations {
+    /// Keep only what this leg may see: its observed legs' states (rule 19: with a gap to
+    /// couple across, the legs across it too); and remember when each began to be held back
+    /// by a swing.
+    fn observe(&mut self, tick: u64, all: &[Option<LegState>; 6], body: &BodyCommand, lost: u8) -> Observations {
         let mut seen = Observations::none();
         seen.travel = rules::wave::travel(body, self.footprint, &self.config.gait);
-        for leg in self.leg.observed_legs() {
+        if self.config.switches.is_on(Rule::AcrossTheGap) {
+            seen.gaps = rules::support::gaps_to_couple_across(lost);
+        }
+        let legs = if seen.gaps == 0 { self.leg.observed_legs() } else { self.leg.subscribed_legs() };
+        for leg in legs {
             let i = leg.index();
             seen.latest[i] = all[i];
             seen.before[i] = self.observed_before[i];

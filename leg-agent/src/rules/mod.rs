@@ -59,10 +59,11 @@ pub enum Rule {
     StrideToSpeed,
     LandWithMyHalf,
     WaveSlot,
+    AcrossTheGap,
 }
 
 impl Rule {
-    pub const ALL: [Rule; 18] = [
+    pub const ALL: [Rule; 19] = [
         Rule::Inhibition,
         Rule::LiftOffPromotion,
         Rule::TouchDownPromotion,
@@ -81,9 +82,10 @@ impl Rule {
         Rule::StrideToSpeed,
         Rule::LandWithMyHalf,
         Rule::WaveSlot,
+        Rule::AcrossTheGap,
     ];
 
-    /// The rule's number (1-18), as the docs and the topic modules count them.
+    /// The rule's number (1-19), as the docs and the topic modules count them.
     pub fn number(self) -> usize {
         self as usize + 1
     }
@@ -109,6 +111,7 @@ impl Rule {
             Rule::StrideToSpeed => "stride-to-speed",
             Rule::LandWithMyHalf => "land-with-my-half",
             Rule::WaveSlot => "wave-slot",
+            Rule::AcrossTheGap => "across-the-gap",
         }
     }
 
@@ -133,6 +136,7 @@ impl Rule {
             Rule::StrideToSpeed => "on a curve each foot's stride is in proportion to its speed, so every stance lasts as long",
             Rule::LandWithMyHalf => "a first step that misses its half's lift-off swings faster to land with it",
             Rule::WaveSlot => "in a wave a leg coming back takes its own slot, and the others walk on",
+            Rule::AcrossTheGap => "beside a leg lost for good, the legs across the gap are my neighbours, the lost one none",
         }
     }
 
@@ -227,11 +231,34 @@ pub struct Observations {
     pub held_for: [Option<f64>; 6],
     /// Which way the body travels (from the body command): the hierarchy runs along it.
     pub travel: Travel,
+    /// Rule 19: the legs lost for good that their neighbours couple across (bit mask of
+    /// `AgentId::bit`; [`support::gaps_to_couple_across`]); 0 with the rule off.
+    pub gaps: u8,
 }
 
 impl Observations {
     pub fn none() -> Observations {
-        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6], held_for: [None; 6], travel: Travel::Forward }
+        Observations { latest: [None; 6], before: [LegPhase::Unknown; 6], held_for: [None; 6], travel: Travel::Forward, gaps: 0 }
+    }
+
+    /// Whether `leg` is a gap rule 19 couples across.
+    pub fn is_gap(&self, leg: LegId) -> bool {
+        self.gaps & schemas::AgentId::Leg(leg).bit() != 0
+    }
+
+    /// Rule 1's adjacent legs of `me`: my neighbours ([`LegId::neighbours`]); with rule 19
+    /// and a gap, my neighbours on the support's ring across it ([`LegId::ring_neighbours`])
+    /// and my contralateral leg unless it is the gap: the gap is nobody's neighbour.
+    pub fn neighbours(&self, me: LegId) -> Vec<LegId> {
+        if self.gaps == 0 {
+            return me.neighbours();
+        }
+        let mut legs: Vec<LegId> = me.ring_neighbours(self.gaps).into();
+        legs.push(me.contralateral());
+        legs.retain(|&leg| leg != me && !self.is_gap(leg));
+        legs.sort();
+        legs.dedup();
+        legs
     }
 
     pub fn phase(&self, leg: LegId) -> LegPhase {

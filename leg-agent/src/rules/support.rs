@@ -15,10 +15,25 @@
 //!   publishes that it waits; the legs of its half wait with it.
 //! - A missing neighbour (dead, restarting, not started) is read as a leg that gives no
 //!   support: it inhibits like a swinging one and requests nothing.
+//! - Rule 19 (ours), across the gap: a middle leg lost for good is no neighbour at all (it
+//!   will never support again, so reading it as missing holds its neighbours at their rear
+//!   limits for good); the legs beside the gap are each other's neighbours instead, the
+//!   next legs on the support polygon's ring (with L2 lost, L1 and L3, as in insects whose
+//!   middle legs were removed), and the stability guard's edge is the one between them. A
+//!   lost front or hind leg is still read as missing: coupling across it (with L1 lost, L2
+//!   to R1 diagonally) made every lost front leg's run fall, and the hind losses worse
+//!   (docs/faults.md).
 
 use schemas::{LegId, LegPhase, LegState, Travel};
 
 use super::{Observations, seniority, two_steps_away};
+
+/// Rule 19: which of the `lost` legs (bit mask of `AgentId::bit`) the legs beside them
+/// couple across: the middle legs.
+pub fn gaps_to_couple_across(lost: u8) -> u8 {
+    let middle = [LegId::L2, LegId::R2].into_iter().fold(0, |mask, leg| mask | schemas::AgentId::Leg(leg).bit());
+    lost & middle
+}
 
 /// Rule 1: is an adjacent leg not supporting the body: swinging, missing (dead), or (rule 5,
 /// when `search_inhibits`) searching for the ground?
@@ -29,13 +44,13 @@ pub fn neighbour_not_supporting(me: LegId, seen: &Observations, search_inhibits:
 /// Does an adjacent leg swing (lift-off, swing or touch-down; a search is no swing)? Rule 1
 /// then holds me back, and I publish it (`LegState::held_by_swing`) for rules 8-10.
 pub fn held_by_swing(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| matches!(seen.phase(n), LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown))
+    seen.neighbours(me).into_iter().any(|n| matches!(seen.phase(n), LegPhase::LiftOff | LegPhase::Swing | LegPhase::TouchDown))
 }
 
 /// Rules 1 and 12: is a neighbour not supporting without swinging: missing, or (with rule 5)
 /// searching for the ground? If I am past my PEP, I publish that I wait for it.
 pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool) -> bool {
-    me.neighbours().into_iter().any(|n| match seen.phase(n) {
+    seen.neighbours(me).into_iter().any(|n| match seen.phase(n) {
         LegPhase::Unknown => true,
         LegPhase::Search => search_inhibits,
         _ => false,
@@ -44,7 +59,7 @@ pub fn waiting_for_support(me: LegId, seen: &Observations, search_inhibits: bool
 
 /// Rule 12: does a neighbour wait for support (perhaps mine: I was missing or searching)?
 pub fn a_neighbour_waiting(me: LegId, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| published_waiting_for_support(n, seen))
+    seen.neighbours(me).into_iter().any(|n| published_waiting_for_support(n, seen))
 }
 
 /// Rule 12: does a leg two steps away, in my half, wait for a neighbour's support?
@@ -74,7 +89,7 @@ fn published_waiting_for_support(leg: LegId, seen: &Observations) -> bool {
 /// neighbours' feet drift back meanwhile) was tried and made legs wait until their rear
 /// limit, which is worse; the body agent's speed governor covers the drift instead.
 pub fn support_margin_without(me: LegId, my_foot: [f64; 3], seen: &Observations) -> Option<f64> {
-    let [a, b] = hull_neighbours(me);
+    let [a, b] = if seen.gaps == 0 { hull_neighbours(me) } else { me.ring_neighbours(seen.gaps) };
     let foot_of = |leg: LegId| seen.latest[leg.index()].filter(|s| s.phase() == LegPhase::Stance).map(|s| [s.foot[0], s.foot[1]]);
     let (a, b) = (foot_of(a)?, foot_of(b)?);
     let me = [my_foot[0], my_foot[1]];
@@ -101,7 +116,7 @@ fn hull_neighbours(me: LegId) -> [LegId; 2] {
 /// Rule 1's handshake: does an adjacent leg that also requested to lift off have priority
 /// over me? `mine` is my own state of the previous tick.
 pub fn must_yield(me: LegId, mine: &LegState, seen: &Observations) -> bool {
-    me.neighbours().into_iter().any(|n| match seen.latest[n.index()] {
+    seen.neighbours(me).into_iter().any(|n| match seen.latest[n.index()] {
         Some(other) if other.swing_request && other.phase() == LegPhase::Stance => {
             priority_key(n, &other, seen.travel) > priority_key(me, mine, seen.travel)
         }
@@ -121,6 +136,50 @@ mod tests {
     use crate::rules::fixtures::*;
     use schemas::LegId::{self, *};
     use schemas::{LegPhase, LegState};
+
+    fn bit(leg: LegId) -> u8 {
+        schemas::AgentId::Leg(leg).bit()
+    }
+
+    #[test]
+    fn rule_19_couples_across_a_lost_middle_leg_only() {
+        assert_eq!(gaps_to_couple_across(bit(L2) | bit(R3)), bit(L2));
+        assert_eq!(gaps_to_couple_across(bit(L1) | bit(R3)), 0, "a lost front or hind leg is still missing");
+    }
+
+    #[test]
+    fn across_a_lost_middle_leg_the_front_and_hind_legs_hold_each_other_back() {
+        let all_but_l2 =
+            [(L1, LegPhase::Swing), (L3, LegPhase::Stance), (R1, LegPhase::Stance), (R2, LegPhase::Stance), (R3, LegPhase::Stance)];
+        let mut seen = seen(&all_but_l2, &[]);
+        assert!(!held_by_swing(L3, &seen), "intact, L1 is no neighbour of L3");
+        assert!(waiting_for_support(L3, &seen, true), "and the missing L2 holds L3 back");
+        seen.gaps = bit(L2);
+        assert_eq!(seen.neighbours(L3), [L1, R3]);
+        assert_eq!(seen.neighbours(R2), [R1, R3]);
+        assert!(held_by_swing(L3, &seen), "across the gap L1's swing holds L3 back");
+        assert!(!waiting_for_support(L3, &seen, true), "and the lost L2 holds nobody back");
+        assert!(!waiting_for_support(R2, &seen, true));
+    }
+
+    #[test]
+    fn across_a_lost_middle_leg_the_guard_watches_the_edge_between_its_neighbours() {
+        let standing = |leg: LegId, x: f64| {
+            let y = if leg.side() == schemas::Side::Left { 0.32 } else { -0.32 };
+            (leg, LegState { phase: LegPhase::Stance as u8, foot: [x, y, -0.14], leg: leg as u8, ..LegState::default() })
+        };
+        let mut seen = Observations::none();
+        for (leg, state) in [standing(L3, -0.15), standing(R1, 0.3), standing(R2, 0.0), standing(R3, -0.24)] {
+            seen.latest[leg.index()] = Some(state);
+        }
+        seen.gaps = bit(L2);
+        // L1 lifting leaves the edge from R1 (0.3, -0.32) to L3 (-0.15, 0.32), 0.048 / 0.782 m
+        // ahead of the centre of mass; intact, its edge would be R1-L2, and L2 is not there.
+        let margin = support_margin_without(L1, [0.24, 0.32, -0.14], &seen).expect("both neighbours stand");
+        assert!((margin - 0.048 / 0.45f64.hypot(0.64)).abs() < 1e-9, "{margin}");
+        seen.gaps = 0;
+        assert_eq!(support_margin_without(L1, [0.24, 0.32, -0.14], &seen), None);
+    }
 
     #[test]
     fn rule_1_sees_only_adjacent_swings() {

@@ -221,6 +221,7 @@ impl WireMessage for LegSensors {
             foot_force: f.f64s(5)?,
             contact: f.bool(6)?,
             leg: f.u8(7)?,
+            lost_legs: f.u8(8)?,
         })
     }
 }
@@ -325,6 +326,7 @@ mod tests {
             foot_force: [0.5, -0.25, 80.0],
             contact: true,
             leg: 5,
+            lost_legs: 0b10,
         });
         round_trip(LegCommand { stamp: stamp(), joint_target: [1.0, 2.0, 3.0], joint_velocity: [-1.0, 0.0, 1.0], incarnation: 7, leg: 2 });
         round_trip(LegState {

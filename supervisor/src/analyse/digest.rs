@@ -46,6 +46,10 @@ impl Digest {
         self.floats(&m.joint_torque);
         self.floats(&m.foot_force);
         self.bytes(&[u8::from(m.contact), m.leg]);
+        // Only where a leg is lost: the digests of every run without a loss stay as they were.
+        if m.lost_legs != 0 {
+            self.bytes(&[m.lost_legs]);
+        }
     }
 
     fn state(&mut self, m: &LegState) {
@@ -204,6 +208,7 @@ mod tests {
                     |t| sensors(t).foot_force[2] = 0.1,
                     |t| sensors(t).contact = true,
                     |t| sensors(t).leg = 5,
+                    |t| sensors(t).lost_legs = 2,
                 ],
             ),
             (

@@ -130,7 +130,7 @@ impl Exports {
         let body_away = away.contains(&AgentId::Body);
         match side {
             Side::Home => {
-                let read_away = |leg: &LegId| body_away || away_legs.iter().any(|away| away.observed_legs().contains(leg));
+                let read_away = |leg: &LegId| body_away || away_legs.iter().any(|away| away.subscribed_legs().contains(leg));
                 let mut then: Vec<Topic> =
                     LegId::ALL.into_iter().filter(|leg| !away_legs.contains(leg)).filter(read_away).map(Topic::State).collect();
                 if !body_away && !away_legs.is_empty() {
