@@ -205,3 +205,20 @@ fn a_sweep_over_velocities_names_each() {
     let both = hexapod(&["sweep", "--seeds", "1", "--speeds", "0.1", "--velocity", "0,0.05,0", "--json", "/dev/null"]);
     assert_eq!(both.status.code(), Some(2));
 }
+
+/// A sweep of lost legs: each faulted run walks on after its loss, measured on the legs left;
+/// with `--on-leg-loss stop` each ends at its loss and counts as not walked on.
+#[test]
+fn a_loss_sweep_measures_the_walk_on_the_legs_left_or_stops_each_run_at_its_loss() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--speeds", "0.1", "--duration", "8", "--fault", "lose:random@4..6"];
+    let walk_on = sweep_with(dir.path(), "walk-on.json", &args);
+    let entry = &walk_on["speeds"][0];
+    assert_eq!(entry["after_loss"]["runs"], 2, "{entry}");
+    let faulted = || walk_on["runs"].as_array().unwrap().iter().filter(|r| r["faults"].is_array());
+    assert!(faulted().all(|r| r["stopped_by"] == "end" && r["after_loss"]["speed_mps"].as_f64().is_some()));
+    let stop = sweep_with(dir.path(), "stop.json", &[&args[..], &["--on-leg-loss", "stop"]].concat());
+    let runs = stop["runs"].as_array().unwrap();
+    assert!(runs.iter().filter(|r| r["faults"].is_array()).all(|r| r["stopped_by"] == "leg_lost"), "{runs:?}");
+    assert_eq!(stop["speeds"][0]["after_loss"]["walked_on_fraction"], 0.0);
+}

@@ -13,6 +13,7 @@ use physics_agent::Terrain;
 use rayon::prelude::*;
 use supervisor::run::faults::FaultSpec;
 use supervisor::run::preflight::{FreeGaitBound, check_speeds, check_workspace};
+use supervisor::run::supervision::LegLossPolicy;
 use supervisor::sweep::{self, Shard, SweepDocument, SweepRun, SweepSpec};
 
 use crate::cli::choices::{GaitChoice, InitChoice};
@@ -71,6 +72,10 @@ pub struct SweepRunArgs {
     /// Switch a local rule off in every run (see `hexapod run --help`).
     #[arg(long, value_name = "RULE", value_delimiter = ',', value_parser = crate::cli::values::rule())]
     disable_rule: Vec<Rule>,
+    /// When a leg is lost for good: walk-on (the others walk on) or stop (the run ends
+    /// there; it counts as not walked on), as in `hexapod run`.
+    #[arg(long, value_name = "POLICY", value_enum, default_value_t = LegLossPolicy::WalkOn)]
+    on_leg_loss: LegLossPolicy,
     /// A fault sweep: inject this fault too (repeatable), and run every seed without the
     /// faults as well. As in `hexapod run` (kill:L2@5, stop:R1@9+0.3, kill:body@6), or drawn
     /// from each run's seed: kill:random@4..8 (a random leg at a uniform time in [4, 8] s),
@@ -141,6 +146,7 @@ fn run_sweep(args: &SweepRunArgs, config: Option<&Path>) -> Result<(), Failure> 
         terrains: args.terrain.clone(),
         switches: RuleSwitches::all_on_but(&args.disable_rule),
         faults: args.faults.clone(),
+        on_leg_loss: args.on_leg_loss,
     };
     spec.check_faults().map_err(|e| Failure::BadInput(e.to_string()))?;
     let cases = spec.cases();

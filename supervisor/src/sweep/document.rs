@@ -106,11 +106,19 @@ pub struct SweepRun {
     /// The walk on the legs left after a leg was lost for good (`null`: none was).
     #[serde(default)]
     pub after_loss: Option<AfterLoss>,
+    /// How the run ended (the summary's `stopped_by`: `end`, or `leg_lost` and
+    /// `no_stable_walk` at a leg's loss).
+    #[serde(default = "SweepRun::ran_to_the_end")]
+    pub stopped_by: String,
     #[serde(flatten)]
     pub rest: serde_json::Map<String, Value>,
 }
 
 impl SweepRun {
+    fn ran_to_the_end() -> String {
+        "end".into()
+    }
+
     /// The ground it walked, as the sweep named it.
     pub fn terrain_case(&self) -> &str {
         self.terrain_case.as_deref().or(self.terrain.as_deref()).unwrap_or("flat")
@@ -185,7 +193,8 @@ pub struct SweepEntry {
 pub struct AfterLossOverRuns {
     /// Faulted runs that lost a leg.
     pub runs: usize,
-    /// Of those, the share that walked on to the end: no fall, the body off the ground.
+    /// Of those, the share that walked on to the end: not stopped, no fall, the body off the
+    /// ground.
     pub walked_on_fraction: f64,
     /// Forward speed on the legs left (m/s).
     pub speed_mps: Option<Range>,

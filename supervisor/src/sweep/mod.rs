@@ -30,7 +30,7 @@ use crate::run::identity::RunIdentity;
 use crate::run::in_process;
 use crate::run::setup::{InitialPose, RunSetup};
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::{IntensityExceeded, LossStop};
+use crate::run::supervision::{IntensityExceeded, LegLossPolicy};
 
 mod document;
 pub mod figures;
@@ -88,8 +88,6 @@ pub enum MergeError {
 pub enum CaseError {
     #[error(transparent)]
     Intensity(#[from] IntensityExceeded),
-    #[error(transparent)]
-    LegLoss(#[from] LossStop),
     /// The faults drawn for a seed do not fit its run (bad input: [`SweepSpec::check_faults`]).
     #[error("seed {seed}: {error}")]
     Schedule { seed: u64, error: ScheduleError },
@@ -114,6 +112,8 @@ pub struct SweepSpec {
     pub switches: RuleSwitches,
     /// A fault sweep's fault specs (none: a sweep without faults).
     pub faults: Vec<FaultSpec>,
+    /// What a leg lost for good does to a run (walk on, normally).
+    pub on_leg_loss: LegLossPolicy,
 }
 
 /// One run of a sweep.
@@ -194,15 +194,16 @@ impl SweepSpec {
             seed,
             switches: self.switches,
             terrain: terrain.clone(),
+            on_leg_loss: self.on_leg_loss,
             ..RunSetup::new(self.robot.clone())
         };
         let started = std::time::Instant::now();
         let mut metrics = Metrics::new(&setup.robot, &setup.terrain);
         let ran = in_process::run(&setup, setup.ticks_for(self.duration), &StopRequest::never(), |tick| metrics.record(tick));
-        match &ran.stopped_by {
-            StoppedBy::RestartIntensity(exceeded) => return Err(CaseError::Intensity(exceeded.clone())),
-            StoppedBy::LegLoss(stop) => return Err(CaseError::LegLoss(stop.clone())),
-            _ => {}
+        // A run that stops at a leg's loss is a result (its `stopped_by` says so, and it did
+        // not walk on); one past the restart intensity is a failure of the sweep.
+        if let StoppedBy::RestartIntensity(exceeded) = &ran.stopped_by {
+            return Err(CaseError::Intensity(exceeded.clone()));
         }
         let mut identity = RunIdentity::in_process(self.gait.clone(), self.init_name, seed, velocity.forward, &self.robot, &terrain);
         identity.disabled_rules = self.switches.disabled_names().into_iter().map(String::from).collect();
@@ -374,20 +375,25 @@ fn entry(terrain: &str, velocity: &str, runs: &[SweepRun]) -> SweepEntry {
     }
 }
 
-/// How the `faulted` runs that lost a leg walked on the legs left; `None` if none did.
+/// How the `faulted` runs that lost a leg walked on the legs left (a run stopped at the loss
+/// did not walk on); `None` if none lost one.
 fn after_loss(faulted: &[&SweepRun]) -> Option<AfterLossOverRuns> {
-    let lost: Vec<(&SweepRun, &AfterLoss)> = faulted.iter().filter_map(|r| Some((*r, r.after_loss.as_ref()?))).collect();
+    let lost: Vec<&SweepRun> = faulted.iter().copied().filter(|r| r.after_loss.is_some() || r.stopped_by != "end").collect();
     if lost.is_empty() {
         return None;
     }
-    let walked_on = lost.iter().filter(|(run, after)| run.fell_at_s.is_none() && !after.body_ground_contact).count();
+    let figures: Vec<&AfterLoss> = lost.iter().filter_map(|r| r.after_loss.as_ref()).collect();
+    let walked_on = lost
+        .iter()
+        .filter(|run| run.stopped_by == "end" && run.fell_at_s.is_none() && run.after_loss.as_ref().is_some_and(|a| !a.body_ground_contact))
+        .count();
     Some(AfterLossOverRuns {
         runs: lost.len(),
         walked_on_fraction: walked_on as f64 / lost.len() as f64,
-        speed_mps: range(lost.iter().map(|(_, a)| a.speed_mps).collect()),
-        margin_at_least_1cm_fraction: range(lost.iter().map(|(_, a)| a.margin_at_least_1cm_fraction).collect()),
-        fewer_than_three_loaded_feet_ticks: lost.iter().map(|(_, a)| a.fewer_than_three_loaded_feet_ticks).sum(),
-        body_ground_contacts: lost.iter().filter(|(_, a)| a.body_ground_contact).count(),
+        speed_mps: range(figures.iter().map(|a| a.speed_mps).collect()),
+        margin_at_least_1cm_fraction: range(figures.iter().map(|a| a.margin_at_least_1cm_fraction).collect()),
+        fewer_than_three_loaded_feet_ticks: figures.iter().map(|a| a.fewer_than_three_loaded_feet_ticks).sum(),
+        body_ground_contacts: figures.iter().filter(|a| a.body_ground_contact).count(),
     })
 }
 
@@ -499,6 +505,7 @@ mod tests {
             terrains: vec![Terrain::flat(), "rough:0.02".parse().unwrap()],
             switches: RuleSwitches::ALL_ON,
             faults: Vec::new(),
+            on_leg_loss: LegLossPolicy::WalkOn,
         };
         let all = spec(Shard { index: 0, count: 1 }).cases();
         assert_eq!(all.len(), 12);
