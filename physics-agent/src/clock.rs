@@ -125,11 +125,9 @@ impl SupervisedClock {
         let join = self.restart_delay_ticks.map(|delay| from + delay);
         let mut lost = 0;
         for agent in AgentId::in_mask(agents) {
-            if killed_for_good & agent.bit() != 0 || self.supervision.loses(&self.liveness, agent, from, self.control_period) {
-                self.liveness.mark_lost(agent, from, cause);
+            let for_good = killed_for_good & agent.bit() != 0;
+            if self.supervision.take_down(&mut self.liveness, agent, from, join, cause, for_good, self.control_period).lost {
                 lost |= agent.bit();
-            } else {
-                self.liveness.mark_down(agent, from, join, cause);
             }
             self.announced &= !agent.bit();
         }

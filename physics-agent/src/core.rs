@@ -7,7 +7,7 @@
 //! with the commands of k-1), collect the commands(k), [`PhysicsCore::take_commands`]
 //! (serial: step with them; overlapped: queue them for the next tick).
 //!
-//! A leg lost for good ([`PhysicsCore::lose`]) has no command from its loss on: its motors
+//! A leg lost for good ([`PhysicsCore::lose_legs`]) has no command from its loss on: its motors
 //! fold it up to the robot's tucked pose (`leg.tucked`) over [`TUCK_TIME`] and hold it there.
 
 use schemas::{BodyState, LegCommand, LegId, LegSensors, RobotDescription, TickSchedule};
@@ -57,9 +57,10 @@ pub struct PhysicsCore {
     queued: Option<[Option<LegCommand>; 6]>,
     /// The robot's tucked pose (`leg.tucked`).
     tucked: [f64; 3],
-    /// Per leg: lost for good, and how far it has folded (`None` before its first period
-    /// without a command).
-    lost: [Option<Option<Tuck>>; 6],
+    /// The legs lost for good (bit mask of `AgentId::bit`), as the sensors report them...
+    lost: u8,
+    /// ...and how far each has folded (`None` before its first period without a command).
+    tucks: [Option<Tuck>; 6],
 }
 
 impl PhysicsCore {
@@ -74,7 +75,8 @@ impl PhysicsCore {
             tick: 0,
             queued: None,
             tucked: robot.leg.tucked,
-            lost: [None; 6],
+            lost: 0,
+            tucks: [None; 6],
         };
         core.run_period();
         core
@@ -97,7 +99,7 @@ impl PhysicsCore {
     /// The sensors of the current tick (the state after the last control period).
     pub fn observe(&self) -> Observation {
         let forces = self.forces.mean_forces();
-        let lost = self.lost_legs().fold(0, |mask, leg| mask | schemas::AgentId::Leg(leg).bit());
+        let lost = self.lost;
         Observation {
             tick: self.tick,
             legs: LegId::ALL.map(|leg| LegSensors { lost_legs: lost, ..self.world.leg_sensors(leg, self.tick, forces[leg.index()]) }),
@@ -136,22 +138,15 @@ impl PhysicsCore {
         }
     }
 
-    /// `leg` is lost for good: from its first period without a command on (the one it is
-    /// lost at), it folds up and stays folded, whatever commands come.
-    pub fn lose(&mut self, leg: LegId) {
-        self.lost[leg.index()].get_or_insert(None);
-    }
-
-    /// [`PhysicsCore::lose`] each leg in `mask` ([`schemas::AgentId::bit`]) not lost yet.
+    /// The legs in `mask` (bit mask of `AgentId::bit`) are lost for good: from its first
+    /// period without a command on (the one it is lost at), each folds up and stays folded,
+    /// whatever commands come.
     pub fn lose_legs(&mut self, mask: u8) {
-        for leg in LegId::ALL.into_iter().filter(|&leg| mask & schemas::AgentId::Leg(leg).bit() != 0) {
-            self.lose(leg);
-        }
+        self.lost |= mask;
     }
 
-    /// The legs lost for good so far.
-    pub fn lost_legs(&self) -> impl Iterator<Item = LegId> + '_ {
-        LegId::ALL.into_iter().filter(|leg| self.lost[leg.index()].is_some())
+    fn is_lost(&self, leg: LegId) -> bool {
+        self.lost & schemas::AgentId::Leg(leg).bit() != 0
     }
 
     /// A lost leg's joint targets for the next period: a smooth (cosine) blend from the pose
@@ -159,7 +154,7 @@ impl PhysicsCore {
     fn fold(&mut self, leg: LegId) -> [JointTarget; 3] {
         let period = self.world.spec().control_period;
         let held = self.world.targets[leg.index()].map(|t| t.angle);
-        let tuck = self.lost[leg.index()].as_mut().expect("a lost leg").get_or_insert(Tuck { from: held, periods: 0 });
+        let tuck = self.tucks[leg.index()].get_or_insert(Tuck { from: held, periods: 0 });
         tuck.periods += 1;
         let s = (tuck.periods as f64 * period / TUCK_TIME).min(1.0);
         let blend = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
@@ -175,7 +170,7 @@ impl PhysicsCore {
         let missing_mode = LegMode::from(self.world.spec().missing_leg);
         for leg in LegId::ALL {
             let command = commands[leg.index()];
-            if self.lost[leg.index()].is_some() && command.is_none() {
+            if self.is_lost(leg) && command.is_none() {
                 let targets = self.fold(leg);
                 self.world.hold_at(leg, targets);
                 continue;

@@ -106,11 +106,24 @@ impl SupervisionSpec {
         (self.restart_window / control_period).round() as u64
     }
 
-    /// Whether `leg` going down at tick `from` is its loss: one restart more of its own than
-    /// `agent_max_restarts` within `restart_window` (the body is never lost: it stops the run).
-    pub fn loses(&self, liveness: &crate::Liveness, leg: crate::AgentId, from: u64, control_period: f64) -> bool {
-        matches!(leg, crate::AgentId::Leg(_))
-            && liveness.exceeds_own_intensity(leg, from, self.agent_max_restarts, self.restart_window_ticks(control_period))
+    /// Record in `liveness` that `agent` goes down at tick `from` (`cause`), its next
+    /// incarnation joining at `join`; or, if it is killed `for_good` (a `lose:` fault) or it
+    /// is a leg past its own restart intensity (one restart more than `agent_max_restarts`
+    /// within `restart_window`), that it is lost. The body is never lost: it stops the run.
+    /// Physics' clock and the in-process harness both decide here.
+    pub fn take_down(
+        &self,
+        liveness: &mut crate::Liveness,
+        agent: crate::AgentId,
+        from: u64,
+        join: Option<u64>,
+        cause: crate::DownCause,
+        for_good: bool,
+        control_period: f64,
+    ) -> crate::DownWindow {
+        let past_own_intensity = matches!(agent, crate::AgentId::Leg(_))
+            && liveness.exceeds_own_intensity(agent, from, self.agent_max_restarts, self.restart_window_ticks(control_period));
+        if for_good || past_own_intensity { liveness.mark_lost(agent, from, cause) } else { liveness.mark_down(agent, from, join, cause) }
     }
 }
 

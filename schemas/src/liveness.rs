@@ -78,7 +78,11 @@ impl Liveness {
 
     /// The legs lost for good by `tick`, as a bit mask of [`AgentId::bit`].
     pub fn lost_legs(&self, tick: u64) -> u8 {
-        LegId::ALL.into_iter().map(AgentId::Leg).filter(|&leg| self.is_lost(leg, tick)).fold(0, |mask, leg| mask | leg.bit())
+        // One pass: both runners ask on every tick, and a long faulted run has many windows.
+        self.windows
+            .iter()
+            .filter(|w| w.lost && w.from <= tick && matches!(w.agent, AgentId::Leg(_)))
+            .fold(0, |mask, w| mask | w.agent.bit())
     }
 
     /// The open window of `agent` learns its join tick (realtime: the first command of the

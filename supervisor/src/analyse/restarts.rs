@@ -9,7 +9,7 @@ use body_agent::gait_analysis::{GaitRecorder, last_steady_again};
 use schemas::LegId;
 use serde::{Deserialize, Serialize};
 
-use crate::run::supervision::{FaultCause, FaultLog, FaultRecord};
+use crate::run::supervision::{FaultCause, FaultLog, FaultRecord, LossReason};
 
 /// How a fault ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,12 +100,7 @@ pub struct LostLeg {
 /// The lost legs among `entries`, in the order they were lost.
 pub fn lost_legs(entries: &[RestartEntry]) -> Vec<LostLeg> {
     let lost = entries.iter().filter(|e| e.outcome == Outcome::Lost);
-    lost.map(|e| LostLeg {
-        leg: e.leg.clone(),
-        at_s: e.at_s,
-        why: if e.fault == FaultCause::Lose { "lose" } else { "agent_restart_intensity" }.into(),
-    })
-    .collect()
+    lost.map(|e| LostLeg { leg: e.leg.clone(), at_s: e.at_s, why: LossReason::of(e.fault).as_str().into() }).collect()
 }
 
 /// How the gait healed from a disturbance: when it, and each leg, stepped steadily again.

@@ -12,7 +12,7 @@ use crate::analyse::restarts::{LostLeg, Outcome, RestartEntry, lost_legs};
 use crate::observe::record::RecordingStopped;
 use crate::run::identity::RunIdentity;
 use crate::run::stop::StoppedBy;
-use crate::run::supervision::FaultCause;
+use crate::run::supervision::LossReason;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct MessageCounts {
@@ -232,7 +232,10 @@ fn restart_row(r: &RestartEntry) -> String {
         return format!("{} {} at {at}: only a delay (shorter than the hang deadline), no restart, {reconverged}", r.fault, r.leg);
     }
     if r.outcome == Outcome::Lost {
-        let why = if r.fault == FaultCause::Lose { "a lose: fault" } else { "one restart past its own restart intensity" };
+        let why = match LossReason::of(r.fault) {
+            LossReason::Fault => "a lose: fault",
+            LossReason::OwnIntensity => "one restart past its own restart intensity",
+        };
         return format!("{} {} at {at}: lost for good ({why}): never restarted, folded up by physics", r.fault, r.leg);
     }
     let latencies = match (r.detected_after_ms, r.restarted_after_ms) {

@@ -27,7 +27,7 @@ use schemas::{AgentId, BodyCommand, DownCause, LegId, LegState, Liveness, RobotD
 use crate::run::faults::{FaultKind, FaultSchedule};
 use crate::run::setup::RunSetup;
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::{FaultLog, LegLossPolicy, RestartPolicy, judge_loss, why_lost};
+use crate::run::supervision::{FaultLog, LegLossPolicy, RestartPolicy, judge_loss};
 use crate::tick::TickMessages;
 
 /// What an in-process run knows beyond its messages.
@@ -148,17 +148,12 @@ impl InProcess {
                 FaultKind::Kill | FaultKind::Lose => DownCause::Dead,
                 FaultKind::Stop { .. } => DownCause::Hung,
             };
-            let window = if fault.kind == FaultKind::Lose || supervision.loses(&self.liveness, fault.target, tick, period) {
-                self.liveness.mark_lost(fault.target, tick, cause)
-            } else {
-                self.liveness.mark_down(fault.target, tick, Some(tick + self.restart_delay_ticks), cause)
-            };
+            let join = Some(tick + self.restart_delay_ticks);
+            let for_good = fault.kind == FaultKind::Lose;
+            let window = supervision.take_down(&mut self.liveness, fault.target, tick, join, cause, for_good, period);
             self.log.went_down(window, None);
             self.policy.check(&self.liveness, &window).map_err(StoppedBy::RestartIntensity)?;
-            if window.lost {
-                let why = why_lost(self.log.cause_of(&window), supervision);
-                judge_loss(self.on_leg_loss, &self.liveness, &window, why, period).map_err(StoppedBy::LegLoss)?;
-            }
+            judge_loss(self.on_leg_loss, &self.liveness, &self.log, &window, supervision, period).map_err(StoppedBy::LegLoss)?;
             if let AgentId::Leg(leg) = fault.target {
                 let dropped = self.legs[leg.index()].take();
                 self.ik_failures_of_the_dead += dropped.map_or(0, |c| c.ik_failures());

@@ -3,7 +3,7 @@
 //! simulation time, over all agents of the run, and the body's own) and the record of every
 //! fault, from the signal to the new incarnation's first command (`analyse::restarts` turns
 //! it into the summary's `restarts`). A leg past its own intensity is not a stop but a loss:
-//! physics' clock decides it from the same record (`SupervisionSpec::loses`).
+//! physics' clock decides it from the same record (`SupervisionSpec::take_down`).
 
 use schemas::{AgentId, DownCause, DownWindow, LegId, Liveness, SupervisionSpec};
 use serde::{Deserialize, Serialize};
@@ -128,21 +128,56 @@ fn names(legs: &[LegId]) -> String {
     legs.iter().map(|l| l.as_str()).collect::<Vec<_>>().join(", ")
 }
 
-/// Why a leg was lost, in words: the fault that took it, or its own restart intensity.
-pub fn why_lost(fault: FaultCause, supervision: &SupervisionSpec) -> String {
-    match fault {
-        FaultCause::Lose => "--fault lose".into(),
-        _ => format!(
-            "it went down more often than supervision.agent_max_restarts = {} restarts within supervision.restart_window = {} s allow",
-            supervision.agent_max_restarts, supervision.restart_window
-        ),
+/// Why a leg was lost for good.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LossReason {
+    /// A `lose:` fault.
+    Fault,
+    /// One restart past its own restart intensity (`supervision.agent_max_restarts`).
+    OwnIntensity,
+}
+
+impl LossReason {
+    /// The reason of a loss that the fault `fault` opened.
+    pub fn of(fault: FaultCause) -> LossReason {
+        if fault == FaultCause::Lose { LossReason::Fault } else { LossReason::OwnIntensity }
+    }
+
+    /// What the summary's `lost_legs[].why` says.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LossReason::Fault => "lose",
+            LossReason::OwnIntensity => "agent_restart_intensity",
+        }
+    }
+
+    /// In words, with the policy's numbers.
+    pub fn describe(self, supervision: &SupervisionSpec) -> String {
+        match self {
+            LossReason::Fault => "--fault lose".into(),
+            LossReason::OwnIntensity => format!(
+                "it went down more often than supervision.agent_max_restarts = {} restarts within supervision.restart_window = {} s allow",
+                supervision.agent_max_restarts, supervision.restart_window
+            ),
+        }
     }
 }
 
-/// After `window` (a leg lost for good at its `from`): whether the run walks on, by
-/// `policy` and the legs left.
-pub fn judge_loss(policy: LegLossPolicy, liveness: &Liveness, window: &DownWindow, why: String, period: f64) -> Result<(), LossStop> {
+/// After `window` opened (recorded in `log`): if it is a leg's loss, whether the run walks
+/// on, by `policy` and the legs left. Both runners judge here.
+pub fn judge_loss(
+    policy: LegLossPolicy,
+    liveness: &Liveness,
+    log: &FaultLog,
+    window: &DownWindow,
+    supervision: &SupervisionSpec,
+    period: f64,
+) -> Result<(), LossStop> {
     let AgentId::Leg(leg) = window.agent else { return Ok(()) };
+    if !window.lost {
+        return Ok(());
+    }
+    let why = LossReason::of(log.cause_of(window)).describe(supervision);
     let at_s = window.from as f64 * period;
     if policy == LegLossPolicy::Stop {
         return Err(LossStop::Policy { leg, at_s, why });
@@ -389,12 +424,20 @@ mod tests {
     #[test]
     fn a_loss_ends_the_run_only_by_the_policy_or_when_no_stable_walk_is_left() {
         let mut liveness = Liveness::new();
+        let mut log = FaultLog::default();
+        let spec = SupervisionSpec::default();
+        log.injected(AgentId::Leg(LegId::L1), FaultKind::Lose, Some(100), None);
         let l1 = liveness.mark_lost(AgentId::Leg(LegId::L1), 100, DownCause::Dead);
-        assert_eq!(judge_loss(LegLossPolicy::WalkOn, &liveness, &l1, "--fault lose".into(), 0.005), Ok(()));
-        let stop = judge_loss(LegLossPolicy::Stop, &liveness, &l1, "--fault lose".into(), 0.005).unwrap_err();
+        log.went_down(l1, None);
+        assert_eq!(judge_loss(LegLossPolicy::WalkOn, &liveness, &log, &l1, &spec, 0.005), Ok(()));
+        let stop = judge_loss(LegLossPolicy::Stop, &liveness, &log, &l1, &spec, 0.005).unwrap_err();
         assert_eq!(stop.to_string(), "L1 was lost at 0.500 s (--fault lose); --on-leg-loss stop ends the run there");
+        let restart = liveness.mark_down(AgentId::Leg(LegId::R1), 200, Some(250), DownCause::Dead);
+        assert_eq!(judge_loss(LegLossPolicy::Stop, &liveness, &log, &restart, &spec, 0.005), Ok(()), "a restart is no loss");
         let l2 = liveness.mark_lost(AgentId::Leg(LegId::L2), 300, DownCause::Hung);
-        let none_left = judge_loss(LegLossPolicy::WalkOn, &liveness, &l2, "crash loop".into(), 0.005).unwrap_err();
+        log.went_down(l2, Some(7));
+        let none_left = judge_loss(LegLossPolicy::WalkOn, &liveness, &log, &l2, &spec, 0.005).unwrap_err();
+        assert!(none_left.to_string().contains("agent_max_restarts = 3"), "a hang past its intensity: {none_left}");
         assert!(matches!(&none_left, LossStop::NoStableWalk { lost, .. } if lost == &[LegId::L1, LegId::L2]), "{none_left}");
     }
 

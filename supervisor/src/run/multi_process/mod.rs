@@ -45,7 +45,7 @@ use crate::run::registry;
 use crate::run::remote::HostLossPolicy;
 use crate::run::setup::RunSetup;
 use crate::run::stop::{StopRequest, StoppedBy};
-use crate::run::supervision::{FaultLog, RestartPolicy, judge_loss, why_lost};
+use crate::run::supervision::{FaultLog, RestartPolicy, judge_loss};
 use crate::tick::{TickMessages, expected_message_count};
 
 /// How long the supervisor waits for a killed child to be reaped.
@@ -398,11 +398,15 @@ impl<'a> Supervisor<'a> {
                     let detected = (cause == DownCause::Hung).then_some(note.stamp.publish_ns);
                     self.log.went_down(window, detected);
                     self.policy.check(&self.liveness, &window)?;
-                    if window.lost {
-                        let why = why_lost(self.log.cause_of(&window), &self.setup.robot.supervision);
-                        let period = self.setup.robot.physics.control_period;
-                        judge_loss(self.setup.on_leg_loss, &self.liveness, &window, why, period)?;
-                    }
+                    let robot = &self.setup.robot;
+                    judge_loss(
+                        self.setup.on_leg_loss,
+                        &self.liveness,
+                        &self.log,
+                        &window,
+                        &robot.supervision,
+                        robot.physics.control_period,
+                    )?;
                     self.restart(window)?;
                 }
                 Ok(())
